@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.20)
+# C is required: PCL's config pulls VTK, whose config needs MPI's C module.
+project(lidarloc VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LIDARLOC_BUILD_TESTS "Build the unit tests" ON)
+option(LIDARLOC_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search filters features registration)
+
+set(LIDARLOC_ASSETS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
+set(LIDARLOC_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
+
+add_subdirectory(pipeline)
+add_subdirectory(app)
+
+if(LIDARLOC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

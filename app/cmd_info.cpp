@@ -1,0 +1,111 @@
+// lidarloc info PATH: what a recording (or trajectory file) holds.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "pipeline/common/progress.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/recording.h"
+
+namespace lidarloc::app {
+namespace fs = std::filesystem;
+namespace {
+
+double pathLength(const std::vector<Pose>& poses) {
+  double length = 0;
+  for (std::size_t i = 1; i < poses.size(); ++i)
+    length += (poses[i].translation() - poses[i - 1].translation()).norm();
+  return length;
+}
+
+std::vector<Pose> trajectoryPoses(const fs::path& file) {
+  if (detectTrajectoryFormat(file) == TrajectoryFormat::Kitti) return readKittiPoses(file);
+  std::vector<Pose> poses;
+  for (const StampedPose& s : readTumPoses(file)) poses.push_back(s.pose);
+  return poses;
+}
+
+void describeTrajectory(const fs::path& file) {
+  const TrajectoryFormat format = detectTrajectoryFormat(file);
+  const std::vector<Pose> poses = trajectoryPoses(file);
+  std::printf("%s: %s trajectory, %zu poses, path length %.2f m\n", file.string().c_str(),
+              format == TrajectoryFormat::Kitti ? "KITTI 3x4" : "TUM", poses.size(), pathLength(poses));
+}
+
+void describeRecording(const Recording& rec, bool scan_points) {
+  std::printf("recording:    %s\n", rec.root().string().c_str());
+  std::printf("layout:       %s\n", layoutName(rec.layout()));
+  std::printf("frames:       %zu", rec.size());
+  if (rec.size() > 0) std::printf(" (ids %lld..%lld)", static_cast<long long>(rec.frames().front().id),
+                                  static_cast<long long>(rec.frames().back().id));
+  std::printf("\n");
+  const double duration = rec.size() > 1 ? rec.frames().back().timestamp - rec.frames().front().timestamp : 0.0;
+  std::printf("duration:     %.3f s\n", duration);
+  if (rec.hasGroundTruth()) {
+    std::vector<Pose> poses;
+    for (const auto& f : rec.frames()) poses.push_back(*f.ground_truth);
+    std::printf("ground truth: %zu sensor poses, path length %.2f m\n", poses.size(), pathLength(poses));
+  } else {
+    std::printf("ground truth: none\n");
+  }
+  const bool has_scans = rec.size() > 0 && !rec.frames().front().scan_path.empty();
+  if (has_scans && scan_points) {
+    std::vector<std::size_t> counts;
+    std::size_t dropped = 0;
+    bool with_time = false;
+    Progress progress("reading scans", rec.size());
+    for (std::size_t i = 0; i < rec.size(); ++i) {
+      throwIfInterrupted();
+      const Frame frame = rec.load(i);
+      counts.push_back(frame.cloud.size());
+      dropped += frame.dropped_nonfinite;
+      with_time = with_time || frame.cloud.hasTime();
+      progress.advance();
+    }
+    progress.finish();
+    std::sort(counts.begin(), counts.end());
+    std::printf("points/scan:  min %zu, median %zu, max %zu\n", counts.front(), counts[counts.size() / 2],
+                counts.back());
+    std::printf("point times:  %s\n", with_time ? "per-point times present (deskewing possible)" : "none");
+    if (dropped) std::printf("warning:      %zu NaN/Inf points dropped\n", dropped);
+  } else if (!has_scans) {
+    std::printf("scans:        none (poses only)\n");
+  }
+  std::printf("conventions:\n");
+  for (const std::string& c : rec.conventions()) std::printf("  - %s\n", c.c_str());
+}
+
+}  // namespace
+
+void registerInfoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("info", "Describe a recording (any layout) or a trajectory file");
+  static std::string path;
+  static bool no_scans = false;
+  cmd->add_option("PATH", path, "Recording folder, or a KITTI/TUM trajectory file")->required();
+  cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");
+  cmd->callback([] {
+    const fs::path p(path);
+    if (fs::is_regular_file(p)) return describeTrajectory(p);
+    try {
+      describeRecording(Recording::open(p), !no_scans);
+    } catch (const InputError& e) {
+      // A folder of trajectory files (such as KITTI ground truth) is described file by file.
+      std::vector<fs::path> trajectories;
+      if (fs::is_directory(p))
+        for (const auto& entry : fs::directory_iterator(p))
+          if (entry.path().extension() == ".txt" && entry.path().filename() != "times.txt")
+            trajectories.push_back(entry.path());
+      if (trajectories.empty() || e.file() != p) throw;
+      std::sort(trajectories.begin(), trajectories.end());
+      std::printf("%s: no scans; trajectory files:\n", p.string().c_str());
+      for (const fs::path& t : trajectories) describeTrajectory(t);
+    }
+  });
+}
+
+}  // namespace lidarloc::app

@@ -1,0 +1,11 @@
+#pragma once
+// Each subcommand lives in its own cmd_<name>.cpp and registers itself here.
+// A command's callback throws lidarloc::Error (or InputError) on failure; main()
+// prints it and exits non-zero.
+#include <CLI/CLI.hpp>
+
+namespace lidarloc::app {
+
+void registerInfoCommand(CLI::App& app);
+
+}  // namespace lidarloc::app

@@ -1,0 +1,12 @@
+# pipeline/: data, registration and evaluation. One static library per concern;
+# lidarloc::pipeline bundles them for the applications.
+configure_file(common/version.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/lidarloc/version.h" @ONLY)
+
+add_subdirectory(common)
+add_subdirectory(geometry)
+add_subdirectory(recording)
+
+add_library(lidarloc_pipeline INTERFACE)
+target_link_libraries(lidarloc_pipeline INTERFACE
+  lidarloc_common lidarloc_geometry lidarloc_recording)
+add_library(lidarloc::pipeline ALIAS lidarloc_pipeline)

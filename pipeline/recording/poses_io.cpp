@@ -1,0 +1,187 @@
+#include "pipeline/recording/poses_io.h"
+
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+namespace {
+
+std::ifstream openText(const fs::path& path) {
+  if (!fs::exists(path)) throw InputError(path, "file not found");
+  if (fs::is_directory(path)) throw InputError(path, "is a directory, expected a text file");
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "cannot open");
+  return in;
+}
+
+bool isBlankOrComment(const std::string& line) {
+  for (char c : line) {
+    if (c == '#') return true;
+    if (c != ' ' && c != '\t' && c != '\r') return false;
+  }
+  return true;
+}
+
+// Calls fn(line, line_number) for each data line; wraps parse errors with file:line.
+template <typename Fn>
+void forEachDataLine(const fs::path& path, Fn&& fn) {
+  std::ifstream in = openText(path);
+  std::string line;
+  std::size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (isBlankOrComment(line)) continue;
+    try {
+      fn(line, number);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(path, number, e.what());
+    }
+  }
+}
+
+std::vector<double> numbers(const std::string& line, std::size_t expected, const char* what) {
+  std::istringstream ss(line);
+  std::vector<double> v;
+  std::string token;
+  while (ss >> token) {
+    char* end = nullptr;
+    const double x = std::strtod(token.c_str(), &end);
+    if (end != token.c_str() + token.size()) throw std::invalid_argument("not a number: '" + token + "'");
+    if (!std::isfinite(x)) throw std::invalid_argument("non-finite value: '" + token + "'");
+    v.push_back(x);
+  }
+  if (v.size() != expected)
+    throw std::invalid_argument(std::string("expected ") + std::to_string(expected) + " numbers (" + what +
+                                "), got " + std::to_string(v.size()));
+  return v;
+}
+
+std::string formatCarla(const CarlaTransform& t) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.9g %.9g %.9g", t.x, t.y, t.z, t.roll, t.pitch, t.yaw);
+  return buf;
+}
+
+CarlaTransform carlaFromNumbers(const std::vector<double>& v) { return {v[0], v[1], v[2], v[3], v[4], v[5]}; }
+
+}  // namespace
+
+std::vector<Pose> readKittiPoses(const fs::path& path) {
+  std::vector<Pose> poses;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) { poses.push_back(parseKittiLine(line)); });
+  if (poses.empty()) throw InputError(path, "no poses in file");
+  return poses;
+}
+
+std::vector<StampedPose> readTumPoses(const fs::path& path) {
+  std::vector<StampedPose> poses;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+    poses.push_back(parseTumLine(line));
+    if (poses.size() > 1 && poses.back().timestamp <= poses[poses.size() - 2].timestamp)
+      throw std::invalid_argument("timestamps must increase");
+  });
+  if (poses.empty()) throw InputError(path, "no poses in file");
+  return poses;
+}
+
+TrajectoryFormat detectTrajectoryFormat(const fs::path& path) {
+  std::ifstream in = openText(path);
+  std::string line;
+  std::size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (isBlankOrComment(line)) continue;
+    std::istringstream ss(line);
+    std::size_t count = 0;
+    std::string token;
+    while (ss >> token) ++count;
+    if (count == 12) return TrajectoryFormat::Kitti;
+    if (count == 8) return TrajectoryFormat::Tum;
+    throw InputError(path, number,
+                     "not a trajectory line: expected 12 numbers (KITTI) or 8 (TUM), got " + std::to_string(count));
+  }
+  throw InputError(path, "no poses in file");
+}
+
+std::vector<double> readTimes(const fs::path& path) {
+  std::vector<double> times;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+    times.push_back(numbers(line, 1, "a time in seconds")[0]);
+    if (times.size() > 1 && times.back() < times[times.size() - 2])
+      throw std::invalid_argument("times must not decrease");
+  });
+  if (times.empty()) throw InputError(path, "no times in file");
+  return times;
+}
+
+void writeKittiPoses(const fs::path& path, const std::vector<Pose>& poses) {
+  std::string text;
+  for (const Pose& p : poses) text += toKittiLine(p) + "\n";
+  writeFileAtomically(path, text);
+}
+
+void writeTumPoses(const fs::path& path, const std::vector<StampedPose>& poses) {
+  std::string text = "# timestamp tx ty tz qx qy qz qw\n";
+  for (const StampedPose& p : poses) text += toTumLine(p.timestamp, p.pose) + "\n";
+  writeFileAtomically(path, text);
+}
+
+CarlaActorTransform readCarlaActorTransform(const fs::path& path) {
+  CarlaActorTransform result;
+  std::size_t data_lines = 0;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+    ++data_lines;
+    if (data_lines == 1)
+      result.timestamp = numbers(line, 1, "line 1 is the timestamp in seconds")[0];
+    else if (data_lines == 2)
+      result.transform = carlaFromNumbers(numbers(line, 6, "x y z roll pitch yaw"));
+    else
+      throw std::invalid_argument("unexpected extra line (expected timestamp, then x y z roll pitch yaw)");
+  });
+  if (data_lines < 2)
+    throw InputError(path, "expected 2 lines (timestamp, then x y z roll pitch yaw), got " +
+                               std::to_string(data_lines));
+  return result;
+}
+
+void writeCarlaActorTransform(const fs::path& path, const CarlaActorTransform& t) {
+  char stamp[64];
+  std::snprintf(stamp, sizeof stamp, "%.9g", t.timestamp);
+  writeFileAtomically(path, std::string(stamp) + "\n" + formatCarla(t.transform) + "\n");
+}
+
+CarlaTransform readCarlaRelativeTransform(const fs::path& path) {
+  CarlaTransform result;
+  std::size_t data_lines = 0;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+    if (++data_lines > 1) throw std::invalid_argument("expected a single line x y z roll pitch yaw");
+    result = carlaFromNumbers(numbers(line, 6, "x y z roll pitch yaw"));
+  });
+  if (data_lines == 0) throw InputError(path, "empty: expected x y z roll pitch yaw");
+  return result;
+}
+
+void writeCarlaRelativeTransform(const fs::path& path, const CarlaTransform& t) {
+  writeFileAtomically(path, formatCarla(t) + "\n");
+}
+
+Pose readKittiCalibTr(const fs::path& path) {
+  std::optional<Pose> tr;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+    if (line.rfind("Tr:", 0) == 0 || line.rfind("Tr_velo_cam:", 0) == 0 || line.rfind("Tr_velo_to_cam:", 0) == 0)
+      tr = parseKittiLine(line.substr(line.find(':') + 1));
+  });
+  if (!tr) throw InputError(path, "no 'Tr:' line (velodyne to camera transform)");
+  return *tr;
+}
+
+}  // namespace lidarloc

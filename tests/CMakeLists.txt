@@ -1,0 +1,18 @@
+include(GoogleTest)
+
+# lidarloc_add_test(<name> SOURCES ... LIBS ...): one GoogleTest binary, its tests
+# registered with ctest. Tests find the shared data and assets through definitions.
+function(lidarloc_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}")
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}"
+    LIDARLOC_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+    LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
+lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
