@@ -1,0 +1,100 @@
+#include "pipeline/recording/thesis_pairs.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+namespace {
+
+const std::regex kPairName(R"((\d+)-(\d+)\.txt)");
+
+std::vector<double> lineNumbers(const fs::path& path, std::size_t line_no, const std::string& line,
+                                std::size_t expected) {
+  std::istringstream ss(line);
+  std::vector<double> values;
+  std::string token;
+  while (ss >> token) {
+    char* end = nullptr;
+    const double v = std::strtod(token.c_str(), &end);
+    if (end != token.c_str() + token.size()) throw InputError(path, line_no, "not a number: '" + token + "'");
+    values.push_back(v);
+  }
+  if (values.size() != expected)
+    throw InputError(path, line_no, "expected " + std::to_string(expected) + " numbers, got " +
+                                        std::to_string(values.size()));
+  return values;
+}
+
+}  // namespace
+
+ThesisPairResult readThesisPair(const fs::path& path) {
+  std::smatch m;
+  const std::string name = path.filename().string();
+  if (!std::regex_match(name, m, kPairName))
+    throw InputError(path, "not a thesis pair result name (expected AAAAAA-BBBBBB.txt)");
+  ThesisPairResult r;
+  r.source_id = std::stoll(m[1]);
+  r.target_id = std::stoll(m[2]);
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "cannot open");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);)
+    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);
+  if (lines.size() != 6)
+    throw InputError(path, "expected 6 lines (fitness, 4 matrix rows, Euler angles), got " +
+                               std::to_string(lines.size()));
+  r.fitness = lineNumbers(path, 1, lines[0], 1)[0];
+  for (int row = 0; row < 4; ++row) {
+    const std::vector<double> v = lineNumbers(path, row + 2, lines[row + 1], 4);
+    for (int c = 0; c < 4; ++c) r.transform(row, c) = v[c];
+  }
+  const std::vector<double> e = lineNumbers(path, 6, lines[5], 3);
+  r.euler = Eigen::Vector3d(e[0], e[1], e[2]);
+  if (!r.transform.allFinite()) throw InputError(path, "transformation has non-finite entries");
+  return r;
+}
+
+std::vector<ThesisPairResult> readThesisPairFolder(const fs::path& folder) {
+  if (!fs::is_directory(folder)) throw InputError(folder, "not a folder of thesis pair results");
+  std::vector<ThesisPairResult> results;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_regular_file() && std::regex_match(name, kPairName)) results.push_back(readThesisPair(entry.path()));
+  }
+  if (results.empty()) throw InputError(folder, "no AAAAAA-BBBBBB.txt pair results");
+  std::sort(results.begin(), results.end(),
+            [](const ThesisPairResult& a, const ThesisPairResult& b) { return a.source_id < b.source_id; });
+  return results;
+}
+
+void writeThesisPair(const fs::path& dir, const ThesisPairResult& r) {
+  char name[64];
+  std::snprintf(name, sizeof name, "%06lld-%06lld.txt", static_cast<long long>(r.source_id),
+                static_cast<long long>(r.target_id));
+  const Eigen::Matrix3d rot = r.transform.topLeftCorner<3, 3>();
+  const Eigen::Vector3d euler = rot.eulerAngles(0, 1, 2);
+  std::string text;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%.9g\n", r.fitness);
+  text += buf;
+  for (int row = 0; row < 4; ++row) {
+    std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.9g\n", r.transform(row, 0), r.transform(row, 1),
+                  r.transform(row, 2), r.transform(row, 3));
+    text += buf;
+  }
+  std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g\n", euler.x(), euler.y(), euler.z());
+  text += buf;
+  writeFileAtomically(dir / name, text);
+}
+
+}  // namespace lidarloc
