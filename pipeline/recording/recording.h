@@ -45,6 +45,10 @@ class Recording {
   // Human-readable statements of the conventions applied when reading.
   const std::vector<std::string>& conventions() const { return conventions_; }
 
+  // True when the files hold left-handed (CARLA) coordinates; load() converts them.
+  // Thesis-format pair results of such a recording are written in that native frame.
+  bool nativeFrameLeftHanded() const { return scans_left_handed_; }
+
   // Loads one scan, in lidarloc's right-handed sensor frame.
   Frame load(std::size_t index) const;
 
