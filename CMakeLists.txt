@@ -24,6 +24,8 @@ set(LIDARLOC_ASSETS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
 set(LIDARLOC_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 
 add_subdirectory(pipeline)
+add_subdirectory(plots)
+add_subdirectory(viz)
 add_subdirectory(app)
 
 if(LIDARLOC_BUILD_TESTS)

@@ -16,3 +16,5 @@ endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
+vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)

@@ -1,0 +1,120 @@
+#include "viz/offscreen.h"
+
+#include <vtkCallbackCommand.h>
+#include <vtkCommand.h>
+#include <vtkGenericOpenGLRenderWindow.h>
+#include <vtkImageData.h>
+#include <vtkRenderer.h>
+#include <vtkRendererCollection.h>
+#include <vtkSmartPointer.h>
+#include <vtkWindowToImageFilter.h>
+#include <cstring>
+
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "viz/osmesa_context.h"
+#include "viz/scenes.h"
+
+namespace lidarloc::viz {
+
+struct OffscreenRenderer::Context {
+  OsMesaContext osmesa;
+};
+
+namespace {
+
+// vtkGenericOpenGLRenderWindow asks its owner about the context through events.
+void answerWindowEvent(vtkObject*, unsigned long event, void* client, void* call) {
+  auto* context = static_cast<OsMesaContext*>(client);
+  switch (event) {
+    case vtkCommand::WindowMakeCurrentEvent:
+      context->makeCurrent();
+      break;
+    case vtkCommand::WindowIsCurrentEvent:
+      *static_cast<bool*>(call) = context->isCurrent();
+      break;
+    case vtkCommand::WindowSupportsOpenGLEvent:
+    case vtkCommand::WindowIsDirectEvent:
+      *static_cast<int*>(call) = 1;
+      break;
+    default:
+      break;
+  }
+}
+
+Image toImage(vtkImageData* data) {
+  int dims[3];
+  data->GetDimensions(dims);
+  Image image;
+  image.width = dims[0];
+  image.height = dims[1];
+  image.rgb.resize(static_cast<std::size_t>(image.width) * image.height * 3);
+  const int components = data->GetNumberOfScalarComponents();
+  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
+  // VTK's rows run bottom to top.
+  for (int y = 0; y < image.height; ++y) {
+    const unsigned char* row = src + static_cast<std::size_t>(image.height - 1 - y) * image.width * components;
+    unsigned char* out = &image.rgb[static_cast<std::size_t>(y) * image.width * 3];
+    for (int x = 0; x < image.width; ++x)
+      std::memcpy(out + x * 3, row + x * components, 3);
+  }
+  return image;
+}
+
+}  // namespace
+
+OffscreenRenderer::OffscreenRenderer(int supersampling)
+    : context_(std::make_unique<Context>()), supersampling_(std::max(1, supersampling)) {}
+
+OffscreenRenderer::~OffscreenRenderer() = default;
+
+std::string OffscreenRenderer::glInfo() const { return "OSMesa, " + context_->osmesa.describe(); }
+
+Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, ImageSize size) {
+  if (size.width < 1 || size.height < 1 || size.width > 16384 || size.height > 16384)
+    throw Error("image size " + std::to_string(size.width) + "x" + std::to_string(size.height) +
+                " is out of range (1..16384)");
+  context_->osmesa.bind(size.width, size.height);
+
+  auto window = vtkSmartPointer<vtkGenericOpenGLRenderWindow>::New();
+  auto callback = vtkSmartPointer<vtkCallbackCommand>::New();
+  callback->SetClientData(&context_->osmesa);
+  callback->SetCallback(answerWindowEvent);
+  for (unsigned long event : {vtkCommand::WindowMakeCurrentEvent, vtkCommand::WindowIsCurrentEvent,
+                              vtkCommand::WindowSupportsOpenGLEvent, vtkCommand::WindowIsDirectEvent})
+    window->AddObserver(event, callback);
+  window->SetSize(size.width, size.height);
+  window->SetMultiSamples(0);
+  window->SetReadyForRendering(true);
+  if (!window->InitializeFromCurrentContext())
+    throw Error("VTK could not initialise OpenGL on the OSMesa context: " + window->GetOpenGLSupportMessage());
+  for (vtkRenderer* renderer : renderers) window->AddRenderer(renderer);
+  window->Render();
+
+  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
+  grab->SetInput(window);
+  grab->ReadFrontBufferOff();
+  grab->SetInputBufferTypeToRGB();
+  grab->Update();
+  Image image = toImage(grab->GetOutput());
+
+  // Releases the renderers' GL resources while the context is still current, so the
+  // renderers can be drawn again in another window.
+  for (vtkRenderer* renderer : renderers) window->RemoveRenderer(renderer);
+  window->Finalize();
+  return image;
+}
+
+Image OffscreenRenderer::render(const Figure& figure, ImageSize size) {
+  const ImageSize large{size.width * supersampling_, size.height * supersampling_};
+  const FigureScene scene = buildFigureScene(figure, large, styleScale(size) * supersampling_);
+  std::vector<vtkRenderer*> renderers;
+  for (const auto& r : scene.renderers) renderers.push_back(r);
+  return downsample(render(renderers, large), supersampling_);
+}
+
+void OffscreenRenderer::writePng(const Figure& figure, const std::filesystem::path& path, ImageSize size) {
+  writeFileAtomically(path, encodePng(render(figure, size)));
+}
+
+}  // namespace lidarloc::viz

@@ -1,0 +1,859 @@
+#include "viz/scenes.h"
+
+#include <vtkActor.h>
+#include <vtkAxis.h>
+#include <vtkBrush.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
+#include <vtkChartXY.h>
+#include <vtkContext2D.h>
+#include <vtkContextActor.h>
+#include <vtkContextItem.h>
+#include <vtkContextScene.h>
+#include <vtkDoubleArray.h>
+#include <vtkFloatArray.h>
+#include <vtkIdTypeArray.h>
+#include <vtkLookupTable.h>
+#include <vtkObjectFactory.h>
+#include <vtkPen.h>
+#include <vtkPlot.h>
+#include <vtkPlotBar.h>
+#include <vtkPlotPoints.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkPolyDataNormals.h>
+#include <vtkProperty.h>
+#include <vtkRenderer.h>
+#include <vtkStringArray.h>
+#include <vtkTable.h>
+#include <vtkTextProperty.h>
+#include <vtkTextRenderer.h>
+#include <vtkUnsignedCharArray.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "pipeline/common/error.h"
+#include "viz/palette.h"
+
+namespace lidarloc::viz {
+namespace {
+
+constexpr Color kText{0.08f, 0.08f, 0.08f};
+constexpr Color kAxis{0.25f, 0.25f, 0.25f};
+constexpr Color kGrid{0.86f, 0.86f, 0.86f};
+constexpr Color kBackground{1.f, 1.f, 1.f};
+
+// Font sizes at 1600x1000 [px].
+constexpr double kTitleFont = 30, kSubtitleFont = 19, kPanelTitleFont = 23, kAxisTitleFont = 21,
+                 kTickFont = 18, kLegendFont = 20;
+
+int px(double value, double style) { return std::max(1, static_cast<int>(std::lround(value * style))); }
+
+// ---- Text and overlays ----------------------------------------------------------
+
+struct TextStyle {
+  double size = kTickFont;
+  Color color = kText;
+  bool bold = false;
+  int horizontal = VTK_TEXT_LEFT;   // VTK_TEXT_LEFT / CENTERED / RIGHT
+  int vertical = VTK_TEXT_BOTTOM;   // VTK_TEXT_BOTTOM / CENTERED / TOP
+  double angle = 0;                 // degrees, counter-clockwise
+};
+
+void applyTextStyle(vtkTextProperty* p, const TextStyle& s, double style) {
+  p->SetFontFamilyToArial();
+  p->SetFontSize(px(s.size, style));
+  p->SetColor(s.color.r, s.color.g, s.color.b);
+  p->SetBold(s.bold);
+  p->SetItalic(false);
+  p->SetShadow(false);
+  p->SetJustification(s.horizontal);
+  p->SetVerticalJustification(s.vertical);
+  p->SetOrientation(s.angle);
+}
+
+// Width and height in pixels of a string as drawn in style.
+std::pair<int, int> textExtent(const std::string& text, const TextStyle& s, double style) {
+  if (text.empty()) return {0, 0};
+  auto p = vtkSmartPointer<vtkTextProperty>::New();
+  applyTextStyle(p, s, style);
+  p->SetOrientation(0);
+  int bbox[4] = {0, 0, 0, 0};
+  if (!vtkTextRenderer::GetInstance()->GetBoundingBox(p, text, bbox, 72))
+    return {static_cast<int>(text.size() * s.size * style * 0.55), px(s.size, style)};
+  return {bbox[1] - bbox[0], bbox[3] - bbox[2]};
+}
+
+int vtkLineType(LineStyle s) {
+  switch (s) {
+    case LineStyle::Solid: return vtkPen::SOLID_LINE;
+    case LineStyle::Dashed: return vtkPen::DASH_LINE;
+    case LineStyle::Dotted: return vtkPen::DOT_LINE;
+    case LineStyle::None: return vtkPen::NO_PEN;
+  }
+  return vtkPen::SOLID_LINE;
+}
+
+int vtkMarker(MarkerStyle m) {
+  switch (m) {
+    case MarkerStyle::None: return VTK_MARKER_NONE;
+    case MarkerStyle::Circle: return VTK_MARKER_CIRCLE;
+    case MarkerStyle::Square: return VTK_MARKER_SQUARE;
+    case MarkerStyle::Diamond: return VTK_MARKER_DIAMOND;
+    case MarkerStyle::Cross: return VTK_MARKER_CROSS;
+    case MarkerStyle::Plus: return VTK_MARKER_PLUS;
+  }
+  return VTK_MARKER_NONE;
+}
+
+// Text, lines, markers and filled rectangles at pixel positions of the renderer they
+// are drawn in: figure titles, legends, colour bars, scale bars, value labels.
+struct Overlay {
+  struct Text {
+    float x, y;
+    std::string text;
+    TextStyle style;
+  };
+  struct Line {
+    float x1, y1, x2, y2;
+    Color color;
+    float width;
+    LineStyle style = LineStyle::Solid;
+  };
+  struct Marker {
+    float x, y;
+    MarkerStyle shape;
+    Color color;
+    float size;
+  };
+  struct Rect {
+    float x, y, w, h;
+    Color fill;
+  };
+  std::vector<Text> texts;
+  std::vector<Line> lines;
+  std::vector<Marker> markers;
+  std::vector<Rect> rects;
+  double style = 1;  // font scale for texts
+};
+
+class OverlayItem : public vtkContextItem {
+ public:
+  static OverlayItem* New();
+  vtkTypeMacro(OverlayItem, vtkContextItem);
+
+  Overlay overlay;
+
+  bool Paint(vtkContext2D* painter) override {
+    painter->GetPen()->SetLineType(vtkPen::NO_PEN);
+    for (const auto& r : overlay.rects) {
+      painter->GetBrush()->SetColorF(r.fill.r, r.fill.g, r.fill.b);
+      painter->GetBrush()->SetOpacity(255);
+      painter->DrawRect(r.x, r.y, r.w, r.h);
+    }
+    for (const auto& l : overlay.lines) {
+      painter->GetPen()->SetColorF(l.color.r, l.color.g, l.color.b);
+      painter->GetPen()->SetOpacity(255);
+      painter->GetPen()->SetWidth(l.width);
+      painter->GetPen()->SetLineType(vtkLineType(l.style));
+      painter->DrawLine(l.x1, l.y1, l.x2, l.y2);
+    }
+    for (const auto& m : overlay.markers) {
+      painter->GetPen()->SetLineType(vtkPen::SOLID_LINE);
+      painter->GetPen()->SetColorF(m.color.r, m.color.g, m.color.b);
+      painter->GetPen()->SetOpacity(255);
+      painter->GetPen()->SetWidth(m.size);
+      float point[2] = {m.x, m.y};
+      painter->DrawMarkers(vtkMarker(m.shape), false, point, 1);
+    }
+    for (const auto& t : overlay.texts) {
+      applyTextStyle(painter->GetTextProp(), t.style, overlay.style);
+      painter->DrawString(t.x, t.y, t.text);
+    }
+    return true;
+  }
+};
+vtkStandardNewMacro(OverlayItem);
+
+void addOverlay(vtkRenderer* renderer, Overlay overlay) {
+  auto item = vtkSmartPointer<OverlayItem>::New();
+  item->overlay = std::move(overlay);
+  auto actor = vtkSmartPointer<vtkContextActor>::New();
+  actor->GetScene()->AddItem(item);
+  renderer->AddActor(actor);
+}
+
+// ---- Numbers --------------------------------------------------------------------
+
+// A "nice" tick step (1, 2 or 5 times a power of ten) for about `count` ticks.
+double niceStep(double span, int count) {
+  if (!(span > 0)) return 1;
+  const double raw = span / count;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / magnitude;
+  return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * magnitude;
+}
+
+std::string formatTick(double value, double step) {
+  const int decimals = std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9)));
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, std::abs(value) < step * 1e-6 ? 0.0 : value);
+  return buf;
+}
+
+std::pair<double, double> percentileRange(std::vector<float> values, double lo, double hi) {
+  if (values.empty()) return {0, 1};
+  // A sample is enough for a colour range and keeps million-point clouds fast.
+  const std::size_t stride = std::max<std::size_t>(1, values.size() / 200000);
+  if (stride > 1) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < values.size(); i += stride) values[n++] = values[i];
+    values.resize(n);
+  }
+  auto at = [&](double q) {
+    const std::size_t k = static_cast<std::size_t>(q * (values.size() - 1));
+    std::nth_element(values.begin(), values.begin() + k, values.end());
+    return static_cast<double>(values[k]);
+  };
+  double a = at(lo), b = at(hi);
+  if (!(b > a)) b = a + 1;
+  return {a, b};
+}
+
+void setColor(vtkProperty* p, const Color& c) { p->SetColor(c.r, c.g, c.b); }
+
+// ---- Colour bar -----------------------------------------------------------------
+
+// A vertical colour bar with ticks in the rectangle x, y, width, height (pixels),
+// its label written upwards to the right of the tick labels.
+void addColorBar(Overlay& overlay, const ColorScale& scale, std::pair<double, double> range, float x, float y,
+                 float width, float height, double style) {
+  constexpr int kSteps = 128;
+  for (int i = 0; i < kSteps; ++i)
+    overlay.rects.push_back({x, y + height * i / kSteps, width, height / kSteps + 1.f,
+                             mapColor(scale.map, (i + 0.5) / kSteps)});
+  const float frame = static_cast<float>(style);
+  overlay.lines.push_back({x, y, x + width, y, kAxis, frame});
+  overlay.lines.push_back({x, y + height, x + width, y + height, kAxis, frame});
+  overlay.lines.push_back({x, y, x, y + height, kAxis, frame});
+  overlay.lines.push_back({x + width, y, x + width, y + height, kAxis, frame});
+  const double span = range.second - range.first;
+  const double step = niceStep(span, 5);
+  TextStyle tick;
+  tick.vertical = VTK_TEXT_CENTERED;
+  int widest = 0;
+  for (double v = std::ceil(range.first / step - 1e-9) * step; v <= range.second + step * 1e-9; v += step) {
+    const float ty = y + static_cast<float>((v - range.first) / span) * height;
+    overlay.lines.push_back({x + width, ty, x + width + px(6, style), ty, kAxis, frame});
+    const std::string text = formatTick(v, step);
+    overlay.texts.push_back({x + width + px(10, style), ty, text, tick});
+    widest = std::max(widest, textExtent(text, tick, style).first);
+  }
+  TextStyle label;
+  label.size = kAxisTitleFont;
+  label.horizontal = VTK_TEXT_CENTERED;
+  label.vertical = VTK_TEXT_TOP;
+  label.angle = 90;
+  overlay.texts.push_back({x + width + px(18, style) + widest + px(kAxisTitleFont + 6, style), y + height / 2,
+                           scale.label, label});
+}
+
+vtkSmartPointer<vtkLookupTable> lookupTable(ColorMap map, std::pair<double, double> range) {
+  auto lut = vtkSmartPointer<vtkLookupTable>::New();
+  constexpr int kColors = 256;
+  lut->SetNumberOfTableValues(kColors);
+  for (int i = 0; i < kColors; ++i) {
+    const Color c = mapColor(map, i / double(kColors - 1));
+    lut->SetTableValue(i, c.r, c.g, c.b, 1.0);
+  }
+  lut->SetRange(range.first, range.second);
+  return lut;
+}
+
+// ---- Charts ---------------------------------------------------------------------
+
+std::pair<double, double> dataRange(const std::vector<Series>& series, bool use_x) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const Series& s : series)
+    for (double v : use_x ? s.x : s.y)
+      if (std::isfinite(v)) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+  if (!std::isfinite(lo)) return {0, 1};
+  return {lo, hi};
+}
+
+std::pair<double, double> padded(std::pair<double, double> r, double fraction) {
+  double span = r.second - r.first;
+  if (!(span > 0)) span = std::max(1e-3, std::abs(r.first) * 0.1);
+  const double mid = 0.5 * (r.first + r.second);
+  return {mid - 0.5 * span * (1 + 2 * fraction), mid + 0.5 * span * (1 + 2 * fraction)};
+}
+
+void styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range, double style) {
+  axis->SetTitle(spec.label);
+  applyTextStyle(axis->GetTitleProperties(), {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_CENTERED,
+                                              axis->GetPosition() == vtkAxis::LEFT ? 90.0 : 0.0},
+                 style);
+  applyTextStyle(axis->GetLabelProperties(), {kTickFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_CENTERED, 0},
+                 style);
+  axis->GetPen()->SetColorF(kAxis.r, kAxis.g, kAxis.b);
+  axis->GetPen()->SetWidth(static_cast<float>(1.5 * style));
+  axis->GetGridPen()->SetColorF(kGrid.r, kGrid.g, kGrid.b);
+  axis->GetGridPen()->SetWidth(static_cast<float>(style));
+  axis->SetTickLength(static_cast<float>(6 * style));
+  axis->SetLabelOffset(static_cast<float>(8 * style));
+  axis->SetBehavior(vtkAxis::FIXED);
+  axis->SetRange(range.first, range.second);
+  if (!spec.ticks.empty()) {
+    auto positions = vtkSmartPointer<vtkDoubleArray>::New();
+    auto labels = vtkSmartPointer<vtkStringArray>::New();
+    for (const auto& [position, text] : spec.ticks) {
+      positions->InsertNextValue(position);
+      labels->InsertNextValue(text);
+    }
+    axis->SetCustomTickPositions(positions, labels);
+  }
+}
+
+vtkSmartPointer<vtkTable> seriesTable(const Series& s) {
+  auto table = vtkSmartPointer<vtkTable>::New();
+  auto x = vtkSmartPointer<vtkDoubleArray>::New();
+  auto y = vtkSmartPointer<vtkDoubleArray>::New();
+  x->SetName("x");
+  y->SetName("y");
+  const std::size_t n = std::min(s.x.size(), s.y.size());
+  x->SetNumberOfValues(static_cast<vtkIdType>(n));
+  y->SetNumberOfValues(static_cast<vtkIdType>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    x->SetValue(static_cast<vtkIdType>(i), s.x[i]);
+    y->SetValue(static_cast<vtkIdType>(i), s.y[i]);
+  }
+  table->AddColumn(x);
+  table->AddColumn(y);
+  if (!s.values.empty()) {
+    auto v = vtkSmartPointer<vtkDoubleArray>::New();
+    v->SetName("value");
+    v->SetNumberOfValues(static_cast<vtkIdType>(n));
+    for (std::size_t i = 0; i < n; ++i) v->SetValue(static_cast<vtkIdType>(i), i < s.values.size() ? s.values[i] : 0);
+    table->AddColumn(v);
+  }
+  return table;
+}
+
+std::pair<double, double> valueRange(const ChartPanel& panel) {
+  if (panel.color_scale && panel.color_scale->range) return *panel.color_scale->range;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const Series& s : panel.series)
+    for (double v : s.values)
+      if (std::isfinite(v)) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+  if (!std::isfinite(lo)) return {0, 1};
+  if (!(hi > lo)) hi = lo + 1e-3;
+  return {lo, hi};
+}
+
+void buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style) {
+  const bool has_values =
+      std::any_of(panel.series.begin(), panel.series.end(), [](const Series& s) { return !s.values.empty(); });
+  const bool has_bar = std::any_of(panel.series.begin(), panel.series.end(),
+                                   [](const Series& s) { return s.kind == Series::Kind::Bars; });
+  // The rectangle of the axes, in pixels of the viewport; titles and ticks go around it.
+  const float left = px(105, style), bottom = px(78, style);
+  const float top = px(panel.title.empty() ? 22 : 56, style);
+  const float right = px(has_values ? 175 : 30, style);
+  const float width = std::max(10.f, viewport.width - left - right);
+  const float height = std::max(10.f, viewport.height - bottom - top);
+
+  std::pair<double, double> xr = panel.x_axis.range ? *panel.x_axis.range : dataRange(panel.series, true);
+  std::pair<double, double> yr = panel.y_axis.range ? *panel.y_axis.range : dataRange(panel.series, false);
+  if (!panel.x_axis.range) xr = padded(xr, has_bar ? 0.0 : 0.02);
+  if (!panel.y_axis.range) yr = padded(yr, 0.05);
+  if (has_bar && !panel.x_axis.range) xr = {xr.first - 0.6, xr.second + 0.6};
+  if (has_bar && !panel.y_axis.range) yr = {std::min(0.0, yr.first), yr.second * 1.12};
+  if (panel.equal_aspect) {
+    // The same metres per pixel on both axes, centred on the data.
+    const double mpp = std::max((xr.second - xr.first) / width, (yr.second - yr.first) / height);
+    const double cx = 0.5 * (xr.first + xr.second), cy = 0.5 * (yr.first + yr.second);
+    xr = {cx - 0.5 * mpp * width, cx + 0.5 * mpp * width};
+    yr = {cy - 0.5 * mpp * height, cy + 0.5 * mpp * height};
+  }
+
+  auto chart = vtkSmartPointer<vtkChartXY>::New();
+  chart->SetLayoutStrategy(vtkChart::AXES_TO_RECT);
+  chart->SetSize(vtkRectf(left, bottom, width, height));
+  chart->SetShowLegend(false);
+  chart->SetTitle(panel.title);
+  applyTextStyle(chart->GetTitleProperties(), {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0},
+                 style);
+  styleAxis(chart->GetAxis(vtkAxis::BOTTOM), panel.x_axis, xr, style);
+  styleAxis(chart->GetAxis(vtkAxis::LEFT), panel.y_axis, yr, style);
+  if (has_bar) chart->GetAxis(vtkAxis::BOTTOM)->SetGridVisible(false);
+
+  const std::pair<double, double> vr = valueRange(panel);
+  const ColorMap map = panel.color_scale ? panel.color_scale->map : ColorMap::Viridis;
+  for (const Series& s : panel.series) {
+    vtkPlot* plot = nullptr;
+    if (s.kind == Series::Kind::Bars) {
+      plot = chart->AddPlot(vtkChart::BAR);
+      static_cast<vtkPlotBar*>(plot)->SetWidth(s.width);
+      plot->GetPen()->SetLineType(vtkPen::NO_PEN);
+      plot->GetBrush()->SetColorF(s.color.r, s.color.g, s.color.b);
+    } else {
+      plot = chart->AddPlot(s.line == LineStyle::None ? vtkChart::POINTS : vtkChart::LINE);
+      auto* points = static_cast<vtkPlotPoints*>(plot);
+      points->SetMarkerStyle(vtkMarker(s.marker));
+      points->SetMarkerSize(static_cast<float>(s.marker_size * style));
+      plot->SetWidth(static_cast<float>(s.width * style));
+      if (s.line != LineStyle::None) plot->GetPen()->SetLineType(vtkLineType(s.line));
+      if (!s.values.empty()) {
+        points->SetLookupTable(lookupTable(map, vr));
+        points->SetScalarVisibility(true);
+        points->SelectColorArray("value");
+      }
+    }
+    plot->SetInputData(seriesTable(s), "x", "y");
+    plot->SetColor(s.color.r, s.color.g, s.color.b);
+  }
+
+  auto actor = vtkSmartPointer<vtkContextActor>::New();
+  actor->GetScene()->AddItem(chart);
+  renderer->AddActor(actor);
+
+  Overlay overlay;
+  overlay.style = style;
+  if (has_values) {
+    ColorScale scale = panel.color_scale ? *panel.color_scale : ColorScale{};
+    addColorBar(overlay, scale, vr, left + width + px(28, style), bottom, px(24, style), height, style);
+  }
+  // Value labels over the bars.
+  for (const Series& s : panel.series) {
+    if (s.kind != Series::Kind::Bars) continue;
+    TextStyle label;
+    label.size = kTickFont;
+    label.horizontal = VTK_TEXT_CENTERED;
+    for (std::size_t i = 0; i < panel.bar_labels.size() && i < s.x.size(); ++i) {
+      const float bx = left + static_cast<float>((s.x[i] - xr.first) / (xr.second - xr.first)) * width;
+      const float by = bottom + static_cast<float>((std::max(0.0, s.y[i]) - yr.first) / (yr.second - yr.first)) * height;
+      overlay.texts.push_back({bx, by + px(6, style), panel.bar_labels[i], label});
+    }
+    break;
+  }
+  if (!overlay.texts.empty() || !overlay.rects.empty()) addOverlay(renderer, std::move(overlay));
+}
+
+// ---- 3D scenes ------------------------------------------------------------------
+
+vtkSmartPointer<vtkPolyData> pointsPolyData(const std::vector<Eigen::Vector3f>& points) {
+  const auto n = static_cast<vtkIdType>(points.size());
+  auto coords = vtkSmartPointer<vtkFloatArray>::New();
+  coords->SetNumberOfComponents(3);
+  coords->SetNumberOfTuples(n);
+  float* dst = coords->GetPointer(0);
+  for (vtkIdType i = 0; i < n; ++i) std::copy_n(points[i].data(), 3, dst + 3 * i);
+  auto vtk_points = vtkSmartPointer<vtkPoints>::New();
+  vtk_points->SetData(coords);
+  auto offsets = vtkSmartPointer<vtkIdTypeArray>::New();
+  auto connectivity = vtkSmartPointer<vtkIdTypeArray>::New();
+  offsets->SetNumberOfValues(n + 1);
+  connectivity->SetNumberOfValues(n);
+  for (vtkIdType i = 0; i <= n; ++i) offsets->SetValue(i, i);
+  for (vtkIdType i = 0; i < n; ++i) connectivity->SetValue(i, i);
+  auto verts = vtkSmartPointer<vtkCellArray>::New();
+  verts->SetData(offsets, connectivity);
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(vtk_points);
+  poly->SetVerts(verts);
+  return poly;
+}
+
+const std::vector<float>* scalarsOf(const CloudLayer& cloud, std::vector<float>& heights) {
+  switch (cloud.coloring) {
+    case CloudColoring::Height:
+      heights.resize(cloud.points.size());
+      for (std::size_t i = 0; i < cloud.points.size(); ++i) heights[i] = cloud.points[i].z();
+      return &heights;
+    case CloudColoring::Intensity:
+      return &cloud.intensity;
+    case CloudColoring::Values:
+      return &cloud.values;
+    case CloudColoring::Fixed:
+      break;
+  }
+  return nullptr;
+}
+
+// The colour scale every non-fixed cloud of the panel uses, and its range.
+std::optional<std::pair<ColorScale, std::pair<double, double>>> sceneColorScale(const ScenePanel& panel) {
+  const CloudLayer* first = nullptr;
+  std::vector<float> all;
+  for (const CloudLayer& c : panel.clouds) {
+    if (c.coloring == CloudColoring::Fixed) continue;
+    if (!first) first = &c;
+    std::vector<float> heights;
+    if (const auto* v = scalarsOf(c, heights)) all.insert(all.end(), v->begin(), v->end());
+  }
+  if (!first) return std::nullopt;
+  ColorScale scale;
+  if (panel.color_scale) {
+    scale = *panel.color_scale;
+  } else {
+    scale.label = first->coloring == CloudColoring::Height ? "height [m]"
+                  : first->coloring == CloudColoring::Intensity ? "intensity" : "value";
+  }
+  const auto range = scale.range ? *scale.range : percentileRange(std::move(all), 0.02, 0.98);
+  return std::make_pair(scale, range);
+}
+
+void addCloud(vtkRenderer* renderer, const CloudLayer& cloud, const std::optional<std::pair<ColorScale, std::pair<double, double>>>& scale,
+              double style) {
+  if (cloud.points.empty()) return;
+  auto poly = pointsPolyData(cloud.points);
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputData(poly);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  std::vector<float> heights;
+  const std::vector<float>* scalars = scalarsOf(cloud, heights);
+  if (scalars && scale && scalars->size() == cloud.points.size()) {
+    auto colors = vtkSmartPointer<vtkUnsignedCharArray>::New();
+    colors->SetName("colors");
+    colors->SetNumberOfComponents(3);
+    colors->SetNumberOfTuples(static_cast<vtkIdType>(cloud.points.size()));
+    unsigned char* dst = colors->GetPointer(0);
+    const auto [lo, hi] = scale->second;
+    // A table of the map saves a colour interpolation per point.
+    constexpr int kLevels = 256;
+    std::vector<Color> table(kLevels);
+    for (int i = 0; i < kLevels; ++i) table[i] = mapColor(scale->first.map, i / double(kLevels - 1));
+    const double to_level = (kLevels - 1) / (hi - lo);
+    for (std::size_t i = 0; i < scalars->size(); ++i) {
+      const double level = std::clamp(((*scalars)[i] - lo) * to_level, 0.0, double(kLevels - 1));
+      const Color& c = table[static_cast<int>(level + 0.5)];
+      dst[3 * i] = static_cast<unsigned char>(c.r * 255 + 0.5f);
+      dst[3 * i + 1] = static_cast<unsigned char>(c.g * 255 + 0.5f);
+      dst[3 * i + 2] = static_cast<unsigned char>(c.b * 255 + 0.5f);
+    }
+    poly->GetPointData()->SetScalars(colors);
+    mapper->SetColorModeToDirectScalars();
+    mapper->SetScalarModeToUsePointData();
+    mapper->ScalarVisibilityOn();
+  } else {
+    mapper->ScalarVisibilityOff();
+    setColor(actor->GetProperty(), cloud.color);
+  }
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetPointSize(static_cast<float>(cloud.point_size * style));
+  actor->GetProperty()->SetLighting(false);
+  actor->GetProperty()->SetOpacity(cloud.opacity);
+  renderer->AddActor(actor);
+}
+
+void addPolyline(vtkRenderer* renderer, const PolylineLayer& line, double style) {
+  if (line.points.size() < 2) return;
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  auto cells = vtkSmartPointer<vtkCellArray>::New();
+  cells->InsertNextCell(static_cast<vtkIdType>(line.points.size()));
+  for (const auto& p : line.points) cells->InsertCellPoint(points->InsertNextPoint(p.data()));
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(points);
+  poly->SetLines(cells);
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputData(poly);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  setColor(actor->GetProperty(), line.color);
+  actor->GetProperty()->SetLineWidth(static_cast<float>(line.width * style));
+  actor->GetProperty()->SetRenderLinesAsTubes(true);
+  actor->GetProperty()->SetLighting(false);
+  renderer->AddActor(actor);
+}
+
+void addMarkers(vtkRenderer* renderer, const MarkerLayer& markers, double style) {
+  if (markers.positions.empty()) return;
+  std::vector<Eigen::Vector3f> points;
+  for (const auto& p : markers.positions) points.push_back(p.cast<float>());
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputData(pointsPolyData(points));
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  setColor(actor->GetProperty(), markers.color);
+  actor->GetProperty()->SetPointSize(static_cast<float>(markers.size * style));
+  actor->GetProperty()->SetRenderPointsAsSpheres(true);
+  actor->GetProperty()->SetAmbient(0.35);
+  actor->GetProperty()->SetDiffuse(0.75);
+  renderer->AddActor(actor);
+}
+
+void addMesh(vtkRenderer* renderer, const MeshLayer& mesh) {
+  if (mesh.triangles.empty()) return;
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  points->SetDataTypeToFloat();
+  points->SetNumberOfPoints(static_cast<vtkIdType>(mesh.vertices.size()));
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+    points->SetPoint(static_cast<vtkIdType>(i), mesh.vertices[i].x(), mesh.vertices[i].y(), mesh.vertices[i].z());
+  auto cells = vtkSmartPointer<vtkCellArray>::New();
+  auto colors = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  colors->SetNumberOfComponents(3);
+  colors->SetName("colors");
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const vtkIdType ids[3] = {tri.x(), tri.y(), tri.z()};
+    cells->InsertNextCell(3, ids);
+    const Color c = t < mesh.triangle_colors.size() ? mesh.triangle_colors[t] : Color{0.7f, 0.7f, 0.7f};
+    const unsigned char rgb[3] = {static_cast<unsigned char>(c.r * 255 + 0.5f),
+                                  static_cast<unsigned char>(c.g * 255 + 0.5f),
+                                  static_cast<unsigned char>(c.b * 255 + 0.5f)};
+    colors->InsertNextTypedTuple(rgb);
+  }
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(points);
+  poly->SetPolys(cells);
+  poly->GetCellData()->SetScalars(colors);
+  // Flat shading per face so that walls and roofs read as solids.
+  auto normals = vtkSmartPointer<vtkPolyDataNormals>::New();
+  normals->SetInputData(poly);
+  normals->ComputeCellNormalsOn();
+  normals->ComputePointNormalsOff();
+  normals->SplittingOff();
+  normals->ConsistencyOff();
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputConnection(normals->GetOutputPort());
+  mapper->SetColorModeToDirectScalars();
+  mapper->SetScalarModeToUseCellData();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetOpacity(mesh.opacity);
+  actor->GetProperty()->SetAmbient(0.45);
+  actor->GetProperty()->SetDiffuse(0.6);
+  renderer->AddActor(actor);
+}
+
+// A scale bar in the lower left of a bird's-eye view: a round length of about a
+// sixth of the width.
+void addScaleBar(Overlay& overlay, double metres_per_pixel, ImageSize viewport, double style) {
+  const double target = metres_per_pixel * viewport.width / 6;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(target)));
+  const double f = target / magnitude;
+  const double length = (f < 2 ? 1 : f < 5 ? 2 : 5) * magnitude;
+  const float bar = static_cast<float>(length / metres_per_pixel);
+  const float x = px(40, style), y = px(40, style), tick = px(8, style);
+  const float w = static_cast<float>(3 * style);
+  overlay.rects.push_back({x - px(10, style), y - px(12, style), bar + px(20, style), float(px(52, style)), kBackground});
+  overlay.lines.push_back({x, y, x + bar, y, kText, w});
+  overlay.lines.push_back({x, y - tick / 2, x, y + tick, kText, w});
+  overlay.lines.push_back({x + bar, y - tick / 2, x + bar, y + tick, kText, w});
+  char text[32];
+  std::snprintf(text, sizeof text, length >= 1 ? "%.0f m" : "%.1f m", length);
+  TextStyle label;
+  label.size = kTickFont;
+  label.horizontal = VTK_TEXT_CENTERED;
+  overlay.texts.push_back({x + bar / 2, y + tick + px(4, style), text, label});
+}
+
+vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewport, double style) {
+  auto renderer = vtkSmartPointer<vtkRenderer>::New();
+  const auto scale = sceneColorScale(panel);
+  for (const MeshLayer& m : panel.meshes) addMesh(renderer, m);
+  for (const CloudLayer& c : panel.clouds) addCloud(renderer, c, scale, style);
+  for (const PolylineLayer& l : panel.polylines) addPolyline(renderer, l, style);
+  for (const MarkerLayer& m : panel.markers) addMarkers(renderer, m, style);
+  applyCamera(renderer, panel.camera, viewport);
+
+  Overlay overlay;
+  overlay.style = style;
+  if (!panel.title.empty()) {
+    TextStyle title{kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
+    overlay.texts.push_back({viewport.width / 2.f, float(viewport.height - px(14, style)), panel.title, title});
+  }
+  if (scale) {
+    const float height = viewport.height * 0.6f;
+    addColorBar(overlay, scale->first, scale->second, viewport.width - px(150, style),
+                (viewport.height - height) / 2, px(22, style), height, style);
+  }
+  vtkCamera* camera = renderer->GetActiveCamera();
+  if (panel.scale_bar && panel.camera.kind == Camera::Kind::BirdsEye && camera->GetParallelProjection())
+    addScaleBar(overlay, 2 * camera->GetParallelScale() / viewport.height, viewport, style);
+  addOverlay(renderer, std::move(overlay));
+  return renderer;
+}
+
+// ---- Figure layout --------------------------------------------------------------
+
+std::vector<double> normalisedWeights(const std::vector<double>& weights, std::size_t n) {
+  std::vector<double> w(n, 1.0);
+  for (std::size_t i = 0; i < n && i < weights.size(); ++i) w[i] = std::max(0.0, weights[i]);
+  const double sum = std::accumulate(w.begin(), w.end(), 0.0);
+  for (double& v : w) v = sum > 0 ? v / sum : 1.0 / n;
+  return w;
+}
+
+// The title, subtitle and legend strip; returns its height in pixels.
+int buildHeader(Overlay& overlay, const Figure& figure, ImageSize window, double style, bool measure_only) {
+  const TextStyle title{kTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
+  const TextStyle subtitle{kSubtitleFont, {0.3f, 0.3f, 0.3f}, false, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
+  const TextStyle entry{kLegendFont, kText, false, VTK_TEXT_LEFT, VTK_TEXT_CENTERED, 0};
+  float y = static_cast<float>(px(16, style));  // from the top, growing down
+  if (!figure.title.empty()) {
+    if (!measure_only) overlay.texts.push_back({window.width / 2.f, -y, figure.title, title});
+    y += px(kTitleFont * 1.3, style);
+  }
+  if (!figure.subtitle.empty()) {
+    if (!measure_only) overlay.texts.push_back({window.width / 2.f, -y, figure.subtitle, subtitle});
+    y += px(kSubtitleFont * 1.4, style);
+  }
+  if (!figure.legend.empty()) {
+    // Entries in rows, each row centred.
+    const int swatch = px(46, style), gap = px(10, style), spacing = px(34, style);
+    const int max_width = window.width - px(80, style);
+    std::vector<std::vector<std::pair<const LegendEntry*, int>>> rows(1);
+    int row_width = 0;
+    for (const LegendEntry& e : figure.legend) {
+      const int w = swatch + gap + textExtent(e.label, entry, style).first;
+      if (!rows.back().empty() && row_width + spacing + w > max_width) {
+        rows.emplace_back();
+        row_width = 0;
+      }
+      row_width += (rows.back().empty() ? 0 : spacing) + w;
+      rows.back().push_back({&e, w});
+    }
+    const int row_height = px(kLegendFont * 1.6, style);
+    y += px(4, style);
+    for (const auto& row : rows) {
+      int total = 0;
+      for (const auto& [e, w] : row) total += w;
+      total += spacing * static_cast<int>(row.size() - 1);
+      float x = (window.width - total) / 2.f;
+      const float cy = -(y + row_height / 2.f);
+      for (const auto& [e, w] : row) {
+        if (!measure_only) {
+          if (e->line != LineStyle::None)
+            overlay.lines.push_back({x, cy, x + swatch, cy, e->color, static_cast<float>(3.5 * style), e->line});
+          if (e->marker != MarkerStyle::None)
+            overlay.markers.push_back({x + swatch / 2.f, cy, e->marker, e->color, static_cast<float>(12 * style)});
+          overlay.texts.push_back({x + swatch + gap, cy, e->label, entry});
+        }
+        x += w + spacing;
+      }
+      y += row_height;
+    }
+  }
+  return static_cast<int>(y + px(8, style));
+}
+
+}  // namespace
+
+double styleScale(ImageSize size) { return std::min(size.width / 1600.0, size.height / 1000.0); }
+
+void applyCamera(vtkRenderer* renderer, const Camera& spec, ImageSize viewport) {
+  vtkCamera* camera = renderer->GetActiveCamera();
+  double b[6];
+  renderer->ComputeVisiblePropBounds(b);
+  if (spec.bounds) {
+    b[0] = spec.bounds->first.x(), b[1] = spec.bounds->second.x();
+    b[2] = spec.bounds->first.y(), b[3] = spec.bounds->second.y();
+    b[4] = spec.bounds->first.z(), b[5] = spec.bounds->second.z();
+  }
+  if (!(b[1] >= b[0])) b[0] = b[2] = b[4] = -1, b[1] = b[3] = b[5] = 1;
+  const Eigen::Vector3d lo(b[0], b[2], b[4]), hi(b[1], b[3], b[5]);
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  const double aspect = viewport.width / std::max(1.0, double(viewport.height));
+  switch (spec.kind) {
+    case Camera::Kind::BirdsEye: {
+      const double half_w = 0.5 * (hi.x() - lo.x()), half_h = 0.5 * (hi.y() - lo.y());
+      camera->ParallelProjectionOn();
+      camera->SetFocalPoint(centre.x(), centre.y(), centre.z());
+      camera->SetPosition(centre.x(), centre.y(), hi.z() + 1000);
+      camera->SetViewUp(0, 1, 0);
+      camera->SetParallelScale(std::max(1.0, 1.06 * std::max(half_h, half_w / aspect)));
+      break;
+    }
+    case Camera::Kind::Perspective: {
+      const double radius = std::max(1.0, 0.5 * (hi - lo).norm());
+      const double azimuth = spec.azimuth_deg * M_PI / 180, elevation = spec.elevation_deg * M_PI / 180;
+      const Eigen::Vector3d towards_camera(std::cos(elevation) * std::cos(azimuth),
+                                           std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+      const double view_angle = 30;
+      // Far enough that the bounding sphere fits the narrower of the two angles.
+      const double half = view_angle * M_PI / 360 * std::min(1.0, aspect);
+      const double distance = radius / std::sin(half) * 0.82;
+      const Eigen::Vector3d eye = centre + towards_camera * distance;
+      camera->ParallelProjectionOff();
+      camera->SetViewAngle(view_angle);
+      camera->SetFocalPoint(centre.x(), centre.y(), centre.z());
+      camera->SetPosition(eye.x(), eye.y(), eye.z());
+      camera->SetViewUp(0, 0, 1);
+      break;
+    }
+    case Camera::Kind::Follow: {
+      const Eigen::Vector3d forward(std::cos(spec.vehicle_heading), std::sin(spec.vehicle_heading), 0);
+      const Eigen::Vector3d eye = spec.vehicle_position - forward * spec.follow_distance +
+                                  Eigen::Vector3d::UnitZ() * spec.follow_height;
+      const Eigen::Vector3d target = spec.vehicle_position + forward * 0.4 * spec.follow_distance;
+      camera->ParallelProjectionOff();
+      camera->SetViewAngle(50);
+      camera->SetFocalPoint(target.x(), target.y(), target.z());
+      camera->SetPosition(eye.x(), eye.y(), eye.z());
+      camera->SetViewUp(0, 0, 1);
+      break;
+    }
+  }
+  renderer->ResetCameraClippingRange();
+}
+
+vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize viewport, double style) {
+  vtkSmartPointer<vtkRenderer> renderer;
+  if (const auto* chart = std::get_if<ChartPanel>(&panel)) {
+    renderer = vtkSmartPointer<vtkRenderer>::New();
+    buildChart(renderer, *chart, viewport, style);
+  } else {
+    renderer = buildScene(std::get<ScenePanel>(panel), viewport, style);
+  }
+  renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
+  return renderer;
+}
+
+FigureScene buildFigureScene(const Figure& figure, ImageSize window, double style) {
+  if (figure.panels.empty()) throw Error("figure \"" + figure.title + "\" has no panels");
+  FigureScene scene;
+  Overlay header;
+  header.style = style;
+  const int header_height = std::min(window.height / 2, buildHeader(header, figure, window, style, false));
+  // The header's texts were placed from the top edge; shift them into the strip.
+  for (auto& t : header.texts) t.y += header_height;
+  for (auto& l : header.lines) l.y1 += header_height, l.y2 += header_height;
+  for (auto& m : header.markers) m.y += header_height;
+  auto header_renderer = vtkSmartPointer<vtkRenderer>::New();
+  header_renderer->SetViewport(0, 1 - double(header_height) / window.height, 1, 1);
+  header_renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
+  addOverlay(header_renderer, std::move(header));
+  scene.renderers.push_back(header_renderer);
+
+  const int columns = std::max(1, std::min<int>(figure.columns, static_cast<int>(figure.panels.size())));
+  const int rows = static_cast<int>((figure.panels.size() + columns - 1) / columns);
+  const std::vector<double> widths = normalisedWeights(figure.column_weights, columns);
+  const std::vector<double> heights = normalisedWeights(figure.row_weights, rows);
+  const double body = 1 - double(header_height) / window.height;
+  for (std::size_t i = 0; i < figure.panels.size(); ++i) {
+    const int row = static_cast<int>(i) / columns, column = static_cast<int>(i) % columns;
+    const double x0 = std::accumulate(widths.begin(), widths.begin() + column, 0.0);
+    const double y1 = body * (1 - std::accumulate(heights.begin(), heights.begin() + row, 0.0));
+    const double x1 = x0 + widths[column], y0 = y1 - body * heights[row];
+    const ImageSize viewport{std::max(1, static_cast<int>(std::lround((x1 - x0) * window.width))),
+                             std::max(1, static_cast<int>(std::lround((y1 - y0) * window.height)))};
+    auto renderer = buildPanelRenderer(figure.panels[i], viewport, style);
+    renderer->SetViewport(x0, y0, x1, y1);
+    scene.renderers.push_back(renderer);
+  }
+  return scene;
+}
+
+}  // namespace lidarloc::viz
