@@ -18,3 +18,4 @@ lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
 lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
 vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
+lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)

@@ -1,6 +1,7 @@
 # viz/: VTK scenes and render backends.
 #
 # The boundary between the two OpenGL worlds of lidarloc, kept explicit here:
+# - lidarloc_viz_figures: what a figure holds, as plain data (no VTK, no GL).
 # - lidarloc_viz_scenes builds VTK renderers from figure descriptions and links VTK's
 #   normal OpenGL rendering. It has no window or context of its own; the interactive
 #   viewer links it with its GLFW window.
@@ -19,12 +20,15 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
 find_library(LIDARLOC_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
 find_path(LIDARLOC_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 
+# Figure descriptions and colours: plain data, no VTK (plots/ and the app use them).
+add_library(lidarloc_viz_figures STATIC palette.cpp)
+target_link_libraries(lidarloc_viz_figures PUBLIC lidarloc_common Eigen3::Eigen)
+
 add_library(lidarloc_viz_scenes STATIC
-  palette.cpp
   image.cpp
   scenes.cpp)
 target_link_libraries(lidarloc_viz_scenes
-  PUBLIC lidarloc_common Eigen3::Eigen VTK::CommonCore VTK::RenderingCore
+  PUBLIC lidarloc_viz_figures VTK::CommonCore VTK::RenderingCore
   PRIVATE VTK::CommonDataModel VTK::ChartsCore VTK::FiltersCore VTK::IOImage VTK::RenderingContext2D
           VTK::RenderingContextOpenGL2 VTK::RenderingFreeType VTK::RenderingOpenGL2)
 # Without the module factories VTK creates base classes that draw nothing.

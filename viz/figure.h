@@ -71,7 +71,7 @@ struct ChartPanel {
   std::vector<Series> series;
   bool equal_aspect = false;  // a metre is as long on both axes (paths in a plane)
   std::optional<ColorScale> color_scale;  // for series with values
-  // Labels above bars, e.g. the value of each (index-aligned with the first bar series).
+  // Labels above the bars, e.g. their values: one per bar, the bar series in order.
   std::vector<std::string> bar_labels;
 };
 
@@ -153,6 +153,46 @@ struct Figure {
   std::vector<double> column_weights;  // relative widths; empty: equal
   std::vector<double> row_weights;     // relative heights; empty: equal
   std::vector<Panel> panels;
+};
+
+// ---- Where things landed ------------------------------------------------------------
+
+// A rectangle in pixels of an image, y growing downwards from the top row.
+struct PixelRect {
+  double x = 0, y = 0, width = 0, height = 0;
+};
+
+// A region of data coordinates shown in a pixel rectangle: a chart's axes, or the
+// ground region seen by a bird's-eye view (x right, y up).
+struct PlotArea {
+  PixelRect rect;
+  double x_min = 0, x_max = 1, y_min = 0, y_max = 1;
+  // Pixel position (x right, y down) of a data point.
+  Eigen::Vector2d toPixel(double x, double y) const {
+    return {rect.x + (x - x_min) / (x_max - x_min) * rect.width,
+            rect.y + (y_max - y) / (y_max - y_min) * rect.height};
+  }
+};
+
+struct PanelLayout {
+  PixelRect viewport;
+  std::optional<PlotArea> plot;  // charts and bird's-eye scenes
+};
+
+// The panels of a rendered figure in order, for tests and for picking in the viewer.
+struct FigureLayout {
+  std::vector<PanelLayout> panels;
+  FigureLayout scaled(double factor) const {
+    FigureLayout out = *this;
+    auto scale = [factor](PixelRect& r) {
+      r.x *= factor, r.y *= factor, r.width *= factor, r.height *= factor;
+    };
+    for (PanelLayout& p : out.panels) {
+      scale(p.viewport);
+      if (p.plot) scale(p.plot->rect);
+    }
+    return out;
+  }
 };
 
 }  // namespace lidarloc::viz

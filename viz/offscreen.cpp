@@ -105,16 +105,18 @@ Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, Imag
   return image;
 }
 
-Image OffscreenRenderer::render(const Figure& figure, ImageSize size) {
+Image OffscreenRenderer::render(const Figure& figure, ImageSize size, FigureLayout* layout) {
   const ImageSize large{size.width * supersampling_, size.height * supersampling_};
   const FigureScene scene = buildFigureScene(figure, large, styleScale(size) * supersampling_);
   std::vector<vtkRenderer*> renderers;
   for (const auto& r : scene.renderers) renderers.push_back(r);
+  if (layout) *layout = scene.layout.scaled(1.0 / supersampling_);
   return downsample(render(renderers, large), supersampling_);
 }
 
-void OffscreenRenderer::writePng(const Figure& figure, const std::filesystem::path& path, ImageSize size) {
-  writeFileAtomically(path, encodePng(render(figure, size)));
+void OffscreenRenderer::writePng(const Figure& figure, const std::filesystem::path& path, ImageSize size,
+                                 FigureLayout* layout) {
+  writeFileAtomically(path, encodePng(render(figure, size, layout)));
 }
 
 }  // namespace lidarloc::viz

@@ -26,9 +26,11 @@ class OffscreenRenderer {
   OffscreenRenderer(const OffscreenRenderer&) = delete;
   OffscreenRenderer& operator=(const OffscreenRenderer&) = delete;
 
-  Image render(const Figure& figure, ImageSize size = {});
+  // layout, when given, receives where each panel landed, in pixels of the image.
+  Image render(const Figure& figure, ImageSize size = {}, FigureLayout* layout = nullptr);
   // Renders and writes a PNG atomically (no half-written file on failure).
-  void writePng(const Figure& figure, const std::filesystem::path& path, ImageSize size = {});
+  void writePng(const Figure& figure, const std::filesystem::path& path, ImageSize size = {},
+                FigureLayout* layout = nullptr);
 
   // Renders renderers that are already built (viewports set) at exactly size,
   // without supersampling.

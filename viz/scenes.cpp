@@ -35,6 +35,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <numeric>
 
@@ -52,6 +53,8 @@ constexpr Color kBackground{1.f, 1.f, 1.f};
 // Font sizes at 1600x1000 [px].
 constexpr double kTitleFont = 30, kSubtitleFont = 19, kPanelTitleFont = 23, kAxisTitleFont = 21,
                  kTickFont = 18, kLegendFont = 20;
+// About one tick label per this many pixels along an axis (at 1600x1000).
+constexpr double kXTickSpacing = 120, kYTickSpacing = 70;
 
 int px(double value, double style) { return std::max(1, static_cast<int>(std::lround(value * style))); }
 
@@ -66,11 +69,26 @@ struct TextStyle {
   double angle = 0;                 // degrees, counter-clockwise
 };
 
+// DejaVu Sans where installed (fonts-dejavu-core): VTK's embedded Arial draws square
+// brackets, as in "[m]", like parentheses.
+void setFontFace(vtkTextProperty* p, bool bold) {
+  static const std::string regular = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  static const std::string heavy = "/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf";
+  static const bool have_dejavu = std::filesystem::exists(regular) && std::filesystem::exists(heavy);
+  if (have_dejavu) {
+    p->SetFontFamily(VTK_FONT_FILE);
+    p->SetFontFile((bold ? heavy : regular).c_str());
+    p->SetBold(false);
+  } else {
+    p->SetFontFamilyToArial();
+    p->SetBold(bold);
+  }
+}
+
 void applyTextStyle(vtkTextProperty* p, const TextStyle& s, double style) {
-  p->SetFontFamilyToArial();
+  setFontFace(p, s.bold);
   p->SetFontSize(px(s.size, style));
   p->SetColor(s.color.r, s.color.g, s.color.b);
-  p->SetBold(s.bold);
   p->SetItalic(false);
   p->SetShadow(false);
   p->SetJustification(s.horizontal);
@@ -297,30 +315,53 @@ std::pair<double, double> padded(std::pair<double, double> r, double fraction) {
   return {mid - 0.5 * span * (1 + 2 * fraction), mid + 0.5 * span * (1 + 2 * fraction)};
 }
 
-void styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range, double style) {
-  axis->SetTitle(spec.label);
-  applyTextStyle(axis->GetTitleProperties(), {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_CENTERED,
-                                              axis->GetPosition() == vtkAxis::LEFT ? 90.0 : 0.0},
-                 style);
-  applyTextStyle(axis->GetLabelProperties(), {kTickFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_CENTERED, 0},
-                 style);
+void setFont(vtkTextProperty* p, double size, double style) {
+  setFontFace(p, false);
+  p->SetFontSize(px(size, style));
+  p->SetColor(kText.r, kText.g, kText.b);
+  p->SetShadow(false);
+}
+
+// Tick positions and labels: the axis' category ticks, or round values about every
+// `spacing` pixels.
+std::pair<std::vector<double>, std::vector<std::string>> tickLabels(const Axis& spec, std::pair<double, double> range,
+                                                                    double pixels, double spacing, double style) {
+  std::pair<std::vector<double>, std::vector<std::string>> ticks;
+  if (!spec.ticks.empty()) {
+    for (const auto& [position, text] : spec.ticks) {
+      ticks.first.push_back(position);
+      ticks.second.push_back(text);
+    }
+    return ticks;
+  }
+  const double step = niceStep(range.second - range.first, std::max(4, static_cast<int>(pixels / (spacing * style))));
+  for (double v = std::ceil(range.first / step - 1e-9) * step; v <= range.second + 1e-9 * step; v += step) {
+    ticks.first.push_back(v);
+    ticks.second.push_back(formatTick(v, step));
+  }
+  return ticks;
+}
+
+// A fixed range with our ticks; the axis title is drawn by the caller.
+void styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range, double pixels, double spacing,
+               double style) {
+  axis->SetTitle("");
+  axis->SetTitleVisible(false);
+  setFont(axis->GetLabelProperties(), kTickFont, style);
   axis->GetPen()->SetColorF(kAxis.r, kAxis.g, kAxis.b);
   axis->GetPen()->SetWidth(static_cast<float>(1.5 * style));
   axis->GetGridPen()->SetColorF(kGrid.r, kGrid.g, kGrid.b);
   axis->GetGridPen()->SetWidth(static_cast<float>(style));
   axis->SetTickLength(static_cast<float>(6 * style));
-  axis->SetLabelOffset(static_cast<float>(8 * style));
+  axis->SetLabelOffset(static_cast<float>(7 * style));
   axis->SetBehavior(vtkAxis::FIXED);
   axis->SetRange(range.first, range.second);
-  if (!spec.ticks.empty()) {
-    auto positions = vtkSmartPointer<vtkDoubleArray>::New();
-    auto labels = vtkSmartPointer<vtkStringArray>::New();
-    for (const auto& [position, text] : spec.ticks) {
-      positions->InsertNextValue(position);
-      labels->InsertNextValue(text);
-    }
-    axis->SetCustomTickPositions(positions, labels);
-  }
+  const auto [values, texts] = tickLabels(spec, range, pixels, spacing, style);
+  auto positions = vtkSmartPointer<vtkDoubleArray>::New();
+  auto labels = vtkSmartPointer<vtkStringArray>::New();
+  for (double v : values) positions->InsertNextValue(v);
+  for (const std::string& t : texts) labels->InsertNextValue(t);
+  axis->SetCustomTickPositions(positions, labels);
 }
 
 vtkSmartPointer<vtkTable> seriesTable(const Series& s) {
@@ -362,42 +403,77 @@ std::pair<double, double> valueRange(const ChartPanel& panel) {
   return {lo, hi};
 }
 
-void buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style) {
-  const bool has_values =
-      std::any_of(panel.series.begin(), panel.series.end(), [](const Series& s) { return !s.values.empty(); });
-  const bool has_bar = std::any_of(panel.series.begin(), panel.series.end(),
-                                   [](const Series& s) { return s.kind == Series::Kind::Bars; });
-  // The rectangle of the axes, in pixels of the viewport; titles and ticks go around it.
-  const float left = px(105, style), bottom = px(78, style);
-  const float top = px(panel.title.empty() ? 22 : 56, style);
-  const float right = px(has_values ? 175 : 30, style);
-  const float width = std::max(10.f, viewport.width - left - right);
-  const float height = std::max(10.f, viewport.height - bottom - top);
+// Where a chart's axes go in its viewport, and the ranges they show.
+struct ChartGeometry {
+  bool has_values = false, has_bar = false;
+  std::pair<double, double> xr, yr;
+  float left = 0, bottom = 0, width = 0, height = 0;
+};
 
-  std::pair<double, double> xr = panel.x_axis.range ? *panel.x_axis.range : dataRange(panel.series, true);
-  std::pair<double, double> yr = panel.y_axis.range ? *panel.y_axis.range : dataRange(panel.series, false);
-  if (!panel.x_axis.range) xr = padded(xr, has_bar ? 0.0 : 0.02);
+// min_left: a left margin to keep at least (so that stacked charts line up).
+ChartGeometry chartGeometry(const ChartPanel& panel, ImageSize viewport, double style, float min_left) {
+  ChartGeometry g;
+  g.has_values =
+      std::any_of(panel.series.begin(), panel.series.end(), [](const Series& s) { return !s.values.empty(); });
+  g.has_bar = std::any_of(panel.series.begin(), panel.series.end(),
+                          [](const Series& s) { return s.kind == Series::Kind::Bars; });
+  auto& xr = g.xr;
+  auto& yr = g.yr;
+  xr = panel.x_axis.range ? *panel.x_axis.range : dataRange(panel.series, true);
+  yr = panel.y_axis.range ? *panel.y_axis.range : dataRange(panel.series, false);
+  if (!panel.x_axis.range) xr = padded(xr, g.has_bar ? 0.0 : 0.015);
   if (!panel.y_axis.range) yr = padded(yr, 0.05);
-  if (has_bar && !panel.x_axis.range) xr = {xr.first - 0.6, xr.second + 0.6};
-  if (has_bar && !panel.y_axis.range) yr = {std::min(0.0, yr.first), yr.second * 1.12};
+  if (g.has_bar && !panel.x_axis.range) xr = {xr.first - 0.6, xr.second + 0.6};
+  if (g.has_bar && !panel.y_axis.range) yr = {std::min(0.0, yr.first), yr.second * 1.12};
+
+  // The rectangle of the axes, in pixels of the viewport; titles and ticks go around
+  // it. The left margin fits the widest y tick label.
+  g.bottom = px(84, style);
+  const float top = px(panel.title.empty() ? 20 : 50, style);
+  const float right = px(g.has_values ? 175 : 30, style);
+  g.height = std::max(10.f, viewport.height - g.bottom - top);
+  int widest_y_tick = 0;
+  for (const std::string& t : tickLabels(panel.y_axis, yr, g.height, kYTickSpacing, style).second)
+    widest_y_tick = std::max(widest_y_tick, textExtent(t, TextStyle{kTickFont}, style).first);
+  g.left = std::max(min_left, static_cast<float>(widest_y_tick + px(22 + kAxisTitleFont + 18, style)));
+  g.width = std::max(10.f, viewport.width - g.left - right);
   if (panel.equal_aspect) {
     // The same metres per pixel on both axes, centred on the data.
-    const double mpp = std::max((xr.second - xr.first) / width, (yr.second - yr.first) / height);
+    const double mpp = std::max((xr.second - xr.first) / g.width, (yr.second - yr.first) / g.height);
     const double cx = 0.5 * (xr.first + xr.second), cy = 0.5 * (yr.first + yr.second);
-    xr = {cx - 0.5 * mpp * width, cx + 0.5 * mpp * width};
-    yr = {cy - 0.5 * mpp * height, cy + 0.5 * mpp * height};
+    xr = {cx - 0.5 * mpp * g.width, cx + 0.5 * mpp * g.width};
+    yr = {cy - 0.5 * mpp * g.height, cy + 0.5 * mpp * g.height};
   }
+  return g;
+}
+
+PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style,
+                    float min_left) {
+  const ChartGeometry g = chartGeometry(panel, viewport, style, min_left);
+  const auto [xr, yr] = std::make_pair(g.xr, g.yr);
+  const float left = g.left, bottom = g.bottom, width = g.width, height = g.height;
+  const bool has_values = g.has_values, has_bar = g.has_bar;
+  const int widest_y_tick = static_cast<int>(left - px(22 + kAxisTitleFont + 18, style));
 
   auto chart = vtkSmartPointer<vtkChartXY>::New();
   chart->SetLayoutStrategy(vtkChart::AXES_TO_RECT);
   chart->SetSize(vtkRectf(left, bottom, width, height));
   chart->SetShowLegend(false);
-  chart->SetTitle(panel.title);
-  applyTextStyle(chart->GetTitleProperties(), {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0},
-                 style);
-  styleAxis(chart->GetAxis(vtkAxis::BOTTOM), panel.x_axis, xr, style);
-  styleAxis(chart->GetAxis(vtkAxis::LEFT), panel.y_axis, yr, style);
+  styleAxis(chart->GetAxis(vtkAxis::BOTTOM), panel.x_axis, xr, width, kXTickSpacing, style);
+  styleAxis(chart->GetAxis(vtkAxis::LEFT), panel.y_axis, yr, height, kYTickSpacing, style);
   if (has_bar) chart->GetAxis(vtkAxis::BOTTOM)->SetGridVisible(false);
+
+  // Titles drawn by us, placed from the tick labels' actual size.
+  Overlay overlay;
+  overlay.style = style;
+  const int tick_height = textExtent("0", TextStyle{kTickFont}, style).second;
+  if (!panel.title.empty())
+    overlay.texts.push_back({left + width / 2, viewport.height - static_cast<float>(px(12, style)), panel.title,
+                             {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
+  overlay.texts.push_back({left + width / 2, bottom - px(16, style) - tick_height, panel.x_axis.label,
+                           {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
+  overlay.texts.push_back({left - px(16, style) - widest_y_tick, bottom + height / 2, panel.y_axis.label,
+                           {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_BOTTOM, 90}});
 
   const std::pair<double, double> vr = valueRange(panel);
   const ColorMap map = panel.color_scale ? panel.color_scale->map : ColorMap::Viridis;
@@ -429,26 +505,24 @@ void buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewpo
   actor->GetScene()->AddItem(chart);
   renderer->AddActor(actor);
 
-  Overlay overlay;
-  overlay.style = style;
   if (has_values) {
     ColorScale scale = panel.color_scale ? *panel.color_scale : ColorScale{};
     addColorBar(overlay, scale, vr, left + width + px(28, style), bottom, px(24, style), height, style);
   }
-  // Value labels over the bars.
+  // Value labels over the bars, one per bar in series order.
+  std::size_t next_label = 0;
+  TextStyle bar_label;
+  bar_label.horizontal = VTK_TEXT_CENTERED;
   for (const Series& s : panel.series) {
     if (s.kind != Series::Kind::Bars) continue;
-    TextStyle label;
-    label.size = kTickFont;
-    label.horizontal = VTK_TEXT_CENTERED;
-    for (std::size_t i = 0; i < panel.bar_labels.size() && i < s.x.size(); ++i) {
+    for (std::size_t i = 0; i < s.x.size() && i < s.y.size() && next_label < panel.bar_labels.size(); ++i) {
       const float bx = left + static_cast<float>((s.x[i] - xr.first) / (xr.second - xr.first)) * width;
       const float by = bottom + static_cast<float>((std::max(0.0, s.y[i]) - yr.first) / (yr.second - yr.first)) * height;
-      overlay.texts.push_back({bx, by + px(6, style), panel.bar_labels[i], label});
+      overlay.texts.push_back({bx, by + px(6, style), panel.bar_labels[next_label++], bar_label});
     }
-    break;
   }
-  if (!overlay.texts.empty() || !overlay.rects.empty()) addOverlay(renderer, std::move(overlay));
+  addOverlay(renderer, std::move(overlay));
+  return {{left, viewport.height - bottom - height, width, height}, xr.first, xr.second, yr.first, yr.second};
 }
 
 // ---- 3D scenes ------------------------------------------------------------------
@@ -659,7 +733,8 @@ void addScaleBar(Overlay& overlay, double metres_per_pixel, ImageSize viewport, 
   overlay.texts.push_back({x + bar / 2, y + tick + px(4, style), text, label});
 }
 
-vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewport, double style) {
+vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewport, double style,
+                                        std::optional<PlotArea>* plot) {
   auto renderer = vtkSmartPointer<vtkRenderer>::New();
   const auto scale = sceneColorScale(panel);
   for (const MeshLayer& m : panel.meshes) addMesh(renderer, m);
@@ -680,8 +755,14 @@ vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewp
                 (viewport.height - height) / 2, px(22, style), height, style);
   }
   vtkCamera* camera = renderer->GetActiveCamera();
-  if (panel.scale_bar && panel.camera.kind == Camera::Kind::BirdsEye && camera->GetParallelProjection())
-    addScaleBar(overlay, 2 * camera->GetParallelScale() / viewport.height, viewport, style);
+  if (panel.camera.kind == Camera::Kind::BirdsEye && camera->GetParallelProjection()) {
+    const double half_h = camera->GetParallelScale(), half_w = half_h * viewport.width / viewport.height;
+    const double* focus = camera->GetFocalPoint();
+    if (plot)
+      *plot = PlotArea{{0, 0, double(viewport.width), double(viewport.height)},
+                       focus[0] - half_w, focus[0] + half_w, focus[1] - half_h, focus[1] + half_h};
+    if (panel.scale_bar) addScaleBar(overlay, 2 * half_h / viewport.height, viewport, style);
+  }
   addOverlay(renderer, std::move(overlay));
   return renderer;
 }
@@ -697,17 +778,17 @@ std::vector<double> normalisedWeights(const std::vector<double>& weights, std::s
 }
 
 // The title, subtitle and legend strip; returns its height in pixels.
-int buildHeader(Overlay& overlay, const Figure& figure, ImageSize window, double style, bool measure_only) {
+int buildHeader(Overlay& overlay, const Figure& figure, ImageSize window, double style) {
   const TextStyle title{kTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
   const TextStyle subtitle{kSubtitleFont, {0.3f, 0.3f, 0.3f}, false, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
   const TextStyle entry{kLegendFont, kText, false, VTK_TEXT_LEFT, VTK_TEXT_CENTERED, 0};
   float y = static_cast<float>(px(16, style));  // from the top, growing down
   if (!figure.title.empty()) {
-    if (!measure_only) overlay.texts.push_back({window.width / 2.f, -y, figure.title, title});
+    overlay.texts.push_back({window.width / 2.f, -y, figure.title, title});
     y += px(kTitleFont * 1.3, style);
   }
   if (!figure.subtitle.empty()) {
-    if (!measure_only) overlay.texts.push_back({window.width / 2.f, -y, figure.subtitle, subtitle});
+    overlay.texts.push_back({window.width / 2.f, -y, figure.subtitle, subtitle});
     y += px(kSubtitleFont * 1.4, style);
   }
   if (!figure.legend.empty()) {
@@ -734,19 +815,31 @@ int buildHeader(Overlay& overlay, const Figure& figure, ImageSize window, double
       float x = (window.width - total) / 2.f;
       const float cy = -(y + row_height / 2.f);
       for (const auto& [e, w] : row) {
-        if (!measure_only) {
-          if (e->line != LineStyle::None)
-            overlay.lines.push_back({x, cy, x + swatch, cy, e->color, static_cast<float>(3.5 * style), e->line});
-          if (e->marker != MarkerStyle::None)
-            overlay.markers.push_back({x + swatch / 2.f, cy, e->marker, e->color, static_cast<float>(12 * style)});
-          overlay.texts.push_back({x + swatch + gap, cy, e->label, entry});
-        }
+        if (e->line != LineStyle::None)
+          overlay.lines.push_back({x, cy, x + swatch, cy, e->color, static_cast<float>(3.5 * style), e->line});
+        if (e->marker != MarkerStyle::None)
+          overlay.markers.push_back({x + swatch / 2.f, cy, e->marker, e->color, static_cast<float>(12 * style)});
+        overlay.texts.push_back({x + swatch + gap, cy, e->label, entry});
         x += w + spacing;
       }
       y += row_height;
     }
   }
   return static_cast<int>(y + px(8, style));
+}
+
+vtkSmartPointer<vtkRenderer> buildPanel(const Panel& panel, ImageSize viewport, double style,
+                                        std::optional<PlotArea>* plot, float min_left) {
+  vtkSmartPointer<vtkRenderer> renderer;
+  if (const auto* chart = std::get_if<ChartPanel>(&panel)) {
+    renderer = vtkSmartPointer<vtkRenderer>::New();
+    const PlotArea area = buildChart(renderer, *chart, viewport, style, min_left);
+    if (plot) *plot = area;
+  } else {
+    renderer = buildScene(std::get<ScenePanel>(panel), viewport, style, plot);
+  }
+  renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
+  return renderer;
 }
 
 }  // namespace
@@ -809,16 +902,9 @@ void applyCamera(vtkRenderer* renderer, const Camera& spec, ImageSize viewport) 
   renderer->ResetCameraClippingRange();
 }
 
-vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize viewport, double style) {
-  vtkSmartPointer<vtkRenderer> renderer;
-  if (const auto* chart = std::get_if<ChartPanel>(&panel)) {
-    renderer = vtkSmartPointer<vtkRenderer>::New();
-    buildChart(renderer, *chart, viewport, style);
-  } else {
-    renderer = buildScene(std::get<ScenePanel>(panel), viewport, style);
-  }
-  renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
-  return renderer;
+vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize viewport, double style,
+                                                std::optional<PlotArea>* plot) {
+  return buildPanel(panel, viewport, style, plot, 0);
 }
 
 FigureScene buildFigureScene(const Figure& figure, ImageSize window, double style) {
@@ -826,7 +912,7 @@ FigureScene buildFigureScene(const Figure& figure, ImageSize window, double styl
   FigureScene scene;
   Overlay header;
   header.style = style;
-  const int header_height = std::min(window.height / 2, buildHeader(header, figure, window, style, false));
+  const int header_height = std::min(window.height / 2, buildHeader(header, figure, window, style));
   // The header's texts were placed from the top edge; shift them into the strip.
   for (auto& t : header.texts) t.y += header_height;
   for (auto& l : header.lines) l.y1 += header_height, l.y2 += header_height;
@@ -842,16 +928,41 @@ FigureScene buildFigureScene(const Figure& figure, ImageSize window, double styl
   const std::vector<double> widths = normalisedWeights(figure.column_weights, columns);
   const std::vector<double> heights = normalisedWeights(figure.row_weights, rows);
   const double body = 1 - double(header_height) / window.height;
+  struct Cell {
+    double x0, y0, x1, y1;
+    ImageSize viewport;
+  };
+  std::vector<Cell> cells;
+  // Charts of one column share their left margin, so that stacked axes line up.
+  std::vector<float> column_left(columns, 0.f);
   for (std::size_t i = 0; i < figure.panels.size(); ++i) {
     const int row = static_cast<int>(i) / columns, column = static_cast<int>(i) % columns;
-    const double x0 = std::accumulate(widths.begin(), widths.begin() + column, 0.0);
-    const double y1 = body * (1 - std::accumulate(heights.begin(), heights.begin() + row, 0.0));
-    const double x1 = x0 + widths[column], y0 = y1 - body * heights[row];
-    const ImageSize viewport{std::max(1, static_cast<int>(std::lround((x1 - x0) * window.width))),
-                             std::max(1, static_cast<int>(std::lround((y1 - y0) * window.height)))};
-    auto renderer = buildPanelRenderer(figure.panels[i], viewport, style);
-    renderer->SetViewport(x0, y0, x1, y1);
+    Cell c;
+    c.x0 = std::accumulate(widths.begin(), widths.begin() + column, 0.0);
+    c.y1 = body * (1 - std::accumulate(heights.begin(), heights.begin() + row, 0.0));
+    c.x1 = c.x0 + widths[column], c.y0 = c.y1 - body * heights[row];
+    c.viewport = {std::max(1, static_cast<int>(std::lround((c.x1 - c.x0) * window.width))),
+                  std::max(1, static_cast<int>(std::lround((c.y1 - c.y0) * window.height)))};
+    if (const auto* chart = std::get_if<ChartPanel>(&figure.panels[i]))
+      column_left[column] = std::max(column_left[column], chartGeometry(*chart, c.viewport, style, 0).left);
+    cells.push_back(c);
+  }
+  for (std::size_t i = 0; i < figure.panels.size(); ++i) {
+    const Cell& c = cells[i];
+    std::optional<PlotArea> plot;
+    auto renderer = buildPanel(figure.panels[i], c.viewport, style, &plot, column_left[i % columns]);
+    renderer->SetViewport(c.x0, c.y0, c.x1, c.y1);
     scene.renderers.push_back(renderer);
+    // Into window pixels, y from the top.
+    PanelLayout placed;
+    placed.viewport = {c.x0 * window.width, (1 - c.y1) * window.height, double(c.viewport.width),
+                       double(c.viewport.height)};
+    if (plot) {
+      plot->rect.x += placed.viewport.x;
+      plot->rect.y += placed.viewport.y;
+      placed.plot = plot;
+    }
+    scene.layout.panels.push_back(placed);
   }
   return scene;
 }

@@ -19,6 +19,7 @@ double styleScale(ImageSize size);
 struct FigureScene {
   // The title and legend strip and one renderer per panel, viewports set.
   std::vector<vtkSmartPointer<vtkRenderer>> renderers;
+  FigureLayout layout;  // in pixels of the window
 };
 
 // Lays a figure out in a window of window pixels. style multiplies fonts, line
@@ -26,8 +27,10 @@ struct FigureScene {
 FigureScene buildFigureScene(const Figure& figure, ImageSize window, double style);
 
 // One panel in a renderer of its own that fills a viewport of viewport pixels (the
-// viewer's 3D view and plot panes).
-vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize viewport, double style);
+// viewer's 3D view and plot panes). plot, when given, receives the chart's axes (or
+// the bird's-eye region) in pixels of the viewport, y from the top.
+vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize viewport, double style,
+                                                std::optional<PlotArea>* plot = nullptr);
 
 // Points the camera of a renderer holding a 3D panel, fitting what it shows into a
 // viewport of viewport pixels (the viewer calls it again on resize or a new pose).

@@ -1,0 +1,515 @@
+#include "plots/figures.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <unordered_set>
+
+#include "pipeline/common/error.h"
+#include "viz/palette.h"
+
+namespace lidarloc::plots {
+namespace {
+
+using viz::Color;
+using viz::Series;
+
+constexpr double kDeg = 180.0 / M_PI;
+constexpr float kReferenceWidth = 4.f;  // drawn under the estimates, so it shows as an outline
+constexpr float kEstimateWidth = 2.2f;
+const Color kReferenceOnMap{0.f, 0.f, 0.f};
+
+Series line(std::vector<double> x, std::vector<double> y, Color color, float width) {
+  Series s;
+  s.x = std::move(x);
+  s.y = std::move(y);
+  s.color = color;
+  s.width = width;
+  return s;
+}
+
+Series marker(double x, double y, Color color, viz::MarkerStyle shape, float size = 13.f) {
+  Series s;
+  s.x = {x};
+  s.y = {y};
+  s.color = color;
+  s.line = viz::LineStyle::None;
+  s.marker = shape;
+  s.marker_size = size;
+  return s;
+}
+
+viz::LegendEntry legendLine(const std::string& label, Color color) { return {label, color}; }
+
+std::vector<viz::LegendEntry> trajectoryLegend(const Trajectory* reference, const std::vector<Trajectory>& estimates,
+                                               const MethodColors& colors) {
+  std::vector<viz::LegendEntry> legend;
+  if (reference) legend.push_back(legendLine(reference->name, viz::referenceColor()));
+  for (const Trajectory& e : estimates) legend.push_back(legendLine(e.name, colors.color(e.name)));
+  return legend;
+}
+
+double timeOrigin(const Trajectory& reference) {
+  if (reference.times.empty() || reference.poses.empty())
+    throw Error("the reference trajectory \"" + reference.name + "\" has no poses to plot");
+  return reference.times.front();
+}
+
+void checkTrajectory(const Trajectory& t) {
+  if (t.times.size() != t.poses.size())
+    throw Error("trajectory \"" + t.name + "\" has " + std::to_string(t.poses.size()) + " poses but " +
+                std::to_string(t.times.size()) + " times");
+}
+
+std::vector<double> relativeTimes(const Trajectory& t, double t0) {
+  std::vector<double> out;
+  out.reserve(t.times.size());
+  for (double time : t.times) out.push_back(time - t0);
+  return out;
+}
+
+// Angles unwrapped along the sequence so that the curve is continuous.
+std::vector<double> unwrapped(std::vector<double> angles) {
+  for (std::size_t i = 1; i < angles.size(); ++i)
+    angles[i] = angles[i - 1] + wrapAngle(angles[i] - angles[i - 1]);
+  return angles;
+}
+
+// Quaternions (w, x, y, z) with w >= 0 at the start and no sign flips afterwards.
+std::vector<Eigen::Vector4d> continuousQuaternions(const std::vector<Pose>& poses) {
+  std::vector<Eigen::Vector4d> out;
+  for (const Pose& p : poses) {
+    const Eigen::Quaterniond q = quaternionOf(p);
+    Eigen::Vector4d v(q.w(), q.x(), q.y(), q.z());
+    if (!out.empty() && v.dot(out.back()) < 0) v = -v;
+    out.push_back(v);
+  }
+  return out;
+}
+
+using Component = std::function<std::vector<double>(const Trajectory&)>;
+
+struct TimePanel {
+  std::string title;
+  std::string y_label;
+  Component component;
+};
+
+viz::Figure timeFigure(const std::string& title, const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                       const MethodColors& colors, const std::string& subtitle, const std::vector<TimePanel>& panels,
+                       int columns) {
+  checkTrajectory(reference);
+  for (const Trajectory& e : estimates) checkTrajectory(e);
+  const double t0 = timeOrigin(reference);
+  viz::Figure figure;
+  figure.title = title;
+  figure.subtitle = subtitle;
+  figure.legend = trajectoryLegend(&reference, estimates, colors);
+  figure.columns = columns;
+  for (const TimePanel& p : panels) {
+    viz::ChartPanel chart;
+    chart.title = p.title;
+    chart.x_axis.label = "time [s]";
+    chart.y_axis.label = p.y_label;
+    chart.series.push_back(line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(),
+                                kReferenceWidth));
+    for (const Trajectory& e : estimates)
+      chart.series.push_back(line(relativeTimes(e, t0), p.component(e), colors.color(e.name), kEstimateWidth));
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
+Component positionComponent(int axis) {
+  return [axis](const Trajectory& t) {
+    std::vector<double> v;
+    for (const Pose& p : t.poses) v.push_back(p.translation()[axis]);
+    return v;
+  };
+}
+
+Component angleComponent(int which) {
+  return [which](const Trajectory& t) {
+    std::vector<double> v;
+    for (const Pose& p : t.poses) {
+      const RollPitchYaw rpy = rpyFromRotation(p.linear());
+      v.push_back(which == 0 ? rpy.roll : which == 1 ? rpy.pitch : rpy.yaw);
+    }
+    v = unwrapped(std::move(v));
+    for (double& a : v) a *= kDeg;
+    return v;
+  };
+}
+
+Component quaternionComponent(int which) {
+  return [which](const Trajectory& t) {
+    std::vector<double> v;
+    for (const Eigen::Vector4d& q : continuousQuaternions(t.poses)) v.push_back(q[which]);
+    return v;
+  };
+}
+
+std::vector<double> coordinate(const std::vector<Pose>& poses, int axis) {
+  std::vector<double> v;
+  for (const Pose& p : poses) v.push_back(p.translation()[axis]);
+  return v;
+}
+
+std::string format(const char* fmt, double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, value);
+  return buf;
+}
+
+// Bounds of points with a margin, for cameras.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> boundsOf(const std::vector<Eigen::Vector3d>& points, double margin) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const auto& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  if (points.empty()) lo.setZero(), hi.setZero();
+  return {lo - Eigen::Vector3d::Constant(margin), hi + Eigen::Vector3d::Constant(margin)};
+}
+
+std::vector<Eigen::Vector3d> positionsOf(const Trajectory& t) {
+  std::vector<Eigen::Vector3d> out;
+  for (const Pose& p : t.poses) out.push_back(p.translation());
+  return out;
+}
+
+// Positions moved to height z: drawn above everything in a view from straight above.
+std::vector<Eigen::Vector3d> atHeight(std::vector<Eigen::Vector3d> points, double z) {
+  for (auto& p : points) p.z() = z;
+  return points;
+}
+
+float maxZ(const std::vector<Eigen::Vector3f>& points) {
+  float z = -std::numeric_limits<float>::infinity();
+  for (const auto& p : points) z = std::max(z, p.z());
+  return std::isfinite(z) ? z : 0.f;
+}
+
+}  // namespace
+
+viz::Color MethodColors::color(const std::string& method) const {
+  const auto it = std::find(methods_.begin(), methods_.end(), method);
+  // A method missing from the list still gets a colour, after the listed ones.
+  return viz::methodColor(static_cast<std::size_t>(it - methods_.begin()));
+}
+
+viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                       const MethodColors& colors, const std::string& subtitle) {
+  checkTrajectory(reference);
+  timeOrigin(reference);
+  viz::Figure figure;
+  figure.title = "Path";
+  figure.subtitle = subtitle;
+  figure.legend = trajectoryLegend(&reference, estimates, colors);
+  figure.legend.push_back({"start", viz::referenceColor(), viz::LineStyle::None, viz::MarkerStyle::Circle});
+  figure.columns = 2;
+  figure.column_weights = {0.58, 0.42};
+  const Eigen::Vector3d start = reference.poses.front().translation();
+  for (int vertical : {1, 2}) {
+    viz::ChartPanel chart;
+    chart.title = vertical == 1 ? "x-y plane (top view)" : "x-z plane (side view)";
+    chart.x_axis.label = "x [m]";
+    chart.y_axis.label = vertical == 1 ? "y [m]" : "z [m]";
+    chart.equal_aspect = vertical == 1;
+    chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, vertical),
+                                viz::referenceColor(), kReferenceWidth));
+    for (const Trajectory& e : estimates)
+      chart.series.push_back(line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name),
+                                  kEstimateWidth));
+    chart.series.push_back(marker(start.x(), start[vertical], viz::referenceColor(), viz::MarkerStyle::Circle));
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
+viz::Figure positionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                           const MethodColors& colors, const std::string& subtitle) {
+  return timeFigure("Position over time", reference, estimates, colors, subtitle,
+                    {{"x", "x [m]", positionComponent(0)},
+                     {"y", "y [m]", positionComponent(1)},
+                     {"z", "z [m]", positionComponent(2)}},
+                    1);
+}
+
+viz::Figure orientationFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                              const MethodColors& colors, const std::string& subtitle) {
+  return timeFigure("Orientation over time (roll, pitch, yaw)", reference, estimates, colors, subtitle,
+                    {{"roll", "roll [deg]", angleComponent(0)},
+                     {"pitch", "pitch [deg]", angleComponent(1)},
+                     {"yaw (unwrapped)", "yaw [deg]", angleComponent(2)}},
+                    1);
+}
+
+viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                             const MethodColors& colors, const std::string& subtitle) {
+  return timeFigure("Orientation quaternion over time", reference, estimates, colors, subtitle,
+                    {{"w", "w", quaternionComponent(0)},
+                     {"x", "x", quaternionComponent(1)},
+                     {"y", "y", quaternionComponent(2)},
+                     {"z", "z", quaternionComponent(3)}},
+                    2);
+}
+
+viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                            const std::string& subtitle) {
+  if (errors.empty()) throw Error("no method errors to plot");
+  double t0 = std::numeric_limits<double>::infinity();
+  for (const MethodErrors& e : errors)
+    if (!e.times.empty()) t0 = std::min(t0, e.times.front());
+  if (!std::isfinite(t0)) throw Error("the methods' error series are empty");
+  viz::Figure figure;
+  figure.title = "Per-axis error over time (estimate - reference)";
+  figure.subtitle = subtitle;
+  for (const MethodErrors& e : errors) figure.legend.push_back(legendLine(e.method, colors.color(e.method)));
+  figure.columns = 2;
+  // Row by row: x | roll, y | pitch, z | yaw.
+  const char* axes[3] = {"x", "y", "z"};
+  const char* angles[3] = {"roll", "pitch", "yaw"};
+  for (int row = 0; row < 3; ++row)
+    for (int rotation = 0; rotation < 2; ++rotation) {
+      viz::ChartPanel chart;
+      chart.title = std::string(rotation ? angles[row] : axes[row]) + " error";
+      chart.x_axis.label = "time [s]";
+      chart.y_axis.label = rotation ? std::string("error [deg]") : std::string("error [m]");
+      for (const MethodErrors& e : errors) {
+        std::vector<double> t, v;
+        const auto& source = rotation ? e.rotation : e.translation;
+        for (std::size_t i = 0; i < e.times.size() && i < source.size(); ++i) {
+          t.push_back(e.times[i] - t0);
+          v.push_back(source[i][row] * (rotation ? kDeg : 1.0));
+        }
+        chart.series.push_back(line(std::move(t), std::move(v), colors.color(e.method), kEstimateWidth));
+      }
+      figure.panels.push_back(std::move(chart));
+    }
+  return figure;
+}
+
+viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
+                      const MethodColors& colors, const std::string& subtitle) {
+  checkTrajectory(reference);
+  if (errors.empty()) throw Error("no method errors to plot");
+  double max_error = 0;
+  for (const MethodErrors& e : errors)
+    for (double a : e.ate)
+      if (std::isfinite(a)) max_error = std::max(max_error, a);
+  viz::Figure figure;
+  figure.title = "Path coloured by absolute trajectory error";
+  figure.subtitle = subtitle;
+  figure.legend.push_back(legendLine(reference.name, viz::referenceColor()));
+  figure.columns = std::min<int>(3, static_cast<int>(errors.size()));
+  for (const MethodErrors& e : errors) {
+    viz::ChartPanel chart;
+    chart.title = e.method;
+    chart.x_axis.label = "x [m]";
+    chart.y_axis.label = "y [m]";
+    chart.equal_aspect = true;
+    chart.color_scale = viz::ColorScale{"translation error [m]", std::make_pair(0.0, std::max(max_error, 1e-3)),
+                                        viz::ColorMap::Plasma};
+    chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, 1),
+                                viz::referenceColor(), 2.f));
+    Series path;
+    for (std::size_t i = 0; i < e.positions.size() && i < e.ate.size(); ++i) {
+      path.x.push_back(e.positions[i].x());
+      path.y.push_back(e.positions[i].y());
+      path.values.push_back(e.ate[i]);
+    }
+    path.width = 5.f;
+    path.color = colors.color(e.method);
+    chart.series.push_back(std::move(path));
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
+viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColors& colors,
+                        const std::string& subtitle) {
+  if (curves.empty()) throw Error("no drift curves to plot");
+  viz::Figure figure;
+  figure.title = "Drift against segment length (KITTI odometry metric)";
+  figure.subtitle = subtitle;
+  for (const DriftCurve& c : curves)
+    figure.legend.push_back({c.method, colors.color(c.method), viz::LineStyle::Solid, viz::MarkerStyle::Circle});
+  figure.columns = 2;
+  for (int rotation = 0; rotation < 2; ++rotation) {
+    viz::ChartPanel chart;
+    chart.title = rotation ? "rotation drift" : "translation drift";
+    chart.x_axis.label = "segment length [m]";
+    chart.y_axis.label = rotation ? "rotation error [deg/100 m]" : "translation error [%]";
+    double top = 0;
+    for (const DriftCurve& c : curves) {
+      Series s = line(c.lengths, rotation ? c.rotation_deg_per_100m : c.translation_percent, colors.color(c.method),
+                      kEstimateWidth);
+      s.marker = viz::MarkerStyle::Circle;
+      s.marker_size = 10.f;
+      for (double v : s.y)
+        if (std::isfinite(v)) top = std::max(top, v);
+      chart.series.push_back(std::move(s));
+    }
+    // Drift is not negative: start the axis at zero.
+    chart.y_axis.range = std::make_pair(0.0, top > 0 ? top * 1.12 : 1.0);
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
+viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const MethodColors& colors,
+                             const std::string& subtitle) {
+  if (summaries.empty()) throw Error("no method summaries to compare");
+  viz::Figure figure;
+  figure.title = "Method comparison";
+  figure.subtitle = subtitle;
+  figure.columns = 2;
+  for (int metric = 0; metric < 2; ++metric) {
+    viz::ChartPanel chart;
+    chart.title = metric == 0 ? "accuracy: ATE RMSE (lower is better)" : "speed: processing rate (higher is better)";
+    chart.x_axis.label = "method";
+    chart.y_axis.label = metric == 0 ? "ATE RMSE [m]" : "rate [Hz]";
+    for (std::size_t i = 0; i < summaries.size(); ++i) {
+      const MethodSummary& m = summaries[i];
+      const double value = metric == 0 ? m.ate_rmse : m.hz;
+      Series bar;
+      bar.kind = Series::Kind::Bars;
+      bar.x = {static_cast<double>(i)};
+      bar.y = {value};
+      bar.color = colors.color(m.method);
+      bar.width = 0.6f;
+      chart.series.push_back(std::move(bar));
+      chart.x_axis.ticks.emplace_back(static_cast<double>(i), m.method);
+      chart.bar_labels.push_back(metric == 0 ? format("%.3f m", value) : format("%.1f Hz", value));
+    }
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
+viz::Figure alignmentFigure(const PointCloud& target, const PointCloud& source, const Pose& source_to_target,
+                            const std::string& method, const std::string& subtitle, double crop_radius) {
+  if (target.empty() || source.empty()) throw Error("alignment figure: a scan is empty");
+  auto cropped = [&](const PointCloud& cloud, const Pose& transform) {
+    viz::CloudLayer layer;
+    const Eigen::Affine3f t = transform.cast<float>();
+    for (const Eigen::Vector3f& p : cloud.points) {
+      const Eigen::Vector3f q = t * p;
+      if (q.head<2>().norm() <= crop_radius) layer.points.push_back(q);
+    }
+    layer.coloring = viz::CloudColoring::Fixed;
+    layer.point_size = 2.f;
+    return layer;
+  };
+  viz::Figure figure;
+  figure.title = "Scan alignment: before and after registration";
+  figure.subtitle = subtitle;
+  figure.legend = {{"target scan (k+1)", viz::scanColor(0), viz::LineStyle::None, viz::MarkerStyle::Circle},
+                   {"source scan (k), moved into the target frame", viz::scanColor(1), viz::LineStyle::None,
+                    viz::MarkerStyle::Circle}};
+  figure.columns = 2;
+  for (int after = 0; after < 2; ++after) {
+    viz::ScenePanel panel;
+    panel.title = after ? "after: " + method + " estimate" : "before: identity";
+    viz::CloudLayer t = cropped(target, Pose::Identity());
+    t.color = viz::scanColor(0);
+    viz::CloudLayer s = cropped(source, after ? source_to_target : Pose::Identity());
+    s.color = viz::scanColor(1);
+    panel.clouds = {std::move(t), std::move(s)};
+    panel.camera.kind = viz::Camera::Kind::BirdsEye;
+    panel.camera.bounds = std::make_pair(Eigen::Vector3d(-crop_radius, -crop_radius, -5),
+                                         Eigen::Vector3d(crop_radius, crop_radius, 5));
+    figure.panels.push_back(std::move(panel));
+  }
+  return figure;
+}
+
+std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans,
+                                           const std::vector<Pose>& poses, double voxel_size, double max_range) {
+  if (scans.size() != poses.size())
+    throw Error("map: " + std::to_string(scans.size()) + " scans but " + std::to_string(poses.size()) + " poses");
+  if (!(voxel_size > 0)) throw Error("map: the voxel size must be positive");
+  // One point per voxel (the first to land there): cheap, and keeps the map's detail
+  // at the voxel size.
+  std::unordered_set<std::uint64_t> occupied;
+  std::vector<Eigen::Vector3f> map;
+  const double inv = 1.0 / voxel_size;
+  const float range2 = static_cast<float>(max_range * max_range);
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    const Eigen::Affine3f pose = poses[i].cast<float>();
+    for (const Eigen::Vector3f& p : scans[i]->points) {
+      if (p.squaredNorm() > range2) continue;
+      const Eigen::Vector3f q = pose * p;
+      const auto cell = [&](float v) {
+        return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) & 0x1fffff;
+      };
+      const std::uint64_t key = cell(q.x()) | cell(q.y()) << 21 | cell(q.z()) << 42;
+      if (occupied.insert(key).second) map.push_back(q);
+    }
+  }
+  return map;
+}
+
+viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
+                      const std::vector<Eigen::Vector3f>& estimated_map, const Trajectory& reference,
+                      const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle) {
+  if (reference_map.empty() || estimated_map.empty()) throw Error("map figure: a map is empty");
+  // Both panels share the region and the height scale, so that they compare at a glance.
+  std::vector<Eigen::Vector3d> extent = positionsOf(reference);
+  for (const auto& p : positionsOf(estimate)) extent.push_back(p);
+  auto [lo, hi] = boundsOf(extent, 25.0);
+  const double top = std::max(maxZ(reference_map), maxZ(estimated_map)) + 1.0;
+  std::vector<float> heights;
+  for (const auto& p : reference_map) heights.push_back(p.z());
+  std::nth_element(heights.begin(), heights.begin() + heights.size() / 50, heights.end());
+  const double z_lo = heights[heights.size() / 50];
+  std::nth_element(heights.begin(), heights.begin() + heights.size() * 49 / 50, heights.end());
+  const double z_hi = std::max(z_lo + 0.5, static_cast<double>(heights[heights.size() * 49 / 50]));
+
+  viz::Figure figure;
+  figure.title = "Map accumulated from poses: reference vs " + estimate.name;
+  figure.subtitle = subtitle;
+  figure.legend = {legendLine(reference.name + " trajectory", kReferenceOnMap),
+                   legendLine(estimate.name + " trajectory", colors.color(estimate.name))};
+  figure.columns = 2;
+  for (int estimated = 0; estimated < 2; ++estimated) {
+    viz::ScenePanel panel;
+    panel.title = estimated ? "map from " + estimate.name + " poses" : "map from " + reference.name + " poses";
+    viz::CloudLayer cloud;
+    cloud.points = estimated ? estimated_map : reference_map;
+    cloud.coloring = viz::CloudColoring::Height;
+    cloud.point_size = 1.6f;
+    panel.clouds.push_back(std::move(cloud));
+    panel.color_scale = viz::ColorScale{"height [m]", std::make_pair(z_lo, z_hi), viz::ColorMap::Viridis};
+    panel.polylines.push_back({atHeight(positionsOf(reference), top), kReferenceOnMap, 3.5f});
+    panel.polylines.push_back({atHeight(positionsOf(estimate), top + 0.1), colors.color(estimate.name), 3.f});
+    panel.camera.kind = viz::Camera::Kind::BirdsEye;
+    panel.camera.bounds = std::make_pair(Eigen::Vector3d(lo.x(), lo.y(), z_lo), Eigen::Vector3d(hi.x(), hi.y(), top));
+    figure.panels.push_back(std::move(panel));
+  }
+  return figure;
+}
+
+viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route,
+                       const std::string& town_name, const std::string& subtitle) {
+  if (town.triangles.empty()) throw Error("town figure: the town mesh is empty");
+  if (route.size() < 2) throw Error("town figure: the route has fewer than two points");
+  const double top = maxZ(town.vertices) + 1.0;
+  viz::Figure figure;
+  figure.title = "Town " + town_name + " from above, with the route";
+  figure.subtitle = subtitle;
+  const Color route_color = viz::referenceColor();
+  figure.legend = {legendLine("route", route_color),
+                   {"start", viz::methodColor(2), viz::LineStyle::None, viz::MarkerStyle::Circle},
+                   {"end", viz::methodColor(1), viz::LineStyle::None, viz::MarkerStyle::Circle}};
+  viz::ScenePanel panel;
+  panel.meshes.push_back({town.vertices, town.triangles, town.triangle_colors, 1.f});
+  panel.polylines.push_back({atHeight(route, top), route_color, 4.f});
+  panel.markers.push_back({{Eigen::Vector3d(route.front().x(), route.front().y(), top + 0.2)}, viz::methodColor(2), 20.f});
+  panel.markers.push_back({{Eigen::Vector3d(route.back().x(), route.back().y(), top + 0.2)}, viz::methodColor(1), 20.f});
+  panel.camera.kind = viz::Camera::Kind::BirdsEye;
+  figure.panels.push_back(std::move(panel));
+  return figure;
+}
+
+}  // namespace lidarloc::plots

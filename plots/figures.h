@@ -1,0 +1,117 @@
+#pragma once
+// lidarloc's figures, defined from plain data: trajectories, per-frame errors, drift
+// curves, scans, a town mesh. Each function returns a viz::Figure (title, legend,
+// panels) that the headless backend renders to PNG and the viewer can show.
+//
+// Colours: the reference is always black; each method keeps the colour of its place
+// in the MethodColors list in every figure. Angles are shown in degrees.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pipeline/geometry/pose.h"
+#include "pipeline/recording/point_cloud.h"
+#include "viz/figure.h"
+
+namespace lidarloc::plots {
+
+// A trajectory with a time per pose [s] (any origin: figures share the reference's).
+struct Trajectory {
+  std::string name;
+  std::vector<double> times;
+  std::vector<Pose> poses;
+};
+
+// One colour per method name, by its position in the list.
+class MethodColors {
+ public:
+  explicit MethodColors(std::vector<std::string> methods) : methods_(std::move(methods)) {}
+  viz::Color color(const std::string& method) const;
+  const std::vector<std::string>& methods() const { return methods_; }
+
+ private:
+  std::vector<std::string> methods_;
+};
+
+// Per-frame errors of one method against the reference, at associated frames.
+struct MethodErrors {
+  std::string method;
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> translation;  // estimate - reference per axis x, y, z [m]
+  std::vector<Eigen::Vector3d> rotation;     // roll, pitch, yaw differences, wrapped [rad]
+  std::vector<double> ate;                   // translation error after alignment [m]
+  std::vector<Eigen::Vector3d> positions;    // aligned estimated positions [m]
+};
+
+// KITTI-style drift of one method per segment length.
+struct DriftCurve {
+  std::string method;
+  std::vector<double> lengths;               // [m]
+  std::vector<double> translation_percent;   // [%]
+  std::vector<double> rotation_deg_per_100m; // [deg/100 m]
+};
+
+struct MethodSummary {
+  std::string method;
+  double ate_rmse = 0;  // [m]
+  double hz = 0;        // frames per second
+};
+
+// A triangle mesh with a colour per triangle (a town).
+struct ColoredMesh {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<viz::Color> triangle_colors;
+};
+
+// 1. The path in the x-y plane and in the x-z plane, reference and each estimate.
+viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                       const MethodColors& colors, const std::string& subtitle);
+// 2. x, y, z over time.
+viz::Figure positionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                           const MethodColors& colors, const std::string& subtitle);
+// 3. Roll, pitch, yaw over time (yaw unwrapped so that it does not jump at +-180 deg).
+viz::Figure orientationFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                              const MethodColors& colors, const std::string& subtitle);
+// 4. The orientation quaternion w, x, y, z over time (sign kept continuous).
+viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+                             const MethodColors& colors, const std::string& subtitle);
+// 5. Per-axis translation and rotation errors over time.
+viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                            const std::string& subtitle);
+// 6. Each method's aligned path coloured by its translation error, over the reference.
+viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
+                      const MethodColors& colors, const std::string& subtitle);
+// 7. KITTI-style drift against segment length, translation and rotation.
+viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColors& colors,
+                        const std::string& subtitle);
+// 8. ATE RMSE and processing rate per method.
+viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const MethodColors& colors,
+                             const std::string& subtitle);
+
+// 9. Two consecutive scans before and after alignment, coloured by scan: target (the
+// later scan) in its own frame, source moved by the identity (before) and by
+// source_to_target (after: the method's estimate of T mapping source points into
+// the target frame). Points beyond crop_radius [m] of the target sensor are left out.
+viz::Figure alignmentFigure(const PointCloud& target, const PointCloud& source, const Pose& source_to_target,
+                            const std::string& method, const std::string& subtitle, double crop_radius = 40);
+
+// Scans placed by poses into one cloud, voxel-downsampled so that a map of hundreds
+// of scans stays a few million points; points beyond max_range [m] of their sensor
+// are left out.
+std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans,
+                                           const std::vector<Pose>& poses, double voxel_size,
+                                           double max_range);
+
+// 10. The map accumulated from the estimated poses beside the one from the reference
+// poses, each with both trajectories drawn in, coloured by height on one scale.
+viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
+                      const std::vector<Eigen::Vector3f>& estimated_map, const Trajectory& reference,
+                      const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle);
+
+// 11. A bird's-eye view of a whole town with the route driven.
+viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route,
+                       const std::string& town_name, const std::string& subtitle);
+
+}  // namespace lidarloc::plots
