@@ -367,7 +367,6 @@ viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const 
   for (int metric = 0; metric < 2; ++metric) {
     viz::ChartPanel chart;
     chart.title = metric == 0 ? "accuracy: ATE RMSE (lower is better)" : "speed: processing rate (higher is better)";
-    chart.x_axis.label = "method";
     chart.y_axis.label = metric == 0 ? "ATE RMSE [m]" : "rate [Hz]";
     for (std::size_t i = 0; i < summaries.size(); ++i) {
       const MethodSummary& m = summaries[i];
@@ -405,8 +404,7 @@ viz::Figure alignmentFigure(const PointCloud& target, const PointCloud& source, 
   figure.title = "Scan alignment: before and after registration";
   figure.subtitle = subtitle;
   figure.legend = {{"target scan (k+1)", viz::scanColor(0), viz::LineStyle::None, viz::MarkerStyle::Circle},
-                   {"source scan (k), moved into the target frame", viz::scanColor(1), viz::LineStyle::None,
-                    viz::MarkerStyle::Circle}};
+                   {"source scan (k)", viz::scanColor(1), viz::LineStyle::None, viz::MarkerStyle::Circle}};
   figure.columns = 2;
   for (int after = 0; after < 2; ++after) {
     viz::ScenePanel panel;

@@ -213,5 +213,300 @@ TEST_F(Figures, TimeSeriesFigures) {
   }
 }
 
+TEST_F(Figures, AxisErrorsOverTime) {
+  std::vector<plots::MethodErrors> errors(2);
+  for (int m = 0; m < 2; ++m) {
+    errors[m].method = m == 0 ? "icp" : "gicp";
+    for (std::size_t i = 0; i < reference.times.size(); ++i) {
+      const double t = 0.1 * i, sign = m == 0 ? 1 : -1;
+      errors[m].times.push_back(reference.times[i]);
+      errors[m].translation.push_back(sign * Eigen::Vector3d(0.5 + 0.1 * t, 0.3 * std::sin(t), 0.2 + 0.01 * t));
+      errors[m].rotation.push_back(sign * Eigen::Vector3d(0.01, 0.02 * std::cos(t), 0.001 * t));
+    }
+  }
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::axisErrorFigure(errors, colors, "synthetic"), "05_axis_error", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 6u);
+  for (std::size_t panel = 0; panel < 6; ++panel) {
+    const int axis = static_cast<int>(panel / 2);
+    const bool rotation = panel % 2 == 1;
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    std::vector<std::vector<Eigen::Vector2d>> curves;
+    for (const auto& e : errors) {
+      curves.emplace_back();
+      for (std::size_t i = 0; i < e.times.size(); ++i) {
+        const double v = rotation ? e.rotation[i][axis] * 180 / M_PI : e.translation[i][axis];
+        curves.back().push_back(area.toPixel(e.times[i] - e.times[0], v));
+      }
+    }
+    expectCurveColors(image, curves, {icp_color, gicp_color}, 15, "panel " + std::to_string(panel));
+  }
+}
+
+TEST_F(Figures, PathColouredByError) {
+  // icp's error grows along the drive; its path is drawn in the colour of its error.
+  plots::MethodErrors e;
+  e.method = "icp";
+  for (std::size_t i = 0; i < reference.poses.size(); ++i) {
+    e.times.push_back(reference.times[i]);
+    e.positions.push_back(icp.poses[i].translation());
+    e.ate.push_back(0.02 * i);
+  }
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::ateFigure(reference, {e}, colors, "synthetic"), "06_ate", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 1u);
+  const viz::PlotArea& area = *layout.panels[0].plot;
+  for (std::size_t i = 10; i < e.positions.size(); i += 40) {
+    const Color expected = viz::mapColor(viz::ColorMap::Plasma, e.ate[i] / e.ate.back());
+    EXPECT_TRUE(colorNear(image, area.toPixel(e.positions[i].x(), e.positions[i].y()), expected, 3, 0.1f))
+        << "frame " << i;
+    const Eigen::Vector3d r = reference.poses[i].translation();
+    EXPECT_TRUE(colorNear(image, area.toPixel(r.x(), r.y()), ref_color, 2)) << "reference, frame " << i;
+  }
+  // The colour bar shows the whole scale, low to high.
+  EXPECT_GT(countColor(image, layout.panels[0].viewport, viz::mapColor(viz::ColorMap::Plasma, 0.0), 0.04f), 50u);
+  EXPECT_GT(countColor(image, layout.panels[0].viewport, viz::mapColor(viz::ColorMap::Plasma, 1.0), 0.04f), 50u);
+}
+
+TEST_F(Figures, DriftAgainstSegmentLength) {
+  std::vector<plots::DriftCurve> curves(2);
+  for (int m = 0; m < 2; ++m) {
+    curves[m].method = m == 0 ? "icp" : "gicp";
+    for (int k = 1; k <= 8; ++k) {
+      curves[m].lengths.push_back(100.0 * k);
+      curves[m].translation_percent.push_back(m == 0 ? 1.0 + 0.1 * k : 3.0 - 0.2 * k);
+      curves[m].rotation_deg_per_100m.push_back(m == 0 ? 0.5 : 0.1 + 0.03 * k);
+    }
+  }
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::driftFigure(curves, colors, "synthetic"), "07_drift", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 2u);
+  for (int panel = 0; panel < 2; ++panel) {
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    EXPECT_DOUBLE_EQ(area.y_min, 0.0) << "drift axes start at zero";
+    for (std::size_t m = 0; m < 2; ++m)
+      for (std::size_t k = 0; k < 8; ++k) {
+        const double v = panel == 0 ? curves[m].translation_percent[k] : curves[m].rotation_deg_per_100m[k];
+        EXPECT_TRUE(colorNear(image, area.toPixel(curves[m].lengths[k], v), m == 0 ? icp_color : gicp_color, 3))
+            << "panel " << panel << " method " << m << " length " << curves[m].lengths[k];
+      }
+  }
+}
+
+TEST_F(Figures, MethodComparisonBars) {
+  const std::vector<plots::MethodSummary> summaries = {{"icp", 0.8, 12.5}, {"gicp", 0.3, 4.0}};
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::comparisonFigure(summaries, colors, "synthetic"), "08_comparison", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 2u);
+  for (int panel = 0; panel < 2; ++panel) {
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    for (std::size_t m = 0; m < 2; ++m) {
+      const double value = panel == 0 ? summaries[m].ate_rmse : summaries[m].hz;
+      const Color c = m == 0 ? icp_color : gicp_color;
+      // Filled up to its value, white just above it.
+      EXPECT_TRUE(colorNear(image, area.toPixel(m, 0.5 * value), c, 0)) << panel << " " << m;
+      EXPECT_TRUE(colorNear(image, area.toPixel(m + 0.2, 0.97 * value), c, 0)) << panel << " " << m;
+      const Eigen::Vector2d above = area.toPixel(m + 0.2, value) - Eigen::Vector2d(0, 3);
+      EXPECT_TRUE(colorNear(image, above, {1, 1, 1}, 0, 0.05f)) << panel << " " << m;
+    }
+  }
+}
+
+// A street in the frame of the scan: two walls along x at y = +-8 m and a ground grid,
+// sampled from `phase` (two scans never hit exactly the same points).
+PointCloud streetScan(double phase) {
+  PointCloud cloud;
+  for (double x = -35 + phase; x <= 35; x += 0.5)
+    for (double z = -1.5; z <= 4.01; z += 0.5)
+      for (double y : {-8.0, 8.0}) cloud.points.emplace_back(x, y + 0.2 * std::sin(x), z);
+  for (double x = -30 + phase; x <= 30; x += 1.0)
+    for (double y = -7; y <= 7; y += 1.0) cloud.points.emplace_back(x, y, -1.7);
+  cloud.intensity.assign(cloud.points.size(), 0.5f);
+  return cloud;
+}
+
+TEST_F(Figures, ScansBeforeAndAfterAlignment) {
+  const PointCloud target = streetScan(0);
+  // The source scan saw the same street from 3 m further back, turned by 20 degrees.
+  const Pose source_to_target = makePose(Eigen::Vector3d(-3, 1.0, 0), RollPitchYaw{0, 0, 20 * M_PI / 180});
+  PointCloud source = streetScan(0.25);
+  std::vector<Eigen::Vector3f> in_target_frame = source.points;
+  for (auto& p : source.points) p = source_to_target.inverse().cast<float>() * p;
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::alignmentFigure(target, source, source_to_target, "icp", "synthetic"),
+                                    "09_alignment", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 2u);
+  const Color target_color = viz::scanColor(0), source_color = viz::scanColor(1);
+  const viz::PlotArea& before = *layout.panels[0].plot;
+  const viz::PlotArea& after = *layout.panels[1].plot;
+  int source_seen_before = 0, source_on_walls_after = 0, target_seen_before = 0, checked = 0;
+  for (std::size_t i = 0; i < source.points.size(); i += 5) {
+    const Eigen::Vector3f aligned = in_target_frame[i];
+    if (aligned.z() < 3.9f || std::abs(aligned.x()) > 25) continue;  // the walls' top rows, seen from above
+    ++checked;
+    const Eigen::Vector3f s = source.points[i];
+    // Before: the source wall point lies where the source scan saw it.
+    source_seen_before += colorNear(image, before.toPixel(s.x(), s.y()), source_color, 2);
+    // After: moved onto the target's wall.
+    source_on_walls_after += colorNear(image, after.toPixel(aligned.x(), aligned.y()), source_color, 2);
+    target_seen_before += colorNear(image, before.toPixel(aligned.x(), aligned.y()), target_color, 2);
+  }
+  ASSERT_GT(checked, 30);
+  EXPECT_GE(source_seen_before, checked * 9 / 10);
+  EXPECT_GE(source_on_walls_after, checked * 9 / 10);
+  EXPECT_GE(target_seen_before, checked * 8 / 10);
+  EXPECT_GT(countColor(image, layout.panels[1].viewport, target_color, 0.1f), 500u);
+}
+
+// Scans of a world of pillars seen from each pose (points within 40 m, sensor frame).
+std::vector<PointCloud> pillarScans(const std::vector<Pose>& poses) {
+  std::vector<Eigen::Vector3d> world;
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector2d base(-20 + 190.0 * ((i * 37) % 60) / 60.0, -20 + 230.0 * ((i * 23) % 60) / 60.0);
+    for (int a = 0; a < 16; ++a)
+      for (double z = -2; z <= 6; z += 0.4)
+        world.emplace_back(base.x() + 1.2 * std::cos(a * M_PI / 8), base.y() + 1.2 * std::sin(a * M_PI / 8), z);
+  }
+  std::vector<PointCloud> scans;
+  for (const Pose& pose : poses) {
+    PointCloud scan;
+    const Pose to_sensor = pose.inverse();
+    for (const auto& w : world) {
+      const Eigen::Vector3d p = to_sensor * w;
+      if (p.norm() < 40) scan.points.push_back(p.cast<float>());
+    }
+    scan.intensity.assign(scan.points.size(), 1.f);
+    scans.push_back(std::move(scan));
+  }
+  return scans;
+}
+
+TEST_F(Figures, MapsFromReferenceAndEstimatedPoses) {
+  std::vector<Pose> every_tenth;
+  Trajectory ref_sub, est_sub;
+  ref_sub.name = "reference";
+  est_sub.name = "icp";
+  for (std::size_t i = 0; i < reference.poses.size(); i += 10) {
+    ref_sub.poses.push_back(reference.poses[i]);
+    ref_sub.times.push_back(reference.times[i]);
+    est_sub.poses.push_back(icp.poses[i]);
+    est_sub.times.push_back(icp.times[i]);
+  }
+  const std::vector<PointCloud> scans = pillarScans(ref_sub.poses);
+  std::vector<const PointCloud*> scan_ptrs;
+  for (const auto& s : scans) scan_ptrs.push_back(&s);
+  const auto ref_map = plots::accumulateMap(scan_ptrs, ref_sub.poses, 0.2, 40);
+  const auto est_map = plots::accumulateMap(scan_ptrs, est_sub.poses, 0.2, 40);
+  // Voxels keep one point each: the map of the right poses is smaller than the sum of its scans.
+  std::size_t total = 0;
+  for (const auto& s : scans) total += s.size();
+  EXPECT_LT(ref_map.size(), total / 2);
+  EXPECT_GT(est_map.size(), ref_map.size()) << "wrong poses smear the map";
+
+  FigureLayout layout;
+  const Image image =
+      renderAndRead(plots::mapFigure(ref_map, est_map, ref_sub, est_sub, colors, "synthetic"), "10_map", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 2u);
+  for (int panel = 0; panel < 2; ++panel) {
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    std::vector<std::vector<Eigen::Vector2d>> curves(2);
+    for (std::size_t i = 0; i < ref_sub.poses.size(); ++i) {
+      curves[0].push_back(area.toPixel(ref_sub.poses[i].translation().x(), ref_sub.poses[i].translation().y()));
+      curves[1].push_back(area.toPixel(est_sub.poses[i].translation().x(), est_sub.poses[i].translation().y()));
+    }
+    expectCurveColors(image, curves, {ref_color, icp_color}, 3, "panel " + std::to_string(panel));
+    // The map's points, coloured by height: the low and the high end of the scale.
+    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 1.0), 0.08f), 100u);
+    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 0.0), 0.08f), 100u);
+  }
+}
+
+TEST_F(Figures, TownFromAbove) {
+  // Ground, and three buildings as boxes, each a colour; the route runs between them.
+  plots::ColoredMesh town;
+  const auto box = [&](Eigen::Vector3f lo, Eigen::Vector3f hi, Color color) {
+    const int base = static_cast<int>(town.vertices.size());
+    for (int i = 0; i < 8; ++i)
+      town.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+    const int faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    for (const auto& f : faces) {
+      town.triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
+      town.triangles.emplace_back(base + f[0], base + f[2], base + f[3]);
+      town.triangle_colors.push_back(color);
+      town.triangle_colors.push_back(color);
+    }
+  };
+  const Color ground{0.85f, 0.85f, 0.82f}, building{0.55f, 0.62f, 0.75f};
+  box({-100, -100, -0.2f}, {100, 100, 0}, ground);
+  box({-60, 20, 0}, {-20, 60, 25}, building);
+  box({20, 20, 0}, {60, 60, 12}, building);
+  box({20, -60, 0}, {60, -20, 40}, building);
+  std::vector<Eigen::Vector3d> route;
+  for (double t = -80; t <= 80; t += 2) route.emplace_back(t, 0, 1.5);
+  for (double t = 0; t <= 80; t += 2) route.emplace_back(80, t, 1.5);
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::townFigure(town, route, "test", "synthetic"), "11_town", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 1u);
+  const viz::PlotArea& area = *layout.panels[0].plot;
+  for (std::size_t i = 5; i + 5 < route.size(); i += 10)
+    EXPECT_TRUE(colorNear(image, area.toPixel(route[i].x(), route[i].y()), ref_color, 2)) << "route point " << i;
+  // Roofs face the camera: lit, in the building's hue (blue above red and green).
+  const Color roof = image.at(static_cast<int>(area.toPixel(-40, 40).x()), static_cast<int>(area.toPixel(-40, 40).y()));
+  EXPECT_GT(roof.b, roof.r + 0.1f);
+  const Color open_ground = image.at(static_cast<int>(area.toPixel(-40, -40).x()), static_cast<int>(area.toPixel(-40, -40).y()));
+  EXPECT_NEAR(open_ground.r, open_ground.g, 0.05f);
+  EXPECT_TRUE(colorNear(image, area.toPixel(route.front().x(), route.front().y()), viz::methodColor(2), 4)) << "start";
+  EXPECT_TRUE(colorNear(image, area.toPixel(route.back().x(), route.back().y()), viz::methodColor(1), 4)) << "end";
+}
+
+TEST(RealData, MapOfMulranKeyframes) {
+  LIDARLOC_REQUIRE_SHARED(root, "mulran-kaist03");
+  const Recording recording = Recording::open(root);
+  Trajectory reference, drifted;
+  reference.name = "reference";
+  drifted.name = "icp";
+  std::vector<PointCloud> scans;
+  for (std::size_t i = 0; i < recording.size(); ++i) {
+    const Frame frame = recording.load(i);
+    reference.times.push_back(frame.info.timestamp);
+    reference.poses.push_back(*frame.info.ground_truth);
+    // A yaw drift of 0.3 degrees per keyframe about the start.
+    drifted.times.push_back(frame.info.timestamp);
+    drifted.poses.push_back(Pose(Eigen::AngleAxisd(0.3 * i * M_PI / 180, Eigen::Vector3d::UnitZ())) *
+                            *frame.info.ground_truth);
+    scans.push_back(frame.cloud);
+  }
+  std::vector<const PointCloud*> ptrs;
+  for (const auto& s : scans) ptrs.push_back(&s);
+  const plots::MethodColors colors({"icp"});
+  FigureLayout layout;
+  const Image image = renderAndRead(
+      plots::mapFigure(plots::accumulateMap(ptrs, reference.poses, 0.25, 60),
+                       plots::accumulateMap(ptrs, drifted.poses, 0.25, 60), reference, drifted, colors,
+                       "MulRan KAIST03 keyframes"),
+      "10_map_mulran", layout);
+  expectNotBlank(image);
+  for (int panel = 0; panel < 2; ++panel) {
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    std::vector<std::vector<Eigen::Vector2d>> curves(2);
+    for (std::size_t i = 0; i < reference.poses.size(); ++i) {
+      curves[0].push_back(area.toPixel(reference.poses[i].translation().x(), reference.poses[i].translation().y()));
+      curves[1].push_back(area.toPixel(drifted.poses[i].translation().x(), drifted.poses[i].translation().y()));
+    }
+    expectCurveColors(image, curves, {viz::referenceColor(), viz::methodColor(0)}, 1, "panel " + std::to_string(panel));
+  }
+  // Two consecutive keyframes aligned by the reference, as the alignment figure.
+  const Pose source_to_target = reference.poses[5].inverse() * reference.poses[4];
+  renderAndRead(plots::alignmentFigure(scans[5], scans[4], source_to_target, "reference", "MulRan KAIST03 keyframes 4-5"),
+                "09_alignment_mulran", layout);
+}
+
 }  // namespace
 }  // namespace lidarloc

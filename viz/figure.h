@@ -49,7 +49,7 @@ struct Series {
   Kind kind = Kind::Line;
   std::vector<double> x, y;
   Color color;
-  float width = 2.5f;  // line width in pixels at 1600x1000 (bar width in x units for bars)
+  float width = 2.5f;  // line width in pixels at 1600x1000; for bars, their width in x units
   LineStyle line = LineStyle::Solid;
   MarkerStyle marker = MarkerStyle::None;
   float marker_size = 7.f;

@@ -14,11 +14,9 @@
 #include <vtkDoubleArray.h>
 #include <vtkFloatArray.h>
 #include <vtkIdTypeArray.h>
-#include <vtkLookupTable.h>
 #include <vtkObjectFactory.h>
 #include <vtkPen.h>
 #include <vtkPlot.h>
-#include <vtkPlotBar.h>
 #include <vtkPlotPoints.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -191,6 +189,7 @@ class OverlayItem : public vtkContextItem {
       painter->DrawMarkers(vtkMarker(m.shape), false, point, 1);
     }
     for (const auto& t : overlay.texts) {
+      if (t.text.empty()) continue;
       applyTextStyle(painter->GetTextProp(), t.style, overlay.style);
       painter->DrawString(t.x, t.y, t.text);
     }
@@ -282,18 +281,6 @@ void addColorBar(Overlay& overlay, const ColorScale& scale, std::pair<double, do
                            scale.label, label});
 }
 
-vtkSmartPointer<vtkLookupTable> lookupTable(ColorMap map, std::pair<double, double> range) {
-  auto lut = vtkSmartPointer<vtkLookupTable>::New();
-  constexpr int kColors = 256;
-  lut->SetNumberOfTableValues(kColors);
-  for (int i = 0; i < kColors; ++i) {
-    const Color c = mapColor(map, i / double(kColors - 1));
-    lut->SetTableValue(i, c.r, c.g, c.b, 1.0);
-  }
-  lut->SetRange(range.first, range.second);
-  return lut;
-}
-
 // ---- Charts ---------------------------------------------------------------------
 
 std::pair<double, double> dataRange(const std::vector<Series>& series, bool use_x) {
@@ -379,13 +366,6 @@ vtkSmartPointer<vtkTable> seriesTable(const Series& s) {
   }
   table->AddColumn(x);
   table->AddColumn(y);
-  if (!s.values.empty()) {
-    auto v = vtkSmartPointer<vtkDoubleArray>::New();
-    v->SetName("value");
-    v->SetNumberOfValues(static_cast<vtkIdType>(n));
-    for (std::size_t i = 0; i < n; ++i) v->SetValue(static_cast<vtkIdType>(i), i < s.values.size() ? s.values[i] : 0);
-    table->AddColumn(v);
-  }
   return table;
 }
 
@@ -477,26 +457,38 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
 
   const std::pair<double, double> vr = valueRange(panel);
   const ColorMap map = panel.color_scale ? panel.color_scale->map : ColorMap::Viridis;
+  // Pixel position in the viewport (y up) of a data point, for what we draw ourselves.
+  const auto to_viewport = [&](double x, double y) {
+    return Eigen::Vector2f(left + static_cast<float>((x - xr.first) / (xr.second - xr.first)) * width,
+                           bottom + static_cast<float>((y - yr.first) / (yr.second - yr.first)) * height);
+  };
   for (const Series& s : panel.series) {
-    vtkPlot* plot = nullptr;
-    if (s.kind == Series::Kind::Bars) {
-      plot = chart->AddPlot(vtkChart::BAR);
-      static_cast<vtkPlotBar*>(plot)->SetWidth(s.width);
-      plot->GetPen()->SetLineType(vtkPen::NO_PEN);
-      plot->GetBrush()->SetColorF(s.color.r, s.color.g, s.color.b);
-    } else {
-      plot = chart->AddPlot(s.line == LineStyle::None ? vtkChart::POINTS : vtkChart::LINE);
-      auto* points = static_cast<vtkPlotPoints*>(plot);
-      points->SetMarkerStyle(vtkMarker(s.marker));
-      points->SetMarkerSize(static_cast<float>(s.marker_size * style));
-      plot->SetWidth(static_cast<float>(s.width * style));
-      if (s.line != LineStyle::None) plot->GetPen()->SetLineType(vtkLineType(s.line));
-      if (!s.values.empty()) {
-        points->SetLookupTable(lookupTable(map, vr));
-        points->SetScalarVisibility(true);
-        points->SelectColorArray("value");
+    if (!s.values.empty()) {
+      // vtkPlotLine draws in one colour: a line coloured by value is drawn segment by
+      // segment over the chart, each in the colour of its mean value.
+      for (std::size_t i = 0; i + 1 < s.x.size() && i + 1 < s.y.size() && i + 1 < s.values.size(); ++i) {
+        const Eigen::Vector2f a = to_viewport(s.x[i], s.y[i]), b = to_viewport(s.x[i + 1], s.y[i + 1]);
+        const double v = 0.5 * (s.values[i] + s.values[i + 1]);
+        overlay.lines.push_back({a.x(), a.y(), b.x(), b.y(), mapColor(map, (v - vr.first) / (vr.second - vr.first)),
+                                 static_cast<float>(s.width * style)});
       }
+      continue;
     }
+    if (s.kind == Series::Kind::Bars) {
+      // Bars of exactly their width in x units (vtkPlotBar sizes them by its own rules).
+      for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+        const Eigen::Vector2f a = to_viewport(s.x[i] - 0.5 * s.width, std::min(0.0, s.y[i]));
+        const Eigen::Vector2f b = to_viewport(s.x[i] + 0.5 * s.width, std::max(0.0, s.y[i]));
+        overlay.rects.push_back({a.x(), a.y(), b.x() - a.x(), b.y() - a.y(), s.color});
+      }
+      continue;
+    }
+    vtkPlot* plot = chart->AddPlot(s.line == LineStyle::None ? vtkChart::POINTS : vtkChart::LINE);
+    auto* points = static_cast<vtkPlotPoints*>(plot);
+    points->SetMarkerStyle(vtkMarker(s.marker));
+    points->SetMarkerSize(static_cast<float>(s.marker_size * style));
+    plot->SetWidth(static_cast<float>(s.width * style));
+    if (s.line != LineStyle::None) plot->GetPen()->SetLineType(vtkLineType(s.line));
     plot->SetInputData(seriesTable(s), "x", "y");
     plot->SetColor(s.color.r, s.color.g, s.color.b);
   }
@@ -516,9 +508,8 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
   for (const Series& s : panel.series) {
     if (s.kind != Series::Kind::Bars) continue;
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size() && next_label < panel.bar_labels.size(); ++i) {
-      const float bx = left + static_cast<float>((s.x[i] - xr.first) / (xr.second - xr.first)) * width;
-      const float by = bottom + static_cast<float>((std::max(0.0, s.y[i]) - yr.first) / (yr.second - yr.first)) * height;
-      overlay.texts.push_back({bx, by + px(6, style), panel.bar_labels[next_label++], bar_label});
+      const Eigen::Vector2f top_centre = to_viewport(s.x[i], std::max(0.0, s.y[i]));
+      overlay.texts.push_back({top_centre.x(), top_centre.y() + px(6, style), panel.bar_labels[next_label++], bar_label});
     }
   }
   addOverlay(renderer, std::move(overlay));
@@ -733,8 +724,37 @@ void addScaleBar(Overlay& overlay, double metres_per_pixel, ImageSize viewport, 
   overlay.texts.push_back({x + bar / 2, y + tick + px(4, style), text, label});
 }
 
-vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewport, double style,
-                                        std::optional<PlotArea>* plot) {
+// Room a scene panel keeps around its 3D view for the title (top) and colour bar
+// (right), in pixels.
+struct SceneInsets {
+  int top = 0, right = 0;
+};
+SceneInsets sceneInsets(const ScenePanel& panel, double style) {
+  SceneInsets insets;
+  if (!panel.title.empty()) insets.top = px(kPanelTitleFont + 26, style);
+  if (sceneColorScale(panel)) insets.right = px(150, style);
+  return insets;
+}
+
+// The title over a scene panel and its colour bar at the right, in a frame of
+// frame pixels around a 3D view of content_height pixels below the title.
+void addSceneDecorations(Overlay& overlay, const ScenePanel& panel, ImageSize frame, const SceneInsets& insets,
+                         double style) {
+  const int content_width = frame.width - insets.right, content_height = frame.height - insets.top;
+  if (!panel.title.empty())
+    overlay.texts.push_back({content_width / 2.f, float(frame.height - px(12, style)), panel.title,
+                             {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
+  if (const auto scale = sceneColorScale(panel)) {
+    const float height = content_height * 0.7f;
+    addColorBar(overlay, scale->first, scale->second, content_width + px(14, style), (content_height - height) / 2,
+                px(22, style), height, style);
+  }
+}
+
+// The 3D content of a scene panel in a renderer of viewport pixels, its camera set, a
+// scale bar in bird's-eye views; plot receives the bird's-eye region.
+vtkSmartPointer<vtkRenderer> buildSceneContent(const ScenePanel& panel, ImageSize viewport, double style,
+                                               std::optional<PlotArea>* plot) {
   auto renderer = vtkSmartPointer<vtkRenderer>::New();
   const auto scale = sceneColorScale(panel);
   for (const MeshLayer& m : panel.meshes) addMesh(renderer, m);
@@ -742,18 +762,6 @@ vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewp
   for (const PolylineLayer& l : panel.polylines) addPolyline(renderer, l, style);
   for (const MarkerLayer& m : panel.markers) addMarkers(renderer, m, style);
   applyCamera(renderer, panel.camera, viewport);
-
-  Overlay overlay;
-  overlay.style = style;
-  if (!panel.title.empty()) {
-    TextStyle title{kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0};
-    overlay.texts.push_back({viewport.width / 2.f, float(viewport.height - px(14, style)), panel.title, title});
-  }
-  if (scale) {
-    const float height = viewport.height * 0.6f;
-    addColorBar(overlay, scale->first, scale->second, viewport.width - px(150, style),
-                (viewport.height - height) / 2, px(22, style), height, style);
-  }
   vtkCamera* camera = renderer->GetActiveCamera();
   if (panel.camera.kind == Camera::Kind::BirdsEye && camera->GetParallelProjection()) {
     const double half_h = camera->GetParallelScale(), half_w = half_h * viewport.width / viewport.height;
@@ -761,9 +769,14 @@ vtkSmartPointer<vtkRenderer> buildScene(const ScenePanel& panel, ImageSize viewp
     if (plot)
       *plot = PlotArea{{0, 0, double(viewport.width), double(viewport.height)},
                        focus[0] - half_w, focus[0] + half_w, focus[1] - half_h, focus[1] + half_h};
-    if (panel.scale_bar) addScaleBar(overlay, 2 * half_h / viewport.height, viewport, style);
+    if (panel.scale_bar) {
+      Overlay overlay;
+      overlay.style = style;
+      addScaleBar(overlay, 2 * half_h / viewport.height, viewport, style);
+      addOverlay(renderer, std::move(overlay));
+    }
   }
-  addOverlay(renderer, std::move(overlay));
+  renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
   return renderer;
 }
 
@@ -836,7 +849,13 @@ vtkSmartPointer<vtkRenderer> buildPanel(const Panel& panel, ImageSize viewport, 
     const PlotArea area = buildChart(renderer, *chart, viewport, style, min_left);
     if (plot) *plot = area;
   } else {
-    renderer = buildScene(std::get<ScenePanel>(panel), viewport, style, plot);
+    // One renderer for the viewer: title and colour bar drawn over the 3D view.
+    const auto& scene = std::get<ScenePanel>(panel);
+    renderer = buildSceneContent(scene, viewport, style, plot);
+    Overlay overlay;
+    overlay.style = style;
+    addSceneDecorations(overlay, scene, viewport, {}, style);
+    addOverlay(renderer, std::move(overlay));
   }
   renderer->SetBackground(kBackground.r, kBackground.g, kBackground.b);
   return renderer;
@@ -949,14 +968,34 @@ FigureScene buildFigureScene(const Figure& figure, ImageSize window, double styl
   }
   for (std::size_t i = 0; i < figure.panels.size(); ++i) {
     const Cell& c = cells[i];
-    std::optional<PlotArea> plot;
-    auto renderer = buildPanel(figure.panels[i], c.viewport, style, &plot, column_left[i % columns]);
-    renderer->SetViewport(c.x0, c.y0, c.x1, c.y1);
-    scene.renderers.push_back(renderer);
-    // Into window pixels, y from the top.
     PanelLayout placed;
     placed.viewport = {c.x0 * window.width, (1 - c.y1) * window.height, double(c.viewport.width),
                        double(c.viewport.height)};
+    std::optional<PlotArea> plot;
+    if (const auto* chart = std::get_if<ChartPanel>(&figure.panels[i])) {
+      auto renderer = buildPanel(*chart, c.viewport, style, &plot, column_left[i % columns]);
+      renderer->SetViewport(c.x0, c.y0, c.x1, c.y1);
+      scene.renderers.push_back(renderer);
+    } else {
+      // A frame with the title and colour bar, then the 3D view in the room they leave.
+      const auto& panel = std::get<ScenePanel>(figure.panels[i]);
+      const SceneInsets insets = sceneInsets(panel, style);
+      auto frame = vtkSmartPointer<vtkRenderer>::New();
+      frame->SetViewport(c.x0, c.y0, c.x1, c.y1);
+      frame->SetBackground(kBackground.r, kBackground.g, kBackground.b);
+      Overlay overlay;
+      overlay.style = style;
+      addSceneDecorations(overlay, panel, c.viewport, insets, style);
+      addOverlay(frame, std::move(overlay));
+      scene.renderers.push_back(frame);
+      const ImageSize content{std::max(1, c.viewport.width - insets.right), std::max(1, c.viewport.height - insets.top)};
+      auto renderer = buildSceneContent(panel, content, style, &plot);
+      renderer->SetViewport(c.x0, c.y0, c.x0 + double(content.width) / window.width,
+                            c.y0 + double(content.height) / window.height);
+      scene.renderers.push_back(renderer);
+      if (plot) plot->rect.y += insets.top;
+    }
+    // Into window pixels, y from the top.
     if (plot) {
       plot->rect.x += placed.viewport.x;
       plot->rect.y += placed.viewport.y;
