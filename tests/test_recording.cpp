@@ -1,16 +1,400 @@
+// Readers of every layout and format, and every bad-input case they must reject.
 #include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
 
+#include <cmath>
+#include <fstream>
+
+#include "pipeline/common/error.h"
+#include "pipeline/geometry/carla.h"
+#include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/recording/scan_io.h"
+#include "pipeline/recording/thesis_pairs.h"
 #include "tests/test_support.h"
 
 using namespace lidarloc;
+namespace fs = std::filesystem;
 
+namespace {
+
+PointCloud makeCloud(std::size_t n, bool with_time) {
+  PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) {
+    c.points.emplace_back(0.5f * i, -0.25f * i, 1.0f + 0.125f * i);
+    c.intensity.push_back(0.01f * i);
+    if (with_time) c.time.push_back(-0.1f + 0.001f * i);
+  }
+  return c;
+}
+
+void writeText(const fs::path& p, const std::string& s) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << s;
+}
+
+// Expects an InputError whose message contains every fragment.
+template <typename Fn>
+void expectInputError(Fn&& fn, std::initializer_list<std::string> fragments) {
+  try {
+    fn();
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    for (const std::string& f : fragments)
+      EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << "'" << e.what() << "' lacks '" << f << "'";
+  }
+}
+
+std::string pcdHeader(const std::string& data, std::size_t points, const std::string& extra = "") {
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH " +
+         std::to_string(points) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n" + extra + "POINTS " +
+         std::to_string(points) + "\nDATA " + data + "\n";
+}
+
+void expectSameCloud(const PointCloud& a, const PointCloud& b) {
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.hasTime(), b.hasTime());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a.points[i], b.points[i]);
+    EXPECT_EQ(a.intensity[i], b.intensity[i]);
+    if (a.hasTime()) EXPECT_EQ(a.time[i], b.time[i]);
+  }
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ PLY
+TEST(ScanIo, PlyAsciiAndBinaryRoundTripExactly) {
+  const fs::path dir = test::scratchDir();
+  for (bool with_time : {false, true}) {
+    const PointCloud cloud = makeCloud(50, with_time);
+    writePly(dir / "a.ply", cloud, PlyFormat::Ascii);
+    writePly(dir / "b.ply", cloud, PlyFormat::BinaryLittleEndian);
+    expectSameCloud(readScan(dir / "a.ply"), cloud);
+    expectSameCloud(readScan(dir / "b.ply"), cloud);
+  }
+  EXPECT_NE(test::readText(dir / "a.ply").find("property float32 I\n"), std::string::npos);
+}
+
+TEST(ScanIo, PlyTruncatedAscii) {
+  const fs::path f = test::scratchDir() / "t.ply";
+  writeText(f, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+               "end_header\n1 2 3\n4 5 6\n");
+  expectInputError([&] { readScan(f); }, {f.string(), "truncated", "3 vertices"});
+}
+
+TEST(ScanIo, PlyMalformedValueNamesLine) {
+  const fs::path f = test::scratchDir() / "m.ply";
+  writeText(f, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+               "end_header\n1 2 3\n4 abc 6\n");
+  expectInputError([&] { readScan(f); }, {f.string() + ":9:"});
+}
+
+TEST(ScanIo, PlyWrongArityNamesLine) {
+  const fs::path f = test::scratchDir() / "w.ply";
+  writeText(f, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+               "end_header\n1 2 3 4\n4 5 6\n");
+  expectInputError([&] { readScan(f); }, {f.string() + ":8:", "more than 3 values"});
+}
+
+TEST(ScanIo, PlyTruncatedBinary) {
+  const fs::path dir = test::scratchDir();
+  writePly(dir / "b.ply", makeCloud(10, false), PlyFormat::BinaryLittleEndian);
+  std::string data = test::readText(dir / "b.ply");
+  data.resize(data.size() - 5);
+  writeText(dir / "c.ply", data);
+  expectInputError([&] { readScan(dir / "c.ply"); }, {"c.ply", "truncated", "10 vertices"});
+}
+
+TEST(ScanIo, PlyHeaderErrors) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "a.ply", "PLX\n");
+  expectInputError([&] { readScan(dir / "a.ply"); }, {"a.ply", "not a PLY"});
+  writeText(dir / "b.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n");
+  expectInputError([&] { readScan(dir / "b.ply"); }, {"b.ply", "end_header"});
+  writeText(dir / "c.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+  expectInputError([&] { readScan(dir / "c.ply"); }, {"c.ply", "x, y or z"});
+}
+
+TEST(ScanIo, PlyBigEndianAndDoubles) {
+  const fs::path f = test::scratchDir() / "be.ply";
+  std::string s = "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\n"
+                  "property double z\nproperty uchar intensity\nend_header\n";
+  for (double v : {1.5, -2.0, 3.25}) {
+    char b[8];
+    std::memcpy(b, &v, 8);
+    std::reverse(b, b + 8);
+    s.append(b, 8);
+  }
+  s.push_back(static_cast<char>(200));
+  writeText(f, s);
+  const PointCloud c = readScan(f);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.points[0], Eigen::Vector3f(1.5f, -2.0f, 3.25f));
+  EXPECT_EQ(c.intensity[0], 200.0f);
+}
+
+// ------------------------------------------------------------------ NaN, empty
+TEST(ScanIo, NonFinitePointsAreDroppedAndCounted) {
+  const fs::path f = test::scratchDir() / "n.ply";
+  writeText(f, "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+               "end_header\n1 2 3\nnan 0 0\n4 inf 6\n7 8 9\n");
+  ScanReadStats stats;
+  const PointCloud c = readScan(f, &stats);
+  EXPECT_EQ(c.size(), 2u);
+  EXPECT_EQ(stats.dropped_nonfinite, 2u);
+}
+
+TEST(ScanIo, EmptyScansAreErrors) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "e.ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                           "property float z\nend_header\n");
+  expectInputError([&] { readScan(dir / "e.ply"); }, {"e.ply", "empty scan"});
+  writeText(dir / "n.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                           "property float z\nend_header\nnan nan nan\n");
+  expectInputError([&] { readScan(dir / "n.ply"); }, {"n.ply", "NaN"});
+  writeText(dir / "e.bin", "");
+  expectInputError([&] { readScan(dir / "e.bin"); }, {"e.bin", "empty scan"});
+  expectInputError([&] { readScan(dir / "missing.pcd"); }, {"missing.pcd", "not found"});
+  writeText(dir / "x.xyz", "1 2 3\n");
+  expectInputError([&] { readScan(dir / "x.xyz"); }, {"x.xyz", "unknown scan format"});
+}
+
+// ------------------------------------------------------------------ KITTI .bin
+TEST(ScanIo, KittiBin) {
+  const fs::path dir = test::scratchDir();
+  const float values[8] = {1, 2, 3, 0.5f, -1, -2, -3, 0.25f};
+  writeText(dir / "a.bin", std::string(reinterpret_cast<const char*>(values), sizeof values));
+  const PointCloud c = readScan(dir / "a.bin");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c.points[1], Eigen::Vector3f(-1, -2, -3));
+  EXPECT_EQ(c.intensity[0], 0.5f);
+  writeText(dir / "b.bin", std::string(reinterpret_cast<const char*>(values), sizeof values - 4));
+  expectInputError([&] { readScan(dir / "b.bin"); }, {"b.bin", "multiple of 16"});
+}
+
+// ------------------------------------------------------------------ PCD
+TEST(ScanIo, PcdAsciiBinaryAndCompressed) {
+  const fs::path dir = test::scratchDir();
+  pcl::PointCloud<pcl::PointXYZI> pc;
+  for (int i = 0; i < 40; ++i) {
+    pcl::PointXYZI p;
+    p.x = i * 0.5f;
+    p.y = -i * 0.25f;
+    p.z = 2.0f;
+    p.intensity = i;
+    pc.push_back(p);
+  }
+  pcl::io::savePCDFileASCII((dir / "a.pcd").string(), pc);
+  pcl::io::savePCDFileBinary((dir / "b.pcd").string(), pc);
+  pcl::io::savePCDFileBinaryCompressed((dir / "c.pcd").string(), pc);
+  for (const char* name : {"a.pcd", "b.pcd", "c.pcd"}) {
+    const PointCloud c = readScan(dir / name);
+    ASSERT_EQ(c.size(), 40u) << name;
+    EXPECT_NEAR(c.points[7].x(), 3.5f, 1e-6) << name;
+    EXPECT_NEAR(c.points[7].y(), -1.75f, 1e-6) << name;
+    EXPECT_EQ(c.intensity[7], 7.0f) << name;
+  }
+}
+
+TEST(ScanIo, PcdHeaderDisagreesWithData) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "rows.pcd", pcdHeader("ascii", 3) + "1 2 3 4\n5 6 7 8\n");
+  expectInputError([&] { readScan(dir / "rows.pcd"); }, {"rows.pcd", "POINTS 3", "2 rows"});
+  writeText(dir / "arity.pcd", pcdHeader("ascii", 2) + "1 2 3 4\n5 6 7\n");
+  expectInputError([&] { readScan(dir / "arity.pcd"); }, {"arity.pcd:13:", "expected 4 values, got 3"});
+  const float data[4] = {1, 2, 3, 4};
+  writeText(dir / "bin.pcd", pcdHeader("binary", 2) + std::string(reinterpret_cast<const char*>(data), 16));
+  expectInputError([&] { readScan(dir / "bin.pcd"); }, {"bin.pcd", "truncated", "2 points"});
+  writeText(dir / "wh.pcd",
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 2\nPOINTS 2\nDATA ascii\n"
+            "1 2 3\n4 5 6\n");
+  expectInputError([&] { readScan(dir / "wh.pcd"); }, {"wh.pcd", "WIDTH x HEIGHT"});
+  writeText(dir / "fields.pcd",
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  expectInputError([&] { readScan(dir / "fields.pcd"); }, {"fields.pcd", "3 FIELDS but 2 SIZE"});
+  writeText(dir / "nodata.pcd", "VERSION 0.7\nFIELDS x y z\n");
+  expectInputError([&] { readScan(dir / "nodata.pcd"); }, {"nodata.pcd"});
+}
+
+// ------------------------------------------------------------------ pose files
+TEST(PosesIo, WrongArityNamesFileAndLine) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "p.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n\n1 0 0 0 0 1 0 0 0 0 1\n");
+  expectInputError([&] { readKittiPoses(dir / "p.txt"); }, {"p.txt:3:", "expected 12 numbers", "got 11"});
+  writeText(dir / "t.txt", "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 1\n");
+  expectInputError([&] { readTumPoses(dir / "t.txt"); }, {"t.txt:2:", "expected 8 numbers"});
+  writeText(dir / "a.txt", "17.6\n1 2 3 4 5\n");
+  expectInputError([&] { readCarlaActorTransform(dir / "a.txt"); }, {"a.txt:2:", "x y z roll pitch yaw"});
+  expectInputError([&] { readKittiPoses(dir / "none.txt"); }, {"none.txt", "not found"});
+}
+
+TEST(PosesIo, KittiAndTumRoundTrip) {
+  const fs::path dir = test::scratchDir();
+  std::vector<Pose> poses;
+  std::vector<StampedPose> stamped;
+  for (int i = 0; i < 5; ++i) {
+    poses.push_back(makePose({i * 1.0, i * 0.5, 0.1}, RollPitchYaw{0.01 * i, -0.02 * i, 0.3 * i}));
+    stamped.push_back({10.0 + i * 0.1, poses.back()});
+  }
+  writeKittiPoses(dir / "k.txt", poses);
+  writeTumPoses(dir / "t.txt", stamped);
+  EXPECT_EQ(detectTrajectoryFormat(dir / "k.txt"), TrajectoryFormat::Kitti);
+  EXPECT_EQ(detectTrajectoryFormat(dir / "t.txt"), TrajectoryFormat::Tum);
+  const auto k = readKittiPoses(dir / "k.txt");
+  const auto t = readTumPoses(dir / "t.txt");
+  ASSERT_EQ(k.size(), 5u);
+  ASSERT_EQ(t.size(), 5u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_TRUE(k[i].isApprox(poses[i], 1e-7));
+    EXPECT_TRUE(t[i].pose.isApprox(poses[i], 1e-7));
+    EXPECT_NEAR(t[i].timestamp, stamped[i].timestamp, 1e-9);
+  }
+}
+
+TEST(ThesisPairs, RoundTripAndErrors) {
+  const fs::path dir = test::scratchDir();
+  ThesisPairResult r;
+  r.source_id = 263;
+  r.target_id = 264;
+  r.fitness = 0.0113848;
+  r.transform.topLeftCorner<3, 3>() = rotationFromRPY({0.01, -0.02, 0.0377});
+  r.transform.topRightCorner<3, 1>() = Eigen::Vector3d(0.1, -0.2, 0.3);
+  writeThesisPair(dir, r);
+  const auto all = readThesisPairFolder(dir);
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].source_id, 263);
+  EXPECT_EQ(all[0].target_id, 264);
+  EXPECT_NEAR(all[0].fitness, r.fitness, 1e-12);
+  EXPECT_TRUE(all[0].transform.isApprox(r.transform, 1e-8));
+  writeText(dir / "000001-000002.txt", "0.1\n1 0 0 0\n0 1 0 0\n");
+  expectInputError([&] { readThesisPairFolder(dir); }, {"000001-000002.txt", "expected 6 lines"});
+}
+
+// ------------------------------------------------------------------ layouts
+TEST(Layouts, CarlaGroundTruthIsVehicleTimesMountAndScansAreMirrored) {
+  const fs::path dir = test::scratchDir() / "rec";
+  fs::create_directories(dir / "pointclouds");
+  PointCloud cloud = makeCloud(5, false);
+  writePly(dir / "pointclouds" / "000015.ply", cloud, PlyFormat::Ascii);
+  writePly(dir / "pointclouds" / "000030.ply", cloud, PlyFormat::Ascii);
+  const CarlaTransform mount{0.5, 0.0, 2.0, 0, 0, 0};
+  writeCarlaRelativeTransform(dir / "relative_transform.txt", mount);
+  fs::create_directories(dir / "actortransforms");
+  const CarlaTransform v15{10, 5, 0.5, 1, 2, 30}, v30{12, 6, 0.6, 0, -1, 35};
+  writeCarlaActorTransform(dir / "actortransforms" / "000015.txt", {1.5, v15});
+  writeCarlaActorTransform(dir / "actortransforms" / "000030.txt", {3.0, v30});
+
+  const Recording rec = Recording::open(dir);
+  EXPECT_EQ(rec.layout(), Layout::Carla);
+  ASSERT_EQ(rec.size(), 2u);
+  EXPECT_EQ(rec.info(0).id, 15);
+  EXPECT_EQ(rec.info(1).id, 30);  // gaps in frame numbers are kept
+  EXPECT_DOUBLE_EQ(rec.info(1).timestamp, 3.0);
+  EXPECT_TRUE(rec.info(0).ground_truth->isApprox(poseFromCarla(v15) * poseFromCarla(mount), 1e-9));
+  const Frame f = rec.load(0);
+  EXPECT_EQ(f.cloud.points[3].y(), -cloud.points[3].y());
+  EXPECT_EQ(f.cloud.points[3].x(), cloud.points[3].x());
+
+  fs::remove(dir / "actortransforms" / "000030.txt");
+  expectInputError([&] { Recording::open(dir); }, {"000030.txt", "missing actor transform for frame 30"});
+  fs::remove(dir / "relative_transform.txt");
+  expectInputError([&] { Recording::open(dir); }, {"relative_transform.txt", "missing"});
+}
+
+TEST(Layouts, KittiOdometryPosesInLidarFrame) {
+  const fs::path dir = test::scratchDir() / "sequences" / "04";
+  fs::create_directories(dir / "velodyne");
+  const float pt[4] = {1, 2, 3, 0.5f};
+  for (const char* n : {"000000.bin", "000001.bin"})
+    writeText(dir / "velodyne" / n, std::string(reinterpret_cast<const char*>(pt), 16));
+  writeText(dir / "calib.txt", "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 0 -1 0 0 0 0 -1 -0.08 1 0 0 -0.27\n");
+  writeText(dir / "times.txt", "0.0\n0.1\n");
+  const Pose p1 = makePose({0.1, 0.2, 1.0}, RollPitchYaw{0, 0.05, 0});
+  fs::create_directories(dir.parent_path().parent_path() / "poses");
+  writeText(dir.parent_path().parent_path() / "poses" / "04.txt",
+            toKittiLine(Pose::Identity()) + "\n" + toKittiLine(p1) + "\n");
+  const Recording rec = Recording::open(dir);
+  EXPECT_EQ(rec.layout(), Layout::KittiOdometry);
+  ASSERT_TRUE(rec.hasGroundTruth());
+  const Pose tr = parseKittiLine("0 -1 0 0 0 0 -1 -0.08 1 0 0 -0.27");
+  EXPECT_TRUE(rec.info(1).ground_truth->isApprox(tr.inverse() * p1 * tr, 1e-9));
+  EXPECT_TRUE(rec.info(0).ground_truth->isApprox(Pose::Identity(), 1e-9));
+  // Camera z forward becomes LIDAR x forward.
+  EXPECT_NEAR(rec.info(1).ground_truth->translation().x(), 1.0, 1e-2);
+  writeText(dir / "times.txt", "0.0\n");
+  expectInputError([&] { Recording::open(dir); }, {"times.txt", "1 times", "2 scans"});
+}
+
+TEST(Layouts, ScanFolderWithPosesThatDoNotMatch) {
+  const fs::path dir = test::scratchDir();
+  fs::create_directories(dir / "scans");
+  for (const char* n : {"a.ply", "b.ply", "c.ply"}) writePly(dir / "scans" / n, makeCloud(3, false), PlyFormat::Ascii);
+  writeText(dir / "poses.txt", toKittiLine(Pose::Identity()) + "\n" + toKittiLine(Pose::Identity()) + "\n");
+  expectInputError([&] { Recording::open(dir); }, {"poses.txt", "2 poses", "3 scans"});
+  writeText(dir / "poses.txt", "0.0 0 0 0 0 0 0 1\n0.1 1 0 0 0 0 0 1\n0.2 2 0 0 0 0 0 1\n");
+  const Recording rec = Recording::open(dir);
+  EXPECT_EQ(rec.layout(), Layout::ScanFolder);
+  EXPECT_DOUBLE_EQ(rec.info(2).timestamp, 0.2);
+  EXPECT_NEAR(rec.info(2).ground_truth->translation().x(), 2.0, 1e-12);
+  EXPECT_EQ(rec.info(1).id, 1);  // non-numeric names: ids are indices
+}
+
+TEST(Layouts, MissingAndUnknownFolders) {
+  const fs::path dir = test::scratchDir();
+  expectInputError([&] { Recording::open(dir / "nope"); }, {"nope", "not found"});
+  expectInputError([&] { Recording::open(dir); }, {dir.string(), "no recording layout"});
+}
+
+TEST(Layouts, ManyFramesOpenWithoutLoadingScans) {
+  const fs::path dir = test::scratchDir();
+  const float pt[4] = {1, 2, 3, 0.5f};
+  for (int i = 0; i < 1000; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.bin", i);
+    writeText(dir / "scans" / name, std::string(reinterpret_cast<const char*>(pt), 16));
+  }
+  const Recording rec = Recording::open(dir);
+  EXPECT_EQ(rec.size(), 1000u);
+  EXPECT_EQ(rec.load(999).cloud.size(), 1u);
+  EXPECT_EQ(rec.info(999).id, 999);
+}
+
+// ------------------------------------------------------------------ shared real data
 TEST(RecordingShared, MulranScanFolder) {
   LIDARLOC_REQUIRE_SHARED(dir, "mulran-kaist03");
   const Recording rec = Recording::open(dir);
   EXPECT_EQ(rec.layout(), Layout::ScanFolder);
   ASSERT_EQ(rec.size(), 21u);
   EXPECT_TRUE(rec.hasGroundTruth());
+  EXPECT_NEAR(rec.info(1).timestamp - rec.info(0).timestamp, 6.0, 0.1);
+  EXPECT_NEAR(rec.info(1).ground_truth->translation().x(), -0.830723, 1e-6);
   const Frame f = rec.load(0);
-  EXPECT_GT(f.cloud.size(), 10000u);
+  EXPECT_GT(f.cloud.size(), 30000u);
+}
+
+TEST(RecordingShared, KittiRawDrive) {
+  LIDARLOC_REQUIRE_SHARED(dir, "kitti-raw-drive");
+  const Recording rec = Recording::open(dir);
+  ASSERT_EQ(rec.size(), 22u);
+  EXPECT_FALSE(rec.hasGroundTruth());
+  const Frame f = rec.load(0);
+  EXPECT_EQ(f.cloud.size(), 119978u);  // POINTS from the header, trailing bytes ignored
+}
+
+TEST(RecordingShared, ThesisCarlaPosesOnly) {
+  LIDARLOC_REQUIRE_SHARED(dir, "thesis-carla");
+  const Recording rec = Recording::open(dir);
+  EXPECT_EQ(rec.layout(), Layout::Carla);
+  ASSERT_EQ(rec.size(), 100u);
+  EXPECT_EQ(rec.info(0).id, 263);
+  const Pose& p = *rec.info(0).ground_truth;
+  // CARLA (-1.7624, 9.5599, 0.0106) yaw 90, lidar 4 m above: mirrored y, z + 4 (the
+  // vehicle's 0.02 degree pitch moves the mount by 1.4 mm).
+  EXPECT_NEAR(p.translation().x(), -1.7624155282974243, 2e-3);
+  EXPECT_NEAR(p.translation().y(), -9.559887886047363, 2e-3);
+  EXPECT_NEAR(p.translation().z(), 4.010625038295984268, 1e-6);
+  EXPECT_NEAR(rpyFromRotation(p.linear()).yaw, -M_PI / 2, 1e-5);
+  EXPECT_THROW(rec.load(0), InputError);
 }
