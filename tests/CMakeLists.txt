@@ -16,3 +16,5 @@ endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
+add_dependencies(test_evaluation lidarloc)  # the CLI tests run it

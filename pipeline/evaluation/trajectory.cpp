@@ -1,0 +1,371 @@
+#include "pipeline/evaluation/trajectory.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <unordered_map>
+
+#include "pipeline/common/error.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/recording.h"
+
+namespace lidarloc::evaluation {
+namespace fs = std::filesystem;
+namespace {
+
+const std::regex kPairFileName(R"(\d+-\d+\.txt)");
+
+std::string pairFileName(const ThesisPairResult& pair) {
+  char name[64];
+  std::snprintf(name, sizeof name, "%06lld-%06lld.txt", static_cast<long long>(pair.source_id),
+                static_cast<long long>(pair.target_id));
+  return name;
+}
+
+bool hasPairFiles(const fs::path& folder) {
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_regular_file() && std::regex_match(name, kPairFileName)) return true;
+  }
+  return false;
+}
+
+bool isMethodFolder(const fs::path& folder) {
+  return fs::exists(folder / "poses_kitti.txt") || fs::exists(folder / "poses_tum.txt") ||
+         fs::exists(folder / "run.json") || fs::is_directory(folder / "pairs");
+}
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream ss(line);
+  while (std::getline(ss, field, ',')) {
+    if (!field.empty() && field.back() == '\r') field.pop_back();
+    fields.push_back(field);
+  }
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+// frames.csv as written by `lidarloc run` (columns found by name; only frame_id is required).
+struct FramesCsv {
+  std::vector<std::int64_t> ids;
+  std::vector<double> timestamps;  // empty when the file has no timestamp column
+  std::vector<bool> flagged;
+  std::vector<bool> converged;
+  std::vector<std::string> reasons;
+};
+
+FramesCsv readFramesCsv(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "cannot open");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(file, "empty: expected a header line");
+  const std::vector<std::string> header = splitCsv(line);
+  auto column = [&](const std::string& name) -> int {
+    const auto it = std::find(header.begin(), header.end(), name);
+    return it == header.end() ? -1 : static_cast<int>(it - header.begin());
+  };
+  const int id_col = column("frame_id"), time_col = column("timestamp"), flagged_col = column("flagged"),
+            converged_col = column("converged"), reason_col = column("reason");
+  if (id_col < 0) throw InputError(file, 1, "no frame_id column in the header");
+  FramesCsv csv;
+  std::size_t number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> f = splitCsv(line);
+    if (f.size() != header.size())
+      throw InputError(file, number, "expected " + std::to_string(header.size()) + " fields as in the header, got " +
+                                         std::to_string(f.size()));
+    auto number_at = [&](int col, const char* what) {
+      char* end = nullptr;
+      const double v = std::strtod(f[col].c_str(), &end);
+      if (f[col].empty() || end != f[col].c_str() + f[col].size())
+        throw InputError(file, number, std::string(what) + " is not a number: '" + f[col] + "'");
+      return v;
+    };
+    auto flag_at = [&](int col, const char* what) {
+      if (f[col] != "0" && f[col] != "1")
+        throw InputError(file, number, std::string(what) + " must be 0 or 1, got '" + f[col] + "'");
+      return f[col] == "1";
+    };
+    const double id = number_at(id_col, "frame_id");
+    if (id != static_cast<double>(static_cast<std::int64_t>(id)))
+      throw InputError(file, number, "frame_id is not an integer: '" + f[id_col] + "'");
+    csv.ids.push_back(static_cast<std::int64_t>(id));
+    if (time_col >= 0) csv.timestamps.push_back(number_at(time_col, "timestamp"));
+    csv.flagged.push_back(flagged_col >= 0 && flag_at(flagged_col, "flagged"));
+    csv.converged.push_back(converged_col < 0 || flag_at(converged_col, "converged"));
+    csv.reasons.push_back(reason_col >= 0 ? f[reason_col] : std::string());
+  }
+  if (csv.ids.empty()) throw InputError(file, "no frames (only a header)");
+  return csv;
+}
+
+std::optional<double> jsonNumber(const nlohmann::json& object, const char* key) {
+  if (!object.is_object() || !object.contains(key) || !object[key].is_number()) return std::nullopt;
+  return object[key].get<double>();
+}
+
+nlohmann::json readJson(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, std::string("not valid JSON: ") + e.what());
+  }
+}
+
+std::string methodName(const fs::path& folder) {
+  const fs::path run_json = folder / "run.json";
+  if (fs::exists(run_json)) {
+    const nlohmann::json run = readJson(run_json);
+    if (run.is_object() && run.contains("method") && run["method"].is_string()) return run["method"];
+  }
+  return fs::absolute(folder).lexically_normal().filename().string();
+}
+
+std::vector<StampedPose> readTumChecked(const fs::path& file) {
+  if (detectTrajectoryFormat(file) != TrajectoryFormat::Tum)
+    throw InputError(file, "expected TUM lines (timestamp tx ty tz qx qy qz qw)");
+  return readTumPoses(file);
+}
+
+MethodEstimate loadMethodFolder(const fs::path& folder, const GroundTruth& ground_truth) {
+  MethodEstimate estimate;
+  estimate.run = readRunSummary(folder);
+  Trajectory& t = estimate.trajectory;
+  t.name = methodName(folder);
+  t.source = folder;
+  const fs::path kitti = folder / "poses_kitti.txt", tum = folder / "poses_tum.txt", csv = folder / "frames.csv";
+  std::optional<FramesCsv> frames;
+  if (fs::exists(csv)) frames = readFramesCsv(csv);
+  auto checkCount = [&](const fs::path& file, std::size_t count, const fs::path& poses_file) {
+    if (count != t.poses.size())
+      throw InputError(file, "has " + std::to_string(count) + " frames but " + poses_file.filename().string() +
+                                 " has " + std::to_string(t.poses.size()) + " poses");
+  };
+  if (fs::exists(kitti)) {
+    if (detectTrajectoryFormat(kitti) != TrajectoryFormat::Kitti)
+      throw InputError(kitti, "expected KITTI lines (12 numbers, row-major 3x4)");
+    t.poses = readKittiPoses(kitti);
+    if (frames) {
+      checkCount(csv, frames->ids.size(), kitti);
+      t.ids = frames->ids;
+      t.timestamps = frames->timestamps;
+      t.description = "lidarloc run: poses_kitti.txt, frame ids and times from frames.csv";
+    } else if (fs::exists(tum)) {
+      const std::vector<StampedPose> stamped = readTumChecked(tum);
+      checkCount(tum, stamped.size(), kitti);
+      for (const StampedPose& s : stamped) t.timestamps.push_back(s.timestamp);
+      t.description = "lidarloc run: poses_kitti.txt, times from poses_tum.txt (no frames.csv)";
+    } else {
+      t.description = "lidarloc run: poses_kitti.txt only (no frame ids or times)";
+    }
+  } else if (fs::exists(tum)) {
+    for (const StampedPose& s : readTumChecked(tum)) {
+      t.poses.push_back(s.pose);
+      t.timestamps.push_back(s.timestamp);
+    }
+    if (frames) {
+      checkCount(csv, frames->ids.size(), tum);
+      t.ids = frames->ids;
+    }
+    t.description = std::string("lidarloc run: poses_tum.txt") + (frames ? ", frame ids from frames.csv" : "");
+  } else if (fs::is_directory(folder / "pairs")) {
+    const std::string name = t.name;
+    t = chainThesisPairs(readThesisPairFolder(folder / "pairs"), ground_truth, name, folder / "pairs");
+  } else {
+    throw InputError(folder, "method folder without poses_kitti.txt, poses_tum.txt or pairs/");
+  }
+  return estimate;
+}
+
+}  // namespace
+
+Trajectory loadTrajectoryFile(const fs::path& file) {
+  Trajectory t;
+  t.name = file.stem().string();
+  t.source = file;
+  if (detectTrajectoryFormat(file) == TrajectoryFormat::Kitti) {
+    t.poses = readKittiPoses(file);
+    t.description = "KITTI 3x4 file (no frame ids or times: associated by line index)";
+  } else {
+    for (const StampedPose& s : readTumPoses(file)) {
+      t.poses.push_back(s.pose);
+      t.timestamps.push_back(s.timestamp);
+    }
+    t.description = "TUM file (associated by timestamp)";
+  }
+  return t;
+}
+
+GroundTruth loadGroundTruth(const fs::path& path) {
+  GroundTruth gt;
+  if (fs::is_regular_file(path)) {
+    gt.trajectory = loadTrajectoryFile(path);
+    gt.layout = gt.trajectory.hasTimestamps() ? "tum-file" : "kitti-file";
+    gt.conventions.push_back("ground truth from a trajectory file: taken as sensor poses in a right-handed world frame");
+  } else {
+    const Recording rec = Recording::open(path);
+    if (!rec.hasGroundTruth()) {
+      const auto missing = std::count_if(rec.frames().begin(), rec.frames().end(),
+                                         [](const FrameInfo& f) { return !f.ground_truth; });
+      throw InputError(path, "recording has no ground-truth pose for " + std::to_string(missing) + " of its " +
+                                 std::to_string(rec.size()) + " frames");
+    }
+    gt.from_recording = true;
+    gt.layout = layoutName(rec.layout());
+    gt.native_frame_left_handed = rec.nativeFrameLeftHanded();
+    gt.conventions = rec.conventions();
+    Trajectory& t = gt.trajectory;
+    t.name = "ground truth";
+    t.source = path;
+    t.description = std::string("recording (") + gt.layout + "): ground-truth sensor poses";
+    for (const FrameInfo& f : rec.frames()) {
+      t.poses.push_back(*f.ground_truth);
+      t.ids.push_back(f.id);
+      t.timestamps.push_back(f.timestamp);
+    }
+  }
+  return gt;
+}
+
+RunSummary readRunSummary(const fs::path& folder) {
+  RunSummary run;
+  const fs::path run_json = folder / "run.json";
+  if (fs::exists(run_json)) {
+    const nlohmann::json json = readJson(run_json);
+    run.has_run_json = true;
+    if (json.is_object() && json.contains("totals")) {
+      const nlohmann::json& totals = json["totals"];
+      run.hz = jsonNumber(totals, "hz");
+      run.median_ms = jsonNumber(totals, "median_ms");
+      run.mean_ms = jsonNumber(totals, "mean_ms");
+      if (const auto failures = jsonNumber(totals, "failures")) run.failures = static_cast<long long>(*failures);
+    }
+  }
+  const fs::path csv = folder / "frames.csv";
+  if (fs::exists(csv)) {
+    const FramesCsv frames = readFramesCsv(csv);
+    run.has_frames_csv = true;
+    run.frames = frames.ids.size();
+    for (std::size_t i = 0; i < frames.ids.size(); ++i) {
+      if (!frames.converged[i]) ++run.not_converged;
+      if (!frames.flagged[i]) continue;
+      ++run.flagged;
+      run.flagged_ids.push_back(frames.ids[i]);
+      ++run.flag_reasons[frames.reasons[i].empty() ? "unspecified" : frames.reasons[i]];
+    }
+  }
+  return run;
+}
+
+Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const GroundTruth& ground_truth,
+                            const std::string& name, const fs::path& source) {
+  if (pairs.empty()) throw InputError(source, "no AAAAAA-BBBBBB.txt pair results");
+  const Trajectory& gt = ground_truth.trajectory;
+  if (!gt.hasIds())
+    throw InputError(source, "thesis pair results are chained from the ground-truth pose of their first frame, so the "
+                             "ground truth must have frame ids (a recording); " +
+                                 gt.source.string() + " is a " + gt.description);
+  std::unordered_map<std::int64_t, std::size_t> gt_index;
+  for (std::size_t i = 0; i < gt.ids.size(); ++i) gt_index.emplace(gt.ids[i], i);
+
+  const std::int64_t first = pairs.front().source_id;
+  const auto start = gt_index.find(first);
+  if (start == gt_index.end())
+    throw InputError(source / pairFileName(pairs.front()), "the chain starts at frame " + std::to_string(first) +
+                                                               ", which has no ground-truth pose in " +
+                                                               gt.source.string());
+  Trajectory t;
+  t.name = name;
+  t.source = source;
+  t.description = "thesis pair results chained from the ground-truth pose of frame " + std::to_string(first) +
+                  " as P_B = P_A * inv(T)" +
+                  (ground_truth.native_frame_left_handed ? ", T conjugated by S = diag(1,-1,1) (CARLA left-handed)"
+                                                         : "");
+  Pose current = gt.poses[start->second];
+  t.poses.push_back(current);
+  t.ids.push_back(first);
+  const Eigen::Matrix3d mirror = Eigen::Vector3d(1, -1, 1).asDiagonal();
+  for (const ThesisPairResult& pair : pairs) {
+    const fs::path file = source / pairFileName(pair);
+    if (pair.source_id != t.ids.back())
+      throw InputError(file, "the chain is broken: the previous pair ended at frame " + std::to_string(t.ids.back()) +
+                                 ", but no pair starts there");
+    if (pair.target_id <= pair.source_id)
+      throw InputError(file, "target frame must come after the source frame");
+    const Eigen::Matrix4d& m = pair.transform;
+    if (m.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1))
+      throw InputError(file, "the last row of the transformation must be 0 0 0 1");
+    const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+    if ((r * r.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-2 || r.determinant() < 0)
+      throw InputError(file, "the 3x3 part of the transformation is not a rotation");
+    Pose target_from_source = Pose::Identity();
+    target_from_source.linear() = nearestRotation(r);
+    target_from_source.translation() = m.topRightCorner<3, 1>();
+    if (ground_truth.native_frame_left_handed) {
+      target_from_source.linear() = mirror * target_from_source.linear() * mirror;
+      target_from_source.translation() = mirror * target_from_source.translation();
+    }
+    current = current * target_from_source.inverse();
+    t.poses.push_back(current);
+    t.ids.push_back(pair.target_id);
+  }
+  // Times come from the ground truth; without one for every frame the chain has ids only.
+  if (gt.hasTimestamps()) {
+    for (const std::int64_t id : t.ids) {
+      const auto it = gt_index.find(id);
+      if (it == gt_index.end()) {
+        t.timestamps.clear();
+        break;
+      }
+      t.timestamps.push_back(gt.timestamps[it->second]);
+    }
+  }
+  return t;
+}
+
+std::vector<MethodEstimate> loadEstimates(const fs::path& path, const GroundTruth& ground_truth) {
+  if (!fs::exists(path)) throw InputError(path, "not found");
+  if (fs::is_regular_file(path)) return {MethodEstimate{loadTrajectoryFile(path), std::nullopt}};
+  if (!fs::is_directory(path)) throw InputError(path, "neither a file nor a folder");
+  if (isMethodFolder(path)) return {loadMethodFolder(path, ground_truth)};
+  if (hasPairFiles(path)) {
+    const std::string name = fs::absolute(path).lexically_normal().filename().string();
+    return {MethodEstimate{chainThesisPairs(readThesisPairFolder(path), ground_truth, name, path), std::nullopt}};
+  }
+  std::vector<fs::path> method_folders;
+  for (const auto& entry : fs::directory_iterator(path))
+    if (entry.is_directory() && isMethodFolder(entry.path())) method_folders.push_back(entry.path());
+  if (method_folders.empty())
+    throw InputError(path, "no estimates here: expected a `lidarloc run` output folder (method subfolders with "
+                           "poses_kitti.txt, poses_tum.txt or pairs/), a method folder, a KITTI/TUM file, or a "
+                           "folder of AAAAAA-BBBBBB.txt thesis pair results");
+  std::sort(method_folders.begin(), method_folders.end());
+  std::vector<MethodEstimate> estimates;
+  for (const fs::path& folder : method_folders) estimates.push_back(loadMethodFolder(folder, ground_truth));
+  return estimates;
+}
+
+void writeTumTrajectory(const fs::path& file, const Trajectory& trajectory) {
+  if (trajectory.timestamps.size() != trajectory.poses.size())
+    throw Error("cannot write the TUM file " + file.string() + ": trajectory '" + trajectory.name +
+                "' has no timestamps");
+  std::vector<StampedPose> stamped;
+  stamped.reserve(trajectory.size());
+  for (std::size_t i = 0; i < trajectory.size(); ++i) stamped.push_back({trajectory.timestamps[i], trajectory.poses[i]});
+  writeTumPoses(file, stamped);
+}
+
+void writeKittiTrajectory(const fs::path& file, const Trajectory& trajectory) {
+  writeKittiPoses(file, trajectory.poses);
+}
+
+}  // namespace lidarloc::evaluation
