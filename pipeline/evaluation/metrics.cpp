@@ -157,6 +157,9 @@ Alignment computeAlignment(const std::vector<Pose>& ground_truth, const std::vec
     if (s(1) < 1e-8 * s(0))
       a.warnings.push_back(std::string(who) + " positions are collinear: the " + alignmentModeName(mode) +
                            " rotation about the trajectory's direction is not determined");
+  if (std::sqrt(est_spread(0)) < 0.01 * std::sqrt(gt_spread(0)))
+    a.warnings.push_back("the estimated positions span under 1 % of the ground truth's: the " +
+                         std::string(alignmentModeName(mode)) + " fit is poorly determined");
   const Eigen::Matrix4d t = Eigen::umeyama(src, dst, mode == AlignmentMode::Sim3);
   const Eigen::Matrix3d scaled = t.topLeftCorner<3, 3>();
   a.scale = mode == AlignmentMode::Sim3 ? std::cbrt(scaled.determinant()) : 1.0;

@@ -82,7 +82,8 @@ struct RpeOptions {
   double delta = 1;  // a whole number of frames, or metres
   DeltaUnit unit = DeltaUnit::Frames;
 };
-// Pairs (i, j): j = i + delta frames, or the first j whose ground-truth path from i is
+// Pairs (i, j): j = i + delta frames (counted in associated poses, like evo, so frames
+// without an estimate are skipped over), or the first j whose ground-truth path from i is
 // at least delta metres. Error E = inv(inv(G_i) G_j) * (inv(E_i) E_j); its translation
 // norm and rotation angle (the same as for evo's inverse form).
 struct RpeResult {
@@ -102,7 +103,7 @@ std::vector<double> kittiSegmentLengths();  // 100, 200, ..., 800 m
 
 struct DriftOptions {
   std::vector<double> lengths = kittiSegmentLengths();  // metres of ground-truth path
-  std::size_t step = 10;                                // start frames: every step-th pose
+  std::size_t step = 10;                                // start frames: every step-th associated pose
 };
 struct DriftSegment {
   std::size_t first = 0, last = 0;  // pose indices

@@ -89,6 +89,15 @@ RunSummary readRunSummary(const std::filesystem::path& method_folder);
 // valid link). When the ground truth's recording is left-handed (CARLA), T is first
 // conjugated by S = diag(1, -1, 1) into lidarloc's right-handed frame. Timestamps are
 // the ground truth's for the same frame ids.
+//
+// Checked against the thesis' own CARLA results (thesis-carla, 99 pairs): they carry no
+// usable motion. Their translations are at most 4 mm a pair while the car moves up to
+// 0.98 m, and their yaw is 1.04-2.16 deg a pair while the car drives straight
+// (correlation with the ground-truth motion: yaw -0.003, forward 0.05). The data thus
+// cannot tell P_A inv(T) from P_A T (every metric differs by under 2 %), so the
+// composition follows the format's definition (PCL's final transformation maps the
+// source A into the target B), the same as `lidarloc run` writes; pairs made from
+// ground truth chain back onto it exactly (tests/test_evaluation.cpp).
 Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const GroundTruth& ground_truth,
                             const std::string& name, const std::filesystem::path& source);
 
