@@ -488,8 +488,8 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
       r_sum += reference[i].r_err;
     }
     const double t_ref = 100 * t_sum / reference.size(), r_ref = 100 * r_sum / reference.size() / kDeg;
-    EXPECT_NEAR(drift.translation_percent, t_ref, 1e-4 * t_ref) << sequence;
-    EXPECT_NEAR(drift.rotation_deg_per_100m, r_ref, 1e-4 * r_ref) << sequence;
+    EXPECT_NEAR(drift.translation_percent, t_ref, 1e-6 * t_ref) << sequence;
+    EXPECT_NEAR(drift.rotation_deg_per_100m, r_ref, 1e-6 * r_ref) << sequence;
     EXPECT_GT(drift.translation_percent, 0.5) << sequence;  // the perturbation is visible
     for (const DriftLength& per : drift.per_length) {
       double t = 0;
@@ -500,7 +500,7 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
           ++count;
         }
       EXPECT_EQ(per.segments, count);
-      EXPECT_NEAR(per.translation_percent, 100 * t / count, 1e-4 * per.translation_percent);
+      EXPECT_NEAR(per.translation_percent, 100 * t / count, 1e-6 * per.translation_percent);
     }
 
     // Every one-frame relative error is D^-1 itself: closed form.
