@@ -19,6 +19,8 @@ lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_record
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
 lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
 add_dependencies(test_cli lidarloc)
+lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
+add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
 lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
 vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
 lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)
