@@ -2,6 +2,11 @@
 add_executable(lidarloc
   main.cpp
   cmd_info.cpp
-  cmd_eval.cpp)
+  cmd_eval.cpp
+  cmd_render.cpp
+  cmd_report.cpp
+  figure_output.cpp)
 target_include_directories(lidarloc PRIVATE "${PROJECT_SOURCE_DIR}")
-target_link_libraries(lidarloc PRIVATE lidarloc::pipeline CLI11::CLI11)
+# The headless renderer first: it makes this an OSMesa process (see viz/CMakeLists.txt).
+target_link_libraries(lidarloc PRIVATE lidarloc_viz_offscreen lidarloc_plots lidarloc::pipeline CLI11::CLI11)
+vtk_module_autoinit(TARGETS lidarloc MODULES VTK::RenderingOpenGL2 VTK::RenderingContextOpenGL2 VTK::RenderingFreeType)

@@ -8,5 +8,7 @@ namespace lidarloc::app {
 
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
+void registerRenderCommand(CLI::App& app);
+void registerReportCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

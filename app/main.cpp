@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
 
   lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerEvalCommand(app);
+  lidarloc::app::registerRenderCommand(app);
+  lidarloc::app::registerReportCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);

@@ -111,7 +111,7 @@ viz::Figure timeFigure(const std::string& title, const Trajectory& reference, co
   for (const TimePanel& p : panels) {
     viz::ChartPanel chart;
     chart.title = p.title;
-    chart.x_axis.label = "time [s]";
+    chart.x_axis.label = reference.time_label;
     chart.y_axis.label = p.y_label;
     chart.series.push_back(line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(),
                                 kReferenceWidth));
@@ -273,7 +273,7 @@ viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const Metho
     for (int rotation = 0; rotation < 2; ++rotation) {
       viz::ChartPanel chart;
       chart.title = std::string(rotation ? angles[row] : axes[row]) + " error";
-      chart.x_axis.label = "time [s]";
+      chart.x_axis.label = errors.front().time_label;
       chart.y_axis.label = rotation ? std::string("error [deg]") : std::string("error [m]");
       for (const MethodErrors& e : errors) {
         std::vector<double> t, v;

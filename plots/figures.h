@@ -21,6 +21,7 @@ struct Trajectory {
   std::string name;
   std::vector<double> times;
   std::vector<Pose> poses;
+  std::string time_label = "time [s]";  // "frame" when the times are frame numbers
 };
 
 // One colour per method name, by its position in the list.
@@ -38,6 +39,7 @@ class MethodColors {
 struct MethodErrors {
   std::string method;
   std::vector<double> times;
+  std::string time_label = "time [s]";
   std::vector<Eigen::Vector3d> translation;  // estimate - reference per axis x, y, z [m]
   std::vector<Eigen::Vector3d> rotation;     // roll, pitch, yaw differences, wrapped [rad]
   std::vector<double> ate;                   // translation error after alignment [m]

@@ -24,3 +24,5 @@ add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
 lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
 vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
 lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)
+lidarloc_add_test(test_report SOURCES test_report.cpp LIBS lidarloc_plots lidarloc_viz_scenes)
+add_dependencies(test_report lidarloc)  # runs the CLI

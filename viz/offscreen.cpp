@@ -7,6 +7,7 @@
 #include <vtkRenderer.h>
 #include <vtkRendererCollection.h>
 #include <vtkSmartPointer.h>
+#include <vtkVersion.h>
 #include <vtkWindowToImageFilter.h>
 #include <cstring>
 
@@ -69,6 +70,8 @@ OffscreenRenderer::OffscreenRenderer(int supersampling)
 OffscreenRenderer::~OffscreenRenderer() = default;
 
 std::string OffscreenRenderer::glInfo() const { return "OSMesa, " + context_->osmesa.describe(); }
+
+std::string OffscreenRenderer::vtkVersion() { return vtkVersion::GetVTKVersion(); }
 
 Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, ImageSize size) {
   if (size.width < 1 || size.height < 1 || size.width > 16384 || size.height > 16384)

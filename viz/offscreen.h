@@ -38,6 +38,7 @@ class OffscreenRenderer {
 
   // The OpenGL renderer and version strings of the context, for reports.
   std::string glInfo() const;
+  static std::string vtkVersion();
 
  private:
   struct Context;

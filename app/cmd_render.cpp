@@ -1,0 +1,46 @@
+// lidarloc render [RESULTS...] --gt RECORDING --out FIGURES: the figures as PNG files,
+// headless. Without RESULTS, the reference figures of the recording alone.
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+#include "app/commands.h"
+#include "app/figure_output.h"
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/evaluation/evaluation.h"
+#include "pipeline/recording/recording.h"
+
+namespace lidarloc::app {
+namespace fs = std::filesystem;
+
+void registerRenderCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "render",
+      "Render figures to PNG without a display: path, x/y/z, roll/pitch/yaw, quaternion, per-axis error, path "
+      "coloured by ATE, drift, method comparison, scan alignment and maps. With --gt alone: the reference figures of "
+      "a recording");
+  static FigureCommandOptions options;
+  cmd->add_option("RESULTS", options.results,
+                  "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders (none: the "
+                  "recording's reference figures only)");
+  addFigureOptions(cmd, options, "figures");
+  cmd->callback([] {
+    const viz::ImageSize size = options.imageSize();
+    AtomicDirectory out(options.out);
+    std::vector<plots::FigureJob> jobs;
+    std::optional<evaluation::Evaluation> evaluated;
+    std::optional<Recording> recording;
+    if (options.results.empty()) {
+      jobs = plots::referenceFigureJobs(evaluation::loadGroundTruth(options.ground_truth));
+    } else {
+      evaluated = evaluateForFigures(options);
+      if (evaluated->ground_truth.from_recording) recording = Recording::open(options.ground_truth);
+      jobs = plots::evaluationFigureJobs(*evaluated, recording ? &*recording : nullptr, options.figureSetOptions());
+    }
+    const auto figures = renderFigures(jobs, out.path(), size);
+    out.commit();
+    for (const auto& f : figures) std::printf("%s\n", (out.target() / f.file).string().c_str());
+  });
+}
+
+}  // namespace lidarloc::app

@@ -1,0 +1,89 @@
+// lidarloc report RESULTS... --gt RECORDING --out report/: a self-contained HTML report
+// (metrics table, every figure embedded, run parameters, versions) and its Markdown
+// twin, with the figures and the metrics files beside them.
+#include <Eigen/Core>
+#include <cstdio>
+#include <ctime>
+#include <optional>
+
+#include "app/commands.h"
+#include "app/figure_output.h"
+#include "lidarloc/version.h"
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/evaluation/report.h"
+#include "pipeline/recording/recording.h"
+#include "plots/report.h"
+#include "viz/offscreen.h"
+
+namespace lidarloc::app {
+namespace fs = std::filesystem;
+namespace {
+
+std::string utcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", &tm);
+  return buf;
+}
+
+// The command as it could be typed again.
+std::string commandLine(const FigureCommandOptions& o) {
+  std::string line = "lidarloc report";
+  for (const std::string& r : o.results) line += " " + r;
+  line += " --gt " + o.ground_truth + " --out " + o.out + " --size " + o.size + " --align " + o.alignment;
+  if (!o.segments.empty()) {
+    line += " --segments ";
+    for (std::size_t i = 0; i < o.segments.size(); ++i) line += (i ? "," : "") + std::to_string(o.segments[i]);
+  }
+  if (o.pair_frame >= 0) line += " --pair " + std::to_string(o.pair_frame);
+  return line;
+}
+
+}  // namespace
+
+void registerReportCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "report",
+      "Write report/index.html (self-contained: metrics table, every figure, run parameters, versions) and its "
+      "Markdown twin report/report.md, with figures/ and metrics/ beside them");
+  static FigureCommandOptions options;
+  cmd->add_option("RESULTS", options.results,
+                  "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders")
+      ->required();
+  addFigureOptions(cmd, options, "report");
+  cmd->callback([] {
+    const viz::ImageSize size = options.imageSize();
+    AtomicDirectory out(options.out);
+    const evaluation::Evaluation evaluated = evaluateForFigures(options);
+    std::optional<Recording> recording;
+    if (evaluated.ground_truth.from_recording) recording = Recording::open(options.ground_truth);
+    const auto jobs =
+        plots::evaluationFigureJobs(evaluated, recording ? &*recording : nullptr, options.figureSetOptions());
+    fs::create_directories(out.path() / "figures");
+    std::string backend;
+    const auto figures = renderFigures(jobs, out.path() / "figures", size, &backend);
+    evaluation::writeEvaluation(evaluated, out.path() / "metrics");
+
+    plots::ReportInput input;
+    input.evaluation = &evaluated;
+    for (const auto& f : figures) input.figures.push_back({"figures/" + f.file, f.caption, f.png});
+    input.versions = {{"lidarloc", kVersion},
+                      {"VTK", viz::OffscreenRenderer::vtkVersion()},
+                      {"render backend", backend},
+                      {"Eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                                    std::to_string(EIGEN_MINOR_VERSION)},
+                      {"compiler", __VERSION__}};
+    input.command_line = commandLine(options);
+    input.generated_at = utcNow();
+    input.metrics_folder = "metrics";
+    const plots::ReportDocuments docs = plots::buildReport(input);
+    writeFileAtomically(out.path() / "index.html", docs.html);
+    writeFileAtomically(out.path() / "report.md", docs.markdown);
+    out.commit();
+    std::printf("%s\n", (out.target() / "index.html").string().c_str());
+  });
+}
+
+}  // namespace lidarloc::app

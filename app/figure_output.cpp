@@ -1,0 +1,89 @@
+#include "app/figure_output.h"
+
+#include <cstdio>
+
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "pipeline/common/progress.h"
+#include "viz/image.h"
+#include "viz/offscreen.h"
+
+namespace lidarloc::app {
+namespace fs = std::filesystem;
+
+viz::ImageSize FigureCommandOptions::imageSize() const {
+  int width = 0, height = 0;
+  char tail = 0;
+  if (std::sscanf(size.c_str(), "%dx%d%c", &width, &height, &tail) != 2 || width < 200 || height < 150 ||
+      width > 8000 || height > 8000)
+    throw Error("--size " + size + ": expected WIDTHxHEIGHT in pixels, from 200x150 to 8000x8000");
+  return {width, height};
+}
+
+plots::FigureSetOptions FigureCommandOptions::figureSetOptions() const {
+  plots::FigureSetOptions o;
+  o.map_scans = map_scans;
+  o.map_voxel = map_voxel;
+  if (pair_frame >= 0) o.pair_frame = static_cast<std::size_t>(pair_frame);
+  return o;
+}
+
+void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string& default_out) {
+  o.out = default_out;
+  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording folder (any layout) or a KITTI/TUM file")
+      ->required();
+  cmd->add_option("--out", o.out, "Output folder (replaced atomically)")->capture_default_str();
+  cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels")->capture_default_str();
+  cmd->add_option("--align", o.alignment,
+                  "Alignment of the estimates before plotting and ATE: none, origin, se3 or sim3")
+      ->check(CLI::IsMember({"none", "origin", "se3", "sim3"}))
+      ->capture_default_str();
+  cmd->add_option("--segments", o.segments,
+                  "KITTI drift segment lengths in metres, comma-separated (default: 100,...,800 when the path is "
+                  "long enough, else eight lengths that fit it)")
+      ->delimiter(',');
+  cmd->add_option("--associate", o.association, "Association: auto, id, time or index")
+      ->check(CLI::IsMember({"auto", "id", "time", "index"}))
+      ->capture_default_str();
+  cmd->add_option("--t-max-diff", o.max_time_difference, "Largest time difference for timestamp association [s]")
+      ->capture_default_str();
+  cmd->add_option("--pair", o.pair_frame,
+                  "Source frame index (in the recording) of the scan-alignment figure; default: the middle");
+  cmd->add_option("--map-scans", o.map_scans, "Scans accumulated in each map figure")->capture_default_str();
+  cmd->add_option("--map-voxel", o.map_voxel, "Voxel size of the map figures [m]")->capture_default_str();
+}
+
+evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& o) {
+  evaluation::EvaluationOptions options;
+  options.alignment = evaluation::parseAlignmentMode(o.alignment);
+  options.association.mode = evaluation::parseAssociationMode(o.association);
+  options.association.max_time_difference = o.max_time_difference;
+  if (o.segments.empty()) {
+    const evaluation::GroundTruth gt = evaluation::loadGroundTruth(o.ground_truth);
+    const std::vector<double> d = evaluation::pathDistances(gt.trajectory.poses);
+    options.drift.lengths = plots::driftLengthsFor(d.empty() ? 0.0 : d.back());
+  } else {
+    options.drift.lengths = o.segments;
+  }
+  const std::vector<fs::path> paths(o.results.begin(), o.results.end());
+  return evaluation::evaluate(paths, o.ground_truth, options);
+}
+
+std::vector<RenderedFigure> renderFigures(const std::vector<plots::FigureJob>& jobs, const fs::path& dir,
+                                          viz::ImageSize size, std::string* backend_description) {
+  viz::OffscreenRenderer renderer;
+  if (backend_description) *backend_description = renderer.glInfo();
+  std::vector<RenderedFigure> rendered;
+  Progress progress("rendering figures", jobs.size(), "figures");
+  for (const plots::FigureJob& job : jobs) {
+    throwIfInterrupted();
+    RenderedFigure figure{job.file, job.caption, viz::encodePng(renderer.render(job.build(), size))};
+    writeFileAtomically(dir / job.file, figure.png);
+    rendered.push_back(std::move(figure));
+    progress.advance();
+  }
+  progress.finish();
+  return rendered;
+}
+
+}  // namespace lidarloc::app

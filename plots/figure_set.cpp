@@ -1,0 +1,285 @@
+#include "plots/figure_set.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "pipeline/common/error.h"
+#include "plots/figures.h"
+
+namespace lidarloc::plots {
+namespace fs = std::filesystem;
+namespace {
+
+std::string recordingName(const evaluation::GroundTruth& gt) {
+  const fs::path p = fs::absolute(gt.trajectory.source).lexically_normal();
+  return p.has_filename() ? p.filename().string() : p.parent_path().filename().string();
+}
+
+// Times of a sequence, or its frame numbers when it has none.
+void setTimes(Trajectory& t, const std::vector<double>& timestamps, const std::vector<std::int64_t>& ids,
+              std::size_t size) {
+  if (timestamps.size() == size) {
+    t.times = timestamps;
+    return;
+  }
+  t.time_label = "frame";
+  for (std::size_t i = 0; i < size; ++i) t.times.push_back(ids.size() == size ? double(ids[i]) : double(i));
+}
+
+Trajectory referenceOf(const evaluation::GroundTruth& gt) {
+  Trajectory t;
+  t.name = "reference";
+  t.poses = gt.trajectory.poses;
+  setTimes(t, gt.trajectory.timestamps, gt.trajectory.ids, t.poses.size());
+  return t;
+}
+
+// The estimate as the metrics saw it: associated poses, aligned to the reference.
+Trajectory alignedEstimateOf(const evaluation::MethodEvaluation& m) {
+  Trajectory t;
+  t.name = m.method;
+  t.poses = m.aligned_estimate;
+  setTimes(t, m.matched.timestamps, m.matched.ids, t.poses.size());
+  return t;
+}
+
+MethodErrors errorsOf(const evaluation::MethodEvaluation& m) {
+  MethodErrors e;
+  e.method = m.method;
+  Trajectory timing;
+  setTimes(timing, m.matched.timestamps, m.matched.ids, m.matched.size());
+  e.times = timing.times;
+  e.time_label = timing.time_label;
+  for (std::size_t i = 0; i < m.thesis.errors.size(); ++i) {
+    const auto& a = m.thesis.errors[i];
+    e.translation.emplace_back(a[evaluation::kAxisX], a[evaluation::kAxisY], a[evaluation::kAxisZ]);
+    e.rotation.emplace_back(a[evaluation::kAxisRoll], a[evaluation::kAxisPitch], a[evaluation::kAxisYaw]);
+  }
+  e.ate = m.ate.translation_errors;
+  for (const Pose& p : m.aligned_estimate) e.positions.push_back(p.translation());
+  return e;
+}
+
+std::string alignmentNote(const evaluation::Evaluation& e) {
+  return std::string("estimates aligned: ") + evaluation::alignmentModeName(e.options.alignment);
+}
+
+std::string subtitleOf(const evaluation::Evaluation& e) {
+  return recordingName(e.ground_truth) + " \u00b7 " + std::to_string(e.ground_truth.trajectory.size()) +
+         " frames \u00b7 " + alignmentNote(e);
+}
+
+MethodColors colorsOf(const evaluation::Evaluation& e) {
+  std::vector<std::string> names;
+  for (const auto& m : e.methods) names.push_back(m.method);
+  return MethodColors(names);
+}
+
+std::string metres(double value) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g m", value);
+  return buf;
+}
+
+// File-system safe method name for figure files.
+std::string fileSafe(const std::string& name) {
+  std::string out;
+  for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
+  return out;
+}
+
+// Scans read once for all map and alignment figures, cut to the map range.
+class ScanCache {
+ public:
+  ScanCache(const Recording& recording, double range) : recording_(recording), range_(range) {}
+  const PointCloud& scan(std::size_t frame) {
+    auto it = scans_.find(frame);
+    if (it != scans_.end()) return it->second;
+    PointCloud cloud = recording_.load(frame).cloud;
+    PointCloud kept;
+    const float range2 = static_cast<float>(range_ * range_);
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (cloud.points[i].squaredNorm() <= range2) {
+        kept.points.push_back(cloud.points[i]);
+        kept.intensity.push_back(cloud.intensity[i]);
+      }
+    return scans_.emplace(frame, std::move(kept)).first->second;
+  }
+
+ private:
+  const Recording& recording_;
+  double range_;
+  std::map<std::size_t, PointCloud> scans_;
+};
+
+// The associated pose i of a method whose source frame k has k + 1 associated too.
+std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std::optional<std::size_t> frame) {
+  const auto& gt_index = m.association.ground_truth_index;
+  std::optional<std::size_t> best;
+  for (std::size_t i = 0; i + 1 < gt_index.size(); ++i) {
+    if (gt_index[i + 1] != gt_index[i] + 1) continue;
+    if (frame) {
+      if (gt_index[i] == *frame) return i;
+      continue;
+    }
+    const auto mid = gt_index.size() / 2;
+    if (!best || (i > mid ? i - mid : mid - i) < (*best > mid ? *best - mid : mid - *best)) best = i;
+  }
+  return best;
+}
+
+}  // namespace
+
+std::vector<double> driftLengthsFor(double path_length) {
+  if (path_length >= 800) return evaluation::kittiSegmentLengths();
+  // Eight lengths of a round step, the longest at most the path.
+  const double raw = std::max(path_length, 1.0) / 8;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / magnitude;
+  const double step = (f < 2 ? 1 : f < 5 ? 2 : 5) * magnitude;
+  std::vector<double> lengths;
+  for (int k = 1; k <= 8; ++k) lengths.push_back(k * step);
+  return lengths;
+}
+
+std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& gt) {
+  if (gt.trajectory.poses.size() < 2) throw Error("the ground truth has fewer than two poses to plot");
+  const auto reference = std::make_shared<Trajectory>(referenceOf(gt));
+  const std::string subtitle = recordingName(gt) + " \u00b7 " + std::to_string(gt.trajectory.size()) +
+                               " frames \u00b7 reference only";
+  const MethodColors colors({});
+  auto job = [&](std::string file, std::string caption, auto make) {
+    return FigureJob{std::move(file), std::move(caption), [reference, subtitle, colors, make] {
+                       return make(*reference, std::vector<Trajectory>{}, colors, subtitle);
+                     }};
+  };
+  return {job("01_path.png", "The reference path in the x-y and x-z planes.", pathFigure),
+          job("02_position.png", "Reference position x, y, z over time.", positionFigure),
+          job("03_orientation.png", "Reference roll, pitch and yaw over time.", orientationFigure),
+          job("04_quaternion.png", "Reference orientation quaternion w, x, y, z over time.", quaternionFigure)};
+}
+
+std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, const Recording* recording,
+                                            const FigureSetOptions& options) {
+  if (e.methods.empty()) throw Error("no evaluated methods to plot");
+  const auto reference = std::make_shared<Trajectory>(referenceOf(e.ground_truth));
+  const std::string subtitle = subtitleOf(e);
+  const MethodColors colors = colorsOf(e);
+  auto estimates = std::make_shared<std::vector<Trajectory>>();
+  for (const auto& m : e.methods) estimates->push_back(alignedEstimateOf(m));
+
+  std::vector<FigureJob> jobs;
+  auto trajectoryJob = [&](std::string file, std::string caption, auto make) {
+    jobs.push_back({std::move(file), std::move(caption), [reference, estimates, colors, subtitle, make] {
+                      return make(*reference, *estimates, colors, subtitle);
+                    }});
+  };
+  const std::string aligned = " Estimates " + alignmentNote(e).substr(std::string("estimates ").size()) + ".";
+  trajectoryJob("01_path.png", "Path of the reference and each estimate in the x-y and x-z planes." + aligned,
+                pathFigure);
+  trajectoryJob("02_position.png", "Position x, y, z over time." + aligned, positionFigure);
+  trajectoryJob("03_orientation.png", "Roll, pitch and yaw over time (yaw unwrapped)." + aligned, orientationFigure);
+  trajectoryJob("04_quaternion.png", "Orientation quaternion w, x, y, z over time." + aligned, quaternionFigure);
+
+  jobs.push_back({"05_axis_error.png",
+                  "Per-axis error (estimate - reference) over time, angles wrapped to (-180, 180] deg." + aligned,
+                  [&e, colors, subtitle] {
+                    std::vector<MethodErrors> errors;
+                    for (const auto& m : e.methods) errors.push_back(errorsOf(m));
+                    return axisErrorFigure(errors, colors, subtitle);
+                  }});
+  jobs.push_back({"06_ate.png", "Each estimated path coloured by its absolute translation error (ATE)." + aligned,
+                  [&e, reference, colors, subtitle] {
+                    std::vector<MethodErrors> errors;
+                    for (const auto& m : e.methods) errors.push_back(errorsOf(m));
+                    return ateFigure(*reference, errors, colors, subtitle);
+                  }});
+  std::vector<DriftCurve> drift;
+  for (const auto& m : e.methods) {
+    if (!m.drift.available()) continue;
+    DriftCurve c;
+    c.method = m.method;
+    for (const auto& l : m.drift.per_length) {
+      c.lengths.push_back(l.length);
+      c.translation_percent.push_back(l.translation_percent);
+      c.rotation_deg_per_100m.push_back(l.rotation_deg_per_100m);
+    }
+    drift.push_back(std::move(c));
+  }
+  if (!drift.empty())
+    jobs.push_back({"07_drift.png",
+                    "KITTI odometry drift: mean translation and rotation error of segments of each length "
+                    "(unaligned estimates, a segment starting every " +
+                        std::to_string(e.options.drift.step) + "th frame).",
+                    [drift, colors, subtitle] { return driftFigure(drift, colors, subtitle); }});
+  std::vector<MethodSummary> summaries;
+  for (const auto& m : e.methods)
+    summaries.push_back({m.method, m.ate.translation.rmse, m.run && m.run->hz ? *m.run->hz : 0.0});
+  jobs.push_back({"08_comparison.png",
+                  "ATE RMSE and processing rate (frames per second, from run.json; 0 where unknown) per method." +
+                      aligned,
+                  [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
+
+  const bool has_scans = recording && recording->size() > 0 && !recording->info(0).scan_path.empty();
+  if (!has_scans) return jobs;
+  const auto cache = std::make_shared<ScanCache>(*recording, options.map_range);
+  // Per method: first every scan-alignment figure, then every map.
+  for (const auto& m : e.methods) {
+    const std::string safe = fileSafe(m.method);
+    if (const auto i = pairIndex(m, options.pair_frame)) {
+      const std::size_t source_frame = m.association.ground_truth_index[*i];
+      jobs.push_back({"09_alignment_" + safe + ".png",
+                      "Scans " + std::to_string(recording->info(source_frame).id) + " (source) and " +
+                          std::to_string(recording->info(source_frame + 1).id) +
+                          " (target) seen from above, before alignment and after " + m.method + "'s estimate.",
+                      [&m, i = *i, source_frame, cache, recording, options] {
+                        // T maps source points into the target frame: inv(E_{k+1}) E_k.
+                        const Pose source_to_target = m.matched.estimate[i + 1].inverse() * m.matched.estimate[i];
+                        char subtitle[160];
+                        std::snprintf(subtitle, sizeof subtitle, "frames %lld -> %lld",
+                                      static_cast<long long>(recording->info(source_frame).id),
+                                      static_cast<long long>(recording->info(source_frame + 1).id));
+                        return alignmentFigure(cache->scan(source_frame + 1), cache->scan(source_frame),
+                                               source_to_target, m.method, subtitle, options.alignment_crop);
+                      }});
+    } else if (options.pair_frame) {
+      throw Error("frame " + std::to_string(*options.pair_frame) + " and the next are not both estimated by " +
+                  m.method);
+    }
+  }
+  for (const auto& m : e.methods) {
+    const std::string safe = fileSafe(m.method);
+    jobs.push_back({"10_map_" + safe + ".png",
+                    "Maps accumulated from " + std::to_string(std::min(options.map_scans, m.matched.size())) +
+                        " scans placed by the reference poses (left) and by " + m.method +
+                        "'s aligned poses (right), one point per " + metres(options.map_voxel) +
+                        " voxel, coloured by height.",
+                    [&m, &e, reference, colors, cache, options] {
+                      const std::size_t n = m.matched.size();
+                      const std::size_t count = std::min(options.map_scans, n);
+                      std::vector<const PointCloud*> scans;
+                      std::vector<Pose> gt_poses, est_poses;
+                      for (std::size_t k = 0; k < count; ++k) {
+                        const std::size_t i = count > 1 ? k * (n - 1) / (count - 1) : 0;
+                        scans.push_back(&cache->scan(m.association.ground_truth_index[i]));
+                        gt_poses.push_back(m.matched.ground_truth[i]);
+                        est_poses.push_back(m.aligned_estimate[i]);
+                      }
+                      Trajectory matched_reference;
+                      matched_reference.name = reference->name;
+                      matched_reference.poses = m.matched.ground_truth;
+                      matched_reference.times.assign(n, 0.0);
+                      Trajectory estimate = alignedEstimateOf(m);
+                      return mapFigure(accumulateMap(scans, gt_poses, options.map_voxel, options.map_range),
+                                       accumulateMap(scans, est_poses, options.map_voxel, options.map_range),
+                                       matched_reference, estimate, colors, subtitleOf(e));
+                    }});
+  }
+  return jobs;
+}
+
+}  // namespace lidarloc::plots

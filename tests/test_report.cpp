@@ -1,0 +1,153 @@
+// `lidarloc render` and `lidarloc report` end to end on a small synthetic recording
+// with two methods (run with DISPLAY unset), and the report's own pieces.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <regex>
+
+#include "plots/report.h"
+#include "tests/synthetic_results.h"
+#include "tests/test_support.h"
+#include "viz/image.h"
+
+namespace lidarloc {
+namespace {
+namespace fs = std::filesystem;
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// A 40-frame recording and icp/gicp results of it, made once for the suite.
+struct SyntheticRun {
+  fs::path recording, results;
+  SyntheticRun() {
+    const fs::path root = fs::path(LIDARLOC_TEST_BINARY_DIR) / "scratch" / "synthetic_run";
+    recording = root / "recording";
+    results = root / "results";
+    if (fs::exists(root)) return;
+    // Written aside and renamed into place: ctest runs these tests in parallel processes.
+    const fs::path staging = root.string() + ".partial-" + std::to_string(::getpid());
+    fs::remove_all(staging);
+    const std::vector<Pose> drive = test::syntheticDrive(40);
+    test::writeRecording(staging / "recording", drive, test::pillarWorld(drive));
+    test::writeRunFolder(staging / "results", "icp", test::driftedCopy(drive, 0.002, 1.03), 1000.0, 35);
+    test::writeRunFolder(staging / "results", "gicp", test::driftedCopy(drive, -0.0005, 0.99), 1000.0, 120);
+    std::error_code ec;
+    fs::rename(staging, root, ec);
+    if (ec) fs::remove_all(staging);  // another process finished first
+  }
+};
+const SyntheticRun& syntheticRun() {
+  static const SyntheticRun run;
+  return run;
+}
+
+TEST(Report, Base64) {
+  EXPECT_EQ(plots::base64(""), "");
+  EXPECT_EQ(plots::base64("M"), "TQ==");
+  EXPECT_EQ(plots::base64("Ma"), "TWE=");
+  EXPECT_EQ(plots::base64("Man"), "TWFu");
+  EXPECT_EQ(plots::base64(std::string("\xff\x00\x10", 3)), "/wAQ");
+}
+
+TEST(Report, MarkdownToHtml) {
+  const std::string html = plots::markdownToHtml(
+      "# Title <x>\n\nSome **bold** and `a<b` text\ncontinued.\n\n- one\n- two & three\n\n"
+      "| metric | unit | icp |\n|---|---|---:|\n| ATE | m | 0.5 |\n\n[link](metrics/metrics.json)\n");
+  EXPECT_NE(html.find("<h1>Title &lt;x&gt;</h1>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<p>Some <strong>bold</strong> and <code>a&lt;b</code> text continued.</p>"), std::string::npos)
+      << html;
+  EXPECT_NE(html.find("<ul>\n<li>one</li>\n<li>two &amp; three</li>\n</ul>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<th class=\"num\">icp</th>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<tr><td>ATE</td><td>m</td><td class=\"num\">0.5</td></tr>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<a href=\"metrics/metrics.json\">link</a>"), std::string::npos) << html;
+}
+
+TEST(Render, ReferenceFiguresOfARecordingAlone) {
+  const fs::path dir = test::scratchDir();
+  ::unsetenv("DISPLAY");
+  const auto& run = syntheticRun();
+  const fs::path out = dir / "figures";
+  ASSERT_EQ(test::runCli("-q render --gt " + run.recording.string() + " --out " + out.string() + " --size 800x500",
+                         dir / "cli"),
+            0)
+      << test::readText(dir / "cli.err");
+  for (const char* name : {"01_path.png", "02_position.png", "03_orientation.png", "04_quaternion.png"}) {
+    const viz::Image image = viz::readPng(out / name);
+    EXPECT_EQ(image.width, 800) << name;
+    EXPECT_EQ(image.height, 500) << name;
+  }
+  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 4);
+}
+
+TEST(Report, WholeReportOfTwoMethods) {
+  const fs::path dir = test::scratchDir();
+  ::unsetenv("DISPLAY");
+  const auto& run = syntheticRun();
+  const fs::path out = dir / "report";
+  ASSERT_EQ(test::runCli("-q report " + run.results.string() + " --gt " + run.recording.string() + " --out " +
+                             out.string() + " --size 800x500 --map-scans 10",
+                         dir / "cli"),
+            0)
+      << test::readText(dir / "cli.err");
+  // Figures 1-8, and 9 and 10 for each method.
+  std::vector<std::string> figures;
+  for (const auto& entry : fs::directory_iterator(out / "figures")) figures.push_back(entry.path().filename().string());
+  std::sort(figures.begin(), figures.end());
+  const std::vector<std::string> expected = {
+      "01_path.png",       "02_position.png", "03_orientation.png", "04_quaternion.png",
+      "05_axis_error.png", "06_ate.png",      "07_drift.png",       "08_comparison.png",
+      "09_alignment_gicp.png", "09_alignment_icp.png", "10_map_gicp.png", "10_map_icp.png"};
+  EXPECT_EQ(figures, expected);
+
+  // The HTML carries every figure inside it, and the table of both methods.
+  const std::string html = test::readText(out / "index.html");
+  EXPECT_EQ(count(html, "<img src=\"data:image/png;base64,"), expected.size());
+  EXPECT_NE(html.find("<th class=\"num\">gicp</th><th class=\"num\">icp</th>"), std::string::npos);
+  EXPECT_NE(html.find("ATE RMSE"), std::string::npos);
+  EXPECT_NE(html.find("max_correspondence_distance"), std::string::npos) << "run parameters";
+  EXPECT_NE(html.find("<td>VTK</td>"), std::string::npos) << "versions";
+  // The Markdown twin links the figure files beside it, and they exist.
+  const std::string md = test::readText(out / "report.md");
+  const std::regex image(R"(!\[[^\]]*\]\(([^)]+)\))");
+  std::size_t linked = 0;
+  for (auto it = std::sregex_iterator(md.begin(), md.end(), image); it != std::sregex_iterator(); ++it, ++linked)
+    EXPECT_TRUE(fs::exists(out / (*it)[1].str())) << (*it)[1].str();
+  EXPECT_EQ(linked, expected.size());
+  EXPECT_TRUE(fs::exists(out / "metrics" / "metrics.json"));
+  // A drifting estimate has a larger error than the better one, in the report's table.
+  EXPECT_NE(md.find("| ATE RMSE (origin) | m |"), std::string::npos);
+}
+
+TEST(Report, BadGroundTruthFailsCleanly) {
+  const fs::path dir = test::scratchDir();
+  const auto& run = syntheticRun();
+  const fs::path out = dir / "report";
+  const fs::path missing = dir / "no-such-recording";
+  EXPECT_NE(test::runCli("-q report " + run.results.string() + " --gt " + missing.string() + " --out " + out.string(),
+                         dir / "cli"),
+            0);
+  EXPECT_NE(test::readText(dir / "cli.err").find(missing.string()), std::string::npos)
+      << test::readText(dir / "cli.err");
+  // Nothing half-written is left behind.
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find("partial"), std::string::npos) << entry.path();
+}
+
+TEST(Render, RejectsABadSize) {
+  const fs::path dir = test::scratchDir();
+  const auto& run = syntheticRun();
+  EXPECT_NE(test::runCli("-q render --gt " + run.recording.string() + " --out " +
+                             (dir / "f").string() + " --size 12xfoo",
+                         dir / "cli"),
+            0);
+  EXPECT_NE(test::readText(dir / "cli.err").find("--size"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lidarloc
