@@ -28,6 +28,11 @@ add_subdirectory(plots)
 add_subdirectory(viz)
 add_subdirectory(app)
 
+if(LIDARLOC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(tests/benchmarks)
+endif()
+
 if(LIDARLOC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -316,6 +316,19 @@ TEST_F(Figures, MethodComparisonBars) {
   }
 }
 
+TEST_F(Figures, EmptyGridCellsAreWhite) {
+  // Three panels in two columns leave the lower right cell empty.
+  viz::Figure figure = plots::positionFigure(reference, estimates, colors, "synthetic");
+  figure.columns = 2;
+  FigureLayout layout;
+  const Image image = renderAndRead(figure, "empty_cell", layout, {800, 500});
+  ASSERT_EQ(layout.panels.size(), 3u);
+  const viz::PixelRect& last = layout.panels[2].viewport;
+  const int x = static_cast<int>(last.x + last.width * 1.5), y = static_cast<int>(last.y + last.height / 2);
+  ASSERT_LT(x, image.width);
+  EXPECT_TRUE(close(image.at(x, y), {1, 1, 1}, 0.01f));
+}
+
 // A street in the frame of the scan: two walls along x at y = +-8 m and a ground grid,
 // sampled from `phase` (two scans never hit exactly the same points).
 PointCloud streetScan(double phase) {

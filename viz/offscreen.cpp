@@ -97,6 +97,7 @@ Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, Imag
   auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
   grab->SetInput(window);
   grab->ReadFrontBufferOff();
+  grab->ShouldRerenderOff();  // read what Render() drew; do not draw it again
   grab->SetInputBufferTypeToRGB();
   grab->Update();
   Image image = toImage(grab->GetOutput());

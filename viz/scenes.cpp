@@ -929,6 +929,10 @@ vtkSmartPointer<vtkRenderer> buildPanelRenderer(const Panel& panel, ImageSize vi
 FigureScene buildFigureScene(const Figure& figure, ImageSize window, double style) {
   if (figure.panels.empty()) throw Error("figure \"" + figure.title + "\" has no panels");
   FigureScene scene;
+  // White under everything, including grid cells no panel fills.
+  auto background = vtkSmartPointer<vtkRenderer>::New();
+  background->SetBackground(kBackground.r, kBackground.g, kBackground.b);
+  scene.renderers.push_back(background);
   Overlay header;
   header.style = style;
   const int header_height = std::min(window.height / 2, buildHeader(header, figure, window, style));

@@ -17,7 +17,8 @@ namespace lidarloc::viz {
 double styleScale(ImageSize size);
 
 struct FigureScene {
-  // The title and legend strip and one renderer per panel, viewports set.
+  // A white background, the title and legend strip, and the panels' renderers
+  // (one per chart, a frame and a 3D view per scene), viewports set.
   std::vector<vtkSmartPointer<vtkRenderer>> renderers;
   FigureLayout layout;  // in pixels of the window
 };

@@ -1,0 +1,8 @@
+# Google Benchmark programs: performance claims live here, not in unit tests.
+add_executable(bench_figures bench_figures.cpp)
+target_include_directories(bench_figures PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_figures PRIVATE lidarloc_viz_offscreen lidarloc_recording benchmark::benchmark)
+target_compile_definitions(bench_figures PRIVATE
+  LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
+add_dependencies(bench_figures lidarloc)
