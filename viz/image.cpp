@@ -33,6 +33,23 @@ Image downsample(const Image& image, int factor) {
   return out;
 }
 
+Image imageFromVtk(vtkImageData* data) {
+  int dims[3];
+  data->GetDimensions(dims);
+  Image image;
+  image.width = dims[0];
+  image.height = dims[1];
+  image.rgb.resize(static_cast<std::size_t>(image.width) * image.height * 3);
+  const int components = data->GetNumberOfScalarComponents();
+  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
+  for (int y = 0; y < image.height; ++y) {
+    const unsigned char* row = src + static_cast<std::size_t>(image.height - 1 - y) * image.width * components;
+    unsigned char* out = &image.rgb[static_cast<std::size_t>(y) * image.width * 3];
+    for (int x = 0; x < image.width; ++x) std::memcpy(out + x * 3, row + x * components, 3);
+  }
+  return image;
+}
+
 std::string encodePng(const Image& image) {
   auto data = vtkSmartPointer<vtkImageData>::New();
   data->SetDimensions(image.width, image.height, 1);
@@ -61,18 +78,7 @@ Image readPng(const std::filesystem::path& path) {
   const int components = data->GetNumberOfScalarComponents();
   if (data->GetScalarType() != VTK_UNSIGNED_CHAR || components < 3)
     throw InputError(path, "PNG is not 8-bit RGB or RGBA");
-  int dims[3];
-  data->GetDimensions(dims);
-  Image image;
-  image.width = dims[0];
-  image.height = dims[1];
-  image.rgb.resize(static_cast<std::size_t>(image.width) * image.height * 3);
-  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
-  for (int y = 0; y < image.height; ++y)
-    for (int x = 0; x < image.width; ++x)
-      std::memcpy(&image.rgb[(static_cast<std::size_t>(y) * image.width + x) * 3],
-                  src + ((static_cast<std::size_t>(image.height - 1 - y)) * image.width + x) * components, 3);
-  return image;
+  return imageFromVtk(data);
 }
 
 }  // namespace lidarloc::viz

@@ -7,6 +7,8 @@
 
 #include "viz/figure.h"
 
+class vtkImageData;
+
 namespace lidarloc::viz {
 
 struct Image {
@@ -22,6 +24,9 @@ struct Image {
 
 // Averages factor x factor blocks (the image sizes must be divisible by factor).
 Image downsample(const Image& image, int factor);
+
+// An 8-bit image of VTK (rows bottom to top, 3 or 4 components) as RGB rows from the top.
+Image imageFromVtk(vtkImageData* data);
 
 std::string encodePng(const Image& image);
 // Throws InputError naming the file when it is not a readable RGB(A) PNG.

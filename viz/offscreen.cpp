@@ -43,25 +43,6 @@ void answerWindowEvent(vtkObject*, unsigned long event, void* client, void* call
   }
 }
 
-Image toImage(vtkImageData* data) {
-  int dims[3];
-  data->GetDimensions(dims);
-  Image image;
-  image.width = dims[0];
-  image.height = dims[1];
-  image.rgb.resize(static_cast<std::size_t>(image.width) * image.height * 3);
-  const int components = data->GetNumberOfScalarComponents();
-  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
-  // VTK's rows run bottom to top.
-  for (int y = 0; y < image.height; ++y) {
-    const unsigned char* row = src + static_cast<std::size_t>(image.height - 1 - y) * image.width * components;
-    unsigned char* out = &image.rgb[static_cast<std::size_t>(y) * image.width * 3];
-    for (int x = 0; x < image.width; ++x)
-      std::memcpy(out + x * 3, row + x * components, 3);
-  }
-  return image;
-}
-
 }  // namespace
 
 OffscreenRenderer::OffscreenRenderer(int supersampling)
@@ -100,7 +81,7 @@ Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, Imag
   grab->ShouldRerenderOff();  // read what Render() drew; do not draw it again
   grab->SetInputBufferTypeToRGB();
   grab->Update();
-  Image image = toImage(grab->GetOutput());
+  Image image = imageFromVtk(grab->GetOutput());
 
   // Releases the renderers' GL resources while the context is still current, so the
   // renderers can be drawn again in another window.

@@ -6,9 +6,9 @@
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
-#include <vtkChartXY.h>
 #include <vtkContext2D.h>
 #include <vtkContextActor.h>
+#include <vtkContextDevice2D.h>
 #include <vtkContextItem.h>
 #include <vtkContextScene.h>
 #include <vtkDoubleArray.h>
@@ -16,8 +16,6 @@
 #include <vtkIdTypeArray.h>
 #include <vtkObjectFactory.h>
 #include <vtkPen.h>
-#include <vtkPlot.h>
-#include <vtkPlotPoints.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
@@ -26,12 +24,12 @@
 #include <vtkProperty.h>
 #include <vtkRenderer.h>
 #include <vtkStringArray.h>
-#include <vtkTable.h>
 #include <vtkTextProperty.h>
 #include <vtkTextRenderer.h>
 #include <vtkUnsignedCharArray.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -152,10 +150,22 @@ struct Overlay {
     float x, y, w, h;
     Color fill;
   };
-  std::vector<Text> texts;
+  // A data series: a line through the points, and/or a marker at each.
+  struct Polyline {
+    std::vector<float> xy;             // x0, y0, x1, y1, ...
+    std::vector<unsigned char> rgba;   // a colour per point, or empty for `color`
+    Color color;
+    float width = 1;
+    LineStyle style = LineStyle::Solid;
+    MarkerStyle marker = MarkerStyle::None;
+    float marker_size = 0;
+  };
+  std::vector<Rect> rects;
+  std::vector<Polyline> polylines;  // drawn in order, clipped to `clip` when set
   std::vector<Line> lines;
   std::vector<Marker> markers;
-  std::vector<Rect> rects;
+  std::vector<Text> texts;
+  std::optional<std::array<int, 4>> clip;  // x, y, width, height
   double style = 1;  // font scale for texts
 };
 
@@ -173,6 +183,32 @@ class OverlayItem : public vtkContextItem {
       painter->GetBrush()->SetOpacity(255);
       painter->DrawRect(r.x, r.y, r.w, r.h);
     }
+    if (overlay.clip) {
+      int clip[4] = {(*overlay.clip)[0], (*overlay.clip)[1], (*overlay.clip)[2], (*overlay.clip)[3]};
+      painter->GetDevice()->SetClipping(clip);
+      painter->GetDevice()->EnableClipping(true);
+    }
+    for (auto& p : overlay.polylines) {
+      const int n = static_cast<int>(p.xy.size() / 2);
+      if (p.style != LineStyle::None && n >= 2) {
+        painter->GetPen()->SetColorF(p.color.r, p.color.g, p.color.b);
+        painter->GetPen()->SetOpacity(255);
+        painter->GetPen()->SetWidth(p.width);
+        painter->GetPen()->SetLineType(vtkLineType(p.style));
+        if (p.rgba.size() == p.xy.size() * 2)
+          painter->DrawPoly(p.xy.data(), n, p.rgba.data(), 4);
+        else
+          painter->DrawPoly(p.xy.data(), n);
+      }
+      if (p.marker != MarkerStyle::None && n >= 1) {
+        painter->GetPen()->SetLineType(vtkPen::SOLID_LINE);
+        painter->GetPen()->SetColorF(p.color.r, p.color.g, p.color.b);
+        painter->GetPen()->SetOpacity(255);
+        painter->GetPen()->SetWidth(p.marker_size);
+        painter->DrawMarkers(vtkMarker(p.marker), false, p.xy.data(), n);
+      }
+    }
+    if (overlay.clip) painter->GetDevice()->EnableClipping(false);
     for (const auto& l : overlay.lines) {
       painter->GetPen()->SetColorF(l.color.r, l.color.g, l.color.b);
       painter->GetPen()->SetOpacity(255);
@@ -198,11 +234,15 @@ class OverlayItem : public vtkContextItem {
 };
 vtkStandardNewMacro(OverlayItem);
 
-void addOverlay(vtkRenderer* renderer, Overlay overlay) {
+void addOverlayItem(vtkContextScene* scene, Overlay overlay) {
   auto item = vtkSmartPointer<OverlayItem>::New();
   item->overlay = std::move(overlay);
+  scene->AddItem(item);
+}
+
+void addOverlay(vtkRenderer* renderer, Overlay overlay) {
   auto actor = vtkSmartPointer<vtkContextActor>::New();
-  actor->GetScene()->AddItem(item);
+  addOverlayItem(actor->GetScene(), std::move(overlay));
   renderer->AddActor(actor);
 }
 
@@ -329,16 +369,15 @@ std::pair<std::vector<double>, std::vector<std::string>> tickLabels(const Axis& 
   return ticks;
 }
 
-// A fixed range with our ticks; the axis title is drawn by the caller.
-void styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range, double pixels, double spacing,
-               double style) {
+// A fixed range with our ticks, whose positions it returns; the axis title is drawn
+// by the caller.
+std::vector<double> styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range, double pixels,
+                              double spacing, double style) {
   axis->SetTitle("");
   axis->SetTitleVisible(false);
   setFont(axis->GetLabelProperties(), kTickFont, style);
   axis->GetPen()->SetColorF(kAxis.r, kAxis.g, kAxis.b);
   axis->GetPen()->SetWidth(static_cast<float>(1.5 * style));
-  axis->GetGridPen()->SetColorF(kGrid.r, kGrid.g, kGrid.b);
-  axis->GetGridPen()->SetWidth(static_cast<float>(style));
   axis->SetTickLength(static_cast<float>(6 * style));
   axis->SetLabelOffset(static_cast<float>(7 * style));
   axis->SetBehavior(vtkAxis::FIXED);
@@ -349,24 +388,7 @@ void styleAxis(vtkAxis* axis, const Axis& spec, std::pair<double, double> range,
   for (double v : values) positions->InsertNextValue(v);
   for (const std::string& t : texts) labels->InsertNextValue(t);
   axis->SetCustomTickPositions(positions, labels);
-}
-
-vtkSmartPointer<vtkTable> seriesTable(const Series& s) {
-  auto table = vtkSmartPointer<vtkTable>::New();
-  auto x = vtkSmartPointer<vtkDoubleArray>::New();
-  auto y = vtkSmartPointer<vtkDoubleArray>::New();
-  x->SetName("x");
-  y->SetName("y");
-  const std::size_t n = std::min(s.x.size(), s.y.size());
-  x->SetNumberOfValues(static_cast<vtkIdType>(n));
-  y->SetNumberOfValues(static_cast<vtkIdType>(n));
-  for (std::size_t i = 0; i < n; ++i) {
-    x->SetValue(static_cast<vtkIdType>(i), s.x[i]);
-    y->SetValue(static_cast<vtkIdType>(i), s.y[i]);
-  }
-  table->AddColumn(x);
-  table->AddColumn(y);
-  return table;
+  return values;
 }
 
 std::pair<double, double> valueRange(const ChartPanel& panel) {
@@ -435,13 +457,32 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
   const bool has_values = g.has_values, has_bar = g.has_bar;
   const int widest_y_tick = static_cast<int>(left - px(22 + kAxisTitleFont + 18, style));
 
-  auto chart = vtkSmartPointer<vtkChartXY>::New();
-  chart->SetLayoutStrategy(vtkChart::AXES_TO_RECT);
-  chart->SetSize(vtkRectf(left, bottom, width, height));
-  chart->SetShowLegend(false);
-  styleAxis(chart->GetAxis(vtkAxis::BOTTOM), panel.x_axis, xr, width, kXTickSpacing, style);
-  styleAxis(chart->GetAxis(vtkAxis::LEFT), panel.y_axis, yr, height, kYTickSpacing, style);
-  if (has_bar) chart->GetAxis(vtkAxis::BOTTOM)->SetGridVisible(false);
+  // Axes as context items of their own, grid lines at their ticks; the data is drawn
+  // by us (vtkChartXY draws nothing without plots of its own, and its plot transform
+  // was seen a few pixels off what its axes show).
+  auto x_axis = vtkSmartPointer<vtkAxis>::New();
+  x_axis->SetPosition(vtkAxis::BOTTOM);
+  x_axis->SetPoint1(left, bottom);
+  x_axis->SetPoint2(left + width, bottom);
+  const std::vector<double> x_ticks = styleAxis(x_axis, panel.x_axis, xr, width, kXTickSpacing, style);
+  auto y_axis = vtkSmartPointer<vtkAxis>::New();
+  y_axis->SetPosition(vtkAxis::LEFT);
+  y_axis->SetPoint1(left, bottom);
+  y_axis->SetPoint2(left, bottom + height);
+  const std::vector<double> y_ticks = styleAxis(y_axis, panel.y_axis, yr, height, kYTickSpacing, style);
+  x_axis->Update();
+  y_axis->Update();
+  Overlay grid;
+  const auto grid_width = static_cast<float>(style);
+  if (!has_bar)
+    for (double t : x_ticks) {
+      const float x = left + static_cast<float>((t - xr.first) / (xr.second - xr.first)) * width;
+      grid.lines.push_back({x, bottom, x, bottom + height, kGrid, grid_width});
+    }
+  for (double t : y_ticks) {
+    const float y = bottom + static_cast<float>((t - yr.first) / (yr.second - yr.first)) * height;
+    grid.lines.push_back({left, y, left + width, y, kGrid, grid_width});
+  }
 
   // Titles drawn by us, placed from the tick labels' actual size.
   Overlay overlay;
@@ -462,40 +503,39 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
     return Eigen::Vector2f(left + static_cast<float>((x - xr.first) / (xr.second - xr.first)) * width,
                            bottom + static_cast<float>((y - yr.first) / (yr.second - yr.first)) * height);
   };
+  // The series, clipped to the axes: exactly where PlotArea says, in any colours.
+  Overlay data;
+  data.clip = std::array<int, 4>{static_cast<int>(left), static_cast<int>(bottom), static_cast<int>(std::ceil(width)),
+                                 static_cast<int>(std::ceil(height))};
   for (const Series& s : panel.series) {
-    if (!s.values.empty()) {
-      // vtkPlotLine draws in one colour: a line coloured by value is drawn segment by
-      // segment over the chart, each in the colour of its mean value.
-      for (std::size_t i = 0; i + 1 < s.x.size() && i + 1 < s.y.size() && i + 1 < s.values.size(); ++i) {
-        const Eigen::Vector2f a = to_viewport(s.x[i], s.y[i]), b = to_viewport(s.x[i + 1], s.y[i + 1]);
-        const double v = 0.5 * (s.values[i] + s.values[i + 1]);
-        overlay.lines.push_back({a.x(), a.y(), b.x(), b.y(), mapColor(map, (v - vr.first) / (vr.second - vr.first)),
-                                 static_cast<float>(s.width * style)});
-      }
-      continue;
-    }
     if (s.kind == Series::Kind::Bars) {
-      // Bars of exactly their width in x units (vtkPlotBar sizes them by its own rules).
       for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
         const Eigen::Vector2f a = to_viewport(s.x[i] - 0.5 * s.width, std::min(0.0, s.y[i]));
         const Eigen::Vector2f b = to_viewport(s.x[i] + 0.5 * s.width, std::max(0.0, s.y[i]));
-        overlay.rects.push_back({a.x(), a.y(), b.x() - a.x(), b.y() - a.y(), s.color});
+        data.rects.push_back({a.x(), a.y(), b.x() - a.x(), b.y() - a.y(), s.color});
       }
       continue;
     }
-    vtkPlot* plot = chart->AddPlot(s.line == LineStyle::None ? vtkChart::POINTS : vtkChart::LINE);
-    auto* points = static_cast<vtkPlotPoints*>(plot);
-    points->SetMarkerStyle(vtkMarker(s.marker));
-    points->SetMarkerSize(static_cast<float>(s.marker_size * style));
-    plot->SetWidth(static_cast<float>(s.width * style));
-    if (s.line != LineStyle::None) plot->GetPen()->SetLineType(vtkLineType(s.line));
-    plot->SetInputData(seriesTable(s), "x", "y");
-    plot->SetColor(s.color.r, s.color.g, s.color.b);
+    Overlay::Polyline line;
+    line.color = s.color;
+    line.width = static_cast<float>(s.width * style);
+    line.style = s.line;
+    line.marker = s.marker;
+    line.marker_size = static_cast<float>(s.marker_size * style);
+    const bool coloured = !s.values.empty();
+    for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      const Eigen::Vector2f p = to_viewport(s.x[i], s.y[i]);
+      line.xy.push_back(p.x());
+      line.xy.push_back(p.y());
+      if (coloured) {
+        const Color c = mapColor(map, ((i < s.values.size() ? s.values[i] : vr.first) - vr.first) / (vr.second - vr.first));
+        for (float v : {c.r, c.g, c.b, 1.f}) line.rgba.push_back(static_cast<unsigned char>(v * 255 + 0.5f));
+      }
+    }
+    data.polylines.push_back(std::move(line));
   }
 
-  auto actor = vtkSmartPointer<vtkContextActor>::New();
-  actor->GetScene()->AddItem(chart);
-  renderer->AddActor(actor);
 
   if (has_values) {
     ColorScale scale = panel.color_scale ? *panel.color_scale : ColorScale{};
@@ -512,7 +552,14 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
       overlay.texts.push_back({top_centre.x(), top_centre.y() + px(6, style), panel.bar_labels[next_label++], bar_label});
     }
   }
-  addOverlay(renderer, std::move(overlay));
+  // Painted in this order: grid, axes, data, titles and labels.
+  auto actor = vtkSmartPointer<vtkContextActor>::New();
+  addOverlayItem(actor->GetScene(), std::move(grid));
+  actor->GetScene()->AddItem(x_axis);
+  actor->GetScene()->AddItem(y_axis);
+  addOverlayItem(actor->GetScene(), std::move(data));
+  addOverlayItem(actor->GetScene(), std::move(overlay));
+  renderer->AddActor(actor);
   return {{left, viewport.height - bottom - height, width, height}, xr.first, xr.second, yr.first, yr.second};
 }
 
