@@ -218,9 +218,9 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                     [drift, colors, subtitle] { return driftFigure(drift, colors, subtitle); }});
   std::vector<MethodSummary> summaries;
   for (const auto& m : e.methods)
-    summaries.push_back({m.method, m.ate.translation.rmse, m.run && m.run->hz ? *m.run->hz : 0.0});
+    summaries.push_back({m.method, m.ate.translation.rmse, m.run ? m.run->hz : std::nullopt});
   jobs.push_back({"08_comparison.png",
-                  "ATE RMSE and processing rate (frames per second, from run.json; 0 where unknown) per method." +
+                  "ATE RMSE and processing rate (frames per second, from run.json; n/a where unknown) per method." +
                       aligned,
                   [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
 

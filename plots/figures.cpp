@@ -370,16 +370,19 @@ viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const 
     chart.y_axis.label = metric == 0 ? "ATE RMSE [m]" : "rate [Hz]";
     for (std::size_t i = 0; i < summaries.size(); ++i) {
       const MethodSummary& m = summaries[i];
-      const double value = metric == 0 ? m.ate_rmse : m.hz;
+      chart.x_axis.ticks.emplace_back(static_cast<double>(i), m.method);
+      if (metric == 1 && !m.hz) {
+        chart.bar_labels.push_back("n/a");  // a bar of height 0 carries the label
+      } else {
+        chart.bar_labels.push_back(metric == 0 ? format("%.3f m", m.ate_rmse) : format("%.1f Hz", *m.hz));
+      }
       Series bar;
       bar.kind = Series::Kind::Bars;
       bar.x = {static_cast<double>(i)};
-      bar.y = {value};
+      bar.y = {metric == 0 ? m.ate_rmse : m.hz.value_or(0.0)};
       bar.color = colors.color(m.method);
       bar.width = 0.6f;
       chart.series.push_back(std::move(bar));
-      chart.x_axis.ticks.emplace_back(static_cast<double>(i), m.method);
-      chart.bar_labels.push_back(metric == 0 ? format("%.3f m", value) : format("%.1f Hz", value));
     }
     figure.panels.push_back(std::move(chart));
   }

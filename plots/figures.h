@@ -56,8 +56,8 @@ struct DriftCurve {
 
 struct MethodSummary {
   std::string method;
-  double ate_rmse = 0;  // [m]
-  double hz = 0;        // frames per second
+  double ate_rmse = 0;       // [m]
+  std::optional<double> hz;  // frames per second; unknown without a run.json
 };
 
 // A triangle mesh with a colour per triangle (a town).

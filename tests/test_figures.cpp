@@ -305,7 +305,7 @@ TEST_F(Figures, MethodComparisonBars) {
   for (int panel = 0; panel < 2; ++panel) {
     const viz::PlotArea& area = *layout.panels[panel].plot;
     for (std::size_t m = 0; m < 2; ++m) {
-      const double value = panel == 0 ? summaries[m].ate_rmse : summaries[m].hz;
+      const double value = panel == 0 ? summaries[m].ate_rmse : *summaries[m].hz;
       const Color c = m == 0 ? icp_color : gicp_color;
       // Filled up to its value, white just above it.
       EXPECT_TRUE(colorNear(image, area.toPixel(m, 0.5 * value), c, 0)) << panel << " " << m;
