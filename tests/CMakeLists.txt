@@ -16,3 +16,6 @@ endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_simulation SOURCES test_simulation.cpp LIBS lidarloc_simulation TBB::tbb)
+target_compile_definitions(test_simulation PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(test_simulation lidarloc)

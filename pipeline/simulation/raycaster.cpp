@@ -1,0 +1,248 @@
+#include "pipeline/simulation/raycaster.h"
+
+#include <embree3/rtcore.h>
+
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <string>
+
+#include "pipeline/common/error.h"
+
+namespace lidarloc::sim {
+namespace {
+
+// Embree reports errors through a callback; the first one is kept and thrown.
+struct DeviceErrors {
+  std::mutex mutex;
+  std::string first;
+  static void record(void* user, RTCError code, const char* message) {
+    if (code == RTC_ERROR_NONE) return;
+    auto* self = static_cast<DeviceErrors*>(user);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    if (self->first.empty()) self->first = message ? message : "unknown error";
+  }
+  void check(const char* during) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!first.empty()) throw Error(std::string("Embree failed while ") + during + ": " + first);
+  }
+};
+
+struct SurfaceTable {
+  std::vector<Surface> surface;
+  std::vector<float> reflectivity;
+};
+
+RTCScene buildScene(RTCDevice device, const TriangleMesh& mesh, const std::vector<Eigen::Vector3f>* end_vertices) {
+  RTCScene scene = rtcNewScene(device);
+  // Medium quality (the default) builds deterministically, whatever the thread count.
+  rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
+  RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  const int steps = end_vertices ? 2 : 1;
+  rtcSetGeometryTimeStepCount(geometry, steps);
+  for (int slot = 0; slot < steps; ++slot) {
+    const auto& source = slot == 0 ? mesh.vertices : *end_vertices;
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, slot, RTC_FORMAT_FLOAT3,
+                                                          3 * sizeof(float), source.size()));
+    if (!v) break;
+    for (std::size_t i = 0; i < source.size(); ++i) std::memcpy(v + 3 * i, source[i].data(), 3 * sizeof(float));
+  }
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                             3 * sizeof(unsigned), mesh.triangles.size()));
+  if (idx)
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+      std::memcpy(idx + 3 * i, mesh.triangles[i].data(), 3 * sizeof(unsigned));
+  rtcCommitGeometry(geometry);
+  rtcAttachGeometry(scene, geometry);
+  rtcReleaseGeometry(geometry);
+  rtcCommitScene(scene);
+  return scene;
+}
+
+// The Embree packet types differ only in width; one routine serves them all.
+template <int N, typename RayHitN, typename IntersectN>
+void castPacket(const Ray* rays, Hit* hits, int count, RTCScene world, const SurfaceTable& world_surfaces,
+                RTCScene moving, const SurfaceTable* moving_surfaces, IntersectN intersect) {
+  alignas(64) int valid[N];
+  alignas(64) RayHitN rh;
+  bool any = false;
+  for (int k = 0; k < N; ++k) {
+    valid[k] = k < count && rays[k].active ? -1 : 0;
+    any = any || valid[k];
+    const Ray& r = rays[k < count ? k : 0];
+    rh.ray.org_x[k] = r.origin.x();
+    rh.ray.org_y[k] = r.origin.y();
+    rh.ray.org_z[k] = r.origin.z();
+    rh.ray.dir_x[k] = r.direction.x();
+    rh.ray.dir_y[k] = r.direction.y();
+    rh.ray.dir_z[k] = r.direction.z();
+    rh.ray.tnear[k] = 0.0f;
+    rh.ray.tfar[k] = r.max_distance;
+    rh.ray.time[k] = r.time;
+    rh.ray.mask[k] = 0xffffffffu;
+    rh.ray.id[k] = static_cast<unsigned>(k);
+    rh.ray.flags[k] = 0;
+    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+  }
+  for (int k = 0; k < count; ++k) hits[k] = Hit{};
+  if (!any) return;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  intersect(valid, world, &context, &rh);
+  unsigned world_prim[N];
+  for (int k = 0; k < N; ++k) world_prim[k] = rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID ? ~0u : rh.hit.primID[k];
+  bool from_moving[N] = {};
+  if (moving) {
+    // The ray keeps its shortened tfar: only moving objects in front of the world hit count.
+    for (int k = 0; k < N; ++k) rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    intersect(valid, moving, &context, &rh);
+    for (int k = 0; k < N; ++k) from_moving[k] = rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+  }
+  for (int k = 0; k < count; ++k) {
+    if (!valid[k]) continue;
+    const bool moved = from_moving[k];
+    if (!moved && world_prim[k] == ~0u) continue;
+    // Embree leaves the hit data of the world hit in place when the moving scene is missed.
+    const SurfaceTable& table = moved ? *moving_surfaces : world_surfaces;
+    const unsigned prim = moved ? rh.hit.primID[k] : world_prim[k];
+    Hit& h = hits[k];
+    h.distance = rh.ray.tfar[k];
+    const Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
+    const float norm = n.norm();
+    h.cos_incidence = norm > 0 ? std::abs(n.dot(rays[k].direction)) / norm : 0.0f;
+    h.surface = table.surface[prim];
+    h.reflectivity = table.reflectivity[prim];
+    h.triangle = prim;
+    h.moving = moved;
+  }
+}
+
+void castSingle(const Ray& r, Hit& h, RTCScene world, const SurfaceTable& world_surfaces, RTCScene moving,
+                const SurfaceTable* moving_surfaces) {
+  h = Hit{};
+  if (!r.active) return;
+  RTCRayHit rh;
+  rh.ray.org_x = r.origin.x();
+  rh.ray.org_y = r.origin.y();
+  rh.ray.org_z = r.origin.z();
+  rh.ray.dir_x = r.direction.x();
+  rh.ray.dir_y = r.direction.y();
+  rh.ray.dir_z = r.direction.z();
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = r.max_distance;
+  rh.ray.time = r.time;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  rtcIntersect1(world, &context, &rh);
+  const SurfaceTable* table = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? nullptr : &world_surfaces;
+  unsigned prim = rh.hit.primID;
+  Eigen::Vector3f n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  if (moving) {
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(moving, &context, &rh);
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      table = moving_surfaces;
+      prim = rh.hit.primID;
+      n = Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+    }
+  }
+  if (!table) return;
+  h.distance = rh.ray.tfar;
+  const float norm = n.norm();
+  h.cos_incidence = norm > 0 ? std::abs(n.dot(r.direction)) / norm : 0.0f;
+  h.surface = table->surface[prim];
+  h.reflectivity = table->reflectivity[prim];
+  h.triangle = prim;
+  h.moving = table == moving_surfaces;
+}
+
+}  // namespace
+
+struct RayCaster::Impl {
+  DeviceErrors errors;
+  RTCDevice device = nullptr;
+  RTCScene world = nullptr;
+  SurfaceTable surfaces;
+};
+
+struct RayCaster::Moving::Impl {
+  RTCScene scene = nullptr;
+  SurfaceTable surfaces;
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+  }
+};
+
+RayCaster::Moving::~Moving() = default;
+
+RayCaster::RayCaster(const TriangleMesh& world) : impl_(std::make_unique<Impl>()) {
+  if (world.triangles.empty()) throw Error("cannot ray-cast an empty world (no triangles)");
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw Error("cannot create an Embree device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+  rtcSetDeviceErrorFunction(impl_->device, &DeviceErrors::record, &impl_->errors);
+  impl_->world = buildScene(impl_->device, world, nullptr);
+  impl_->surfaces = {world.surface, world.reflectivity};
+  impl_->errors.check("building the world's BVH");
+}
+
+RayCaster::~RayCaster() {
+  if (impl_->world) rtcReleaseScene(impl_->world);
+  if (impl_->device) rtcReleaseDevice(impl_->device);
+}
+
+std::unique_ptr<RayCaster::Moving> RayCaster::moving(const TriangleMesh& mesh,
+                                                     const std::vector<Eigen::Vector3f>& end_vertices) const {
+  if (end_vertices.size() != mesh.vertices.size())
+    throw Error("moving objects: " + std::to_string(end_vertices.size()) + " end vertices for " +
+                std::to_string(mesh.vertices.size()) + " start vertices");
+  std::unique_ptr<Moving> m(new Moving());
+  m->impl_ = std::make_unique<Moving::Impl>();
+  if (mesh.triangles.empty()) return m;
+  m->impl_->scene = buildScene(impl_->device, mesh, &end_vertices);
+  m->impl_->surfaces = {mesh.surface, mesh.reflectivity};
+  impl_->errors.check("building the moving objects' BVH");
+  return m;
+}
+
+void RayCaster::intersect(const Ray* rays, Hit* hits, std::size_t count, const Moving* moving, int width) const {
+  RTCScene moving_scene = moving ? moving->impl_->scene : nullptr;
+  const SurfaceTable* moving_surfaces = moving ? &moving->impl_->surfaces : nullptr;
+  const SurfaceTable& surfaces = impl_->surfaces;
+  for (std::size_t i = 0; i < count; i += width) {
+    const int n = static_cast<int>(std::min<std::size_t>(width, count - i));
+    switch (width) {
+      case 16:
+        castPacket<16, RTCRayHit16>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
+                                    [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit16* r) {
+                                      rtcIntersect16(v, s, c, r);
+                                    });
+        break;
+      case 8:
+        castPacket<8, RTCRayHit8>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
+                                  [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit8* r) {
+                                    rtcIntersect8(v, s, c, r);
+                                  });
+        break;
+      case 4:
+        castPacket<4, RTCRayHit4>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
+                                  [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit4* r) {
+                                    rtcIntersect4(v, s, c, r);
+                                  });
+        break;
+      case 1:
+        castSingle(rays[i], hits[i], impl_->world, surfaces, moving_scene, moving_surfaces);
+        break;
+      default:
+        throw Error("packet width must be 1, 4, 8 or 16, not " + std::to_string(width));
+    }
+  }
+}
+
+}  // namespace lidarloc::sim

@@ -1,0 +1,395 @@
+#include "pipeline/simulation/simulation.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <future>
+#include <nlohmann/json.hpp>
+
+#include "lidarloc/version.h"
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "pipeline/common/progress.h"
+#include "pipeline/geometry/carla.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/simulation/motion.h"
+#include "pipeline/simulation/random.h"
+#include "pipeline/simulation/raycaster.h"
+#include "pipeline/simulation/route.h"
+#include "pipeline/simulation/vehicles.h"
+
+namespace lidarloc::sim {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr std::size_t kDefaultFrames = 100;
+// Separate random streams, so that e.g. more traffic does not change the ego's route.
+enum Stream : std::uint64_t { kEgoRoute = 1, kTraffic = 2, kSensor = 3 };
+enum RayDraw : std::uint64_t { kGeneralDrop = 0, kNoiseA = 1, kNoiseB = 2, kIntensityDrop = 3 };
+
+struct TrafficVehicle {
+  CarShape shape;
+  TriangleMesh model;
+};
+
+}  // namespace
+
+struct Simulation::Impl {
+  std::shared_ptr<const Town> town;
+  SimulationConfig config;
+  std::size_t frames = 0;
+  std::vector<Driver> drivers;  // [0] is the ego vehicle
+  std::vector<Motion> motions;
+  CarShape ego_shape = carShapes()[1];
+  std::vector<TrafficVehicle> traffic;
+  Pose mount = Pose::Identity();
+  std::unique_ptr<RayCaster> caster;
+  std::vector<float> cos_elevation, sin_elevation;
+
+  Pose vehiclePose(double t) const {
+    const PathPoint p = drivers[0].route.path.at(motions[0].distanceAt(t));
+    return groundedPose(*town, p.position, p.heading, ego_shape.wheelbase(), ego_shape.track());
+  }
+
+  Eigen::Isometry3d trafficPose(std::size_t i, double t) const {
+    const PathPoint p = drivers[i + 1].route.path.at(motions[i + 1].distanceAt(t));
+    return groundedPose(*town, p.position, p.heading, traffic[i].shape.wheelbase(), traffic[i].shape.track());
+  }
+
+  bool rayActive(std::size_t frame, std::size_t ray) const {
+    const double rate = config.lidar.dropoff_general_rate;
+    return !(rate > 0 && unitFromBits(hashKey(config.seed ^ kSensor, frame, ray, kGeneralDrop)) < rate);
+  }
+};
+
+Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig& config)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  validate(config.lidar);
+  if (config.frames && *config.frames == 0) throw Error("frames must be at least 1");
+  if (config.route_length && !(*config.route_length >= 10 && *config.route_length <= 1e6))
+    throw Error("route length must be between 10 m and 1000 km");
+  if (config.traffic_cars && (*config.traffic_cars < 0 || *config.traffic_cars > 500))
+    throw Error("traffic cars must be between 0 and 500");
+  m.town = std::move(town);
+  m.config = config;
+  m.mount = poseFromCarla(config.lidar.mount);
+  for (double e : config.lidar.channelElevations()) {
+    m.cos_elevation.push_back(static_cast<float>(std::cos(e * kDegToRad)));
+    m.sin_elevation.push_back(static_cast<float>(std::sin(e * kDegToRad)));
+  }
+
+  const DrivingRules& rules = m.town->driving();
+  const double period = config.lidar.framePeriod();
+  const bool until_route_end = !config.frames && config.route_length;
+  const std::size_t frames = config.frames.value_or(kDefaultFrames);
+  // Simulated time: all frames, or (until the route's end) a generous bound.
+  const double duration = until_route_end ? *config.route_length / 1.5 + 600 : frames * period + 1.0;
+
+  Driver ego;
+  ego.speed_limit = rules.ego_speed_limit_kmh / 3.6;
+  ego.length = m.ego_shape.length;
+  RouteRequest request;
+  request.turn_rate = rules.turn_rate;
+  request.stop_rate = rules.stop_rate;
+  request.stop_seconds_min = rules.stop_seconds_min;
+  request.stop_seconds_max = rules.stop_seconds_max;
+  request.vehicle_length = ego.length;
+  request.min_length = config.route_length.value_or(ego.speed_limit * duration + 100);
+  Rng ego_rng(config.seed, kEgoRoute);
+  ego.route = planRoute(*m.town, randomStart(*m.town, ego_rng), request, ego_rng);
+  m.drivers.push_back(ego);
+
+  Rng traffic_rng(config.seed, kTraffic);
+  const int cars = config.traffic_cars.value_or(rules.traffic_cars);
+  std::vector<Eigen::Vector2d> occupied = {ego.route.path.at(0).position};
+  for (int c = 0; c < cars; ++c) {
+    Driver d;
+    TrafficVehicle v{randomCarShape(traffic_rng), {}};
+    v.model = carModel(v.shape, randomCarPaint(traffic_rng, Surface::TrafficCar), Surface::TrafficCar);
+    d.length = v.shape.length;
+    d.speed_limit = traffic_rng.uniform(rules.traffic_speed_min_kmh, rules.traffic_speed_max_kmh) / 3.6;
+    d.max_acceleration = traffic_rng.uniform(1.0, 2.0);
+    d.start_speed = 0.6 * d.speed_limit;
+    RouteRequest r = request;
+    r.vehicle_length = d.length;
+    r.lane = traffic_rng.below(2);
+    r.min_length = d.speed_limit * duration + 100;
+    // Spawn away from everyone else; give up on this car after a few tries.
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      GridStart start = randomStart(*m.town, traffic_rng);
+      start.fraction = traffic_rng.uniform(0.1, 0.9);
+      Route route = planRoute(*m.town, start, r, traffic_rng);
+      const Eigen::Vector2d p = route.path.at(0).position;
+      if (std::any_of(occupied.begin(), occupied.end(), [&](const Eigen::Vector2d& q) { return (p - q).norm() < 15; }))
+        continue;
+      occupied.push_back(p);
+      d.route = std::move(route);
+      m.drivers.push_back(std::move(d));
+      m.traffic.push_back(std::move(v));
+      break;
+    }
+  }
+
+  DrivingResult driving = simulateDriving(m.drivers, duration, until_route_end);
+  m.motions = std::move(driving.motions);
+  if (until_route_end) {
+    const double end = driving.ego_finished_at >= 0 ? driving.ego_finished_at : m.motions[0].duration();
+    m.frames = std::max<std::size_t>(1, static_cast<std::size_t>(std::floor(end / period)));
+  } else {
+    m.frames = frames;
+  }
+  m.caster = std::make_unique<RayCaster>(m.town->mesh());
+}
+
+Simulation::~Simulation() = default;
+
+const Town& Simulation::town() const { return *impl_->town; }
+const SimulationConfig& Simulation::config() const { return impl_->config; }
+std::size_t Simulation::frameCount() const { return impl_->frames; }
+double Simulation::frameTimestamp(std::size_t frame) const {
+  return static_cast<double>(frame + 1) * impl_->config.lidar.framePeriod();
+}
+Pose Simulation::vehiclePose(double t) const { return impl_->vehiclePose(t); }
+Pose Simulation::sensorPose(double t) const { return impl_->vehiclePose(t) * impl_->mount; }
+Pose Simulation::mount() const { return impl_->mount; }
+double Simulation::egoSpeed(double t) const { return impl_->motions[0].speedAt(t); }
+double Simulation::egoRouteLength() const { return impl_->drivers[0].route.path.length(); }
+double Simulation::egoDistance(double t) const {
+  return impl_->motions[0].distanceAt(t) - impl_->motions[0].distanceAt(0);
+}
+
+std::vector<Eigen::Vector3d> Simulation::egoRoute(double spacing) const {
+  const Path& path = impl_->drivers[0].route.path;
+  std::vector<Eigen::Vector3d> points;
+  const auto n = static_cast<std::size_t>(std::ceil(path.length() / std::max(spacing, 0.01)));
+  for (std::size_t i = 0; i <= n; ++i) {
+    const Eigen::Vector2d p = path.at(path.length() * static_cast<double>(i) / static_cast<double>(n)).position;
+    points.emplace_back(p.x(), p.y(), impl_->town->groundHeight(p.x(), p.y()));
+  }
+  return points;
+}
+
+std::vector<TrafficCar> Simulation::traffic(double t) const {
+  std::vector<TrafficCar> cars;
+  for (std::size_t i = 0; i < impl_->traffic.size(); ++i) {
+    const CarShape& s = impl_->traffic[i].shape;
+    cars.push_back({impl_->trafficPose(i, t), Eigen::Vector3d(s.length, s.width, s.height)});
+  }
+  return cars;
+}
+
+TriangleMesh Simulation::trafficMesh(double t) const {
+  TriangleMesh mesh;
+  for (std::size_t i = 0; i < impl_->traffic.size(); ++i)
+    appendTransformed(mesh, impl_->traffic[i].model, impl_->trafficPose(i, t));
+  return mesh;
+}
+
+std::size_t Simulation::raysCast(std::size_t frame) const {
+  const std::size_t rays = impl_->config.lidar.raysPerFrame();
+  std::size_t active = 0;
+  for (std::size_t r = 0; r < rays; ++r) active += impl_->rayActive(frame, r);
+  return active;
+}
+
+PointCloud Simulation::scan(std::size_t frame) const {
+  const Impl& m = *impl_;
+  const LidarConfig& lidar = m.config.lidar;
+  const int channels = lidar.channels, columns = lidar.raysPerChannel();
+  const double t_end = frameTimestamp(frame), step = lidar.stepSeconds(), t_begin = t_end - step;
+
+  // Traffic moves linearly across the step (motion blur by ray time).
+  const TriangleMesh cars_begin = trafficMesh(t_begin);
+  const std::unique_ptr<RayCaster::Moving> moving = m.caster->moving(cars_begin, trafficMesh(t_end).vertices);
+
+  struct Sample {
+    Eigen::Vector3f point;
+    float intensity;
+    bool kept;
+  };
+  std::vector<Sample> samples(static_cast<std::size_t>(channels) * columns);
+  const float range = static_cast<float>(lidar.range);
+  const double noise = lidar.noise_stddev;
+  const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
+  const std::uint64_t sensor_seed = m.config.seed ^ kSensor;
+
+  tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
+    std::vector<Ray> rays(channels);
+    std::vector<Hit> hits(channels);
+    std::vector<Eigen::Vector3f> local(channels);
+    for (int c = block.begin(); c != block.end(); ++c) {
+      // All lasers of a column fire together, at this column's time and azimuth.
+      const double t = t_begin + step * c / columns;
+      const Pose sensor = m.vehiclePose(t) * m.mount;
+      const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
+      const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kDegToRad;
+      // CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
+      const float ca = static_cast<float>(std::cos(azimuth)), sa = static_cast<float>(-std::sin(azimuth));
+      const Eigen::Matrix3f rotation = sensor.linear().cast<float>();
+      const Eigen::Vector3f origin = sensor.translation().cast<float>();
+      for (int i = 0; i < channels; ++i) {
+        local[i] = Eigen::Vector3f(m.cos_elevation[i] * ca, m.cos_elevation[i] * sa, m.sin_elevation[i]);
+        Ray& r = rays[i];
+        r.origin = origin;
+        r.direction = rotation * local[i];
+        r.max_distance = range;
+        r.time = static_cast<float>(c) / columns;
+        r.active = m.rayActive(frame, static_cast<std::size_t>(c) * channels + i);
+      }
+      m.caster->intersect(rays.data(), hits.data(), channels, moving.get());
+      for (int i = 0; i < channels; ++i) {
+        const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
+        Sample& s = samples[ray];
+        s.kept = false;
+        const Hit& h = hits[i];
+        if (!h.valid()) continue;
+        double intensity = std::exp(-lidar.atmosphere_attenuation_rate * h.distance);
+        if (lidar.intensity_model == IntensityModel::Reflectivity) intensity *= h.reflectivity * h.cos_incidence;
+        if (intensity <= limit) {
+          // CARLA: keep with probability alpha * I + beta (alpha = zero / limit, beta = 1 - zero).
+          const double keep = limit > 0 ? zero / limit * intensity + (1 - zero) : 1 - zero;
+          if (unitFromBits(hashKey(sensor_seed, frame, ray, kIntensityDrop)) >= keep) continue;
+        }
+        double distance = h.distance;
+        if (noise > 0)
+          distance += noise * standardNormal(unitFromBits(hashKey(sensor_seed, frame, ray, kNoiseA)),
+                                             unitFromBits(hashKey(sensor_seed, frame, ray, kNoiseB)));
+        s.point = local[i] * static_cast<float>(distance);
+        s.intensity = static_cast<float>(intensity);
+        s.kept = true;
+      }
+    }
+  });
+
+  // CARLA's order: laser by laser, each in firing order.
+  PointCloud cloud;
+  std::size_t kept = 0;
+  for (const Sample& s : samples) kept += s.kept;
+  cloud.reserve(kept, true);
+  for (int i = 0; i < channels; ++i)
+    for (int c = 0; c < columns; ++c) {
+      const Sample& s = samples[static_cast<std::size_t>(c) * channels + i];
+      if (!s.kept) continue;
+      cloud.points.push_back(s.point);
+      cloud.intensity.push_back(s.intensity);
+      cloud.time.push_back(static_cast<float>(t_begin + step * c / columns - t_end));
+    }
+  return cloud;
+}
+
+namespace {
+
+std::string frameName(std::size_t frame, const char* extension) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06zu%s", frame, extension);
+  return name;
+}
+
+std::string hex64(std::uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary) {
+  const SimulationConfig& c = sim.config();
+  const LidarConfig& l = c.lidar;
+  nlohmann::json lidar = {{"preset", l.preset},
+                          {"intensity_model", intensityModelName(l.intensity_model)},
+                          {"rays_per_channel_and_step", l.raysPerChannel()},
+                          {"rays_per_frame", l.raysPerFrame()},
+                          {"steps_per_frame", l.stepsPerFrame()},
+                          {"mount", {{"x", l.mount.x}, {"y", l.mount.y}, {"z", l.mount.z}, {"roll", l.mount.roll},
+                                     {"pitch", l.mount.pitch}, {"yaw", l.mount.yaw}}}};
+  for (const LidarParameter& p : lidarParameters()) lidar[p.name] = p.get(l);
+  lidar["channels"] = l.channels;
+  const Town& town = sim.town();
+  return {
+      {"generator", "lidarloc simulate"},
+      {"lidarloc_version", kVersion},
+      {"layout", "carla"},
+      {"town", {{"name", town.name()},
+                {"file", town.sourceFile().filename().string()},
+                {"layout_seed", town.layoutSeed()},
+                {"file_fnv1a64", hex64(town.sourceHash())},
+                {"triangles", town.mesh().triangleCount()}}},
+      {"seed", c.seed},
+      {"traffic_cars", sim.traffic(0).size()},
+      {"frames", summary.frames},
+      {"frame_period_s", l.framePeriod()},
+      {"duration_s", summary.duration},
+      {"route", {{"planned_length_m", sim.egoRouteLength()},
+                 {"driven_length_m", summary.driven_length},
+                 {"ends_at_route_end", c.route_length.has_value()}}},
+      {"lidar", lidar},
+      {"ply_format", c.format == PlyFormat::Ascii ? "ascii" : "binary_little_endian"},
+      {"points", {{"total", summary.points_total}, {"per_frame_min", summary.points_min},
+                  {"per_frame_max", summary.points_max}}},
+      {"conventions",
+       {{"world", "CARLA/Unreal: left-handed, x forward (east), y right (south), z up, metres; lidarloc's "
+                  "right-handed world is this with y mirrored"},
+        {"actortransforms", "line 1 timestamp (s), line 2 vehicle 'x y z roll pitch yaw' (CARLA world, degrees) at "
+                            "the frame timestamp; vehicle origin on the ground under its centre"},
+        {"relative_transform", "sensor mount on the vehicle, 'x y z roll pitch yaw', CARLA convention"},
+        {"ground_truth", "sensor pose = vehicle pose * relative_transform, at the frame timestamp"},
+        {"pointclouds", "x y z in CARLA's left-handed sensor frame (y right); each point in the sensor frame of its "
+                        "own time (the vehicle moves during the sweep: no motion compensation)"},
+        {"time", "per-point seconds relative to the frame timestamp, in [-1/fps, 0); the sweep ends at the "
+                 "timestamp"},
+        {"intensity", l.intensity_model == IntensityModel::Carla
+                          ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
+                          : "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * |cos incidence|"},
+        {"order", "CARLA's: laser by laser (top first), each in firing order"}}},
+  };
+}
+
+}  // namespace
+
+SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir) {
+  validate(config.lidar);  // before the town takes its time to generate
+  auto town = std::make_shared<const Town>(loadTown(config.town, config.town_seed));
+  const Simulation sim(town, config);
+  AtomicDirectory out(out_dir);
+  const fs::path clouds = out.path() / "pointclouds", transforms = out.path() / "actortransforms";
+  fs::create_directories(clouds);
+  fs::create_directories(transforms);
+  writeCarlaRelativeTransform(out.path() / "relative_transform.txt", config.lidar.mount);
+
+  SimulationSummary summary;
+  summary.frames = sim.frameCount();
+  summary.points_min = SIZE_MAX;
+  Progress progress("simulating " + town->name() + " (" + config.lidar.preset + ")", sim.frameCount());
+  // Scan frame k + 1 while frame k is written.
+  std::future<void> writing;
+  for (std::size_t k = 0; k < sim.frameCount(); ++k) {
+    throwIfInterrupted();
+    PointCloud cloud = sim.scan(k);
+    if (writing.valid()) writing.get();
+    summary.points_total += cloud.size();
+    summary.points_min = std::min(summary.points_min, cloud.size());
+    summary.points_max = std::max(summary.points_max, cloud.size());
+    summary.rays_cast += sim.raysCast(k);
+    const double stamp = sim.frameTimestamp(k);
+    writeCarlaActorTransform(transforms / frameName(k, ".txt"), {stamp, carlaFromPose(sim.vehiclePose(stamp))});
+    writing = std::async(std::launch::async, [&clouds, k, format = config.format, cloud = std::move(cloud)]() mutable {
+      for (auto& p : cloud.points) p = mirrorY(p);  // CARLA's left-handed sensor frame
+      writePly(clouds / frameName(k, ".ply"), cloud, format);
+    });
+    progress.advance();
+  }
+  if (writing.valid()) writing.get();
+  summary.duration = sim.frameTimestamp(sim.frameCount() - 1);
+  summary.driven_length = sim.egoDistance(summary.duration);
+  progress.finish();
+  writeFileAtomically(out.path() / "recording.json", describe(sim, summary).dump(2) + "\n");
+  out.commit();
+  summary.wall_seconds = progress.elapsedSeconds();
+  return summary;
+}
+
+}  // namespace lidarloc::sim

@@ -1,0 +1,111 @@
+#pragma once
+// lidarloc's built-in urban LIDAR simulator: a procedural town (town.h), an ego
+// vehicle driving a random route through it among moving traffic, and a spinning
+// LIDAR with CARLA's ray-cast sensor model (lidar.h), cast with Embree on all cores.
+//
+//   Simulation sim(std::make_shared<Town>(loadTown("downtown")), config);
+//   PointCloud scan = sim.scan(0);          // right-handed sensor frame, per-point times
+//   Pose truth = sim.sensorPose(sim.frameTimestamp(0));
+//
+// or write a whole recording in the thesis/CARLA layout with simulate(config, dir).
+//
+// Times: the simulation starts at t = 0 with the ego vehicle at rest. Frame k has
+// timestamp frameTimestamp(k); its rays were cast during the step before it, each at
+// its own time, from the sensor pose of that time (the vehicle moves during a sweep).
+// Each point is in the sensor frame of its own time; PointCloud::time holds that time
+// relative to the frame timestamp, in [-1/fps, 0).
+//
+// Same configuration (seed included) => the same points, bit for bit, on any number
+// of threads.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pipeline/geometry/pose.h"
+#include "pipeline/recording/point_cloud.h"
+#include "pipeline/recording/scan_io.h"
+#include "pipeline/simulation/lidar.h"
+#include "pipeline/simulation/mesh.h"
+#include "pipeline/simulation/town.h"
+
+namespace lidarloc::sim {
+
+struct SimulationConfig {
+  std::string town = "downtown";               // name in assets/towns/ or path to a .json
+  std::optional<std::uint64_t> town_seed;      // overrides the town file's layout_seed
+  std::uint64_t seed = 1;                      // route, traffic and sensor noise
+  // Frames to simulate. Without it: until the ego has stopped at the end of
+  // route_length, or 100 frames when that is not given either.
+  std::optional<std::size_t> frames;
+  // The ego's route length in metres; it brakes to a halt at the end. Without it the
+  // route is long enough for all frames.
+  std::optional<double> route_length;
+  std::optional<int> traffic_cars;             // overrides the town's number
+  LidarConfig lidar = lidarPreset("hdl64");
+  PlyFormat format = PlyFormat::Ascii;
+};
+
+// A vehicle of the moving traffic at one instant.
+struct TrafficCar {
+  Pose pose;                 // origin on the ground under the car's centre, x forward
+  Eigen::Vector3d size;      // length, width, height
+};
+
+class Simulation {
+ public:
+  Simulation(std::shared_ptr<const Town> town, const SimulationConfig& config);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  const Town& town() const;
+  const SimulationConfig& config() const;
+
+  std::size_t frameCount() const;
+  double frameTimestamp(std::size_t frame) const;
+
+  // Ground truth at any time t >= 0 (world frame, right-handed).
+  Pose vehiclePose(double t) const;
+  Pose sensorPose(double t) const;
+  Pose mount() const;  // sensor on the vehicle
+  double egoSpeed(double t) const;  // m/s
+
+  // The ego's planned route on the ground, a point every `spacing` metres.
+  std::vector<Eigen::Vector3d> egoRoute(double spacing = 1.0) const;
+  double egoRouteLength() const;
+  // Distance the ego has driven by time t.
+  double egoDistance(double t) const;
+
+  std::vector<TrafficCar> traffic(double t) const;
+  TriangleMesh trafficMesh(double t) const;
+
+  // One frame's scan. Thread-safe; uses all cores.
+  PointCloud scan(std::size_t frame) const;
+  // Rays cast for that frame (those not dropped before casting), for rates.
+  std::size_t raysCast(std::size_t frame) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct SimulationSummary {
+  std::size_t frames = 0;
+  std::size_t points_total = 0, points_min = 0, points_max = 0;
+  std::size_t rays_cast = 0;
+  double duration = 0;        // simulated seconds
+  double driven_length = 0;   // metres
+  double wall_seconds = 0;
+};
+
+// Writes a recording in the thesis/CARLA layout into out_dir (atomically: until it is
+// complete only out_dir.partial-<pid> exists): pointclouds/NNNNNN.ply (CARLA's
+// left-handed sensor frame, x y z I time), actortransforms/NNNNNN.txt (vehicle pose,
+// CARLA convention), relative_transform.txt (mount), recording.json. Progress on stderr.
+SimulationSummary simulate(const SimulationConfig& config, const std::filesystem::path& out_dir);
+
+}  // namespace lidarloc::sim

@@ -1,0 +1,843 @@
+#include "pipeline/simulation/town.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "pipeline/common/assets.h"
+#include "pipeline/common/error.h"
+#include "pipeline/simulation/random.h"
+#include "pipeline/simulation/vehicles.h"
+
+namespace lidarloc::sim {
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using Eigen::Vector2d;
+
+namespace {
+
+constexpr double kCrosswalkDepth = 4.0;
+
+struct Range {
+  double min = 0, max = 0;
+  double draw(Rng& rng) const { return rng.uniform(min, max); }
+};
+
+// Reads one JSON object of a scene file, remembering which keys were read so that
+// unknown (misspelt) keys are reported. Every error names the file and the key path.
+class SpecReader {
+ public:
+  SpecReader(const fs::path& file, const Json* object, std::string path)
+      : file_(file), object_(object), path_(std::move(path)) {
+    if (object_ && !object_->is_object()) fail("", "expected an object");
+  }
+
+  SpecReader child(const char* key) const {
+    used_.insert(key);
+    const Json* value = find(key);
+    return SpecReader(file_, value, qualified(key));
+  }
+
+  double number(const char* key, double fallback, double min, double max) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_number()) fail(key, "expected a number");
+    return checked(key, v->get<double>(), min, max);
+  }
+
+  int integer(const char* key, int fallback, int min, int max) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_number_integer()) fail(key, "expected an integer");
+    return static_cast<int>(checked(key, static_cast<double>(v->get<long long>()), min, max));
+  }
+
+  Range range(const char* key, Range fallback, double min, double max) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_array() || v->size() != 2 || !(*v)[0].is_number() || !(*v)[1].is_number())
+      fail(key, "expected [min, max], two numbers");
+    const Range r{(*v)[0].get<double>(), (*v)[1].get<double>()};
+    checked(key, r.min, min, max);
+    checked(key, r.max, min, max);
+    if (r.min > r.max) fail(key, "min is larger than max");
+    return r;
+  }
+
+  Vector2d point(const char* key, const Vector2d& fallback, double min, double max) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_array() || v->size() != 2 || !(*v)[0].is_number() || !(*v)[1].is_number())
+      fail(key, "expected [x, y], two numbers");
+    return {checked(key, (*v)[0].get<double>(), min, max), checked(key, (*v)[1].get<double>(), min, max)};
+  }
+
+  std::string text(const char* key, const std::string& fallback, std::initializer_list<const char*> allowed = {}) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_string()) fail(key, "expected a string");
+    const std::string s = v->get<std::string>();
+    if (allowed.size() == 0) return s;
+    std::string list;
+    for (const char* a : allowed) {
+      if (s == a) return s;
+      list += std::string(list.empty() ? "" : ", ") + a;
+    }
+    fail(key, "'" + s + "' is not one of: " + list);
+  }
+
+  bool flag(const char* key, bool fallback) const {
+    const Json* v = take(key);
+    if (!v) return fallback;
+    if (!v->is_boolean()) fail(key, "expected true or false");
+    return v->get<bool>();
+  }
+
+  // The elements of an array of objects.
+  std::vector<SpecReader> objects(const char* key) const {
+    const Json* v = take(key);
+    std::vector<SpecReader> out;
+    if (!v) return out;
+    if (!v->is_array()) fail(key, "expected an array of objects");
+    for (std::size_t i = 0; i < v->size(); ++i)
+      out.emplace_back(file_, &(*v)[i], qualified(key) + "[" + std::to_string(i) + "]");
+    return out;
+  }
+
+  // Rejects keys that were never read; keys starting with '_' are comments.
+  void rejectUnknownKeys() const {
+    if (!object_) return;
+    for (const auto& [key, value] : object_->items())
+      if (!key.empty() && key[0] != '_' && !used_.count(key)) {
+        std::string known;
+        for (const auto& k : used_) known += std::string(known.empty() ? "" : ", ") + k;
+        fail(key, "unknown key (known here: " + known + "; keys starting with '_' are comments)");
+      }
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const {
+    const std::string where = key.empty() ? (path_.empty() ? std::string("top level") : path_) : qualified(key);
+    throw InputError(file_, where + ": " + message);
+  }
+
+ private:
+  const Json* find(const char* key) const {
+    if (!object_) return nullptr;
+    const auto it = object_->find(key);
+    return it == object_->end() ? nullptr : &*it;
+  }
+  const Json* take(const char* key) const {
+    used_.insert(key);
+    return find(key);
+  }
+  std::string qualified(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  double checked(const char* key, double v, double min, double max) const {
+    if (!std::isfinite(v) || v < min || v > max) {
+      std::ostringstream msg;
+      msg << v << " is outside [" << min << ", " << max << "]";
+      fail(key, msg.str());
+    }
+    return v;
+  }
+
+  fs::path file_;
+  const Json* object_;
+  std::string path_;
+  mutable std::set<std::string> used_;
+};
+
+struct TownSpec {
+  std::string name, description;
+  std::uint64_t layout_seed = 1;
+  // grid
+  int columns = 4, rows = 4;
+  Range block_size_x{60, 90}, block_size_y{60, 90};
+  double margin = 40;
+  double ground_cell = 2.0;
+  // roads
+  int lanes_per_direction = 1;
+  double lane_width = 3.5, median_width = 0, parking_width = 2.3;
+  int arterial_every = 0, arterial_lanes_per_direction = 2;
+  double arterial_median_width = 0.6;
+  bool lane_markings = true, crosswalks = false;
+  // blocks
+  double sidewalk_width = 3.0, curb_height = 0.15;
+  std::string block_ground = "grass";
+  // buildings
+  Range lot_size{15, 30}, setback{0, 1}, footprint_fill{1, 1}, building_height{8, 30};
+  double height_falloff = 0, empty_lot_rate = 0.05, podium_rate = 0, l_shape_rate = 0, gable_roof_rate = 0;
+  // vegetation and street furniture
+  double hedge_rate = 0;
+  Range hedge_height{0.8, 1.5};
+  double street_tree_spacing = 15, street_tree_rate = 0.5, yard_tree_density = 0;
+  Range tree_height{5, 9}, crown_radius{1.5, 3};
+  double pole_spacing = 30;
+  Range pole_height{6, 8};
+  bool corner_signals = false;
+  double parked_car_rate = 0.4;
+  // hills, as fractions of the road grid's extent
+  struct HillSpec {
+    Vector2d centre_fraction;
+    double sigma, height;
+  };
+  std::vector<HillSpec> hills;
+  DrivingRules driving;
+};
+
+TownSpec parseSpec(const fs::path& file, const Json& root) {
+  TownSpec s;
+  const SpecReader top(file, &root, "");
+  s.name = top.text("name", file.stem().string());
+  s.description = top.text("description", "");
+  s.layout_seed = static_cast<std::uint64_t>(top.number("layout_seed", 1, 0, 9.007e15));
+
+  const SpecReader grid = top.child("grid");
+  s.columns = grid.integer("columns", s.columns, 1, 40);
+  s.rows = grid.integer("rows", s.rows, 1, 40);
+  s.block_size_x = grid.range("block_size_x", s.block_size_x, 20, 400);
+  s.block_size_y = grid.range("block_size_y", s.block_size_y, 20, 400);
+  s.margin = grid.number("margin", s.margin, 10, 400);
+  s.ground_cell = grid.number("ground_cell", s.ground_cell, 0.5, 10);
+  grid.rejectUnknownKeys();
+
+  const SpecReader roads = top.child("roads");
+  s.lanes_per_direction = roads.integer("lanes_per_direction", s.lanes_per_direction, 1, 4);
+  s.lane_width = roads.number("lane_width", s.lane_width, 2.5, 5);
+  s.median_width = roads.number("median_width", s.median_width, 0, 10);
+  s.parking_width = roads.number("parking_width", s.parking_width, 0, 4);
+  s.arterial_every = roads.integer("arterial_every", s.arterial_every, 0, 40);
+  s.arterial_lanes_per_direction =
+      roads.integer("arterial_lanes_per_direction", s.arterial_lanes_per_direction, 1, 4);
+  s.arterial_median_width = roads.number("arterial_median_width", s.arterial_median_width, 0, 10);
+  s.lane_markings = roads.flag("lane_markings", s.lane_markings);
+  s.crosswalks = roads.flag("crosswalks", s.crosswalks);
+  roads.rejectUnknownKeys();
+
+  const SpecReader blocks = top.child("blocks");
+  s.sidewalk_width = blocks.number("sidewalk_width", s.sidewalk_width, 1, 10);
+  s.curb_height = blocks.number("curb_height", s.curb_height, 0.05, 0.4);
+  s.block_ground = blocks.text("ground", s.block_ground, {"grass", "plaza"});
+  blocks.rejectUnknownKeys();
+
+  const SpecReader b = top.child("buildings");
+  s.lot_size = b.range("lot_size", s.lot_size, 6, 200);
+  s.setback = b.range("setback", s.setback, 0, 30);
+  s.footprint_fill = b.range("footprint_fill", s.footprint_fill, 0.2, 1);
+  s.building_height = b.range("height", s.building_height, 2.5, 400);
+  s.height_falloff = b.number("height_falloff", s.height_falloff, 0, 1);
+  s.empty_lot_rate = b.number("empty_lot_rate", s.empty_lot_rate, 0, 1);
+  s.podium_rate = b.number("podium_rate", s.podium_rate, 0, 1);
+  s.l_shape_rate = b.number("l_shape_rate", s.l_shape_rate, 0, 1);
+  s.gable_roof_rate = b.number("gable_roof_rate", s.gable_roof_rate, 0, 1);
+  b.rejectUnknownKeys();
+
+  const SpecReader v = top.child("vegetation");
+  s.hedge_rate = v.number("hedge_rate", s.hedge_rate, 0, 1);
+  s.hedge_height = v.range("hedge_height", s.hedge_height, 0.3, 4);
+  s.street_tree_spacing = v.number("street_tree_spacing", s.street_tree_spacing, 4, 200);
+  s.street_tree_rate = v.number("street_tree_rate", s.street_tree_rate, 0, 1);
+  s.yard_tree_density = v.number("yard_trees_per_1000m2", s.yard_tree_density, 0, 20);
+  s.tree_height = v.range("tree_height", s.tree_height, 2, 40);
+  s.crown_radius = v.range("crown_radius", s.crown_radius, 0.5, 10);
+  v.rejectUnknownKeys();
+
+  const SpecReader f = top.child("street_furniture");
+  s.pole_spacing = f.number("pole_spacing", s.pole_spacing, 5, 500);
+  s.pole_height = f.range("pole_height", s.pole_height, 2, 20);
+  s.corner_signals = f.flag("corner_signals", s.corner_signals);
+  s.parked_car_rate = f.number("parked_car_rate", s.parked_car_rate, 0, 1);
+  f.rejectUnknownKeys();
+
+  for (const SpecReader& h : top.objects("hills")) {
+    TownSpec::HillSpec hill;
+    hill.centre_fraction = h.point("centre", {0.5, 0.5}, -1, 2);
+    hill.sigma = h.number("sigma", 100, 10, 2000);
+    hill.height = h.number("height", 10, -100, 100);
+    h.rejectUnknownKeys();
+    s.hills.push_back(hill);
+  }
+
+  const SpecReader d = top.child("driving");
+  s.driving.ego_speed_limit_kmh = d.number("ego_speed_limit_kmh", s.driving.ego_speed_limit_kmh, 5, 130);
+  const Range traffic_speed =
+      d.range("traffic_speed_kmh", {s.driving.traffic_speed_min_kmh, s.driving.traffic_speed_max_kmh}, 5, 130);
+  s.driving.traffic_speed_min_kmh = traffic_speed.min;
+  s.driving.traffic_speed_max_kmh = traffic_speed.max;
+  s.driving.traffic_cars = d.integer("traffic_cars", s.driving.traffic_cars, 0, 500);
+  s.driving.turn_rate = d.number("turn_rate", s.driving.turn_rate, 0, 1);
+  s.driving.stop_rate = d.number("stop_rate", s.driving.stop_rate, 0, 1);
+  const Range stop_seconds = d.range("stop_seconds", {s.driving.stop_seconds_min, s.driving.stop_seconds_max}, 0, 120);
+  s.driving.stop_seconds_min = stop_seconds.min;
+  s.driving.stop_seconds_max = stop_seconds.max;
+  d.rejectUnknownKeys();
+
+  top.rejectUnknownKeys();
+  return s;
+}
+
+std::uint64_t fnv1a(const std::string& bytes) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+
+// Axis-aligned rectangle.
+struct Rect {
+  double x0, y0, x1, y1;
+  double width() const { return x1 - x0; }
+  double depth() const { return y1 - y0; }
+  Vector2d centre() const { return {0.5 * (x0 + x1), 0.5 * (y0 + y1)}; }
+  Rect shrunk(double d) const { return {x0 + d, y0 + d, x1 - d, y1 - d}; }
+  bool contains(const Vector2d& p, double margin = 0) const {
+    return p.x() >= x0 - margin && p.x() <= x1 + margin && p.y() >= y0 - margin && p.y() <= y1 + margin;
+  }
+};
+
+// A block between roads, curb to curb. Its sides, counter-clockwise: south, east,
+// north, west; a side faces a road unless it is on the town boundary.
+struct Block {
+  Rect rect;
+  const RoadLine* road[4] = {nullptr, nullptr, nullptr, nullptr};
+};
+
+struct Side {
+  Vector2d a, b;      // counter-clockwise along the block
+  Vector2d dir;       // a -> b
+  Vector2d outward;   // towards the road
+  double length;
+};
+
+Side blockSide(const Rect& r, int side) {
+  const Vector2d corners[4] = {{r.x0, r.y0}, {r.x1, r.y0}, {r.x1, r.y1}, {r.x0, r.y1}};
+  Side s;
+  s.a = corners[side];
+  s.b = corners[(side + 1) % 4];
+  s.length = (s.b - s.a).norm();
+  s.dir = (s.b - s.a) / s.length;
+  s.outward = {s.dir.y(), -s.dir.x()};
+  return s;
+}
+
+Material varied(Rng& rng, Surface surface, float reflectivity, Rgb colour, double spread = 0.1) {
+  const double f = 1.0 + rng.uniform(-spread, spread);
+  Rgb c = colour;
+  for (auto& channel : c) channel = static_cast<std::uint8_t>(std::clamp(channel * f, 0.0, 255.0));
+  return {surface, static_cast<float>(std::clamp(reflectivity * f, 0.01, 1.0)), c};
+}
+
+}  // namespace
+
+class TownGenerator {
+ public:
+  TownGenerator(Town& town, const TownSpec& spec) : town_(town), spec_(spec), rng_(spec.layout_seed, 0x70776e) {}
+
+  void run() {
+    layoutRoads();
+    layoutBlocks();
+    ground();
+    for (const Block& block : blocks_) buildBlock(block);
+    if (spec_.lane_markings) markings();
+  }
+
+ private:
+  std::function<double(double, double)> heightFn() const {
+    return [this](double x, double y) { return town_.groundHeight(x, y); };
+  }
+
+  RoadLine roadLine(int index) const {
+    RoadLine line;
+    const bool arterial = spec_.arterial_every > 0 && index % spec_.arterial_every == spec_.arterial_every / 2;
+    line.lanes_per_direction = arterial ? spec_.arterial_lanes_per_direction : spec_.lanes_per_direction;
+    line.median_width = arterial ? spec_.arterial_median_width : spec_.median_width;
+    line.lane_width = spec_.lane_width;
+    line.parking_width = spec_.parking_width;
+    return line;
+  }
+
+  void layoutRoads() {
+    auto lines = [&](int count, const Range& block_size, std::vector<RoadLine>& out) {
+      for (int i = 0; i <= count; ++i) {
+        RoadLine line = roadLine(i);
+        line.coordinate = i == 0 ? 0.0
+                                 : out.back().coordinate + out.back().halfWidth() + block_size.draw(rng_) +
+                                       line.halfWidth();
+        out.push_back(line);
+      }
+    };
+    RoadGrid& grid = town_.roads_;
+    lines(spec_.columns, spec_.block_size_x, grid.columns);
+    lines(spec_.rows, spec_.block_size_y, grid.rows);
+    grid.stop_line_setback = 1.2 + (spec_.crosswalks ? kCrosswalkDepth : 0.0);
+    const Vector2d lo(grid.columns.front().coordinate - grid.columns.front().halfWidth() - spec_.margin,
+                      grid.rows.front().coordinate - grid.rows.front().halfWidth() - spec_.margin);
+    const Vector2d hi(grid.columns.back().coordinate + grid.columns.back().halfWidth() + spec_.margin,
+                      grid.rows.back().coordinate + grid.rows.back().halfWidth() + spec_.margin);
+    town_.bounds_ = Eigen::AlignedBox2d(lo, hi);
+    const Vector2d extent(grid.columns.back().coordinate, grid.rows.back().coordinate);
+    for (const auto& h : spec_.hills)
+      town_.hills_.push_back({h.centre_fraction.cwiseProduct(extent), h.sigma, h.height});
+  }
+
+  void layoutBlocks() {
+    // Block edges along one axis: boundary, then the curbs of each road, then boundary.
+    auto edges = [](const std::vector<RoadLine>& lines, double lo, double hi) {
+      std::vector<std::pair<double, double>> spans;
+      double start = lo;
+      for (const RoadLine& l : lines) {
+        spans.push_back({start, l.coordinate - l.halfWidth()});
+        start = l.coordinate + l.halfWidth();
+      }
+      spans.push_back({start, hi});
+      return spans;
+    };
+    const RoadGrid& grid = town_.roads_;
+    const auto xs = edges(grid.columns, town_.bounds_.min().x(), town_.bounds_.max().x());
+    const auto ys = edges(grid.rows, town_.bounds_.min().y(), town_.bounds_.max().y());
+    for (std::size_t j = 0; j < ys.size(); ++j)
+      for (std::size_t i = 0; i < xs.size(); ++i) {
+        Block b;
+        b.rect = {xs[i].first, ys[j].first, xs[i].second, ys[j].second};
+        if (j > 0) b.road[0] = &grid.rows[j - 1];
+        if (i < grid.columns.size()) b.road[1] = &grid.columns[i];
+        if (j < grid.rows.size()) b.road[2] = &grid.rows[j];
+        if (i > 0) b.road[3] = &grid.columns[i - 1];
+        blocks_.push_back(b);
+      }
+    x_spans_ = xs;
+    y_spans_ = ys;
+  }
+
+  // The road surface: a heightfield over the town, without the cells hidden under blocks.
+  void ground() {
+    const Material asphalt{Surface::Road, 0.12f, {72, 72, 76}};
+    const Eigen::AlignedBox2d& b = town_.bounds_;
+    const int nx = static_cast<int>(std::ceil(b.sizes().x() / spec_.ground_cell));
+    const int ny = static_cast<int>(std::ceil(b.sizes().y() / spec_.ground_cell));
+    TriangleMesh& mesh = town_.mesh_;
+    MeshBuilder builder(mesh);
+    const auto first = static_cast<std::uint32_t>(mesh.vertices.size());
+    auto coord = [&](int i, int j) {
+      return Vector2d(b.min().x() + b.sizes().x() * i / nx, b.min().y() + b.sizes().y() * j / ny);
+    };
+    for (int j = 0; j <= ny; ++j)
+      for (int i = 0; i <= nx; ++i) {
+        const Vector2d p = coord(i, j);
+        builder.vertex(Eigen::Vector3f(p.x(), p.y(), town_.groundHeight(p.x(), p.y())));
+      }
+    auto inside = [](const std::vector<std::pair<double, double>>& spans, double lo, double hi) {
+      constexpr double kOverlap = 0.3;  // keep road under the curb's edge
+      for (const auto& s : spans)
+        if (lo >= s.first + kOverlap && hi <= s.second - kOverlap) return true;
+      return false;
+    };
+    auto id = [&](int i, int j) { return first + static_cast<std::uint32_t>(j * (nx + 1) + i); };
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Vector2d lo = coord(i, j), hi = coord(i + 1, j + 1);
+        if (inside(x_spans_, lo.x(), hi.x()) && inside(y_spans_, lo.y(), hi.y())) continue;
+        builder.quad(id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1), asphalt);
+      }
+  }
+
+  void buildBlock(const Block& block) {
+    MeshBuilder b(town_.mesh_);
+    const auto h = heightFn();
+    const double curb = spec_.curb_height;
+    const Rect& r = block.rect;
+    const Material sidewalk = varied(rng_, Surface::Sidewalk, 0.35f, {178, 175, 168}, 0.05);
+    const Material curb_stone{Surface::Curb, 0.40f, {200, 200, 195}};
+    const double w = std::min(spec_.sidewalk_width, 0.5 * std::min(r.width(), r.depth()) - 1.0);
+    const Rect inner = r.shrunk(w);
+    // Sidewalk band: south and north strips full width, east and west between them.
+    b.heightSurface({r.x0, r.y0}, {r.x1, inner.y0}, 4, h, curb, sidewalk);
+    b.heightSurface({r.x0, inner.y1}, {r.x1, r.y1}, 4, h, curb, sidewalk);
+    b.heightSurface({r.x0, inner.y0}, {inner.x0, inner.y1}, 4, h, curb, sidewalk);
+    b.heightSurface({inner.x1, inner.y0}, {r.x1, inner.y1}, 4, h, curb, sidewalk);
+    const Material inner_ground = spec_.block_ground == "grass" ? varied(rng_, Surface::Grass, 0.45f, {92, 140, 70})
+                                                                : varied(rng_, Surface::Plaza, 0.30f, {165, 155, 142});
+    b.heightSurface({inner.x0, inner.y0}, {inner.x1, inner.y1}, 4, h, curb, inner_ground);
+    for (int side = 0; side < 4; ++side) {
+      const Side s = blockSide(r, side);
+      b.groundBand(s.a, s.b, 4, h, -0.1, curb, curb_stone);
+    }
+
+    std::vector<Rect> footprints;
+    buildings(inner, footprints);
+    if (spec_.hedge_rate > 0) hedges(inner);
+    streetFurniture(block, w);
+    if (spec_.yard_tree_density > 0) yardTrees(inner, footprints);
+    parkedCars(block);
+  }
+
+  void splitLots(const Rect& r, std::vector<Rect>& lots) {
+    const double target = spec_.lot_size.draw(rng_);
+    const bool along_x = r.width() >= r.depth();
+    const double longest = along_x ? r.width() : r.depth();
+    if (longest <= target || longest < 2 * spec_.lot_size.min) {
+      lots.push_back(r);
+      return;
+    }
+    const double f = rng_.uniform(0.35, 0.65);
+    if (along_x) {
+      const double x = r.x0 + f * r.width();
+      splitLots({r.x0, r.y0, x, r.y1}, lots);
+      splitLots({x, r.y0, r.x1, r.y1}, lots);
+    } else {
+      const double y = r.y0 + f * r.depth();
+      splitLots({r.x0, r.y0, r.x1, y}, lots);
+      splitLots({r.x0, y, r.x1, r.y1}, lots);
+    }
+  }
+
+  Material wallMaterial() {
+    struct Facade {
+      Rgb colour;
+      float reflectivity;
+    };
+    static const Facade facades[] = {
+        {{150, 72, 52}, 0.38f},   // brick
+        {{172, 170, 164}, 0.45f}, // concrete
+        {{88, 118, 148}, 0.12f},  // glass curtain wall: weak diffuse return
+        {{222, 212, 192}, 0.58f}, // plaster
+        {{198, 168, 120}, 0.48f}, // sandstone
+        {{110, 110, 118}, 0.25f}, // dark cladding
+    };
+    const Facade& f = facades[rng_.below(6)];
+    return varied(rng_, Surface::BuildingWall, f.reflectivity, f.colour);
+  }
+
+  Material roofMaterial(bool pitched) {
+    if (pitched) {
+      static const Rgb tiles[] = {{158, 62, 42}, {72, 76, 86}, {110, 80, 60}};
+      return varied(rng_, Surface::Roof, 0.28f, tiles[rng_.below(3)]);
+    }
+    return varied(rng_, Surface::Roof, 0.16f, {92, 92, 96}, 0.2);
+  }
+
+  double buildingHeight(const Vector2d& centre) {
+    const Range& hr = spec_.building_height;
+    const double log_uniform = hr.min * std::pow(hr.max / hr.min, rng_.uniform());
+    const Eigen::AlignedBox2d& b = town_.bounds_;
+    const double r = std::min(1.0, (centre - b.center()).norm() / (0.5 * b.sizes().norm()));
+    return hr.min + (log_uniform - hr.min) * (1.0 - spec_.height_falloff * r);
+  }
+
+  // Lowest and highest ground under a rectangle (corners and centre).
+  std::pair<double, double> groundSpan(const Rect& r) const {
+    double lo = 1e9, hi = -1e9;
+    for (const Vector2d& p : {Vector2d(r.x0, r.y0), Vector2d(r.x1, r.y0), Vector2d(r.x1, r.y1),
+                              Vector2d(r.x0, r.y1), r.centre()}) {
+      const double z = town_.groundHeight(p.x(), p.y());
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+    return {lo + spec_.curb_height, hi + spec_.curb_height};
+  }
+
+  void boxOn(const Rect& r, double height, const Material& wall, const Material& roof) {
+    const auto [lo, hi] = groundSpan(r);
+    MeshBuilder(town_.mesh_).box(r.centre(), {0.5 * r.width(), 0.5 * r.depth()}, 0, lo - 0.5, hi + height, wall, roof);
+  }
+
+  void buildings(const Rect& inner, std::vector<Rect>& footprints) {
+    if (inner.width() < 6 || inner.depth() < 6) return;
+    std::vector<Rect> lots;
+    splitLots(inner, lots);
+    for (const Rect& lot : lots) {
+      if (rng_.chance(spec_.empty_lot_rate)) continue;
+      const Rect avail = lot.shrunk(spec_.setback.draw(rng_));
+      if (avail.width() < 4 || avail.depth() < 4) continue;
+      // No slivers: a building is at least 6 m wide where the lot allows.
+      const double fw = std::max(spec_.footprint_fill.draw(rng_) * avail.width(), std::min(avail.width(), 6.0));
+      const double fd = std::max(spec_.footprint_fill.draw(rng_) * avail.depth(), std::min(avail.depth(), 6.0));
+      const double ox = rng_.uniform(0, avail.width() - fw), oy = rng_.uniform(0, avail.depth() - fd);
+      const Rect fp{avail.x0 + ox, avail.y0 + oy, avail.x0 + ox + fw, avail.y0 + oy + fd};
+      footprints.push_back(fp);
+      const double height = buildingHeight(fp.centre());
+      const Material wall = wallMaterial();
+      const double shortest = std::min(fp.width(), fp.depth());
+      if (rng_.chance(spec_.gable_roof_rate)) {
+        const Material roof = roofMaterial(true);
+        boxOn(fp, height, wall, roof);
+        const double eave = groundSpan(fp).second + height;
+        MeshBuilder(town_.mesh_)
+            .gableRoof(fp.centre(), {0.5 * fp.width() + 0.3, 0.5 * fp.depth() + 0.3}, 0, eave, 0.3 * shortest, wall,
+                       roof);
+      } else if (shortest >= 20 && rng_.chance(spec_.podium_rate)) {
+        const double podium = rng_.uniform(4, 9);
+        boxOn(fp, podium, wall, roofMaterial(false));
+        const Rect tower = fp.shrunk(rng_.uniform(2, std::min(6.0, 0.5 * shortest - 4)));
+        boxOn(tower, std::max(height, podium + 6), wallMaterial(), roofMaterial(false));
+      } else if (shortest >= 14 && rng_.chance(spec_.l_shape_rate)) {
+        // Two wings: one along the whole width, one along part of the depth.
+        const double split = fp.y0 + rng_.uniform(0.4, 0.6) * fp.depth();
+        const bool wing_east = rng_.chance(0.5);
+        const double wing_w = rng_.uniform(0.35, 0.6) * fp.width();
+        boxOn({fp.x0, fp.y0, fp.x1, split}, height, wall, roofMaterial(false));
+        const Rect wing = wing_east ? Rect{fp.x1 - wing_w, split, fp.x1, fp.y1} : Rect{fp.x0, split, fp.x0 + wing_w, fp.y1};
+        boxOn(wing, height * rng_.uniform(0.5, 0.9), wall, roofMaterial(false));
+      } else {
+        boxOn(fp, height, wall, roofMaterial(false));
+      }
+    }
+  }
+
+  // Low hedges along the inside of the sidewalk, in short pieces that follow the ground.
+  void hedges(const Rect& inner) {
+    MeshBuilder b(town_.mesh_);
+    const Rect line = inner.shrunk(0.5);
+    if (line.width() < 4 || line.depth() < 4) return;
+    for (int side = 0; side < 4; ++side) {
+      const Side s = blockSide(line, side);
+      double along = rng_.uniform(0, 3);
+      while (along < s.length - 1) {
+        const double len = std::min(rng_.uniform(6, 16), s.length - along);
+        if (rng_.chance(spec_.hedge_rate)) {
+          const Material green = varied(rng_, Surface::Hedge, 0.5f, {52, 102, 46});
+          const double height = spec_.hedge_height.draw(rng_);
+          const int pieces = std::max(1, static_cast<int>(std::ceil(len / 3.0)));
+          for (int k = 0; k < pieces; ++k) {
+            const Vector2d c = s.a + s.dir * (along + (k + 0.5) * len / pieces);
+            const double z = town_.groundHeight(c.x(), c.y()) + spec_.curb_height;
+            b.box(c, {0.5 * len / pieces, 0.4}, std::atan2(s.dir.y(), s.dir.x()), z - 0.3, z + height, green);
+          }
+        }
+        along += len + rng_.uniform(2.5, 5);
+      }
+    }
+  }
+
+  void tree(const Vector2d& p) {
+    MeshBuilder b(town_.mesh_);
+    const double z = town_.groundHeight(p.x(), p.y()) + spec_.curb_height;
+    const double height = spec_.tree_height.draw(rng_);
+    const double trunk = 0.35 * height;
+    const double crown_r = spec_.crown_radius.draw(rng_);
+    const double crown_h = 0.5 * (height - trunk);
+    b.prism(p, rng_.uniform(0.12, 0.22), 6, z - 0.2, z + trunk + 0.5 * crown_h,
+            varied(rng_, Surface::TreeTrunk, 0.30f, {102, 76, 52}));
+    b.ellipsoid({p.x(), p.y(), z + trunk + crown_h}, {crown_r, crown_r * rng_.uniform(0.85, 1.15), crown_h}, 8, 5,
+                varied(rng_, Surface::TreeCrown, 0.55f, {62, 118, 52}, 0.2));
+  }
+
+  void streetFurniture(const Block& block, double sidewalk) {
+    MeshBuilder b(town_.mesh_);
+    const Material metal{Surface::Pole, 0.50f, {112, 112, 118}};
+    for (int side = 0; side < 4; ++side) {
+      if (!block.road[side]) continue;
+      const Side s = blockSide(block.rect, side);
+      const double yaw_out = std::atan2(s.outward.y(), s.outward.x());
+      // Street lights near the curb, the arm over the road.
+      std::vector<double> pole_positions;
+      for (double along = 0.5 * spec_.pole_spacing; along < s.length - 3; along += spec_.pole_spacing) {
+        if (along < 3) continue;
+        pole_positions.push_back(along);
+        const Vector2d p = s.a + s.dir * along - s.outward * 0.5;
+        const double z = town_.groundHeight(p.x(), p.y()) + spec_.curb_height;
+        const double height = spec_.pole_height.draw(rng_);
+        b.prism(p, 0.12, 8, z - 0.2, z + height, metal);
+        b.box(p + s.outward * 0.9, {0.9, 0.08}, yaw_out, z + height - 0.25, z + height - 0.05, metal);
+      }
+      // Street trees further in, away from poles and corners.
+      if (sidewalk >= 2.0)
+        for (double along = 0.5 * spec_.street_tree_spacing; along < s.length - 5;
+             along += spec_.street_tree_spacing) {
+          if (along < 5 || !rng_.chance(spec_.street_tree_rate)) continue;
+          const bool near_pole = std::any_of(pole_positions.begin(), pole_positions.end(),
+                                             [&](double p) { return std::abs(p - along) < 2.0; });
+          if (!near_pole) tree(s.a + s.dir * along - s.outward * std::min(1.2, 0.5 * sidewalk));
+        }
+      // A signal pole at each corner between two roads.
+      if (spec_.corner_signals && block.road[(side + 3) % 4]) {
+        const Side prev = blockSide(block.rect, (side + 3) % 4);
+        const Vector2d p = s.a - s.outward * 0.7 + prev.outward * -0.7;
+        const double z = town_.groundHeight(p.x(), p.y()) + spec_.curb_height;
+        b.prism(p, 0.1, 8, z - 0.2, z + 3.6, metal);
+        b.box(p, {0.18, 0.18}, yaw_out, z + 3.6, z + 4.6, {Surface::Pole, 0.2f, {30, 30, 30}});
+      }
+    }
+  }
+
+  void yardTrees(const Rect& inner, const std::vector<Rect>& footprints) {
+    const Rect area = inner.shrunk(1.5);
+    if (area.width() < 2 || area.depth() < 2) return;
+    const int count = static_cast<int>(spec_.yard_tree_density * area.width() * area.depth() / 1000.0 *
+                                           rng_.uniform(0.5, 1.5) +
+                                       0.5);
+    for (int i = 0; i < count; ++i)
+      for (int attempt = 0; attempt < 10; ++attempt) {
+        const Vector2d p(rng_.uniform(area.x0, area.x1), rng_.uniform(area.y0, area.y1));
+        const bool blocked = std::any_of(footprints.begin(), footprints.end(),
+                                         [&](const Rect& f) { return f.contains(p, spec_.crown_radius.max + 0.5); });
+        if (blocked) continue;
+        tree(p);
+        break;
+      }
+  }
+
+  // Cars parked along the curb, in the road's parking lane, facing the traffic of that side.
+  void parkedCars(const Block& block) {
+    for (int side = 0; side < 4; ++side) {
+      const RoadLine* road = block.road[side];
+      if (!road || road->parking_width <= 0) continue;
+      const Side s = blockSide(block.rect, side);
+      constexpr double kClearance = 11.0;  // no parking near intersections
+      constexpr double kSlot = 6.5;
+      for (double along = kClearance; along + kSlot <= s.length - kClearance; along += kSlot) {
+        if (!rng_.chance(spec_.parked_car_rate)) continue;
+        const CarShape& shape = randomCarShape(rng_);
+        const Vector2d p = s.a + s.dir * (along + 0.5 * kSlot + rng_.uniform(-0.5, 0.5)) +
+                           s.outward * (0.5 * road->parking_width + rng_.uniform(-0.1, 0.1));
+        // Clockwise along the block is the direction of the traffic next to this curb.
+        const double heading = std::atan2(-s.dir.y(), -s.dir.x()) + rng_.uniform(-0.03, 0.03);
+        const TriangleMesh model = carModel(shape, randomCarPaint(rng_, Surface::ParkedCar), Surface::ParkedCar);
+        appendTransformed(town_.mesh_, model, groundedPose(town_, p, heading, shape.wheelbase(), shape.track()));
+      }
+    }
+  }
+
+  // Lane lines, stop lines and crosswalks on every road between intersections.
+  void markings() {
+    const RoadGrid& grid = town_.roads_;
+    for (const RoadLine& l : grid.columns) roadMarkings(l, true, grid.rows, town_.bounds_.min().y(), town_.bounds_.max().y());
+    for (const RoadLine& l : grid.rows) roadMarkings(l, false, grid.columns, town_.bounds_.min().x(), town_.bounds_.max().x());
+  }
+
+  void roadMarkings(const RoadLine& road, bool north_south, const std::vector<RoadLine>& crossing, double lo,
+                    double hi) {
+    MeshBuilder b(town_.mesh_);
+    const auto h = heightFn();
+    constexpr double kLift = 0.02;  // above the asphalt, no coplanar faces
+    const Material white{Surface::LaneMarking, 0.75f, {235, 235, 230}};
+    const Material yellow{Surface::LaneMarking, 0.60f, {228, 188, 42}};
+    // World point at distance `along` the road and `lateral` to the left of its centre line (heading +axis).
+    auto at = [&](double along, double lateral) {
+      return north_south ? Vector2d(road.coordinate - lateral, along) : Vector2d(along, road.coordinate + lateral);
+    };
+    std::vector<std::pair<double, double>> spans;  // free road between crossings: {start, end}
+    std::vector<std::pair<bool, bool>> at_crossing;
+    double start = lo;
+    bool start_crossing = false;
+    for (const RoadLine& c : crossing) {
+      spans.push_back({start, c.coordinate - c.halfWidth()});
+      at_crossing.push_back({start_crossing, true});
+      start = c.coordinate + c.halfWidth();
+      start_crossing = true;
+    }
+    spans.push_back({start, hi});
+    at_crossing.push_back({start_crossing, false});
+
+    const double drive = 0.5 * road.median_width + road.lanes_per_direction * road.lane_width;
+    const double crosswalk_depth = spec_.crosswalks ? kCrosswalkDepth : 0.0;
+    for (std::size_t k = 0; k < spans.size(); ++k) {
+      const double keep = 1.0 + crosswalk_depth;
+      const double s0 = spans[k].first + (at_crossing[k].first ? keep + 1.0 : 0.0);
+      const double s1 = spans[k].second - (at_crossing[k].second ? keep + 1.0 : 0.0);
+      if (s1 - s0 < 4) continue;
+      // Centre: one yellow line each side of the median (a double line if there is none).
+      const double centre = std::max(0.12, 0.5 * road.median_width);
+      for (double lateral : {-centre, centre}) b.groundStrip(at(s0, lateral), at(s1, lateral), 0.12, 4, h, kLift, yellow);
+      for (int side : {-1, 1}) {
+        for (int lane = 1; lane < road.lanes_per_direction; ++lane) {
+          const double lateral = side * (0.5 * road.median_width + lane * road.lane_width);
+          for (double d = s0; d + 3 <= s1; d += 9) b.groundStrip(at(d, lateral), at(d + 3, lateral), 0.12, 4, h, kLift, white);
+        }
+        if (road.parking_width > 0) b.groundStrip(at(s0, side * drive), at(s1, side * drive), 0.12, 4, h, kLift, white);
+      }
+      // Stop lines across the lanes that approach each crossing (traffic keeps right).
+      if (at_crossing[k].second) {
+        const double d = spans[k].second - keep - 0.2;
+        b.groundStrip(at(d, -0.5 * road.median_width), at(d, -drive), 0.4, 4, h, kLift, white);
+      }
+      if (at_crossing[k].first) {
+        const double d = spans[k].first + keep + 0.2;
+        b.groundStrip(at(d, 0.5 * road.median_width), at(d, drive), 0.4, 4, h, kLift, white);
+      }
+      if (spec_.crosswalks) {
+        const double half = road.halfWidth() - 0.5;
+        for (double lateral = -half; lateral <= half; lateral += 1.0) {
+          if (at_crossing[k].second)
+            b.groundStrip(at(spans[k].second - keep, lateral), at(spans[k].second - 1.0, lateral), 0.5, 4, h, kLift,
+                          white);
+          if (at_crossing[k].first)
+            b.groundStrip(at(spans[k].first + 1.0, lateral), at(spans[k].first + keep, lateral), 0.5, 4, h, kLift,
+                          white);
+        }
+      }
+    }
+  }
+
+  Town& town_;
+  const TownSpec& spec_;
+  Rng rng_;
+  std::vector<Block> blocks_;
+  std::vector<std::pair<double, double>> x_spans_, y_spans_;
+};
+
+double Town::groundHeight(double x, double y) const {
+  double z = 0;
+  for (const Hill& h : hills_) {
+    const double dx = x - h.centre.x(), dy = y - h.centre.y();
+    z += h.height * std::exp(-(dx * dx + dy * dy) / (2 * h.sigma * h.sigma));
+  }
+  return z;
+}
+
+Town Town::generate(const fs::path& source_file, const std::string& json_text,
+                    std::optional<std::uint64_t> layout_seed) {
+  Json root;
+  try {
+    root = Json::parse(json_text);
+  } catch (const Json::parse_error& e) {
+    const std::size_t byte = std::min<std::size_t>(e.byte, json_text.size());
+    const std::size_t line = 1 + std::count(json_text.begin(), json_text.begin() + byte, '\n');
+    throw InputError(source_file, line, std::string("not valid JSON: ") + e.what());
+  }
+  TownSpec spec = parseSpec(source_file, root);
+  if (layout_seed) spec.layout_seed = *layout_seed;
+  Town town;
+  town.name_ = spec.name;
+  town.description_ = spec.description;
+  town.source_file_ = source_file;
+  town.layout_seed_ = spec.layout_seed;
+  town.source_hash_ = fnv1a(json_text);
+  town.driving_ = spec.driving;
+  town.curb_height_ = spec.curb_height;
+  TownGenerator(town, spec).run();
+  return town;
+}
+
+std::vector<std::string> availableTowns() {
+  std::vector<std::string> names;
+  const fs::path dir = assetsDir() / "towns";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    if (entry.path().extension() == ".json") names.push_back(entry.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed) {
+  fs::path file(name_or_path);
+  const bool is_path = file.extension() == ".json" || name_or_path.find('/') != std::string::npos;
+  if (!is_path) {
+    file = assetsDir() / "towns" / (name_or_path + ".json");
+    if (!fs::exists(file)) {
+      std::string known;
+      for (const auto& n : availableTowns()) known += std::string(known.empty() ? "" : ", ") + n;
+      throw Error("unknown town '" + name_or_path + "' (known: " + (known.empty() ? "none found" : known) +
+                  "; or give a path to a .json scene file)");
+    }
+  }
+  if (!fs::exists(file)) throw InputError(file, "town scene file not found");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file, "cannot open town scene file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return Town::generate(file, text.str(), layout_seed);
+}
+
+}  // namespace lidarloc::sim

@@ -1,0 +1,391 @@
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+
+#include "pipeline/common/error.h"
+#include "pipeline/geometry/carla.h"
+#include "pipeline/recording/recording.h"
+#include "pipeline/simulation/simulation.h"
+#include "tests/test_support.h"
+
+using namespace lidarloc;
+using namespace lidarloc::sim;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kTinyTown = std::string(LIDARLOC_TEST_DATA_DIR) + "/towns/tiny.json";
+
+// A small, quick sensor: 16 lasers, 300 columns a sweep.
+SimulationConfig quickConfig() {
+  SimulationConfig c;
+  c.town = kTinyTown;
+  c.frames = 4;
+  c.lidar = lidarPreset("vlp16");
+  c.lidar.points_per_second = 16 * 300 * 10;
+  c.lidar.range = 60;
+  return c;
+}
+
+std::shared_ptr<const Town> tinyTown() {
+  static const auto town = std::make_shared<const Town>(loadTown(kTinyTown));
+  return town;
+}
+
+// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double denom = 1 / (va + vb + vc);
+  return a + ab * vb * denom + ac * vc * denom;
+}
+
+// Distance from points to a mesh, through a grid of triangle bounding boxes (xy).
+class SurfaceDistance {
+ public:
+  explicit SurfaceDistance(const TriangleMesh& mesh) : mesh_(mesh) {
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      Eigen::AlignedBox3f box;
+      for (auto v : mesh.triangles[t]) box.extend(mesh.vertices[v]);
+      for (int x = cell(box.min().x()); x <= cell(box.max().x()); ++x)
+        for (int y = cell(box.min().y()); y <= cell(box.max().y()); ++y) cells_[{x, y}].push_back(t);
+    }
+  }
+  double operator()(const Eigen::Vector3d& p) const {
+    double best = 1e9;
+    for (int x = cell(p.x()) - 1; x <= cell(p.x()) + 1; ++x)
+      for (int y = cell(p.y()) - 1; y <= cell(p.y()) + 1; ++y) {
+        const auto it = cells_.find({x, y});
+        if (it == cells_.end()) continue;
+        for (std::size_t t : it->second) {
+          const auto& tri = mesh_.triangles[t];
+          const Eigen::Vector3d q = closestOnTriangle(p, mesh_.vertices[tri[0]].cast<double>(),
+                                                      mesh_.vertices[tri[1]].cast<double>(),
+                                                      mesh_.vertices[tri[2]].cast<double>());
+          best = std::min(best, (q - p).norm());
+        }
+      }
+    return best;
+  }
+
+ private:
+  static int cell(double v) { return static_cast<int>(std::floor(v / 4.0)); }
+  const TriangleMesh& mesh_;
+  std::map<std::pair<int, int>, std::vector<std::size_t>> cells_;
+};
+
+std::map<std::string, std::string> filesUnder(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = test::readText(e.path());
+  return files;
+}
+
+std::string errorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(SimulationTown, ShippedTownsGenerateDeterministically) {
+  for (const std::string& name : {"downtown", "suburb"}) {
+    const Town a = loadTown(name), b = loadTown(name);
+    ASSERT_GT(a.mesh().triangleCount(), 100000u) << name;
+    EXPECT_EQ(a.mesh().vertices, b.mesh().vertices) << name;
+    EXPECT_EQ(a.mesh().triangles, b.mesh().triangles) << name;
+    const auto histogram = a.mesh().surfaceHistogram();
+    for (Surface s : {Surface::Road, Surface::LaneMarking, Surface::Sidewalk, Surface::Curb, Surface::BuildingWall,
+                      Surface::Roof, Surface::Pole, Surface::TreeCrown, Surface::ParkedCar})
+      EXPECT_GT(histogram[static_cast<int>(s)], 0u) << name << " has no " << surfaceName(s);
+    EXPECT_EQ(histogram[static_cast<int>(Surface::TrafficCar)], 0u) << "traffic is not part of the static world";
+    ASSERT_FALSE(a.hills().empty());
+  }
+  EXPECT_GT(loadTown("suburb").mesh().surfaceHistogram()[static_cast<int>(Surface::Hedge)], 0u);
+  EXPECT_NE(loadTown("downtown", 99).mesh().vertices, loadTown("downtown").mesh().vertices);
+}
+
+TEST(SimulationTown, ErrorsNameTheFileAndKey) {
+  const fs::path dir = test::scratchDir();
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return (dir / name).string();
+  };
+  const std::string syntax = write("syntax.json", "{\n  \"grid\": {\n    \"columns\": 3,,\n  }\n}\n");
+  std::string e = errorOf([&] { loadTown(syntax); });
+  EXPECT_NE(e.find("syntax.json:3"), std::string::npos) << e;
+  e = errorOf([&] { loadTown(write("typo.json", R"({"grid": {"colums": 3}})")); });
+  EXPECT_NE(e.find("typo.json"), std::string::npos) << e;
+  EXPECT_NE(e.find("grid.colums: unknown key"), std::string::npos) << e;
+  e = errorOf([&] { loadTown(write("range.json", R"({"roads": {"lane_width": 9}})")); });
+  EXPECT_NE(e.find("roads.lane_width: 9 is outside [2.5, 5]"), std::string::npos) << e;
+  e = errorOf([&] { loadTown(write("type.json", R"({"hills": [{"centre": "middle"}]})")); });
+  EXPECT_NE(e.find("hills[0].centre: expected [x, y]"), std::string::npos) << e;
+  e = errorOf([&] { loadTown("atlantis"); });
+  EXPECT_NE(e.find("unknown town 'atlantis'"), std::string::npos) << e;
+  EXPECT_NE(e.find("downtown"), std::string::npos) << e;
+  e = errorOf([&] { loadTown((dir / "missing.json").string()); });
+  EXPECT_NE(e.find("missing.json: town scene file not found"), std::string::npos) << e;
+}
+
+TEST(SimulationLidar, PresetsParse) {
+  for (const std::string& name : lidarPresetNames()) {
+    const LidarConfig c = lidarPreset(name);
+    EXPECT_NO_THROW(validate(c)) << name;
+    EXPECT_EQ(c.preset, name);
+    EXPECT_GT(c.raysPerFrame(), 1000u) << name;
+  }
+  const LidarConfig thesis = lidarPreset("thesis");
+  EXPECT_EQ(thesis.channels, 360);
+  EXPECT_EQ(thesis.range, 30);
+  EXPECT_EQ(thesis.points_per_second, 1.3e6);
+  EXPECT_EQ(thesis.rotation_frequency, 20);
+  EXPECT_EQ(thesis.upper_fov, 45);
+  EXPECT_EQ(thesis.lower_fov, -60);
+  EXPECT_EQ(thesis.mount.z, 4.0);
+  EXPECT_EQ(thesis.raysPerChannel(), 181);  // 1.3e6 / 20 / 360 = 180.6, rounded as CARLA does
+  const LidarConfig carla = lidarPreset("carla-default");
+  EXPECT_EQ(carla.channels, 32);
+  EXPECT_EQ(carla.range, 10);
+  EXPECT_EQ(carla.points_per_second, 56000);
+  EXPECT_EQ(carla.dropoff_general_rate, 0.45);
+  EXPECT_EQ(carla.intensity_model, IntensityModel::Carla);
+  const std::vector<double> e = thesis.channelElevations();
+  EXPECT_DOUBLE_EQ(e.front(), 45);
+  EXPECT_DOUBLE_EQ(e.back(), -60);
+  EXPECT_NE(errorOf([] { lidarPreset("hdl32"); }).find("known: carla-default, thesis"), std::string::npos);
+}
+
+TEST(SimulationLidar, BadParametersAreExplained) {
+  auto failure = [](auto change) {
+    LidarConfig c = lidarPreset("hdl64");
+    change(c);
+    return errorOf([&] { validate(c); });
+  };
+  EXPECT_NE(failure([](LidarConfig& c) { c.range = -1; }).find("range = -1 is invalid"), std::string::npos);
+  EXPECT_NE(failure([](LidarConfig& c) { c.lower_fov = 5; }).find("lower_fov"), std::string::npos);
+  EXPECT_NE(failure([](LidarConfig& c) { c.dropoff_general_rate = 1.5; }).find("dropoff_general_rate"),
+            std::string::npos);
+  EXPECT_NE(failure([](LidarConfig& c) { c.points_per_second = 10; }).find("less than one ray"), std::string::npos);
+  LidarConfig c;
+  const auto& channels = lidarParameters().front();
+  ASSERT_STREQ(channels.name, "channels");
+  EXPECT_NE(errorOf([&] { channels.set(c, 2.5); }).find("whole number"), std::string::npos);
+}
+
+TEST(SimulationCli, BadOptionsFailCleanly) {
+  const fs::path dir = test::scratchDir();
+  const std::string out = (dir / "rec").string();
+  const std::string any_town = "simulate --out " + out + " --frames 2 ";
+  const std::string base = any_town + "--town " + kTinyTown + " ";
+  EXPECT_NE(test::runCli(base + "--lidar nope", dir / "preset"), 0);
+  EXPECT_NE(test::readText(dir / "preset.err").find("unknown LIDAR preset 'nope'"), std::string::npos);
+  EXPECT_NE(test::runCli(base + "--channels 0", dir / "channels"), 0);
+  EXPECT_NE(test::readText(dir / "channels.err").find("channels"), std::string::npos);
+  EXPECT_NE(test::runCli(base + "--format xyz", dir / "format"), 0);
+  EXPECT_NE(test::runCli("simulate --frames 2", dir / "noout"), 0);
+  EXPECT_NE(test::readText(dir / "noout.err").find("--out"), std::string::npos);
+  EXPECT_NE(test::runCli(any_town + "--town " + (dir / "none.json").string(), dir / "town"), 0);
+  EXPECT_NE(test::readText(dir / "town.err").find("none.json"), std::string::npos);
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().rfind("rec", 0), std::string::npos) << "left behind: " << e.path();
+}
+
+TEST(SimulationCli, WritesARecordingThatInfoReads) {
+  const fs::path dir = test::scratchDir();
+  const std::string out = (dir / "rec").string();
+  ASSERT_EQ(test::runCli("simulate --out " + out + " --town " + kTinyTown +
+                             " --frames 3 --lidar vlp16 --points_per_second 48000 --noise-stddev 0 --format binary",
+                         dir / "sim"),
+            0)
+      << test::readText(dir / "sim.err");
+  ASSERT_EQ(test::runCli("info " + out, dir / "info"), 0);
+  EXPECT_NE(test::readText(dir / "info.out").find("frames:       3"), std::string::npos);
+  const std::string json = test::readText(fs::path(out) / "recording.json");
+  EXPECT_NE(json.find("\"noise_stddev\": 0.0"), std::string::npos);
+  EXPECT_NE(json.find("\"points_per_second\": 48000.0"), std::string::npos);
+  EXPECT_NE(json.find("\"lidarloc_version\""), std::string::npos);
+}
+
+// The recording read back through the CARLA reader reproduces the simulator's own
+// sensor poses and points.
+TEST(SimulationRecording, RoundTripThroughCarlaReader) {
+  const fs::path dir = test::scratchDir() / "rec";
+  SimulationConfig config = quickConfig();
+  config.frames = 30;  // 3 s: the ego gets moving
+  config.lidar.mount = {0.4, -0.2, 1.9, 1.0, -2.0, 3.0};  // a mount with rotation exercises the conventions
+  const SimulationSummary summary = simulate(config, dir);
+  EXPECT_EQ(summary.frames, 30u);
+  EXPECT_FALSE(fs::exists(dir.string() + ".partial-" + std::to_string(::getpid())));
+  const Simulation sim(tinyTown(), config);
+
+  const Recording rec = Recording::open(dir);
+  ASSERT_EQ(rec.layout(), Layout::Carla);
+  ASSERT_EQ(rec.size(), 30u);
+  ASSERT_TRUE(rec.hasGroundTruth());
+  EXPECT_TRUE(rec.nativeFrameLeftHanded());
+  double driven = 0;
+  for (std::size_t k = 0; k < rec.size(); ++k) {
+    const FrameInfo& f = rec.info(k);
+    EXPECT_EQ(f.id, static_cast<std::int64_t>(k));
+    EXPECT_NEAR(f.timestamp, sim.frameTimestamp(k), 1e-9);
+    const Pose truth = sim.sensorPose(sim.frameTimestamp(k));
+    EXPECT_LT((f.ground_truth->translation() - truth.translation()).norm(), 1e-5) << "frame " << k;
+    EXPECT_LT(rotationAngle(f.ground_truth->linear().transpose() * truth.linear()), 1e-6) << "frame " << k;
+    if (k > 0) driven += (truth.translation() - sim.sensorPose(sim.frameTimestamp(k - 1)).translation()).norm();
+  }
+  EXPECT_GT(driven, 2.0);
+  // ASCII PLY keeps floats exactly (shortest round-trip), mirrored into CARLA's frame and back.
+  for (std::size_t k : {0u, 29u}) {
+    const Frame frame = rec.load(k);
+    const PointCloud expected = sim.scan(k);
+    ASSERT_EQ(frame.cloud.size(), expected.size());
+    ASSERT_TRUE(frame.cloud.hasTime());
+    EXPECT_EQ(frame.cloud.points, expected.points);
+    EXPECT_EQ(frame.cloud.intensity, expected.intensity);
+    EXPECT_EQ(frame.cloud.time, expected.time);
+  }
+}
+
+// Every point lies on the town's surface, once put back into the world with the
+// sensor pose of its own time; the pose at the frame timestamp would not do.
+TEST(SimulationScan, PointsLieOnTheTownGeometry) {
+  SimulationConfig config = quickConfig();
+  config.frames = 60;
+  config.traffic_cars = 0;
+  config.lidar.noise_stddev = 0;
+  const Simulation sim(tinyTown(), config);
+  std::size_t frame = 0;
+  for (std::size_t k = 0; k < sim.frameCount(); ++k)
+    if (sim.egoSpeed(sim.frameTimestamp(k)) > sim.egoSpeed(sim.frameTimestamp(frame))) frame = k;
+  ASSERT_GT(sim.egoSpeed(sim.frameTimestamp(frame)), 4.0) << "the ego should be driving";
+  const PointCloud cloud = sim.scan(frame);
+  ASSERT_GT(cloud.size(), 3000u);
+  const double stamp = sim.frameTimestamp(frame), period = config.lidar.stepSeconds();
+  const SurfaceDistance distance(sim.town().mesh());
+  double worst = 0, worst_at_stamp = 0;
+  std::size_t above_ground = 0;
+  for (std::size_t i = 0; i < cloud.size(); i += 7) {
+    ASSERT_GE(cloud.time[i], -period - 1e-6);
+    ASSERT_LT(cloud.time[i], 0.0f);
+    const Eigen::Vector3d p = cloud.points[i].cast<double>();
+    ASSERT_LE(p.norm(), config.lidar.range + 1e-3);
+    const Eigen::Vector3d world = sim.sensorPose(stamp + cloud.time[i]) * p;
+    worst = std::max(worst, distance(world));
+    worst_at_stamp = std::max(worst_at_stamp, distance(sim.sensorPose(stamp) * p));
+    above_ground += world.z() > sim.town().groundHeight(world.x(), world.y()) + 1.0;
+  }
+  EXPECT_LT(worst, 0.005);
+  EXPECT_GT(worst_at_stamp, 0.1) << "the vehicle moves during the sweep";
+  EXPECT_GT(above_ground, 50u) << "walls, poles, trees and cars are seen, not just the ground";
+}
+
+TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {
+  const fs::path dir = test::scratchDir();
+  SimulationConfig config = quickConfig();
+  config.lidar.noise_stddev = 0.05;
+  config.lidar.dropoff_general_rate = 0.2;
+  config.format = PlyFormat::BinaryLittleEndian;
+  simulate(config, dir / "a");
+  {
+    tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+    simulate(config, dir / "b");
+  }
+  config.seed = 2;
+  simulate(config, dir / "c");
+  const auto a = filesUnder(dir / "a"), b = filesUnder(dir / "b"), c = filesUnder(dir / "c");
+  ASSERT_EQ(a.size(), 2u * 4u + 2u);
+  EXPECT_TRUE(a == b) << "same seed, different thread count: different bytes";
+  EXPECT_NE(a.at("pointclouds/000003.ply"), c.at("pointclouds/000003.ply"));
+  EXPECT_NE(a.at("actortransforms/000003.txt"), c.at("actortransforms/000003.txt"));
+}
+
+TEST(SimulationScan, CarlaDropoffAndSweepTiming) {
+  SimulationConfig config = quickConfig();
+  config.lidar = lidarPreset("carla-default");
+  config.frames = 2;
+  const Simulation sim(tinyTown(), config);
+  const double share = static_cast<double>(sim.raysCast(1)) / config.lidar.raysPerFrame();
+  EXPECT_NEAR(share, 1 - 0.45, 0.03);
+  const PointCloud cloud = sim.scan(1);
+  ASSERT_FALSE(cloud.empty());
+  EXPECT_LE(cloud.size(), sim.raysCast(1));
+  for (float i : cloud.intensity) {
+    EXPECT_GT(i, std::exp(-0.004f * 10.001f));  // CARLA's model: exp(-a d) within range 10 m
+    EXPECT_LE(i, 1.0f);
+  }
+  const auto [lo, hi] = std::minmax_element(cloud.time.begin(), cloud.time.end());
+  EXPECT_NEAR(*lo, -0.1, 1e-3);
+  EXPECT_LT(*hi, 0.0f);
+}
+
+// The ego drives like a car: 0-50 km/h, turns at intersections, climbs the hill, with
+// yaw and speed that change smoothly.
+TEST(SimulationRoute, RealisticDriving) {
+  SimulationConfig config;
+  config.town = "downtown";
+  config.frames = 1800;  // 3 minutes
+  const Simulation sim(std::make_shared<const Town>(loadTown("downtown")), config);
+  double max_speed = 0, turned = 0, z_min = 1e9, z_max = -1e9, max_pitch = 0;
+  double prev_yaw = 0, prev_speed = 0;
+  for (std::size_t k = 0; k < sim.frameCount(); ++k) {
+    const double t = sim.frameTimestamp(k);
+    const Pose pose = sim.vehiclePose(t);
+    const RollPitchYaw rpy = rpyFromRotation(pose.linear());
+    const double speed = sim.egoSpeed(t);
+    max_speed = std::max(max_speed, speed);
+    z_min = std::min(z_min, pose.translation().z());
+    z_max = std::max(z_max, pose.translation().z());
+    max_pitch = std::max(max_pitch, std::abs(rpy.pitch));
+    if (k > 0) {
+      const double dyaw = wrapAngle(rpy.yaw - prev_yaw);
+      EXPECT_LT(std::abs(dyaw), 0.12) << "yaw jumps at frame " << k;  // < 70 deg/s
+      EXPECT_LT(std::abs(speed - prev_speed), 0.1 * 8.0 + 1e-6) << "speed jumps at frame " << k;
+      turned += std::abs(dyaw);
+    }
+    prev_yaw = rpy.yaw;
+    prev_speed = speed;
+  }
+  EXPECT_EQ(sim.egoSpeed(0), 0.0);
+  EXPECT_LE(max_speed, 50 / 3.6 + 0.05);
+  EXPECT_GT(max_speed, 35 / 3.6);
+  EXPECT_GT(turned, M_PI) << "at least two turns in three minutes";
+  EXPECT_GT(z_max - z_min, 1.0) << "the route climbs";
+  EXPECT_GT(max_pitch, 0.5 * M_PI / 180);
+  EXPECT_GT(sim.egoDistance(sim.frameTimestamp(sim.frameCount() - 1)), 500.0);
+  EXPECT_EQ(sim.egoRoute(1.0).size(), static_cast<std::size_t>(std::ceil(sim.egoRouteLength())) + 1);
+}
+
+TEST(SimulationRoute, RouteLengthEndsTheRecording) {
+  SimulationConfig config = quickConfig();
+  config.frames.reset();
+  config.route_length = 80;
+  const Simulation sim(tinyTown(), config);
+  EXPECT_GE(sim.egoRouteLength(), 80.0);
+  const double end = sim.frameTimestamp(sim.frameCount() - 1);
+  EXPECT_NEAR(sim.egoDistance(end), sim.egoRouteLength(), 1.0);
+  EXPECT_LT(sim.egoSpeed(end), 0.05);
+}
