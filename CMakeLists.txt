@@ -26,6 +26,11 @@ set(LIDARLOC_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 add_subdirectory(pipeline)
 add_subdirectory(app)
 
+if(LIDARLOC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(tests/benchmarks)
+endif()
+
 if(LIDARLOC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -19,7 +19,7 @@ struct SimulateOptions {
   double route_length = 0;
   int traffic = 0;
   std::vector<double> mount;
-  bool list = false;
+  bool list = false, no_sweep_motion = false;
   std::vector<double> parameter_values;
   std::vector<CLI::Option*> parameter_options;
   CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr;
@@ -43,6 +43,7 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
   config.town = o.town;
   if (o.town_seed_opt->count()) config.town_seed = o.town_seed;
   config.seed = o.seed;
+  config.sweep_motion = !o.no_sweep_motion;
   if (o.frames_opt->count()) config.frames = o.frames;
   if (o.route_opt->count()) config.route_length = o.route_length;
   if (o.traffic_opt->count()) config.traffic_cars = o.traffic;
@@ -84,6 +85,9 @@ void registerSimulateCommand(CLI::App& app) {
   cmd->add_option("--format", o->format, "PLY format")
       ->check(CLI::IsMember({"ascii", "binary"}))
       ->capture_default_str();
+  cmd->add_flag("--no-sweep-motion", o->no_sweep_motion,
+                "Cast each frame from the sensor pose at its timestamp, as CARLA does (no motion distortion, no "
+                "per-point times)");
   cmd->add_flag("--list", o->list, "List the LIDAR presets and towns, then exit");
 
   auto* sensor = cmd->add_option_group("LIDAR parameters", "Override single parameters of the preset (CARLA names)");

@@ -303,6 +303,25 @@ TEST(SimulationScan, PointsLieOnTheTownGeometry) {
   EXPECT_GT(above_ground, 50u) << "walls, poles, trees and cars are seen, not just the ground";
 }
 
+// CARLA's way: the whole frame from the pose at its timestamp, no per-point times.
+TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
+  SimulationConfig config = quickConfig();
+  config.frames = 40;
+  config.traffic_cars = 0;
+  config.lidar.noise_stddev = 0;
+  config.sweep_motion = false;
+  const Simulation sim(tinyTown(), config);
+  const std::size_t frame = 39;
+  ASSERT_GT(sim.egoSpeed(sim.frameTimestamp(frame)), 2.0);
+  const PointCloud cloud = sim.scan(frame);
+  ASSERT_FALSE(cloud.hasTime());
+  const SurfaceDistance distance(sim.town().mesh());
+  const Pose pose = sim.sensorPose(sim.frameTimestamp(frame));
+  double worst = 0;
+  for (std::size_t i = 0; i < cloud.size(); i += 11) worst = std::max(worst, distance(pose * cloud.points[i].cast<double>()));
+  EXPECT_LT(worst, 0.005);
+}
+
 TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {
   const fs::path dir = test::scratchDir();
   SimulationConfig config = quickConfig();

@@ -217,6 +217,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
   const double noise = lidar.noise_stddev;
   const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
   const std::uint64_t sensor_seed = m.config.seed ^ kSensor;
+  const bool sweep_motion = m.config.sweep_motion;
 
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
     std::vector<Ray> rays(channels);
@@ -225,7 +226,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
     for (int c = block.begin(); c != block.end(); ++c) {
       // All lasers of a column fire together, at this column's time and azimuth.
       const double t = t_begin + step * c / columns;
-      const Pose sensor = m.vehiclePose(t) * m.mount;
+      const Pose sensor = m.vehiclePose(sweep_motion ? t : t_end) * m.mount;
       const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
       const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kDegToRad;
       // CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
@@ -238,7 +239,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
         r.origin = origin;
         r.direction = rotation * local[i];
         r.max_distance = range;
-        r.time = static_cast<float>(c) / columns;
+        r.time = sweep_motion ? static_cast<float>(c) / columns : 1.0f;
         r.active = m.rayActive(frame, static_cast<std::size_t>(c) * channels + i);
       }
       m.caster->intersect(rays.data(), hits.data(), channels, moving.get());
@@ -270,14 +271,14 @@ PointCloud Simulation::scan(std::size_t frame) const {
   PointCloud cloud;
   std::size_t kept = 0;
   for (const Sample& s : samples) kept += s.kept;
-  cloud.reserve(kept, true);
+  cloud.reserve(kept, sweep_motion);
   for (int i = 0; i < channels; ++i)
     for (int c = 0; c < columns; ++c) {
       const Sample& s = samples[static_cast<std::size_t>(c) * channels + i];
       if (!s.kept) continue;
       cloud.points.push_back(s.point);
       cloud.intensity.push_back(s.intensity);
-      cloud.time.push_back(static_cast<float>(t_begin + step * c / columns - t_end));
+      if (sweep_motion) cloud.time.push_back(static_cast<float>(t_begin + step * c / columns - t_end));
     }
   return cloud;
 }
@@ -320,6 +321,7 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
                 {"triangles", town.mesh().triangleCount()}}},
       {"seed", c.seed},
       {"traffic_cars", sim.traffic(0).size()},
+      {"sweep_motion", c.sweep_motion},
       {"frames", summary.frames},
       {"frame_period_s", l.framePeriod()},
       {"duration_s", summary.duration},
@@ -337,10 +339,14 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
                             "the frame timestamp; vehicle origin on the ground under its centre"},
         {"relative_transform", "sensor mount on the vehicle, 'x y z roll pitch yaw', CARLA convention"},
         {"ground_truth", "sensor pose = vehicle pose * relative_transform, at the frame timestamp"},
-        {"pointclouds", "x y z in CARLA's left-handed sensor frame (y right); each point in the sensor frame of its "
-                        "own time (the vehicle moves during the sweep: no motion compensation)"},
-        {"time", "per-point seconds relative to the frame timestamp, in [-1/fps, 0); the sweep ends at the "
-                 "timestamp"},
+        {"pointclouds", c.sweep_motion
+                            ? "x y z in CARLA's left-handed sensor frame (y right); each point in the sensor frame of "
+                              "its own time (the vehicle moves during the sweep: no motion compensation)"
+                            : "x y z in CARLA's left-handed sensor frame (y right); the whole frame cast from the "
+                              "sensor pose at its timestamp, as CARLA does"},
+        {"time", c.sweep_motion ? "per-point seconds relative to the frame timestamp, in [-1/fps, 0); the sweep "
+                                  "ends at the timestamp"
+                                : "none (the frame is cast from one pose)"},
         {"intensity", l.intensity_model == IntensityModel::Carla
                           ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
                           : "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * |cos incidence|"},

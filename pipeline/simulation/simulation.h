@@ -13,7 +13,8 @@
 // timestamp frameTimestamp(k); its rays were cast during the step before it, each at
 // its own time, from the sensor pose of that time (the vehicle moves during a sweep).
 // Each point is in the sensor frame of its own time; PointCloud::time holds that time
-// relative to the frame timestamp, in [-1/fps, 0).
+// relative to the frame timestamp, in [-1/fps, 0). (SimulationConfig::sweep_motion
+// false casts CARLA's way instead: a whole frame from the pose at its timestamp.)
 //
 // Same configuration (seed included) => the same points, bit for bit, on any number
 // of threads.
@@ -45,6 +46,11 @@ struct SimulationConfig {
   // route is long enough for all frames.
   std::optional<double> route_length;
   std::optional<int> traffic_cars;             // overrides the town's number
+  // true: each column of rays is cast from the sensor pose of its own time, as a
+  // spinning sensor on a moving car sees the world (points carry their times).
+  // false: the whole frame is cast from the pose at its timestamp, as CARLA does; the
+  // scans then have no per-point times.
+  bool sweep_motion = true;
   LidarConfig lidar = lidarPreset("hdl64");
   PlyFormat format = PlyFormat::Ascii;
 };
