@@ -10,6 +10,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/simulation/raycaster.h"
 #include "pipeline/simulation/simulation.h"
 #include "tests/test_support.h"
 
@@ -149,6 +150,49 @@ TEST(SimulationTown, ErrorsNameTheFileAndKey) {
   EXPECT_NE(e.find("downtown"), std::string::npos) << e;
   e = errorOf([&] { loadTown((dir / "missing.json").string()); });
   EXPECT_NE(e.find("missing.json: town scene file not found"), std::string::npos) << e;
+}
+
+TEST(SimulationRayCaster, PacketsAgreeAndMovingObjectsInterpolate) {
+  TriangleMesh world;
+  MeshBuilder(world).box({10.5, 0}, {0.5, 20}, 0, -1, 5, {Surface::BuildingWall, 0.4f, {}});
+  TriangleMesh car;
+  MeshBuilder(car).box({5, -5}, {1, 1}, 0, -1, 1, {Surface::TrafficCar, 0.7f, {}});
+  std::vector<Eigen::Vector3f> car_end = car.vertices;
+  for (auto& v : car_end) v.y() += 10;  // the car crosses y = 0 at mid-interval
+  const RayCaster caster(world);
+  const auto moving = caster.moving(car, car_end);
+  std::vector<Ray> rays;
+  for (int k = 0; k < 37; ++k) {
+    Ray r;
+    r.origin = Eigen::Vector3f(0, 0, 0.5f);
+    const float a = 0.02f * (k - 18);
+    r.direction = Eigen::Vector3f(std::cos(a), std::sin(a), 0);
+    r.max_distance = 50;
+    r.time = static_cast<float>(k % 3) / 2;  // 0, 0.5, 1
+    r.active = k != 7;
+    rays.push_back(r);
+  }
+  std::vector<std::vector<Hit>> by_width;
+  for (int width : {1, 4, 8, 16}) {
+    by_width.emplace_back(rays.size());
+    caster.intersect(rays.data(), by_width.back().data(), rays.size(), moving.get(), width);
+  }
+  for (std::size_t w = 1; w < by_width.size(); ++w)
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      EXPECT_EQ(by_width[w][k].distance, by_width[0][k].distance) << k;
+      EXPECT_EQ(by_width[w][k].surface, by_width[0][k].surface) << k;
+    }
+  const std::vector<Hit>& hits = by_width[0];
+  EXPECT_FALSE(hits[7].valid()) << "inactive rays are not cast";
+  const Hit& straight_mid = hits[19];  // time 0.5, nearly straight ahead
+  EXPECT_EQ(straight_mid.surface, Surface::TrafficCar);
+  EXPECT_NEAR(straight_mid.distance, 4.0, 0.01);
+  EXPECT_NEAR(straight_mid.reflectivity, 0.7f, 1e-6);
+  const Hit& straight_start = hits[18];  // time 0: the car is still at y = -5
+  EXPECT_EQ(straight_start.surface, Surface::BuildingWall);
+  EXPECT_NEAR(straight_start.distance, 10.0, 1e-4);
+  EXPECT_NEAR(straight_start.cos_incidence, 1.0, 1e-6);
+  EXPECT_THROW(caster.intersect(rays.data(), by_width[0].data(), rays.size(), nullptr, 3), Error);
 }
 
 TEST(SimulationLidar, PresetsParse) {

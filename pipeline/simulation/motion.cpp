@@ -11,6 +11,7 @@ constexpr double kProfileSpacing = 0.5;  // m
 constexpr double kMaxDeceleration = 8.0;
 constexpr double kLookAhead = 60.0;    // m, how far a driver watches for vehicles in front
 constexpr double kLaneHalfWidth = 1.8;
+constexpr double kPredictionHorizons[] = {0.0, 0.8, 1.6};  // s
 
 // Desired speed along the route: the speed limit, lowered where the curvature needs
 // it, and lowered ahead of that so that the driver brakes comfortably in time.
@@ -96,13 +97,20 @@ DrivingResult simulateDriving(const std::vector<Driver>& drivers, double duratio
       result.ego_finished_at = static_cast<double>(step) * kStep;
     if (step >= steps || result.ego_finished_at >= 0) break;
 
-    // Who is in front of whom, within the lane, from the positions of this step.
-    auto ahead = [&](std::size_t i, std::size_t j, double& along) {
-      const Eigen::Vector2d rel = state[j].point.position - state[i].point.position;
-      const Eigen::Vector2d f(std::cos(state[i].point.heading), std::sin(state[i].point.heading));
-      along = rel.dot(f);
-      const double lateral = std::abs(rel.x() * f.y() - rel.y() * f.x());
-      return along > 0 && along < kLookAhead && lateral < kLaneHalfWidth;
+    // Who is in front of whom, within the lane: now, or soon (a car about to cross
+    // the lane ahead at an intersection). `now` tells which.
+    std::vector<Eigen::Vector2d> forward(n);
+    for (std::size_t i = 0; i < n; ++i) forward[i] = {std::cos(state[i].point.heading), std::sin(state[i].point.heading)};
+    auto ahead = [&](std::size_t i, std::size_t j, double& along, bool& now) {
+      for (double horizon : kPredictionHorizons) {
+        const Eigen::Vector2d rel =
+            state[j].point.position + forward[j] * (state[j].v * horizon) - state[i].point.position;
+        along = rel.dot(forward[i]);
+        const double lateral = std::abs(rel.x() * forward[i].y() - rel.y() * forward[i].x());
+        now = horizon == 0;
+        if (along > 0 && along < kLookAhead && lateral < kLaneHalfWidth) return true;
+      }
+      return false;
     };
     for (std::size_t i = 0; i < n; ++i) {
       const Driver& d = drivers[i];
@@ -116,10 +124,12 @@ DrivingResult simulateDriving(const std::vector<Driver>& drivers, double duratio
       };
       for (std::size_t j = 0; j < n; ++j) {
         double along = 0, back = 0;
-        if (j == i || !ahead(i, j, along)) continue;
-        if (j < i ? false : ahead(j, i, back)) continue;  // mutual: the lower index goes first
-        const double heading_cos = std::cos(state[j].point.heading - a.point.heading);
-        obstacle(along - 0.5 * (d.length + drivers[j].length), a.v - state[j].v * heading_cos);
+        bool now = false, back_now = false;
+        if (j == i || !ahead(i, j, along, now)) continue;
+        if (j > i && ahead(j, i, back, back_now)) continue;  // mutual: the lower index goes first
+        // A car in front moves on with its speed; one about to cross is in the way as it stands.
+        const double leader_speed = now ? state[j].v * forward[j].dot(forward[i]) : 0.0;
+        obstacle(along - 0.5 * (d.length + drivers[j].length), a.v - leader_speed);
       }
       // A stop (or the route's end) is a standing obstacle min_gap beyond where the centre halts.
       if (a.next_stop < d.route.stops.size()) obstacle(d.route.stops[a.next_stop].s - a.s + d.min_gap, a.v);

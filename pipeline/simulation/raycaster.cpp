@@ -60,9 +60,29 @@ RTCScene buildScene(RTCDevice device, const TriangleMesh& mesh, const std::vecto
 }
 
 // The Embree packet types differ only in width; one routine serves them all.
-template <int N, typename RayHitN, typename IntersectN>
+template <int N>
+struct Packet;
+template <>
+struct Packet<4> {
+  using RayHit = RTCRayHit4;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) { rtcIntersect4(v, s, c, r); }
+};
+template <>
+struct Packet<8> {
+  using RayHit = RTCRayHit8;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) { rtcIntersect8(v, s, c, r); }
+};
+template <>
+struct Packet<16> {
+  using RayHit = RTCRayHit16;
+  static void intersect(const int* v, RTCScene s, RTCIntersectContext* c, RayHit* r) { rtcIntersect16(v, s, c, r); }
+};
+
+template <int N>
 void castPacket(const Ray* rays, Hit* hits, int count, RTCScene world, const SurfaceTable& world_surfaces,
-                RTCScene moving, const SurfaceTable* moving_surfaces, IntersectN intersect) {
+                RTCScene moving, const SurfaceTable* moving_surfaces) {
+  using RayHitN = typename Packet<N>::RayHit;
+  const auto intersect = &Packet<N>::intersect;
   alignas(64) int valid[N];
   alignas(64) RayHitN rh;
   bool any = false;
@@ -212,6 +232,8 @@ std::unique_ptr<RayCaster::Moving> RayCaster::moving(const TriangleMesh& mesh,
 }
 
 void RayCaster::intersect(const Ray* rays, Hit* hits, std::size_t count, const Moving* moving, int width) const {
+  if (width != 1 && width != 4 && width != 8 && width != 16)
+    throw Error("packet width must be 1, 4, 8 or 16, not " + std::to_string(width));
   RTCScene moving_scene = moving ? moving->impl_->scene : nullptr;
   const SurfaceTable* moving_surfaces = moving ? &moving->impl_->surfaces : nullptr;
   const SurfaceTable& surfaces = impl_->surfaces;
@@ -219,28 +241,17 @@ void RayCaster::intersect(const Ray* rays, Hit* hits, std::size_t count, const M
     const int n = static_cast<int>(std::min<std::size_t>(width, count - i));
     switch (width) {
       case 16:
-        castPacket<16, RTCRayHit16>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
-                                    [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit16* r) {
-                                      rtcIntersect16(v, s, c, r);
-                                    });
+        castPacket<16>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces);
         break;
       case 8:
-        castPacket<8, RTCRayHit8>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
-                                  [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit8* r) {
-                                    rtcIntersect8(v, s, c, r);
-                                  });
+        castPacket<8>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces);
         break;
       case 4:
-        castPacket<4, RTCRayHit4>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces,
-                                  [](const int* v, RTCScene s, RTCIntersectContext* c, RTCRayHit4* r) {
-                                    rtcIntersect4(v, s, c, r);
-                                  });
+        castPacket<4>(rays + i, hits + i, n, impl_->world, surfaces, moving_scene, moving_surfaces);
         break;
       case 1:
         castSingle(rays[i], hits[i], impl_->world, surfaces, moving_scene, moving_surfaces);
         break;
-      default:
-        throw Error("packet width must be 1, 4, 8 or 16, not " + std::to_string(width));
     }
   }
 }
