@@ -19,3 +19,5 @@ lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_record
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
 lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
 add_dependencies(test_cli lidarloc)
+lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
+add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
