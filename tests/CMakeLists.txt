@@ -15,7 +15,12 @@ function(lidarloc_add_test name)
 endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
-lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
+target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
+lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
+add_dependencies(test_cli lidarloc)
+lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
+add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
 lidarloc_add_test(test_simulation SOURCES test_simulation.cpp LIBS lidarloc_simulation TBB::tbb)
 target_compile_definitions(test_simulation PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(test_simulation lidarloc)
