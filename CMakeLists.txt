@@ -18,6 +18,7 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(embree 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
 find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search filters features registration)
 
 set(LIDARLOC_ASSETS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")

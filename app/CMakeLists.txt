@@ -1,6 +1,10 @@
 # The headless CLI. (The interactive viewer is a separate executable: see viz/.)
 add_executable(lidarloc
   main.cpp
-  cmd_info.cpp)
+  cmd_info.cpp
+  cmd_run.cpp
+  cmd_bench.cpp)
 target_include_directories(lidarloc PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(lidarloc PRIVATE lidarloc::pipeline CLI11::CLI11)
+# bench finds the shared data sets here unless $LIDARLOC_DATA_DIR says otherwise.
+target_compile_definitions(lidarloc PRIVATE LIDARLOC_DEFAULT_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}")

@@ -7,5 +7,7 @@
 namespace lidarloc::app {
 
 void registerInfoCommand(CLI::App& app);
+void registerRunCommand(CLI::App& app);
+void registerBenchCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   app.parse_complete_callback([&] { lidarloc::Progress::setQuiet(quiet); });
 
   lidarloc::app::registerInfoCommand(app);
+  lidarloc::app::registerRunCommand(app);
+  lidarloc::app::registerBenchCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);

@@ -1,0 +1,74 @@
+// lidarloc run RECORDING --method NAME[,NAME...|all] --out RESULTS: registers a
+// recording with one or more methods in one pass and writes RESULTS/<method>/.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "pipeline/recording/recording.h"
+#include "pipeline/registration/parameters.h"
+#include "pipeline/registration/registration.h"
+#include "pipeline/registration/runner.h"
+
+namespace lidarloc::app {
+namespace fs = std::filesystem;
+namespace {
+
+struct RunOptions {
+  std::string recording;
+  std::string methods;
+  std::string out;
+  std::vector<std::string> configs;
+  std::vector<std::string> assignments;
+  std::size_t max_frames = 0;
+};
+
+void printSummary(const std::vector<MethodRun>& runs, const fs::path& out) {
+  std::printf("%-18s %7s %8s %10s %10s %8s  %s\n", "method", "frames", "flagged", "median ms", "mean ms", "Hz",
+              "results");
+  for (const MethodRun& run : runs) {
+    const RunTotals t = run.totals();
+    std::printf("%-18s %7zu %8zu %10.2f %10.2f %8.2f  %s\n", run.method.c_str(), t.frames, t.failures, t.median_ms,
+                t.mean_ms, t.hz, (out / run.method).string().c_str());
+  }
+}
+
+void run(const RunOptions& o) {
+  ParameterOverrides overrides;
+  for (const std::string& file : o.configs) overrides.addFile(file);
+  for (const std::string& assignment : o.assignments) overrides.addAssignment(assignment);
+  const std::vector<std::string> methods = parseMethodList(o.methods);
+  RegistrationSetup setup = setUpRegistration(methods, overrides);
+  const Recording recording = Recording::open(o.recording);
+  // The result folders exist (as staging folders) before hours of work, so that an
+  // unwritable RESULTS fails now.
+  ResultFolders folders(o.out, methods);
+  const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, o.max_frames});
+  folders.writeAndCommit(recording, runs, setup.limits);
+  printSummary(runs, o.out);
+}
+
+}  // namespace
+
+void registerRunCommand(CLI::App& app) {
+  static RunOptions options;
+  std::string method_names;
+  for (const std::string& m : registrationMethods()) method_names += (method_names.empty() ? "" : ", ") + m;
+  auto* cmd = app.add_subcommand(
+      "run", "Register a recording with one or more methods; write trajectories, thesis pair files and reports");
+  cmd->add_option("RECORDING", options.recording, "Recording folder (CARLA, KITTI odometry or a folder of scans)")
+      ->required();
+  cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)
+      ->required();
+  cmd->add_option("-o,--out", options.out, "Results folder: each method writes RESULTS/<method>/")->required();
+  cmd->add_option("-c,--config", options.configs,
+                  "Parameter file, JSON or YAML: {method: {name: value}, plausibility: {...}} (may repeat)");
+  cmd->add_option("--set", options.assignments,
+                  "One parameter, METHOD.NAME=VALUE or plausibility.NAME=VALUE (may repeat; after --config)");
+  cmd->add_option("--max-frames", options.max_frames, "Register only the first N frames (0: all)");
+  cmd->footer("Defaults and their documentation: assets/config/registration.json.");
+  cmd->callback([] { run(options); });
+}
+
+}  // namespace lidarloc::app

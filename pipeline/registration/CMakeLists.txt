@@ -1,0 +1,16 @@
+# Registration methods, their parameters and the runner behind `lidarloc run`.
+# PCL's registration headers are compiled only in pcl_support.cpp, pcl_icp.cpp and
+# pcl_gicp_ndt.cpp (each costs 30-60 s); everything else stays PCL-free.
+
+add_library(lidarloc_registration STATIC
+  parameters.cpp
+  registry.cpp
+  runner.cpp
+  pcl_support.cpp
+  pcl_icp.cpp
+  pcl_gicp_ndt.cpp)
+target_link_libraries(lidarloc_registration PUBLIC lidarloc_recording nlohmann_json::nlohmann_json)
+target_include_directories(lidarloc_registration PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(lidarloc_registration PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(lidarloc_registration PRIVATE
+  pcl_common pcl_kdtree pcl_search pcl_filters pcl_features pcl_registration yaml-cpp)

@@ -1,0 +1,255 @@
+#include "pipeline/registration/parameters.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "pipeline/common/assets.h"
+#include "pipeline/common/error.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+using nlohmann::json;
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+std::string joined(const std::vector<std::string>& words) {
+  std::string text;
+  for (const std::string& w : words) text += (text.empty() ? "" : ", ") + w;
+  return text;
+}
+
+const char* kindOf(const json& v) {
+  if (v.is_boolean()) return "true or false";
+  if (v.is_number()) return "a number";
+  if (v.is_string()) return "a string";
+  if (v.is_array()) return "a list";
+  if (v.is_object()) return "an object";
+  return "null";
+}
+
+bool sameKind(const json& a, const json& b) {
+  return (a.is_boolean() && b.is_boolean()) || (a.is_number() && b.is_number()) || (a.is_string() && b.is_string()) ||
+         (a.is_array() && b.is_array()) || (a.is_object() && b.is_object());
+}
+
+// YAML scalars carry no type; read them the way YAML 1.2's core schema does, and
+// keep quoted scalars as strings.
+json yamlScalar(const YAML::Node& node) {
+  const std::string& text = node.Scalar();
+  if (node.Tag() == "!") return text;
+  const std::string low = lower(text);
+  if (low == "true") return true;
+  if (low == "false") return false;
+  if (low == "null" || low == "~" || text.empty()) return nullptr;
+  char* end = nullptr;
+  const long long integer = std::strtoll(text.c_str(), &end, 10);
+  if (end == text.c_str() + text.size()) return integer;
+  const double real = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() + text.size() && std::isfinite(real)) return real;
+  return text;
+}
+
+json yamlToJson(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Map: {
+      json object = json::object();
+      for (const auto& item : node) object[item.first.as<std::string>()] = yamlToJson(item.second);
+      return object;
+    }
+    case YAML::NodeType::Sequence: {
+      json array = json::array();
+      for (const auto& item : node) array.push_back(yamlToJson(item));
+      return array;
+    }
+    case YAML::NodeType::Scalar: return yamlScalar(node);
+    default: return nullptr;
+  }
+}
+
+}  // namespace
+
+json readJsonOrYaml(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "cannot open");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string ext = lower(file.extension().string());
+  if (ext == ".yaml" || ext == ".yml") {
+    try {
+      return yamlToJson(YAML::Load(text.str()));
+    } catch (const YAML::Exception& e) {
+      throw InputError(file, static_cast<std::size_t>(e.mark.line + 1), "invalid YAML: " + e.msg);
+    }
+  }
+  try {
+    return json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    throw InputError(file, std::string("invalid JSON: ") + e.what());
+  }
+}
+
+// ---------------------------------------------------------------- defaults
+const ParameterDefaults& ParameterDefaults::builtin() {
+  static const ParameterDefaults defaults = load(assetsDir() / "config" / "registration.json");
+  return defaults;
+}
+
+ParameterDefaults ParameterDefaults::load(const fs::path& file) {
+  if (!fs::exists(file)) throw InputError(file, "registration defaults not found (set LIDARLOC_ASSETS_DIR?)");
+  const json doc = readJsonOrYaml(file);
+  if (!doc.is_object()) throw InputError(file, "expected an object of sections");
+  ParameterDefaults defaults;
+  defaults.file_ = file;
+  for (const auto& [name, section] : doc.items()) {
+    if (!section.is_object() || !section.contains("summary") || !section.contains("parameters") ||
+        !section["parameters"].is_object())
+      throw InputError(file, "section '" + name + "' needs \"summary\" and an object \"parameters\"");
+    for (const auto& [key, entry] : section["parameters"].items())
+      if (!entry.is_object() || !entry.contains("value") || !entry.contains("doc"))
+        throw InputError(file, "parameter '" + name + "." + key + "' needs \"value\" and \"doc\"");
+    defaults.sections_[name] = section;
+  }
+  return defaults;
+}
+
+std::vector<std::string> ParameterDefaults::sections() const {
+  std::vector<std::string> names;
+  for (const auto& [name, section] : sections_.items()) names.push_back(name);
+  return names;
+}
+
+std::string ParameterDefaults::summary(const std::string& section) const {
+  return sections_.at(section).at("summary").get<std::string>();
+}
+
+const json& ParameterDefaults::documented(const std::string& section) const {
+  if (!has(section)) throw Error(file_.string() + ": no section '" + section + "'");
+  return sections_.at(section).at("parameters");
+}
+
+json ParameterDefaults::values(const std::string& section) const {
+  json result = json::object();
+  for (const auto& [key, entry] : documented(section).items()) result[key] = entry.at("value");
+  return result;
+}
+
+json ParameterDefaults::merged(const std::string& section, const json& overrides) const {
+  json result = values(section);
+  if (overrides.is_null()) return result;
+  if (!overrides.is_object()) throw Error(section + ": parameters must be given as {name: value}");
+  for (const auto& [key, value] : overrides.items()) {
+    if (!result.contains(key)) {
+      std::vector<std::string> known;
+      for (const auto& [k, v] : result.items()) known.push_back(k);
+      throw Error(section + ": unknown parameter '" + key + "' (parameters: " + joined(known) + ")");
+    }
+    if (!sameKind(result[key], value))
+      throw Error(section + "." + key + ": expects " + kindOf(result[key]) + ", got " + value.dump());
+    result[key] = value;
+  }
+  return result;
+}
+
+// ---------------------------------------------------------------- overrides
+void ParameterOverrides::add(const std::string& section, const std::string& key, json value,
+                             const std::string& origin) {
+  values_[section][key] = std::move(value);
+  std::vector<std::string>& origins = origins_[section];
+  if (std::find(origins.begin(), origins.end(), origin) == origins.end()) origins.push_back(origin);
+}
+
+void ParameterOverrides::addFile(const fs::path& file) {
+  const json doc = readJsonOrYaml(file);
+  if (!doc.is_object()) throw InputError(file, "expected sections of parameters: {method: {name: value}}");
+  for (const auto& [section, params] : doc.items()) {
+    if (!params.is_object())
+      throw InputError(file, "section '" + section + "' must map parameter names to values");
+    for (const auto& [key, value] : params.items()) add(section, key, value, file.string());
+  }
+}
+
+void ParameterOverrides::addAssignment(const std::string& assignment) {
+  const std::size_t eq = assignment.find('=');
+  const std::size_t dot = assignment.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq)
+    throw Error("--set " + assignment + ": expected SECTION.NAME=VALUE (e.g. pcl-icp.max_iterations=30)");
+  const std::string text = assignment.substr(eq + 1);
+  json value = json::parse(text, nullptr, false);
+  if (value.is_discarded()) value = text;
+  add(assignment.substr(0, dot), assignment.substr(dot + 1, eq - dot - 1), std::move(value), "--set");
+}
+
+json ParameterOverrides::section(const std::string& name) const {
+  return values_.contains(name) ? values_.at(name) : json::object();
+}
+
+std::vector<std::string> ParameterOverrides::sections() const {
+  std::vector<std::string> names;
+  for (const auto& [name, v] : values_.items()) names.push_back(name);
+  return names;
+}
+
+std::string ParameterOverrides::origin(const std::string& section) const {
+  const auto it = origins_.find(section);
+  return it == origins_.end() ? std::string() : joined(it->second);
+}
+
+// ---------------------------------------------------------------- reader
+ParameterReader::ParameterReader(std::string owner, const json& params) : owner_(std::move(owner)), params_(params) {}
+
+const json& ParameterReader::at(const std::string& key) const {
+  if (!params_.is_object() || !params_.contains(key)) throw Error(owner_ + ": missing parameter '" + key + "'");
+  return params_.at(key);
+}
+
+double ParameterReader::number(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_number()) throw Error(owner_ + "." + key + ": expects a number, got " + v.dump());
+  return v.get<double>();
+}
+
+double ParameterReader::positive(const std::string& key, bool zero_allowed) const {
+  const double v = number(key);
+  if (!std::isfinite(v) || v < 0 || (v == 0 && !zero_allowed))
+    throw Error(owner_ + "." + key + ": must be " + (zero_allowed ? ">= 0" : "> 0") + ", got " + at(key).dump());
+  return v;
+}
+
+int ParameterReader::integer(const std::string& key, int minimum) const {
+  const double v = number(key);
+  if (v != std::floor(v) || v < minimum || v > 1e9)
+    throw Error(owner_ + "." + key + ": expects a whole number >= " + std::to_string(minimum) + ", got " +
+                at(key).dump());
+  return static_cast<int>(v);
+}
+
+bool ParameterReader::flag(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_boolean()) throw Error(owner_ + "." + key + ": expects true or false, got " + v.dump());
+  return v.get<bool>();
+}
+
+std::string ParameterReader::text(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_string()) throw Error(owner_ + "." + key + ": expects a string, got " + v.dump());
+  return v.get<std::string>();
+}
+
+std::string ParameterReader::choice(const std::string& key, const std::vector<std::string>& allowed) const {
+  const std::string v = text(key);
+  if (std::find(allowed.begin(), allowed.end(), v) == allowed.end())
+    throw Error(owner_ + "." + key + ": '" + v + "' is not one of " + joined(allowed));
+  return v;
+}
+
+}  // namespace lidarloc
