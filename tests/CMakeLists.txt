@@ -16,3 +16,7 @@ endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_registration_methods SOURCES test_registration_methods.cpp LIBS lidarloc_registration)
+lidarloc_add_test(test_registration_runner SOURCES test_registration_runner.cpp LIBS lidarloc_registration)
+lidarloc_add_test(test_cli_run SOURCES test_cli_run.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_run lidarloc)

@@ -41,8 +41,8 @@ class GicpMethod final : public ScanToScanRegistration<GicpScan> {
     min_range_ = p.positive("min_range", true);
     max_range_ = p.positive("max_range", true);
     voxel_ = p.positive("voxel_size", true);
-    max_correspondence_distance_ = p.positive("max_correspondence_distance");
-    gicp_.setMaxCorrespondenceDistance(max_correspondence_distance_);
+    inlier_distance_ = p.positive("inlier_distance");
+    gicp_.setMaxCorrespondenceDistance(p.positive("max_correspondence_distance"));
     gicp_.setMaximumIterations(p.integer("max_iterations", 1));
     gicp_.setTransformationEpsilon(p.positive("transformation_epsilon"));
     gicp_.setRotationEpsilon(p.positive("rotation_epsilon"));
@@ -76,7 +76,7 @@ class GicpMethod final : public ScanToScanRegistration<GicpScan> {
     Cloud aligned;
     gicp_.align(aligned, matrixFromPose(guess));
     const Eigen::Matrix4f transform = gicp_.getFinalTransformation();
-    const FitMeasure fit = measureFit(*current.cloud, *previous.tree, transform, max_correspondence_distance_);
+    const FitMeasure fit = measureFit(*current.cloud, *previous.tree, transform, inlier_distance_);
     result.motion = poseFromMatrix(transform);
     result.fitness = fit.fitness;
     result.inlier_ratio = fit.inlier_ratio;
@@ -87,7 +87,7 @@ class GicpMethod final : public ScanToScanRegistration<GicpScan> {
     result.converged = gicp_.hasConverged() && result.iterations < gicp_.getMaximumIterations();
   }
 
-  double min_range_ = 0, max_range_ = 0, voxel_ = 0, max_correspondence_distance_ = 0;
+  double min_range_ = 0, max_range_ = 0, voxel_ = 0, inlier_distance_ = 0;
   InstrumentedGicp gicp_;
 };
 

@@ -18,6 +18,7 @@ struct IcpSettings {
   double min_range = 0, max_range = 0;      // crop [m]; max 0 = none
   double source_voxel = 0, target_voxel = 0;  // VoxelGrid leaves [m]; 0 = full scan
   double max_correspondence_distance = 0;
+  double inlier_distance = 0;  // of the fitness measure
   int max_iterations = 0;
   double transformation_epsilon = 0;
   double euclidean_fitness_epsilon = 0;
@@ -31,6 +32,7 @@ struct IcpSettings {
 
 void readIcpCore(const ParameterReader& p, IcpSettings& s) {
   s.max_correspondence_distance = p.positive("max_correspondence_distance");
+  s.inlier_distance = s.max_correspondence_distance;
   s.max_iterations = p.integer("max_iterations", 1);
   s.transformation_epsilon = p.positive("transformation_epsilon", true);
   s.euclidean_fitness_epsilon = p.number("euclidean_fitness_epsilon");
@@ -42,6 +44,7 @@ void readCropAndVoxels(const ParameterReader& p, IcpSettings& s) {
   s.max_range = p.positive("max_range", true);
   s.source_voxel = p.positive("source_voxel_size", true);
   s.target_voxel = p.positive("target_voxel_size", true);
+  s.inlier_distance = p.positive("inlier_distance");
 }
 
 // PCL's ICP with its iteration count exposed (nr_iterations_ is protected).
@@ -154,7 +157,7 @@ class IcpMethod final : public ScanToScanRegistration<IcpScan<PointT>> {
     pcl::PointCloud<PointT> aligned;
     icp_.align(aligned, matrixFromPose(reverse ? Pose(guess.inverse()) : guess));
     const Eigen::Matrix4f transform = icp_.getFinalTransformation();
-    const FitMeasure fit = measureFit(*source, *target.target_tree, transform, s_.max_correspondence_distance);
+    const FitMeasure fit = measureFit(*source, *target.target_tree, transform, s_.inlier_distance);
     const Pose source_to_target = poseFromMatrix(transform);
     result.motion = reverse ? Pose(source_to_target.inverse()) : source_to_target;
     result.fitness = fit.fitness;
