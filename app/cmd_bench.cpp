@@ -31,7 +31,7 @@ struct BenchOptions {
   std::vector<std::string> gt_recordings;
   std::string methods = "all";
   std::size_t max_pairs = 0;
-  std::vector<std::string> limits = {"thesis-icp=3"};
+  std::vector<std::string> limits;
   std::vector<std::string> configs;
   std::vector<std::string> assignments;
 };
@@ -172,8 +172,7 @@ void registerBenchCommand(CLI::App& app) {
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all'")->capture_default_str();
   cmd->add_option("--max-pairs", options.max_pairs, "Register at most N pairs per recording with every method (0: all)");
   cmd->add_option("--limit", options.limits,
-                  "METHOD=PAIRS: fewer pairs for a slow method (may repeat; 0 = no limit; replaces the default)")
-      ->capture_default_str();
+                  "METHOD=PAIRS: fewer pairs for a slow method, e.g. thesis-icp=3 (may repeat; 0 = no limit)");
   cmd->add_option("-c,--config", options.configs, "Parameter file, JSON or YAML (as for run)");
   cmd->add_option("--set", options.assignments, "One parameter, METHOD.NAME=VALUE (as for run)");
   cmd->callback([kitti, mulran] { bench(options, kitti->count() > 0, mulran->count() > 0); });

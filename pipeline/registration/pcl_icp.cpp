@@ -95,17 +95,22 @@ class IcpMethod final : public ScanToScanRegistration<IcpScan<PointT>> {
 
  public:
   IcpMethod(std::string name, nlohmann::json params, IcpSettings settings)
-      : Base(std::move(name), std::move(params), settings.motion_guess), s_(settings) {
-    icp_.setMaxCorrespondenceDistance(s_.max_correspondence_distance);
-    icp_.setMaximumIterations(s_.max_iterations);
-    icp_.setTransformationEpsilon(s_.transformation_epsilon);
-    icp_.setEuclideanFitnessEpsilon(s_.euclidean_fitness_epsilon);
+      : Base(std::move(name), std::move(params), settings.motion_guess), s_(settings) {}
+
+ private:
+  // A fresh ICP per pair, as a script registering one pair at a time gets: PCL's
+  // convergence criteria keep the previous run's error, which would let a reused
+  // object stop after its first iteration.
+  void configure(CountingIcp<PointT>& icp) const {
+    icp.setMaxCorrespondenceDistance(s_.max_correspondence_distance);
+    icp.setMaximumIterations(s_.max_iterations);
+    icp.setTransformationEpsilon(s_.transformation_epsilon);
+    icp.setEuclideanFitnessEpsilon(s_.euclidean_fitness_epsilon);
     if constexpr (kPointToPlane)
-      icp_.setTransformationEstimation(
+      icp.setTransformationEstimation(
           pcl::make_shared<pcl::registration::TransformationEstimationPointToPlaneLLS<PointT, PointT, float>>());
   }
 
- private:
   std::unique_ptr<IcpScan<PointT>> prepare(const PointCloud& scan) override {
     auto prepared = std::make_unique<IcpScan<PointT>>();
     const Cloud::Ptr cropped = toPclCloud(scan, s_.min_range, s_.max_range);
@@ -151,60 +156,60 @@ class IcpMethod final : public ScanToScanRegistration<IcpScan<PointT>> {
     const bool reverse = s_.previous_onto_current;
     const auto& source = reverse ? previous.source : current.source;
     const IcpScan<PointT>& target = reverse ? current : previous;
-    icp_.setInputSource(source);
-    icp_.setInputTarget(target.target);
-    icp_.setSearchMethodTarget(target.target_tree, true);
+    CountingIcp<PointT> icp;
+    configure(icp);
+    icp.setInputSource(source);
+    icp.setInputTarget(target.target);
+    icp.setSearchMethodTarget(target.target_tree, true);
     pcl::PointCloud<PointT> aligned;
-    icp_.align(aligned, matrixFromPose(reverse ? Pose(guess.inverse()) : guess));
-    const Eigen::Matrix4f transform = icp_.getFinalTransformation();
+    icp.align(aligned, matrixFromPose(reverse ? Pose(guess.inverse()) : guess));
+    const Eigen::Matrix4f transform = icp.getFinalTransformation();
     const FitMeasure fit = measureFit(*source, *target.target_tree, transform, s_.inlier_distance);
     const Pose source_to_target = poseFromMatrix(transform);
     result.motion = reverse ? Pose(source_to_target.inverse()) : source_to_target;
     result.fitness = fit.fitness;
     result.inlier_ratio = fit.inlier_ratio;
-    result.iterations = icp_.iterations();
-    result.converged = criterionMet(icp_);
+    result.iterations = icp.iterations();
+    result.converged = criterionMet(icp);
   }
 
   IcpSettings s_;
-  CountingIcp<PointT> icp_;
 };
+
+// An ICP variant: the core ICP parameters, then those the variant reads itself.
+template <class PointT, class ReadVariant>
+std::unique_ptr<Registration> makeIcp(const char* name, const nlohmann::json& params, ReadVariant readVariant) {
+  const ParameterReader p(name, params);
+  IcpSettings s;
+  readIcpCore(p, s);
+  readVariant(p, s);
+  return std::make_unique<IcpMethod<PointT>>(name, params, s);
+}
 
 }  // namespace
 
 std::unique_ptr<Registration> createThesisIcp(const nlohmann::json& params) {
-  const ParameterReader p("thesis-icp", params);
-  IcpSettings s;
-  readIcpCore(p, s);
-  s.previous_onto_current = true;
-  return std::make_unique<IcpMethod<pcl::PointXYZ>>("thesis-icp", params, s);
+  return makeIcp<pcl::PointXYZ>("thesis-icp", params,
+                                [](const ParameterReader&, IcpSettings& s) { s.previous_onto_current = true; });
 }
 
 std::unique_ptr<Registration> createThesisVoxelIcp(const nlohmann::json& params) {
-  const ParameterReader p("thesis-voxel-icp", params);
-  IcpSettings s;
-  readIcpCore(p, s);
-  s.source_voxel = s.target_voxel = p.positive("voxel_size");
-  s.previous_onto_current = true;
-  return std::make_unique<IcpMethod<pcl::PointXYZ>>("thesis-voxel-icp", params, s);
+  return makeIcp<pcl::PointXYZ>("thesis-voxel-icp", params, [](const ParameterReader& p, IcpSettings& s) {
+    s.source_voxel = s.target_voxel = p.positive("voxel_size");
+    s.previous_onto_current = true;
+  });
 }
 
 std::unique_ptr<Registration> createPclIcp(const nlohmann::json& params) {
-  const ParameterReader p("pcl-icp", params);
-  IcpSettings s;
-  readIcpCore(p, s);
-  readCropAndVoxels(p, s);
-  return std::make_unique<IcpMethod<pcl::PointXYZ>>("pcl-icp", params, s);
+  return makeIcp<pcl::PointXYZ>("pcl-icp", params, readCropAndVoxels);
 }
 
 std::unique_ptr<Registration> createPclIcpPlane(const nlohmann::json& params) {
-  const ParameterReader p("pcl-icp-plane", params);
-  IcpSettings s;
-  readIcpCore(p, s);
-  readCropAndVoxels(p, s);
-  s.normal_neighbors = p.integer("normal_neighbors", 3);
-  s.normal_threads = p.integer("normal_threads");
-  return std::make_unique<IcpMethod<pcl::PointNormal>>("pcl-icp-plane", params, s);
+  return makeIcp<pcl::PointNormal>("pcl-icp-plane", params, [](const ParameterReader& p, IcpSettings& s) {
+    readCropAndVoxels(p, s);
+    s.normal_neighbors = p.integer("normal_neighbors", 3);
+    s.normal_threads = p.integer("normal_threads");
+  });
 }
 
 }  // namespace lidarloc
