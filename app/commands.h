@@ -9,5 +9,7 @@ namespace lidarloc::app {
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);
+void registerRunCommand(CLI::App& app);
+void registerBenchCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

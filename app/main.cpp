@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerEvalCommand(app);
   lidarloc::app::registerSimulateCommand(app);
+  lidarloc::app::registerRunCommand(app);
+  lidarloc::app::registerBenchCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);
