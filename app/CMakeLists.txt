@@ -3,6 +3,9 @@ add_executable(lidarloc
   main.cpp
   cmd_info.cpp
   cmd_eval.cpp
+  cmd_simulate.cpp
+  cmd_run.cpp
+  cmd_bench.cpp
   cmd_render.cpp
   cmd_report.cpp
   figure_output.cpp)
@@ -10,3 +13,5 @@ target_include_directories(lidarloc PRIVATE "${PROJECT_SOURCE_DIR}")
 # The headless renderer first: it makes this an OSMesa process (see viz/CMakeLists.txt).
 target_link_libraries(lidarloc PRIVATE lidarloc_viz_offscreen lidarloc_plots lidarloc::pipeline CLI11::CLI11)
 vtk_module_autoinit(TARGETS lidarloc MODULES VTK::RenderingOpenGL2 VTK::RenderingContextOpenGL2 VTK::RenderingFreeType)
+# bench finds the shared data sets here unless $LIDARLOC_DATA_DIR says otherwise.
+target_compile_definitions(lidarloc PRIVATE LIDARLOC_DEFAULT_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}")

@@ -8,6 +8,9 @@ namespace lidarloc::app {
 
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
+void registerSimulateCommand(CLI::App& app);
+void registerRunCommand(CLI::App& app);
+void registerBenchCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);
 

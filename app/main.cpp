@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
 
   lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerEvalCommand(app);
+  lidarloc::app::registerSimulateCommand(app);
+  lidarloc::app::registerRunCommand(app);
+  lidarloc::app::registerBenchCommand(app);
   lidarloc::app::registerRenderCommand(app);
   lidarloc::app::registerReportCommand(app);
 
