@@ -6,6 +6,7 @@ add_executable(lidarloc
   cmd_simulate.cpp
   cmd_run.cpp
   cmd_bench.cpp
+  cmd_demo.cpp
   cmd_render.cpp
   cmd_report.cpp
   figure_output.cpp)

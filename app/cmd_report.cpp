@@ -43,6 +43,38 @@ std::string commandLine(const FigureCommandOptions& o) {
 
 }  // namespace
 
+fs::path writeReport(const FigureCommandOptions& o) {
+  const viz::ImageSize size = o.imageSize();
+  AtomicDirectory out(o.out);
+  const evaluation::Evaluation evaluated = evaluateForFigures(o);
+  std::optional<Recording> recording;
+  if (evaluated.ground_truth.from_recording) recording = Recording::open(o.ground_truth);
+  const auto jobs =
+      plots::evaluationFigureJobs(evaluated, recording ? &*recording : nullptr, o.figureSetOptions());
+  fs::create_directories(out.path() / "figures");
+  std::string backend;
+  const auto figures = renderFigures(jobs, out.path() / "figures", size, &backend);
+  evaluation::writeEvaluation(evaluated, out.path() / "metrics");
+
+  plots::ReportInput input;
+  input.evaluation = &evaluated;
+  for (const auto& f : figures) input.figures.push_back({"figures/" + f.file, f.caption, f.png});
+  input.versions = {{"lidarloc", kVersion},
+                    {"VTK", viz::OffscreenRenderer::vtkVersion()},
+                    {"render backend", backend},
+                    {"Eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                                  std::to_string(EIGEN_MINOR_VERSION)},
+                    {"compiler", __VERSION__}};
+  input.command_line = commandLine(o);
+  input.generated_at = utcNow();
+  input.metrics_folder = "metrics";
+  const plots::ReportDocuments docs = plots::buildReport(input);
+  writeFileAtomically(out.path() / "index.html", docs.html);
+  writeFileAtomically(out.path() / "report.md", docs.markdown);
+  out.commit();
+  return out.target() / "index.html";
+}
+
 void registerReportCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "report",
@@ -53,37 +85,7 @@ void registerReportCommand(CLI::App& app) {
                   "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders")
       ->required();
   addFigureOptions(cmd, options, "report");
-  cmd->callback([] {
-    const viz::ImageSize size = options.imageSize();
-    AtomicDirectory out(options.out);
-    const evaluation::Evaluation evaluated = evaluateForFigures(options);
-    std::optional<Recording> recording;
-    if (evaluated.ground_truth.from_recording) recording = Recording::open(options.ground_truth);
-    const auto jobs =
-        plots::evaluationFigureJobs(evaluated, recording ? &*recording : nullptr, options.figureSetOptions());
-    fs::create_directories(out.path() / "figures");
-    std::string backend;
-    const auto figures = renderFigures(jobs, out.path() / "figures", size, &backend);
-    evaluation::writeEvaluation(evaluated, out.path() / "metrics");
-
-    plots::ReportInput input;
-    input.evaluation = &evaluated;
-    for (const auto& f : figures) input.figures.push_back({"figures/" + f.file, f.caption, f.png});
-    input.versions = {{"lidarloc", kVersion},
-                      {"VTK", viz::OffscreenRenderer::vtkVersion()},
-                      {"render backend", backend},
-                      {"Eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
-                                    std::to_string(EIGEN_MINOR_VERSION)},
-                      {"compiler", __VERSION__}};
-    input.command_line = commandLine(options);
-    input.generated_at = utcNow();
-    input.metrics_folder = "metrics";
-    const plots::ReportDocuments docs = plots::buildReport(input);
-    writeFileAtomically(out.path() / "index.html", docs.html);
-    writeFileAtomically(out.path() / "report.md", docs.markdown);
-    out.commit();
-    std::printf("%s\n", (out.target() / "index.html").string().c_str());
-  });
+  cmd->callback([] { std::printf("%s\n", writeReport(options).string().c_str()); });
 }
 
 }  // namespace lidarloc::app

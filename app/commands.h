@@ -6,6 +6,7 @@
 
 namespace lidarloc::app {
 
+void registerDemoCommand(CLI::App& app);
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);

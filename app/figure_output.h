@@ -48,4 +48,8 @@ struct RenderedFigure {
 std::vector<RenderedFigure> renderFigures(const std::vector<plots::FigureJob>& jobs, const std::filesystem::path& dir,
                                           viz::ImageSize size, std::string* backend_description = nullptr);
 
+// The whole of `lidarloc report`: evaluation, figures, metrics, index.html and
+// report.md written atomically into options.out. Returns the path of index.html.
+std::filesystem::path writeReport(const FigureCommandOptions& options);
+
 }  // namespace lidarloc::app

@@ -27,13 +27,14 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "No progress output on stderr");
   app.parse_complete_callback([&] { lidarloc::Progress::setQuiet(quiet); });
 
-  lidarloc::app::registerInfoCommand(app);
-  lidarloc::app::registerEvalCommand(app);
+  lidarloc::app::registerDemoCommand(app);
   lidarloc::app::registerSimulateCommand(app);
+  lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerRunCommand(app);
-  lidarloc::app::registerBenchCommand(app);
+  lidarloc::app::registerEvalCommand(app);
   lidarloc::app::registerRenderCommand(app);
   lidarloc::app::registerReportCommand(app);
+  lidarloc::app::registerBenchCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);
