@@ -5,8 +5,9 @@ configure_file(common/version.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/lidarl
 add_subdirectory(common)
 add_subdirectory(geometry)
 add_subdirectory(recording)
+add_subdirectory(registration/odometry)
 
 add_library(lidarloc_pipeline INTERFACE)
 target_link_libraries(lidarloc_pipeline INTERFACE
-  lidarloc_common lidarloc_geometry lidarloc_recording)
+  lidarloc_common lidarloc_geometry lidarloc_recording lidarloc_odometry)
 add_library(lidarloc::pipeline ALIAS lidarloc_pipeline)

@@ -16,3 +16,8 @@ endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording)
+lidarloc_add_test(test_odometry SOURCES test_odometry.cpp LIBS lidarloc_odometry lidarloc_recording)
+
+if(LIDARLOC_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,47 @@
+#pragma once
+// `lidarloc`: our own scan-to-map LIDAR odometry, in the class of KISS-ICP.
+//
+// Per scan: range crop and voxel downsampling at two resolutions (one pass), a
+// constant-velocity prediction (scaled by the frame interval), deskewing when points
+// carry times, and robust Gauss-Newton alignment of the coarse points to a local map
+// kept in a voxel hash. Map voxels that are planar give point-to-plane residuals, the
+// others point-to-point. The correspondence distance and the robust kernel adapt to
+// how far the motion has deviated from the prediction so far.
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pipeline/registration/registration.h"
+
+namespace lidarloc {
+
+struct LidarlocOdometryParams {
+  double max_range = 100.0;  // [m] points farther away are dropped; the map keeps this radius
+  double min_range = 0.0;    // [m] points closer are dropped (vehicle body)
+  // [m] map voxel; the map stores points at 1/2 of it and registers points at 3/2 of
+  // it. 0 derives it from the range: max_range / 100.
+  double voxel_size = 0.0;
+  int max_points_per_voxel = 20;
+  double initial_threshold = 2.0;  // [m] correspondence scale until motion has been observed
+  double min_motion = 0.1;         // [m] prediction errors below this do not adapt the threshold
+  int max_iterations = 100;
+  double convergence = 1e-4;  // stop when the update twist's norm falls below this
+  bool point_to_plane = true;  // planar map voxels give point-to-plane residuals
+  bool deskew = true;          // when scans carry per-point times
+  // Scale the constant-velocity prediction by the frame interval (irregular frames);
+  // false repeats the last motion per frame.
+  bool time_scaled_prediction = true;
+  int threads = 0;  // 0 = all cores
+
+  double effectiveVoxelSize() const { return voxel_size > 0 ? voxel_size : max_range / 100.0; }
+
+  // Defaults overridden by the keys present; an unknown key or a bad value throws
+  // Error naming it.
+  static LidarlocOdometryParams fromJson(const nlohmann::json& params);
+  nlohmann::json toJson() const;
+};
+
+std::unique_ptr<Registration> createLidarlocOdometry(const nlohmann::json& params);
+std::unique_ptr<Registration> createLidarlocOdometry(const LidarlocOdometryParams& params);
+
+}  // namespace lidarloc
