@@ -5,4 +5,5 @@ add_library(lidarloc_plots STATIC
   figures.cpp
   figure_set.cpp
   report.cpp)
-target_link_libraries(lidarloc_plots PUBLIC lidarloc_viz_figures lidarloc_recording lidarloc_evaluation)
+target_link_libraries(lidarloc_plots PUBLIC lidarloc_viz_figures lidarloc_recording lidarloc_evaluation
+  PRIVATE lidarloc_simulation nlohmann_json::nlohmann_json)

@@ -5,9 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "pipeline/common/error.h"
+#include "pipeline/simulation/town.h"
 #include "plots/figures.h"
 
 namespace lidarloc::plots {
@@ -132,6 +135,50 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
   return best;
 }
 
+// Figure 11 for a recording made by `lidarloc simulate`: its recording.json names the
+// town (file and layout seed) that the simulator can build again.
+std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<Trajectory> reference) {
+  const fs::path file = gt.trajectory.source / "recording.json";
+  if (!gt.from_recording || !fs::exists(file)) return std::nullopt;
+  nlohmann::json json;
+  try {
+    std::ifstream in(file);
+    json = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, std::string("not valid JSON: ") + e.what());
+  }
+  if (!json.is_object() || !json.contains("town") || !json["town"].is_object()) return std::nullopt;
+  const nlohmann::json& town = json["town"];
+  if (!town.contains("name") || !town["name"].is_string())
+    throw InputError(file, "\"town\" has no \"name\" string");
+  const std::string name = town["name"].get<std::string>();
+  const std::optional<std::uint64_t> seed =
+      town.contains("layout_seed") && town["layout_seed"].is_number_unsigned()
+          ? std::optional<std::uint64_t>(town["layout_seed"].get<std::uint64_t>())
+          : std::nullopt;
+  const std::string recorded_hash = town.value("file_fnv1a64", std::string());
+  const std::string subtitle = recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
+  return FigureJob{
+      "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
+      [name, seed, recorded_hash, subtitle, reference] {
+        const sim::Town t = sim::loadTown(name, seed);
+        char hash[24];
+        std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(t.sourceHash()));
+        ColoredMesh mesh;
+        mesh.vertices = t.mesh().vertices;
+        for (const auto& tri : t.mesh().triangles)
+          mesh.triangles.emplace_back(static_cast<int>(tri[0]), static_cast<int>(tri[1]), static_cast<int>(tri[2]));
+        for (const auto& c : t.mesh().colour) mesh.triangle_colors.push_back({c[0] / 255.f, c[1] / 255.f, c[2] / 255.f});
+        std::vector<Eigen::Vector3d> route;
+        for (const Pose& p : reference->poses) route.push_back(p.translation());
+        // A town file edited since the recording no longer shows the recorded world.
+        const std::string note = !recorded_hash.empty() && recorded_hash != hash
+                                     ? " \u00b7 warning: the town file changed since this recording was made"
+                                     : "";
+        return townFigure(mesh, route, name, subtitle + note);
+      }};
+}
+
 }  // namespace
 
 std::vector<double> driftLengthsFor(double path_length) {
@@ -157,10 +204,13 @@ std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& gt) {
                        return make(*reference, std::vector<Trajectory>{}, colors, subtitle);
                      }};
   };
-  return {job("01_path.png", "The reference path in the x-y and x-z planes.", pathFigure),
-          job("02_position.png", "Reference position x, y, z over time.", positionFigure),
-          job("03_orientation.png", "Reference roll, pitch and yaw over time.", orientationFigure),
-          job("04_quaternion.png", "Reference orientation quaternion w, x, y, z over time.", quaternionFigure)};
+  std::vector<FigureJob> jobs = {
+      job("01_path.png", "The reference path in the x-y and x-z planes.", pathFigure),
+      job("02_position.png", "Reference position x, y, z over time.", positionFigure),
+      job("03_orientation.png", "Reference roll, pitch and yaw over time.", orientationFigure),
+      job("04_quaternion.png", "Reference orientation quaternion w, x, y, z over time.", quaternionFigure)};
+  if (auto town = townFigureJob(gt, reference)) jobs.push_back(std::move(*town));
+  return jobs;
 }
 
 std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, const Recording* recording,
@@ -225,7 +275,10 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                   [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
 
   const bool has_scans = recording && recording->size() > 0 && !recording->info(0).scan_path.empty();
-  if (!has_scans) return jobs;
+  if (!has_scans) {
+    if (auto town = townFigureJob(e.ground_truth, reference)) jobs.push_back(std::move(*town));
+    return jobs;
+  }
   const auto cache = std::make_shared<ScanCache>(*recording, options.map_range);
   // Per method: first every scan-alignment figure, then every map.
   for (const auto& m : e.methods) {
@@ -279,6 +332,7 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                                        matched_reference, estimate, colors, subtitleOf(e));
                     }});
   }
+  if (auto town = townFigureJob(e.ground_truth, reference)) jobs.push_back(std::move(*town));
   return jobs;
 }
 

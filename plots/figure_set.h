@@ -31,7 +31,8 @@ struct FigureSetOptions {
 };
 
 // Figures 1-4 of the ground truth alone: the path, x/y/z, roll/pitch/yaw and the
-// quaternion over time (the thesis' Figures 4.2-4.5).
+// quaternion over time (the thesis' Figures 4.2-4.5); and 11, the town from above,
+// when the recording was simulated (both functions).
 std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& ground_truth);
 
 // Figures 1-8 of an evaluation, and when recording (the ground truth's, with scans) is

@@ -505,9 +505,12 @@ viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3
                    {"end", viz::methodColor(1), viz::LineStyle::None, viz::MarkerStyle::Circle}};
   viz::ScenePanel panel;
   panel.meshes.push_back({town.vertices, town.triangles, town.triangle_colors, 1.f});
-  panel.polylines.push_back({atHeight(route, top), route_color, 4.f});
-  panel.markers.push_back({{Eigen::Vector3d(route.front().x(), route.front().y(), top + 0.2)}, viz::methodColor(2), 20.f});
-  panel.markers.push_back({{Eigen::Vector3d(route.back().x(), route.back().y(), top + 0.2)}, viz::methodColor(1), 20.f});
+  // A white casing under the black route keeps it visible on dark asphalt. Lines are
+  // drawn as tubes whose depth bulges by their width, so the route sits well above.
+  panel.polylines.push_back({atHeight(route, top), {1.f, 1.f, 1.f}, 9.f});
+  panel.polylines.push_back({atHeight(route, top + 20), route_color, 4.f});
+  panel.markers.push_back({{Eigen::Vector3d(route.front().x(), route.front().y(), top + 40)}, viz::methodColor(2), 20.f});
+  panel.markers.push_back({{Eigen::Vector3d(route.back().x(), route.back().y(), top + 40)}, viz::methodColor(1), 20.f});
   panel.camera.kind = viz::Camera::Kind::BirdsEye;
   figure.panels.push_back(std::move(panel));
   return figure;

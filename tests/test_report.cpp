@@ -149,5 +149,29 @@ TEST(Render, RejectsABadSize) {
   EXPECT_NE(test::readText(dir / "cli.err").find("--size"), std::string::npos);
 }
 
+TEST(Render, TownOfASimulatedRecording) {
+  ::unsetenv("DISPLAY");
+  const fs::path dir = test::scratchDir();
+  ASSERT_EQ(test::runCli("-q simulate --out " + (dir / "sim").string() + " --frames 5 --lidar vlp16 --format binary",
+                         dir / "sim"),
+            0)
+      << test::readText(dir / "sim.err");
+  ASSERT_EQ(test::runCli("-q render --gt " + (dir / "sim").string() + " --out " + (dir / "figures").string() +
+                             " --size 800x500",
+                         dir / "cli"),
+            0)
+      << test::readText(dir / "cli.err");
+  // The reference figures and the town (recording.json names it).
+  const viz::Image town = viz::readPng(dir / "figures" / "11_town.png");
+  EXPECT_EQ(town.width, 800);
+  std::size_t grey = 0;  // roads and roofs: many neutral, non-white pixels
+  for (int y = 100; y < town.height; y += 3)
+    for (int x = 0; x < town.width; x += 3) {
+      const viz::Color c = town.at(x, y);
+      grey += std::abs(c.r - c.g) < 0.05f && std::abs(c.g - c.b) < 0.08f && c.r < 0.8f;
+    }
+  EXPECT_GT(grey, 2000u);
+}
+
 }  // namespace
 }  // namespace lidarloc
