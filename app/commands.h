@@ -7,5 +7,6 @@
 namespace lidarloc::app {
 
 void registerInfoCommand(CLI::App& app);
+void registerViewCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   app.parse_complete_callback([&] { lidarloc::Progress::setQuiet(quiet); });
 
   lidarloc::app::registerInfoCommand(app);
+  lidarloc::app::registerViewCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);

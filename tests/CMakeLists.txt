@@ -17,3 +17,8 @@ endfunction()
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
+
+# The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
+lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)
+target_compile_definitions(test_viewer PRIVATE LIDARLOC_VIEWER="$<TARGET_FILE:lidarloc-view>")
+add_dependencies(test_viewer lidarloc-view lidarloc)

@@ -1,0 +1,189 @@
+// lidarloc-view: the interactive viewer (GLFW window, ImGui panels, VTK 3D views).
+// A separate executable from `lidarloc` on purpose: the headless one binds gl* and
+// glX* to OSMesa, which would break a real window in the same process.
+#define GL_GLEXT_PROTOTYPES
+#define GLFW_INCLUDE_GLEXT
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "app/viewer/layout.h"
+#include "app/viewer/png_file.h"
+#include "app/viewer/viewer_ui.h"
+#include "lidarloc/version.h"
+#include "pipeline/common/error.h"
+
+namespace {
+
+using lidarloc::Error;
+namespace fs = std::filesystem;
+namespace viewer = lidarloc::viewer;
+
+constexpr const char* kHeadlessHint =
+    "to make the figures without a display use `lidarloc render RESULTS --gt RECORDING --out FIGURES`";
+
+std::string g_glfw_error;
+
+void onGlfwError(int code, const char* description) {
+  g_glfw_error = description ? description : ("GLFW error " + std::to_string(code));
+}
+
+// The window's back buffer as an image (after ImGui drew into it, before the swap).
+viewer::RgbImage readWindow(int width, int height) {
+  viewer::RgbImage image;
+  image.width = width;
+  image.height = height;
+  std::vector<std::uint8_t> pixels(static_cast<std::size_t>(width) * height * 3);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, pixels.data());
+  image.rgb.resize(pixels.size());
+  const std::size_t row = static_cast<std::size_t>(width) * 3;
+  for (int y = 0; y < height; ++y) std::memcpy(&image.rgb[y * row], &pixels[(height - 1 - y) * row], row);
+  return image;
+}
+
+void parseSize(const std::string& text, int& width, int& height) {
+  int w = 0, h = 0;
+  char x = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w < 640 || h < 480 ||
+      w > 8192 || h > 8192)
+    throw Error("--size must be WIDTHxHEIGHT, at least 640x480, not '" + text + "'");
+  width = w;
+  height = h;
+}
+
+int runViewer(viewer::ViewerOptions options) {
+  const char* display = std::getenv("DISPLAY");
+  const char* wayland = std::getenv("WAYLAND_DISPLAY");
+  if ((!display || !*display) && (!wayland || !*wayland))
+    throw Error(std::string("no display (DISPLAY is not set): the viewer needs a desktop session; ") + kHeadlessHint);
+
+  // Reading everything before opening the window: bad input fails fast and clearly.
+  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording);
+
+  glfwSetErrorCallback(onGlfwError);
+  if (!glfwInit())
+    throw Error("cannot open a window on display '" + std::string(display ? display : wayland) + "' (" +
+                g_glfw_error + "); " + kHeadlessHint);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 2);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+  glfwWindowHint(GLFW_DEPTH_BITS, 24);
+  const bool scripted = !options.screenshot.empty() || !options.view_png.empty();
+  // A scripted run must get exactly the requested size (no window manager resizing it).
+  if (scripted) glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
+  std::string title = "lidarloc view";
+  if (!options.results.empty()) title += " - " + options.results.string();
+  GLFWwindow* window = glfwCreateWindow(options.width, options.height, title.c_str(), nullptr, nullptr);
+  if (!window) {
+    glfwTerminate();
+    throw Error("cannot create an OpenGL 3.2 core window (" + g_glfw_error + "); " + kHeadlessHint);
+  }
+  glfwMakeContextCurrent(window);
+  glfwSwapInterval(scripted ? 0 : 1);
+
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;  // the layout is fixed: nothing to remember
+  ImGui::StyleColorsDark();
+  ImGuiStyle& style = ImGui::GetStyle();
+  style.WindowRounding = 0;
+  style.Colors[ImGuiCol_WindowBg] = ImVec4(viewer::kPanelBackground[0] / 255.f, viewer::kPanelBackground[1] / 255.f,
+                                           viewer::kPanelBackground[2] / 255.f, 1.f);
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 150");
+
+  {
+    viewer::ViewerUi ui(
+        std::move(data), options, [window] { glfwMakeContextCurrent(window); },
+        [window] { return glfwGetCurrentContext() == window; });
+    // Scripted runs draw a few frames first: ImGui sizes its windows over the first ones.
+    int frames_after_settled = 0;
+    constexpr int kFramesBeforeCapture = 3;
+    while (!glfwWindowShouldClose(window) && !ui.quitRequested()) {
+      if (scripted) glfwPollEvents();
+      else glfwWaitEventsTimeout(1.0 / 60.0);
+      int fb_width = 0, fb_height = 0;
+      glfwGetFramebufferSize(window, &fb_width, &fb_height);
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      ui.frame(fb_width, fb_height);
+      ImGui::Render();
+      glViewport(0, 0, fb_width, fb_height);
+      glClearColor(0, 0, 0, 1);
+      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      if (scripted && ui.settled() && ++frames_after_settled == kFramesBeforeCapture) {
+        if (!options.screenshot.empty()) {
+          viewer::writePng(options.screenshot, readWindow(fb_width, fb_height));
+          std::fprintf(stderr, "lidarloc-view: wrote %s (%dx%d)\n", options.screenshot.c_str(), fb_width, fb_height);
+        }
+        if (!options.view_png.empty()) {
+          ui.saveView(options.view_png);
+          std::fprintf(stderr, "lidarloc-view: wrote %s\n", options.view_png.c_str());
+        }
+        if (options.exit_after) break;
+      }
+      glfwSwapBuffers(window);
+    }
+    glfwMakeContextCurrent(window);
+  }
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext();
+  glfwDestroyWindow(window);
+  glfwTerminate();
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lidarloc-view: explore a `lidarloc run` result and its recording in a window"};
+  app.set_version_flag("--version", std::string("lidarloc-view ") + lidarloc::kVersion);
+  viewer::ViewerOptions options;
+  std::string results, size = "1600x1000";
+  std::size_t frame = 0;
+  app.add_option("RESULTS", results, "Results folder of `lidarloc run` (or a recording alone)");
+  app.add_option("--gt", options.recording, "Recording with the scans and ground truth (default: run.json's)");
+  auto* frame_option = app.add_option("--frame", frame, "Start at this frame index");
+  app.add_option("--method", options.method, "Method whose poses place the scan (default: the first)");
+  app.add_option("--color", options.coloring, "Point colouring: height, intensity or scan")->capture_default_str();
+  app.add_option("--camera", options.camera, "Camera: birdseye, follow or free")->capture_default_str();
+  app.add_option("--point-size", options.point_size, "Point size in pixels")->capture_default_str();
+  app.add_option("--map-voxel", options.map.voxel_size, "Map voxel size [m]")->capture_default_str();
+  app.add_option("--map-frames", options.map.max_frames, "Scans accumulated into the map at most")->capture_default_str();
+  app.add_option("--size", size, "Window size WIDTHxHEIGHT")->capture_default_str();
+  app.add_option("--screenshot", options.screenshot, "Write the whole window as PNG once the map is complete");
+  app.add_option("--save-view", options.view_png, "Write the 3D view alone as PNG once the map is complete");
+  app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view files");
+  try {
+    app.parse(argc, argv);
+    options.results = results;
+    if (*frame_option) options.frame = frame;
+    parseSize(size, options.width, options.height);
+    if (results.empty() && options.recording.empty())
+      throw Error("nothing to show: give a results folder of `lidarloc run` and/or --gt RECORDING");
+    if (options.exit_after && options.screenshot.empty() && options.view_png.empty())
+      throw Error("--exit needs --screenshot or --save-view");
+    if (options.map.voxel_size <= 0) throw Error("--map-voxel must be positive");
+    return runViewer(options);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lidarloc-view: error: %s\n", e.what());
+    return 1;
+  }
+}

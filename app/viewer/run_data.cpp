@@ -1,0 +1,189 @@
+#include "app/viewer/run_data.h"
+
+#include <algorithm>
+#include <array>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "pipeline/common/error.h"
+#include "pipeline/recording/poses_io.h"
+
+namespace lidarloc::viewer {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr std::array<const char*, 12> kFrameColumns = {
+    "frame_index", "frame_id",    "timestamp", "fitness", "inlier_ratio", "iterations",
+    "converged",   "points_in",   "points_used", "time_ms", "flagged",    "reason"};
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  for (auto& c : cells)
+    if (!c.empty() && c.back() == '\r') c.pop_back();
+  return cells;
+}
+
+nlohmann::json readJsonIfPresent(const fs::path& path) {
+  if (!fs::exists(path)) return nullptr;
+  std::ifstream in(path);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, std::string("not valid JSON: ") + e.what());
+  }
+}
+
+bool isMethodFolder(const fs::path& dir) { return fs::is_regular_file(dir / "poses_kitti.txt"); }
+
+MethodRun readMethod(const fs::path& folder) {
+  MethodRun run;
+  run.folder = folder;
+  run.name = fs::absolute(folder).lexically_normal().filename().string();
+  run.poses = readKittiPoses(folder / "poses_kitti.txt");
+  if (fs::exists(folder / "frames.csv")) {
+    run.reports = readFrameReports(folder / "frames.csv");
+    if (run.reports.size() != run.poses.size())
+      throw InputError(folder / "frames.csv", "has " + std::to_string(run.reports.size()) + " rows but " +
+                                                  (folder / "poses_kitti.txt").string() + " has " +
+                                                  std::to_string(run.poses.size()) + " poses");
+  }
+  run.run_info = readJsonIfPresent(folder / "run.json");
+  if (run.run_info.is_object() && run.run_info.value("method", "") != "") run.name = run.run_info["method"];
+  run.metrics = readJsonIfPresent(folder / "metrics.json");
+  return run;
+}
+
+// The recording a run was made on, as run.json names it, when that folder exists.
+fs::path recordingOfRun(const MethodRun& run) {
+  if (!run.run_info.is_object()) return {};
+  const auto rec = run.run_info.find("recording");
+  if (rec == run.run_info.end() || !rec->is_object() || !rec->contains("path") || !(*rec)["path"].is_string())
+    return {};
+  const fs::path p = (*rec)["path"].get<std::string>();
+  return fs::is_directory(p) ? p : fs::path();
+}
+
+}  // namespace
+
+std::vector<FrameReport> readFrameReports(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "cannot be read");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path, "is empty (expected a header line)");
+  const std::vector<std::string> header = splitCsv(line);
+  std::map<std::string, std::size_t> column;
+  for (std::size_t i = 0; i < header.size(); ++i) column[header[i]] = i;
+  for (const char* name : kFrameColumns)
+    if (!column.count(name)) throw InputError(path, 1, std::string("header lacks the column '") + name + "'");
+
+  std::vector<FrameReport> reports;
+  std::size_t line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line == "\r") continue;
+    const std::vector<std::string> cells = splitCsv(line);
+    if (cells.size() < header.size() - 1 || cells.size() > header.size())
+      throw InputError(path, line_no, "has " + std::to_string(cells.size()) + " fields, the header " +
+                                          std::to_string(header.size()));
+    auto cell = [&](const char* name) -> std::string {
+      const std::size_t i = column.at(name);
+      return i < cells.size() ? cells[i] : std::string();
+    };
+    auto number = [&](const char* name) {
+      const std::string text = cell(name);
+      try {
+        std::size_t used = 0;
+        const double v = std::stod(text, &used);
+        if (used != text.size()) throw std::invalid_argument(text);
+        return v;
+      } catch (const std::exception&) {
+        throw InputError(path, line_no, std::string("column '") + name + "' is not a number: '" + text + "'");
+      }
+    };
+    FrameReport r;
+    r.frame_index = static_cast<std::size_t>(number("frame_index"));
+    r.frame_id = static_cast<std::int64_t>(number("frame_id"));
+    r.timestamp = number("timestamp");
+    r.fitness = number("fitness");
+    r.inlier_ratio = number("inlier_ratio");
+    r.iterations = static_cast<int>(number("iterations"));
+    r.converged = number("converged") != 0;
+    r.points_in = static_cast<std::size_t>(number("points_in"));
+    r.points_used = static_cast<std::size_t>(number("points_used"));
+    r.time_ms = number("time_ms");
+    r.flagged = number("flagged") != 0;
+    r.reason = cell("reason");
+    if (r.frame_index != reports.size())
+      throw InputError(path, line_no, "frame_index " + std::to_string(r.frame_index) + " out of order (expected " +
+                                          std::to_string(reports.size()) + ")");
+    reports.push_back(r);
+  }
+  return reports;
+}
+
+bool ViewerData::hasScans() const {
+  return recording && recording->size() > 0 && !recording->frames().front().scan_path.empty();
+}
+
+ViewerData loadViewerData(const fs::path& results, const fs::path& recording) {
+  ViewerData data;
+  fs::path recording_path = recording;
+  if (!results.empty()) {
+    if (!fs::is_directory(results)) throw InputError(results, "not found or not a folder");
+    if (isMethodFolder(results)) {
+      data.methods.push_back(readMethod(results));
+    } else {
+      std::vector<fs::path> folders;
+      for (const auto& entry : fs::directory_iterator(results))
+        if (entry.is_directory() && isMethodFolder(entry.path())) folders.push_back(entry.path());
+      std::sort(folders.begin(), folders.end());
+      for (const fs::path& f : folders) data.methods.push_back(readMethod(f));
+    }
+    if (data.methods.empty()) {
+      if (!recording_path.empty())
+        throw InputError(results, "holds no method results (expected <method>/poses_kitti.txt from `lidarloc run`)");
+      recording_path = results;  // a recording alone
+    }
+    data.metrics = readJsonIfPresent(results / "metrics.json");
+  }
+  if (recording_path.empty())
+    for (const MethodRun& m : data.methods)
+      if (recording_path.empty()) recording_path = recordingOfRun(m);
+  if (!recording_path.empty()) data.recording = Recording::open(recording_path);
+
+  if (data.recording) {
+    for (const FrameInfo& f : data.recording->frames()) data.timestamps.push_back(f.timestamp);
+    if (data.recording->hasGroundTruth())
+      for (const FrameInfo& f : data.recording->frames()) data.reference.push_back(*f.ground_truth);
+  } else if (!data.methods.empty()) {
+    const MethodRun& first = data.methods.front();
+    const fs::path tum = first.folder / "poses_tum.txt";
+    if (fs::exists(tum)) {
+      for (const StampedPose& s : readTumPoses(tum)) data.timestamps.push_back(s.timestamp);
+    } else if (!first.reports.empty()) {
+      for (const FrameReport& r : first.reports) data.timestamps.push_back(r.timestamp);
+    } else {
+      for (std::size_t i = 0; i < first.poses.size(); ++i) data.timestamps.push_back(i * 0.1);
+    }
+    if (data.timestamps.size() != first.poses.size())
+      throw InputError(tum, "has " + std::to_string(data.timestamps.size()) + " poses but poses_kitti.txt has " +
+                                std::to_string(first.poses.size()));
+  }
+  for (const MethodRun& m : data.methods)
+    if (m.poses.size() != data.frameCount())
+      throw InputError(m.folder / "poses_kitti.txt",
+                       "has " + std::to_string(m.poses.size()) + " poses but " +
+                           (data.recording ? "the recording " + data.recording->root().string() + " has "
+                                           : std::string("the first method has ")) +
+                           std::to_string(data.frameCount()) + " frames");
+  if (data.frameCount() == 0)
+    throw InputError(results.empty() ? recording_path : results, "nothing to show: no frames");
+  return data;
+}
+
+}  // namespace lidarloc::viewer

@@ -1,0 +1,131 @@
+#include "app/viewer/scan_store.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "pipeline/common/error.h"
+
+namespace lidarloc::viewer {
+
+ScanCache::ScanCache(const Recording& recording, std::size_t capacity)
+    : recording_(recording), capacity_(std::max<std::size_t>(capacity, 1)) {}
+
+std::shared_ptr<const PointCloud> ScanCache::get(std::size_t index) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto it = entries_.begin(); it != entries_.end(); ++it)
+      if (it->first == index) {
+        entries_.splice(entries_.begin(), entries_, it);
+        return it->second;
+      }
+  }
+  auto cloud = std::make_shared<const PointCloud>(recording_.load(index).cloud);
+  std::lock_guard<std::mutex> lock(mutex_);
+  entries_.emplace_front(index, cloud);
+  if (entries_.size() > capacity_) entries_.pop_back();
+  return cloud;
+}
+
+bool VoxelDownsampler::insert(std::uint64_t key) {
+  if ((used_ + 1) * 2 > keys_.size()) {
+    std::vector<std::uint64_t> old = std::move(keys_);
+    keys_.assign(std::max<std::size_t>(1024, old.size() * 2), 0);
+    used_ = 0;
+    for (std::uint64_t k : old)
+      if (k) insert(k);
+  }
+  const std::size_t mask = keys_.size() - 1;
+  std::size_t slot = (key * 0x9E3779B97F4A7C15ull) >> 20 & mask;
+  while (keys_[slot]) {
+    if (keys_[slot] == key) return false;
+    slot = (slot + 1) & mask;
+  }
+  keys_[slot] = key;
+  ++used_;
+  return true;
+}
+
+std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points) {
+  const Eigen::Matrix3f rotation = pose.rotation().cast<float>();
+  const Eigen::Vector3f translation = pose.translation().cast<float>();
+  std::size_t added = 0;
+  for (std::size_t i = 0; i < cloud.size() && out.points.size() < max_points; ++i) {
+    const Eigen::Vector3f p = rotation * cloud.points[i] + translation;
+    // 21 bits per axis, offset so that keys are never 0: +-100 km at 0.1 m voxels.
+    auto cell = [&](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inverse_size_)) + (1 << 20)) &
+             0x1FFFFF;
+    };
+    const std::uint64_t key = (cell(p.x()) << 42 | cell(p.y()) << 21 | cell(p.z())) + 1;
+    if (!insert(key)) continue;
+    out.points.push_back(p);
+    out.intensity.push_back(cloud.intensity[i]);
+    ++added;
+  }
+  return added;
+}
+
+MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options)
+    : recording_(recording), poses_(std::move(poses)), options_(options) {
+  const std::size_t n = std::min(poses_.size(), recording.size());
+  const std::size_t used = std::min(n, std::max<std::size_t>(options_.max_frames, 1));
+  for (std::size_t k = 0; k < used; ++k)
+    frame_indices_.push_back(used > 1 ? k * (n - 1) / (used - 1) : 0);
+  published_ = std::make_shared<const MapCloud>();
+  thread_ = std::thread([this] { run(); });
+}
+
+MapBuilder::~MapBuilder() {
+  stop_ = true;
+  thread_.join();
+}
+
+std::string MapBuilder::error() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return error_;
+}
+
+std::shared_ptr<const MapCloud> MapBuilder::snapshot(std::uint64_t* version) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (version) *version = version_;
+  return published_;
+}
+
+void MapBuilder::wait() {
+  while (!finished_) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+}
+
+void MapBuilder::run() {
+  VoxelDownsampler grid(options_.voxel_size);
+  MapCloud map;
+  auto publish = [&] {
+    auto copy = std::make_shared<const MapCloud>(map);
+    std::lock_guard<std::mutex> lock(mutex_);
+    published_ = std::move(copy);
+    ++version_;
+  };
+  auto last_publish = std::chrono::steady_clock::now();
+  for (std::size_t index : frame_indices_) {
+    if (stop_) break;
+    try {
+      const Frame frame = recording_.load(index);
+      grid.add(frame.cloud, poses_[index], map, options_.max_points);
+    } catch (const Error& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = e.what();
+      break;
+    }
+    if (map.points.size() >= options_.max_points) capped_ = true;
+    ++frames_done_;
+    // Publishing copies the map: twice a second is enough to watch it grow.
+    if (std::chrono::steady_clock::now() - last_publish > std::chrono::milliseconds(500)) {
+      publish();
+      last_publish = std::chrono::steady_clock::now();
+    }
+    if (capped_) break;
+  }
+  publish();
+  finished_ = true;
+}
+
+}  // namespace lidarloc::viewer

@@ -1,0 +1,98 @@
+#pragma once
+// Scans read on demand: a small cache for the frame on screen, and a map accumulated
+// in the background from a subset of the frames, voxel-downsampled, so that long
+// recordings open at once and stay responsive.
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "pipeline/geometry/pose.h"
+#include "pipeline/recording/point_cloud.h"
+#include "pipeline/recording/recording.h"
+
+namespace lidarloc::viewer {
+
+// The most recently used scans of a recording, read lazily (sensor frame).
+class ScanCache {
+ public:
+  ScanCache(const Recording& recording, std::size_t capacity);
+  // Throws InputError naming the file when the scan cannot be read.
+  std::shared_ptr<const PointCloud> get(std::size_t index);
+
+ private:
+  const Recording& recording_;
+  std::size_t capacity_;
+  std::mutex mutex_;
+  std::list<std::pair<std::size_t, std::shared_ptr<const PointCloud>>> entries_;  // most recent first
+};
+
+struct MapOptions {
+  double voxel_size = 0.4;          // [m], one point kept per voxel
+  std::size_t max_frames = 400;     // frames used, evenly spread over the recording
+  std::size_t max_points = 3000000; // voxels beyond this are dropped (the map says so)
+};
+
+struct MapCloud {
+  std::vector<Eigen::Vector3f> points;  // world frame
+  std::vector<float> intensity;
+};
+
+// Keeps the first point of every voxel of a grid, across calls.
+class VoxelDownsampler {
+ public:
+  explicit VoxelDownsampler(double voxel_size) : inverse_size_(1.0 / voxel_size) {}
+  // Adds the points of cloud placed by pose; returns how many were new voxels.
+  std::size_t add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points);
+
+ private:
+  double inverse_size_;
+  std::vector<std::uint64_t> keys_;  // open-addressing hash set of voxel keys (0 = empty)
+  std::size_t used_ = 0;
+  bool insert(std::uint64_t key);
+};
+
+// Accumulates the map on its own thread; the UI polls snapshot().
+class MapBuilder {
+ public:
+  MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options);
+  ~MapBuilder();
+  MapBuilder(const MapBuilder&) = delete;
+  MapBuilder& operator=(const MapBuilder&) = delete;
+
+  std::size_t framesDone() const { return frames_done_; }
+  std::size_t framesTotal() const { return frame_indices_.size(); }
+  bool finished() const { return finished_; }
+  bool capped() const { return capped_; }
+  // Empty unless a scan failed to read (the map stops there).
+  std::string error() const;
+  // The map so far; version grows with every published update.
+  std::shared_ptr<const MapCloud> snapshot(std::uint64_t* version) const;
+  // Blocks until the map is complete (scripted screenshots).
+  void wait();
+
+ private:
+  void run();
+
+  const Recording& recording_;
+  std::vector<Pose> poses_;
+  MapOptions options_;
+  std::vector<std::size_t> frame_indices_;
+  std::atomic<std::size_t> frames_done_{0};
+  std::atomic<bool> finished_{false};
+  std::atomic<bool> capped_{false};
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mutex_;
+  std::shared_ptr<const MapCloud> published_;
+  std::uint64_t version_ = 0;
+  std::string error_;
+  std::thread thread_;
+};
+
+}  // namespace lidarloc::viewer

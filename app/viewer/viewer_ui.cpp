@@ -1,0 +1,846 @@
+#include "app/viewer/viewer_ui.h"
+
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <vtkCamera.h>
+#include <vtkRenderer.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "app/viewer/layout.h"
+#include "app/viewer/png_file.h"
+#include "app/viewer/scene_layers.h"
+#include "app/viewer/time_plot.h"
+#include "app/viewer/vtk_view.h"
+#include "pipeline/common/error.h"
+
+namespace lidarloc::viewer {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr float kSpeeds[] = {0.25f, 0.5f, 1.f, 2.f, 4.f, 8.f};
+constexpr const char* kSpeedNames[] = {"0.25x", "0.5x", "1x", "2x", "4x", "8x"};
+constexpr const char* kColoringNames[] = {"height", "intensity", "scan"};
+
+// The time plots sit on a dark panel, where the reference's near-black would vanish.
+constexpr Rgb kPlotReference{0.92f, 0.92f, 0.92f};
+constexpr const char* kShortcuts =
+    "Space      play / pause\n"
+    "Left/Right step one frame (Shift: ten)\n"
+    "Home/End   first / last frame\n"
+    "+ / -      playback speed\n"
+    "1..9       method placing the scan\n"
+    "B / F / C  bird's-eye / follow / free camera\n"
+    "R          reset the cameras\n"
+    "K          cycle the point colouring\n"
+    "M          map on / off\n"
+    "P          save the 3D view as PNG\n"
+    "H, F1      this help\n"
+    "Ctrl+Q     quit\n"
+    "Mouse in a 3D view: left drag orbit,\n"
+    "Shift+left or middle drag pan,\n"
+    "wheel or right drag zoom";
+
+enum class CameraMode { Free, BirdsEye, Follow };
+
+// Per-frame quantities of one trajectory, for the time plots.
+struct TrajectorySeries {
+  std::vector<double> x, y, z, roll, pitch, yaw;  // metres, degrees (angles unwrapped)
+  std::vector<double> error;                      // position error to the reference [m], NaN without one
+};
+
+TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose>& reference) {
+  TrajectorySeries s;
+  double unwrap[3] = {0, 0, 0};
+  double previous[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d t = poses[i].translation();
+    s.x.push_back(t.x());
+    s.y.push_back(t.y());
+    s.z.push_back(t.z());
+    const RollPitchYaw rpy = rpyFromRotation(poses[i].rotation());
+    const double angles[3] = {rpy.roll, rpy.pitch, rpy.yaw};
+    for (int k = 0; k < 3; ++k) {
+      if (i > 0) unwrap[k] += wrapAngle(angles[k] - previous[k]);
+      else unwrap[k] = angles[k];
+      previous[k] = angles[k];
+    }
+    s.roll.push_back(unwrap[0] * kRadToDeg);
+    s.pitch.push_back(unwrap[1] * kRadToDeg);
+    s.yaw.push_back(unwrap[2] * kRadToDeg);
+    s.error.push_back(i < reference.size() ? (t - reference[i].translation()).norm() : std::nan(""));
+  }
+  return s;
+}
+
+// Numbers and strings of a JSON value, keyed by their dotted path.
+void flatten(const nlohmann::json& j, const std::string& prefix, std::map<std::string, std::string>& out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) flatten(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
+  } else if (j.is_number_float()) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", j.get<double>());
+    out[prefix] = buf;
+  } else if (j.is_number() || j.is_boolean()) {
+    out[prefix] = j.dump();
+  } else if (j.is_string()) {
+    out[prefix] = j.get<std::string>();
+  }
+}
+
+std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& pose) {
+  const Eigen::Matrix3f r = pose.rotation().cast<float>();
+  const Eigen::Vector3f t = pose.translation().cast<float>();
+  std::vector<Eigen::Vector3f> out(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) out[i] = r * cloud.points[i] + t;
+  return out;
+}
+
+std::vector<std::uint8_t> fixedColors(std::size_t n, Rgb c) {
+  std::vector<std::uint8_t> rgb(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    rgb[3 * i] = static_cast<std::uint8_t>(c.r * 255.f + 0.5f);
+    rgb[3 * i + 1] = static_cast<std::uint8_t>(c.g * 255.f + 0.5f);
+    rgb[3 * i + 2] = static_cast<std::uint8_t>(c.b * 255.f + 0.5f);
+  }
+  return rgb;
+}
+
+std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
+  std::vector<float> z(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) z[i] = points[i].z();
+  return z;
+}
+
+ImVec4 imColor(Rgb c) { return ImVec4(c.r, c.g, c.b, 1.f); }
+
+}  // namespace
+
+struct ViewerUi::State {
+  ViewerData data;
+  ViewerOptions options;
+  std::function<void()> make_current;
+  std::unique_ptr<ScanCache> scans;
+  std::unique_ptr<MapBuilder> map;
+  int map_source = -1;  // -1: reference poses, else a method index
+  std::uint64_t map_version = ~0ull;
+  std::shared_ptr<const MapCloud> map_cloud;
+  std::pair<float, float> height_range{0.f, 1.f}, intensity_range{0.f, 1.f};
+
+  std::vector<bool> method_visible;
+  bool reference_visible = true;
+  int chosen = 0;
+  PointColoring coloring = PointColoring::Height;
+  float point_size = 2.f;
+  bool show_map = true;
+  bool show_scan = true;
+
+  std::size_t current = 0;
+  bool playing = false;
+  int speed_index = 2;
+  double play_time = 0;
+  std::chrono::steady_clock::time_point last_tick = std::chrono::steady_clock::now();
+
+  CameraMode camera_mode = CameraMode::BirdsEye;
+  bool reset_main_camera = true;
+  bool reset_pair_camera = true;
+  Pose follow_last = Pose::Identity();
+
+  std::unique_ptr<VtkView> main_view, pair_view;
+  CloudActor map_actor, scan_actor;
+  PolylineActor reference_line;
+  MarkerActor reference_marker;
+  std::vector<std::unique_ptr<PolylineActor>> method_lines;
+  std::vector<std::unique_ptr<MarkerActor>> method_markers;
+  CloudActor before_source, before_target, after_source, after_target;
+  bool scene_dirty = true;
+  bool map_colors_dirty = true;
+
+  TrajectorySeries reference_series;
+  std::vector<TrajectorySeries> method_series;
+  std::vector<double> plot_times;
+
+  std::string status;
+  bool show_help = false;
+  bool quit = false;
+  bool save_requested = false;
+  fs::path save_path;
+
+  State(ViewerData d, const ViewerOptions& o) : data(std::move(d)), options(o) {}
+
+  std::size_t frames() const { return data.frameCount(); }
+  bool hasMethods() const { return !data.methods.empty(); }
+
+  // The pose that places the current scan: the chosen method's, else the reference.
+  const std::vector<Pose>& placingPoses() const {
+    return hasMethods() ? data.methods[chosen].poses : data.reference;
+  }
+
+  void setFrame(std::size_t index) {
+    index = std::min(index, frames() - 1);
+    if (index != current) scene_dirty = true;
+    current = index;
+  }
+
+  void startMap() {
+    map.reset();
+    map_cloud.reset();
+    map_version = ~0ull;
+    if (!data.hasScans()) return;
+    const std::vector<Pose>& poses = map_source < 0 ? data.reference : data.methods[map_source].poses;
+    if (poses.empty()) return;
+    map = std::make_unique<MapBuilder>(*data.recording, poses, options.map);
+  }
+
+  void pollMap() {
+    if (!map) return;
+    std::uint64_t version = 0;
+    auto cloud = map->snapshot(&version);
+    if (version == map_version) return;
+    map_version = version;
+    map_cloud = cloud;
+    if (!cloud->points.empty()) {
+      height_range = robustRange(heights(cloud->points));
+      intensity_range = robustRange(cloud->intensity);
+    }
+    map_colors_dirty = true;
+    scene_dirty = true;  // the scan's colours follow the map's ranges
+  }
+
+  std::vector<std::uint8_t> colorsFor(const std::vector<Eigen::Vector3f>& world, const std::vector<float>& intensity,
+                                      Rgb scan_color) const {
+    switch (coloring) {
+      case PointColoring::Height: return viridisColors(heights(world), height_range.first, height_range.second);
+      case PointColoring::Intensity: return viridisColors(intensity, intensity_range.first, intensity_range.second);
+      case PointColoring::Scan: return fixedColors(world.size(), scan_color);
+    }
+    return {};
+  }
+
+  void updateMapActor() {
+    if (!map_colors_dirty) return;
+    map_colors_dirty = false;
+    if (!map_cloud) {
+      map_actor.set({}, {});
+      return;
+    }
+    map_actor.set(map_cloud->points, colorsFor(map_cloud->points, map_cloud->intensity, mapColor()));
+  }
+
+  void updateScene() {
+    map_actor.setPointSize(point_size);
+    map_actor.setVisible(show_map);
+    scan_actor.setPointSize(point_size + 1.f);
+    scan_actor.setVisible(show_scan);
+    if (!scene_dirty) return;
+    scene_dirty = false;
+
+    const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
+    if (data.hasScans() && !placingPoses().empty()) {
+      const auto cloud = scans->get(current);
+      // Height/intensity ranges come from the map so that scan and map agree; before
+      // the map has points, from the scan itself.
+      if (!map_cloud || map_cloud->points.empty()) {
+        const auto world = transformed(*cloud, placingPoses()[current]);
+        height_range = robustRange(heights(world));
+        intensity_range = robustRange(cloud->intensity);
+      }
+      const auto world = transformed(*cloud, placingPoses()[current]);
+      scan_actor.set(world, colorsFor(world, cloud->intensity, chosen_color));
+      updatePair(cloud);
+    }
+
+    const float marker = 14.f;
+    reference_line.setVisible(reference_visible && data.hasReference());
+    reference_marker.setVisible(reference_visible && data.hasReference());
+    if (data.hasReference())
+      reference_marker.set({data.reference[current].translation()}, referenceColor(), marker);
+    for (std::size_t m = 0; m < data.methods.size(); ++m) {
+      method_lines[m]->setVisible(method_visible[m]);
+      method_markers[m]->setVisible(method_visible[m]);
+      method_markers[m]->set({data.methods[m].poses[current].translation()}, methodColor(m),
+                             static_cast<int>(m) == chosen ? marker + 4.f : marker);
+    }
+  }
+
+  // Before: the pair as the sensor saw it, both scans in their own frames. After: the
+  // earlier scan (source) moved into the later one's frame (target) by the method's
+  // estimate T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
+  void updatePair(const std::shared_ptr<const PointCloud>& cloud) {
+    if (current == 0 || !hasMethods()) {
+      for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target}) a->set({}, {});
+      return;
+    }
+    const auto previous = scans->get(current - 1);
+    const std::vector<Pose>& poses = data.methods[chosen].poses;
+    const Pose source_to_target = poses[current].inverse() * poses[current - 1];
+    const auto source_colors = fixedColors(previous->size(), scanColor(1));
+    const auto target_colors = fixedColors(cloud->size(), scanColor(0));
+    before_source.set(previous->points, source_colors);
+    before_target.set(cloud->points, target_colors);
+    after_source.set(transformed(*previous, source_to_target), source_colors);
+    after_target.set(cloud->points, target_colors);
+    for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target})
+      a->setPointSize(std::max(1.f, point_size - 0.5f));
+  }
+
+  // Bounds of everything drawn of the trajectories: min and max corners.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> trajectoryBounds() const {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    auto grow = [&](const std::vector<Pose>& poses) {
+      for (const Pose& p : poses) lo = lo.cwiseMin(p.translation()), hi = hi.cwiseMax(p.translation());
+    };
+    grow(data.reference);
+    for (const MethodRun& m : data.methods) grow(m.poses);
+    if (lo.x() > hi.x()) lo = hi = Eigen::Vector3d::Zero();
+    const Eigen::Vector3d margin = Eigen::Vector3d::Constant(20.0);
+    return {lo - margin, hi + margin};
+  }
+
+  const Pose& vehiclePose() const {
+    return hasMethods() ? data.methods[chosen].poses[current] : data.reference[current];
+  }
+
+  void applyMainCamera(double aspect) {
+    vtkCamera* camera = main_view->renderer()->GetActiveCamera();
+    const Pose& vehicle = vehiclePose();
+    if (reset_main_camera) {
+      reset_main_camera = false;
+      const auto [lo, hi] = trajectoryBounds();
+      const Eigen::Vector3d center = (lo + hi) / 2;
+      const Eigen::Vector3d extent = hi - lo;
+      camera->SetViewUp(0, 1, 0);
+      camera->ParallelProjectionOff();
+      if (camera_mode == CameraMode::BirdsEye) {
+        camera->ParallelProjectionOn();
+        camera->SetFocalPoint(center.x(), center.y(), center.z());
+        camera->SetPosition(center.x(), center.y(), center.z() + extent.norm() + 100.0);
+        camera->SetParallelScale(0.55 * std::max(extent.y(), extent.x() / std::max(aspect, 0.1)));
+      } else if (camera_mode == CameraMode::Follow) {
+        const Eigen::Vector3d p = vehicle.translation();
+        const double yaw = rpyFromRotation(vehicle.rotation()).yaw;
+        const Eigen::Vector3d eye = p + Eigen::Vector3d(-25 * std::cos(yaw), -25 * std::sin(yaw), 12);
+        camera->SetFocalPoint(p.x(), p.y(), p.z());
+        camera->SetPosition(eye.x(), eye.y(), eye.z());
+        camera->SetViewUp(0, 0, 1);
+        camera->SetViewAngle(50);
+      } else {
+        camera->SetFocalPoint(center.x(), center.y(), center.z());
+        camera->SetPosition(center.x(), center.y() - 1, center.z() + 1);
+        camera->SetViewUp(0, 0, 1);
+        main_view->renderer()->ResetCamera(lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z());
+        camera->Azimuth(-30);
+        camera->Elevation(-10);
+        camera->OrthogonalizeViewUp();
+      }
+      follow_last = vehicle;
+    } else if (camera_mode == CameraMode::Follow) {
+      // Keep the viewer's orbit around the vehicle: carry the camera along with the
+      // vehicle's motion in the horizontal plane (turning with its heading).
+      const double dyaw = rpyFromRotation(vehicle.rotation()).yaw - rpyFromRotation(follow_last.rotation()).yaw;
+      const Eigen::AngleAxisd turn(dyaw, Eigen::Vector3d::UnitZ());
+      double f[3], e[3];
+      camera->GetFocalPoint(f);
+      camera->GetPosition(e);
+      const Eigen::Vector3d offset = turn * (Eigen::Vector3d(e[0], e[1], e[2]) - Eigen::Vector3d(f[0], f[1], f[2]));
+      const Eigen::Vector3d p = vehicle.translation();
+      camera->SetFocalPoint(p.x(), p.y(), p.z());
+      camera->SetPosition(p.x() + offset.x(), p.y() + offset.y(), p.z() + offset.z());
+      double up[3];
+      camera->GetViewUp(up);
+      const Eigen::Vector3d turned_up = turn * Eigen::Vector3d(up[0], up[1], up[2]);
+      camera->SetViewUp(turned_up.x(), turned_up.y(), turned_up.z());
+      follow_last = vehicle;
+    }
+    main_view->renderer()->ResetCameraClippingRange();
+  }
+
+  void applyPairCamera() {
+    vtkCamera* camera = pair_view->renderer(0)->GetActiveCamera();
+    if (reset_pair_camera) {
+      reset_pair_camera = false;
+      camera->ParallelProjectionOn();
+      camera->SetFocalPoint(0, 0, 0);
+      camera->SetPosition(0, 0, 200);
+      camera->SetViewUp(1, 0, 0);  // the sensor's forward axis up the screen
+      camera->SetParallelScale(30);
+    }
+    pair_view->renderer(0)->ResetCameraClippingRange();
+    pair_view->renderer(1)->ResetCameraClippingRange();
+  }
+
+  void setCameraMode(CameraMode mode) {
+    camera_mode = mode;
+    reset_main_camera = true;
+  }
+
+  void requestSave(fs::path path) {
+    save_requested = true;
+    save_path = std::move(path);
+  }
+
+  fs::path defaultSavePath() const {
+    const std::int64_t id = data.recording ? data.recording->info(current).id : static_cast<std::int64_t>(current);
+    char name[64];
+    std::snprintf(name, sizeof name, "lidarloc-view-%06lld.png", static_cast<long long>(id));
+    return fs::current_path() / name;
+  }
+};
+
+ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<void()> make_current,
+                   std::function<bool()> is_current)
+    : s_(std::make_unique<State>(std::move(data), options)) {
+  State& s = *s_;
+  s.make_current = make_current;
+  s.main_view = std::make_unique<VtkView>(make_current, is_current);
+  s.pair_view = std::make_unique<VtkView>(make_current, is_current);
+  vtkRenderer* main = s.main_view->addRenderer(0, 0, 1, 1);
+  // Opaque: ImGui blends the view's texture by its alpha.
+  main->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+  main->SetBackgroundAlpha(1.0);
+  // Before above after, one camera for both so that they compare at a glance.
+  vtkRenderer* before = s.pair_view->addRenderer(0, 0.5, 1, 1);
+  vtkRenderer* after = s.pair_view->addRenderer(0, 0, 1, 0.5);
+  after->SetActiveCamera(before->GetActiveCamera());
+  for (vtkRenderer* r : {before, after}) {
+    r->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+    r->SetBackgroundAlpha(1.0);
+  }
+
+  s.map_actor.addTo(main);
+  s.scan_actor.addTo(main);
+  s.reference_line.addTo(main);
+  s.reference_marker.addTo(main);
+  if (s.data.hasReference()) {
+    std::vector<Eigen::Vector3d> line;
+    for (const Pose& p : s.data.reference) line.push_back(p.translation());
+    s.reference_line.set(line, referenceColor(), 3.f);
+  }
+  for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+    s.method_lines.push_back(std::make_unique<PolylineActor>());
+    s.method_markers.push_back(std::make_unique<MarkerActor>());
+    s.method_lines[m]->addTo(main);
+    s.method_markers[m]->addTo(main);
+    std::vector<Eigen::Vector3d> line;
+    for (const Pose& p : s.data.methods[m].poses) line.push_back(p.translation());
+    s.method_lines[m]->set(line, methodColor(m), 2.5f);
+    s.method_series.push_back(seriesOf(s.data.methods[m].poses, s.data.reference));
+    if (s.data.methods[m].name == options.method) s.chosen = static_cast<int>(m);
+  }
+  if (!options.method.empty() && s.hasMethods() && s.data.methods[s.chosen].name != options.method)
+    throw InputError(options.results, "has no results of method '" + options.method + "'");
+  s.method_visible.assign(s.data.methods.size(), true);
+  s.reference_series = seriesOf(s.data.reference, s.data.reference);
+  for (double t : s.data.timestamps) s.plot_times.push_back(t - s.data.timestamps.front());
+
+  s.before_source.addTo(before);
+  s.before_target.addTo(before);
+  s.after_source.addTo(after);
+  s.after_target.addTo(after);
+
+  if (options.coloring == "height") s.coloring = PointColoring::Height;
+  else if (options.coloring == "intensity") s.coloring = PointColoring::Intensity;
+  else if (options.coloring == "scan") s.coloring = PointColoring::Scan;
+  else throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
+  if (options.camera == "free") s.camera_mode = CameraMode::Free;
+  else if (options.camera == "birdseye") s.camera_mode = CameraMode::BirdsEye;
+  else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
+  else throw Error("--camera must be free, birdseye or follow, not '" + options.camera + "'");
+  s.point_size = options.point_size;
+  if (options.frame) {
+    if (*options.frame >= s.frames())
+      throw Error("--frame " + std::to_string(*options.frame) + " is past the last frame (" +
+                  std::to_string(s.frames() - 1) + ")");
+    s.current = *options.frame;
+  }
+  s.map_source = s.data.hasReference() ? -1 : 0;
+  if (s.data.hasScans()) s.scans = std::make_unique<ScanCache>(*s.data.recording, 24);
+  s.startMap();
+}
+
+ViewerUi::~ViewerUi() {
+  // VTK releases its GL objects on destruction: the context must be current then.
+  s_->make_current();
+}
+
+bool ViewerUi::quitRequested() const { return s_->quit; }
+bool ViewerUi::settled() const { return !s_->map || s_->map->finished(); }
+
+void ViewerUi::saveView(const fs::path& path) { writePng(path, s_->main_view->readImage()); }
+
+void ViewerUi::frame(int window_width, int window_height) {
+  State& s = *s_;
+  const ImGuiIO& io = ImGui::GetIO();
+  const auto now = std::chrono::steady_clock::now();
+  const double dt = std::chrono::duration<double>(now - s.last_tick).count();
+  s.last_tick = now;
+
+  // ---- keyboard (not while typing in a field)
+  if (!io.WantTextInput) {
+    auto pressed = [](int key) { return ImGui::IsKeyPressed(key, true); };
+    const int step = io.KeyShift ? 10 : 1;
+    if (ImGui::IsKeyPressed(GLFW_KEY_SPACE, false)) s.playing = !s.playing, s.play_time = s.data.timestamps[s.current];
+    if (pressed(GLFW_KEY_RIGHT)) s.playing = false, s.setFrame(s.current + step);
+    if (pressed(GLFW_KEY_LEFT)) s.playing = false, s.setFrame(s.current >= static_cast<std::size_t>(step) ? s.current - step : 0);
+    if (pressed(GLFW_KEY_HOME)) s.setFrame(0);
+    if (pressed(GLFW_KEY_END)) s.setFrame(s.frames() - 1);
+    if (pressed(GLFW_KEY_EQUAL) || pressed(GLFW_KEY_KP_ADD)) s.speed_index = std::min(s.speed_index + 1, 5);
+    if (pressed(GLFW_KEY_MINUS) || pressed(GLFW_KEY_KP_SUBTRACT)) s.speed_index = std::max(s.speed_index - 1, 0);
+    if (ImGui::IsKeyPressed(GLFW_KEY_B, false)) s.setCameraMode(CameraMode::BirdsEye);
+    if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) s.setCameraMode(CameraMode::Follow);
+    if (ImGui::IsKeyPressed(GLFW_KEY_C, false)) s.setCameraMode(CameraMode::Free);
+    if (ImGui::IsKeyPressed(GLFW_KEY_R, false)) s.reset_main_camera = s.reset_pair_camera = true;
+    if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) s.show_map = !s.show_map;
+    if (ImGui::IsKeyPressed(GLFW_KEY_K, false)) {
+      s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
+      s.map_colors_dirty = s.scene_dirty = true;
+    }
+    if (ImGui::IsKeyPressed(GLFW_KEY_P, false)) s.requestSave(s.defaultSavePath());
+    if (ImGui::IsKeyPressed(GLFW_KEY_H, false) || ImGui::IsKeyPressed(GLFW_KEY_F1, false)) s.show_help = !s.show_help;
+    if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) s.quit = true;
+    for (int k = 0; k < 9 && k < static_cast<int>(s.data.methods.size()); ++k)
+      if (ImGui::IsKeyPressed(GLFW_KEY_1 + k, false)) s.chosen = k, s.scene_dirty = true;
+  }
+
+  // ---- playback in the recording's time, scaled by the speed
+  if (s.playing) {
+    s.play_time += dt * kSpeeds[s.speed_index];
+    std::size_t next = s.current;
+    while (next + 1 < s.frames() && s.data.timestamps[next + 1] <= s.play_time) ++next;
+    s.setFrame(next);
+    if (next + 1 >= s.frames()) s.playing = false;
+  }
+
+  s.pollMap();
+  const Layout layout = layoutFor(window_width, window_height);
+  const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                                 ImGuiWindowFlags_NoSavedSettings;
+  auto place = [](const Rect& r) {
+    ImGui::SetNextWindowPos(ImVec2(static_cast<float>(r.x), static_cast<float>(r.y)));
+    ImGui::SetNextWindowSize(ImVec2(static_cast<float>(r.width), static_cast<float>(r.height)));
+  };
+
+  // ---- controls
+  place(layout.controls);
+  ImGui::Begin("lidarloc view", nullptr, fixed);
+  if (ImGui::CollapsingHeader("Data", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (!s.options.results.empty()) ImGui::TextWrapped("results: %s", s.options.results.string().c_str());
+    if (s.data.recording)
+      ImGui::TextWrapped("recording: %s (%s, %zu frames)", s.data.recording->root().string().c_str(),
+                         layoutName(s.data.recording->layout()), s.data.recording->size());
+    else
+      ImGui::TextDisabled("no recording: trajectories only (--gt RECORDING)");
+    if (!s.data.hasReference()) ImGui::TextDisabled("no ground truth");
+  }
+  if (ImGui::CollapsingHeader("Methods", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (s.data.hasReference()) {
+      ImGui::ColorButton("##ref", imColor(referenceColor()), ImGuiColorEditFlags_NoTooltip, ImVec2(14, 14));
+      ImGui::SameLine();
+      if (ImGui::Checkbox("reference (ground truth)", &s.reference_visible)) s.scene_dirty = true;
+    }
+    for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+      ImGui::PushID(static_cast<int>(m));
+      ImGui::ColorButton("##c", imColor(methodColor(m)), ImGuiColorEditFlags_NoTooltip, ImVec2(14, 14));
+      ImGui::SameLine();
+      bool visible = s.method_visible[m];
+      if (ImGui::Checkbox("##v", &visible)) s.method_visible[m] = visible, s.scene_dirty = true;
+      ImGui::SameLine();
+      if (ImGui::RadioButton(s.data.methods[m].name.c_str(), s.chosen == static_cast<int>(m)))
+        s.chosen = static_cast<int>(m), s.scene_dirty = true;
+      ImGui::PopID();
+    }
+    if (s.hasMethods()) ImGui::TextDisabled("checkbox: shown; dot: places the scan (keys 1-9)");
+  }
+  if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
+    int coloring = static_cast<int>(s.coloring);
+    if (ImGui::Combo("colour by", &coloring, kColoringNames, 3)) {
+      s.coloring = static_cast<PointColoring>(coloring);
+      s.map_colors_dirty = s.scene_dirty = true;
+    }
+    ImGui::SliderFloat("point size", &s.point_size, 1.f, 8.f, "%.1f px");
+    ImGui::Checkbox("map (M)", &s.show_map);
+    ImGui::SameLine();
+    ImGui::Checkbox("scan", &s.show_scan);
+    if (s.map) {
+      const float done = s.map->framesTotal() ? static_cast<float>(s.map->framesDone()) / s.map->framesTotal() : 1.f;
+      char overlay[96];
+      std::snprintf(overlay, sizeof overlay, "map: %zu/%zu scans, %zu points", s.map->framesDone(),
+                    s.map->framesTotal(), s.map_cloud ? s.map_cloud->points.size() : std::size_t{0});
+      ImGui::ProgressBar(done, ImVec2(-1, 0), overlay);
+      if (s.map->capped()) ImGui::TextDisabled("map capped at %zu points", s.options.map.max_points);
+      if (!s.map->error().empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", s.map->error().c_str());
+      if (s.hasMethods()) {
+        std::vector<std::string> sources;
+        if (s.data.hasReference()) sources.push_back("reference");
+        for (const MethodRun& m : s.data.methods) sources.push_back(m.name);
+        const int offset = s.data.hasReference() ? 1 : 0;
+        int source = s.map_source + offset;
+        if (ImGui::BeginCombo("map from", sources[source].c_str())) {
+          for (int i = 0; i < static_cast<int>(sources.size()); ++i)
+            if (ImGui::Selectable(sources[i].c_str(), i == source) && i != source) {
+              s.map_source = i - offset;
+              s.startMap();
+            }
+          ImGui::EndCombo();
+        }
+      }
+      ImGui::TextDisabled("map voxel %.2f m, every %zu-th scan at most", s.options.map.voxel_size,
+                          std::max<std::size_t>(1, s.frames() / std::max<std::size_t>(1, s.options.map.max_frames)));
+    }
+  }
+  if (ImGui::CollapsingHeader("Camera", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::RadioButton("bird's-eye (B)", s.camera_mode == CameraMode::BirdsEye)) s.setCameraMode(CameraMode::BirdsEye);
+    ImGui::SameLine();
+    if (ImGui::RadioButton("follow (F)", s.camera_mode == CameraMode::Follow)) s.setCameraMode(CameraMode::Follow);
+    ImGui::SameLine();
+    if (ImGui::RadioButton("free (C)", s.camera_mode == CameraMode::Free)) s.setCameraMode(CameraMode::Free);
+    if (ImGui::Button("reset (R)")) s.reset_main_camera = s.reset_pair_camera = true;
+    ImGui::SameLine();
+    if (ImGui::Button("save PNG (P)")) s.requestSave(s.defaultSavePath());
+    if (!s.status.empty()) ImGui::TextWrapped("%s", s.status.c_str());
+  }
+  if (s.hasMethods() && ImGui::CollapsingHeader("Registration of this frame", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::BeginTable("report", 1 + static_cast<int>(s.data.methods.size()),
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
+      ImGui::TableSetupColumn("");
+      for (const MethodRun& m : s.data.methods) ImGui::TableSetupColumn(m.name.c_str());
+      ImGui::TableHeadersRow();
+      auto row = [&](const char* label, auto&& cell) {
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(label);
+        for (const MethodRun& m : s.data.methods) {
+          ImGui::TableNextColumn();
+          if (m.reports.empty()) ImGui::TextDisabled("-");
+          else cell(m.reports[s.current]);
+        }
+      };
+      row("fitness [m^2]", [](const FrameReport& r) { ImGui::Text("%.4g", r.fitness); });
+      row("inliers", [](const FrameReport& r) { ImGui::Text("%.1f %%", 100 * r.inlier_ratio); });
+      row("iterations", [](const FrameReport& r) { ImGui::Text("%d%s", r.iterations, r.converged ? "" : " (not conv.)"); });
+      row("points", [](const FrameReport& r) { ImGui::Text("%zu/%zu", r.points_used, r.points_in); });
+      row("time", [](const FrameReport& r) { ImGui::Text("%.1f ms", r.time_ms); });
+      row("flagged", [](const FrameReport& r) {
+        if (r.flagged) ImGui::TextColored(ImVec4(1, 0.35f, 0.35f, 1), "yes %s", r.reason.c_str());
+        else ImGui::TextUnformatted("no");
+      });
+      ImGui::EndTable();
+    }
+  }
+  if (s.hasMethods() && ImGui::CollapsingHeader("Metrics", ImGuiTreeNodeFlags_DefaultOpen)) {
+    std::vector<std::map<std::string, std::string>> columns(s.data.methods.size());
+    bool from_eval = false;
+    for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+      const MethodRun& run = s.data.methods[m];
+      nlohmann::json metrics = run.metrics;
+      if (metrics.is_null() && s.data.metrics.is_object() && s.data.metrics.contains(run.name))
+        metrics = s.data.metrics[run.name];
+      if (!metrics.is_null()) {
+        flatten(metrics, "", columns[m]);
+        from_eval = true;
+        continue;
+      }
+      if (run.run_info.is_object() && run.run_info.contains("totals")) flatten(run.run_info["totals"], "", columns[m]);
+      if (!run.reports.empty())
+        columns[m]["flagged frames"] = std::to_string(std::count_if(
+            run.reports.begin(), run.reports.end(), [](const FrameReport& r) { return r.flagged; }));
+      if (s.data.hasReference()) {
+        const std::vector<double>& e = s.method_series[m].error;
+        double sum = 0, worst = 0;
+        for (double v : e) sum += v, worst = std::max(worst, v);
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.3f", sum / e.size());
+        columns[m]["position error mean [m]"] = buf;
+        std::snprintf(buf, sizeof buf, "%.3f", worst);
+        columns[m]["position error max [m]"] = buf;
+        std::snprintf(buf, sizeof buf, "%.3f", e.back());
+        columns[m]["position error end [m]"] = buf;
+      }
+    }
+    ImGui::TextDisabled(from_eval ? "from metrics.json (lidarloc eval)"
+                                  : "from run.json and the poses (unaligned); lidarloc eval gives ATE/RPE");
+    std::vector<std::string> keys;
+    for (const auto& c : columns)
+      for (const auto& [k, v] : c)
+        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+    if (ImGui::BeginTable("metrics", 1 + static_cast<int>(columns.size()),
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
+      ImGui::TableSetupColumn("");
+      for (const MethodRun& m : s.data.methods) ImGui::TableSetupColumn(m.name.c_str());
+      ImGui::TableHeadersRow();
+      for (const std::string& k : keys) {
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(k.c_str());
+        for (const auto& c : columns) {
+          ImGui::TableNextColumn();
+          const auto it = c.find(k);
+          ImGui::TextUnformatted(it == c.end() ? "-" : it->second.c_str());
+        }
+      }
+      ImGui::EndTable();
+    }
+  }
+  if (ImGui::CollapsingHeader("Keyboard shortcuts (H)")) ImGui::TextUnformatted(kShortcuts);
+  ImGui::End();
+
+  // ---- the 3D scene and its view
+  s.updateMapActor();
+  s.updateScene();
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+  auto vtkPanel = [&](const char* title, VtkView& view, const Rect& rect, auto&& before_render, auto&& overlay) {
+    place(rect);
+    ImGui::Begin(title, nullptr, fixed | ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    const ImVec2 avail = ImGui::GetContentRegionAvail();
+    const int w = std::max(16, static_cast<int>(avail.x)), h = std::max(16, static_cast<int>(avail.y));
+    before_render(static_cast<double>(w) / h);
+    view.render(w, h);
+    const ImVec2 origin = ImGui::GetCursorScreenPos();
+    ImGui::Image(reinterpret_cast<ImTextureID>(view.texture()), ImVec2(static_cast<float>(w), static_cast<float>(h)),
+                 ImVec2(0, 1), ImVec2(1, 0));
+    // Mouse over the image drives VTK's camera; a drag keeps it until released.
+    const bool hovered = ImGui::IsItemHovered();
+    const int mx = static_cast<int>(io.MousePos.x - origin.x), my = static_cast<int>(io.MousePos.y - origin.y);
+    const VtkView::Button buttons[3] = {VtkView::Button::Left, VtkView::Button::Right, VtkView::Button::Middle};
+    for (int b = 0; b < 3; ++b) {
+      if (hovered && ImGui::IsMouseClicked(b)) view.mouseButton(buttons[b], true, mx, my, io.KeyCtrl, io.KeyShift);
+      if (ImGui::IsMouseReleased(b)) view.mouseButton(buttons[b], false, mx, my, io.KeyCtrl, io.KeyShift);
+    }
+    if (hovered || ImGui::IsMouseDown(0) || ImGui::IsMouseDown(1) || ImGui::IsMouseDown(2))
+      if (io.MouseDelta.x != 0 || io.MouseDelta.y != 0) view.mouseMove(mx, my, io.KeyCtrl, io.KeyShift);
+    if (hovered && io.MouseWheel != 0) view.mouseWheel(io.MouseWheel, mx, my);
+    overlay(origin, w, h);
+    ImGui::End();
+  };
+  vtkPanel(
+      "3D view", *s.main_view, layout.view, [&](double aspect) { s.applyMainCamera(aspect); },
+      [&](ImVec2 origin, int, int) {
+        ImDrawList* draw = ImGui::GetWindowDrawList();
+        char text[160];
+        const char* modes[] = {"free", "bird's-eye", "follow"};
+        std::snprintf(text, sizeof text, "frame %zu/%zu   camera: %s   scan placed by: %s", s.current, s.frames() - 1,
+                      modes[static_cast<int>(s.camera_mode)],
+                      s.hasMethods() ? s.data.methods[s.chosen].name.c_str() : "reference");
+        draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255), text);
+      });
+  if (s.save_requested) {
+    s.save_requested = false;
+    try {
+      saveView(s.save_path);
+      s.status = "saved " + s.save_path.string();
+    } catch (const Error& e) {
+      s.status = e.what();
+    }
+  }
+  vtkPanel(
+      "Pair alignment", *s.pair_view, layout.pair, [&](double) { s.applyPairCamera(); },
+      [&](ImVec2 origin, int, int h) {
+        ImDrawList* draw = ImGui::GetWindowDrawList();
+        if (s.current == 0 || !s.hasMethods() || !s.data.hasScans()) {
+          draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255),
+                        !s.data.hasScans() ? "no scans (--gt RECORDING)" : "no pair at the first frame");
+          return;
+        }
+        const auto id = [&](std::size_t i) {
+          return static_cast<long long>(s.data.recording->info(i).id);
+        };
+        char text[128];
+        std::snprintf(text, sizeof text, "before: scans %lld and %lld as taken", id(s.current - 1), id(s.current));
+        draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255), text);
+        std::snprintf(text, sizeof text, "after: %lld moved onto %lld by %s", id(s.current - 1), id(s.current), s.data.methods[s.chosen].name.c_str());
+        draw->AddText(ImVec2(origin.x + 8, origin.y + h / 2.f + 6), IM_COL32(20, 20, 20, 255), text);
+        draw->AddLine(ImVec2(origin.x, origin.y + h / 2.f), ImVec2(origin.x + 4000, origin.y + h / 2.f),
+                      IM_COL32(160, 160, 160, 255));
+      });
+  ImGui::PopStyleVar();
+
+  // ---- timeline and time plots
+  place(layout.timeline);
+  ImGui::Begin("Timeline", nullptr, fixed | ImGuiWindowFlags_NoScrollbar);
+  if (ImGui::Button("|<")) s.setFrame(0);
+  ImGui::SameLine();
+  if (ImGui::Button("<")) s.playing = false, s.setFrame(s.current ? s.current - 1 : 0);
+  ImGui::SameLine();
+  if (ImGui::Button(s.playing ? "pause" : "play ", ImVec2(56, 0)))
+    s.playing = !s.playing, s.play_time = s.data.timestamps[s.current];
+  ImGui::SameLine();
+  if (ImGui::Button(">")) s.playing = false, s.setFrame(s.current + 1);
+  ImGui::SameLine();
+  if (ImGui::Button(">|")) s.setFrame(s.frames() - 1);
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(70);
+  ImGui::Combo("speed", &s.speed_index, kSpeedNames, 6);
+  ImGui::SameLine();
+  int frame = static_cast<int>(s.current);
+  ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x - 190);
+  if (ImGui::SliderInt("##frame", &frame, 0, static_cast<int>(s.frames()) - 1, "frame %d"))
+    s.playing = false, s.setFrame(static_cast<std::size_t>(frame));
+  ImGui::SameLine();
+  ImGui::Text("t = %.2f s  id %lld", s.plot_times[s.current],
+              static_cast<long long>(s.data.recording ? s.data.recording->info(s.current).id
+                                                      : static_cast<std::int64_t>(s.current)));
+
+  struct PlotDef {
+    const char* title;
+    std::vector<double> TrajectorySeries::*member;
+  };
+  const PlotDef plots[] = {{"x [m]", &TrajectorySeries::x},         {"y [m]", &TrajectorySeries::y},
+                           {"z [m]", &TrajectorySeries::z},         {"position error [m]", &TrajectorySeries::error},
+                           {"roll [deg]", &TrajectorySeries::roll}, {"pitch [deg]", &TrajectorySeries::pitch},
+                           {"yaw [deg]", &TrajectorySeries::yaw}};
+  const int columns = 4;
+  const float spacing = ImGui::GetStyle().ItemSpacing.x;
+  const float plot_w = (ImGui::GetContentRegionAvail().x - spacing * (columns - 1)) / columns;
+  const float plot_h = (ImGui::GetContentRegionAvail().y - ImGui::GetStyle().ItemSpacing.y) / 2;
+  int index = 0;
+  for (const PlotDef& plot : plots) {
+    std::vector<PlotSeries> series;
+    const bool is_error = plot.member == &TrajectorySeries::error;
+    if (s.data.hasReference() && s.reference_visible && !is_error) {
+      series.push_back({&(s.reference_series.*plot.member), kPlotReference.r, kPlotReference.g, kPlotReference.b});
+    }
+    for (std::size_t m = 0; m < s.data.methods.size(); ++m)
+      if (s.method_visible[m]) {
+        const Rgb c = methodColor(m);
+        series.push_back({&(s.method_series[m].*plot.member), c.r, c.g, c.b});
+      }
+    if (index % columns) ImGui::SameLine();
+    if (auto picked = timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h)) {
+      const auto it = std::lower_bound(s.plot_times.begin(), s.plot_times.end(), *picked);
+      s.playing = false;
+      s.setFrame(static_cast<std::size_t>(std::min<std::ptrdiff_t>(it - s.plot_times.begin(), s.frames() - 1)));
+    }
+    ++index;
+  }
+  ImGui::SameLine();
+  ImGui::BeginChild("legend", ImVec2(plot_w, plot_h));
+  if (s.data.hasReference()) {
+    ImGui::ColorButton("##lr", imColor(kPlotReference), ImGuiColorEditFlags_NoTooltip, ImVec2(12, 12));
+    ImGui::SameLine();
+    ImGui::TextUnformatted("reference");
+  }
+  for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+    ImGui::PushID(static_cast<int>(m));
+    ImGui::ColorButton("##l", imColor(methodColor(m)), ImGuiColorEditFlags_NoTooltip, ImVec2(12, 12));
+    ImGui::SameLine();
+    ImGui::TextUnformatted(s.data.methods[m].name.c_str());
+    ImGui::PopID();
+  }
+  ImGui::TextDisabled("click or drag a plot to seek");
+  ImGui::EndChild();
+  ImGui::End();
+
+  if (s.show_help) {
+    ImGui::SetNextWindowPos(ImVec2(window_width / 2.f, window_height / 3.f), ImGuiCond_Appearing, ImVec2(0.5f, 0.5f));
+    ImGui::Begin("Help", &s.show_help, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings);
+    ImGui::TextUnformatted(kShortcuts);
+    ImGui::End();
+  }
+}
+
+}  // namespace lidarloc::viewer

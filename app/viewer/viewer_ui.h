@@ -1,0 +1,48 @@
+#pragma once
+// The viewer's state and panels: one call of frame() per displayed frame builds the
+// ImGui windows and renders the VTK views inside them.
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "app/viewer/run_data.h"
+#include "app/viewer/scan_store.h"
+
+namespace lidarloc::viewer {
+
+struct ViewerOptions {
+  std::filesystem::path results;
+  std::filesystem::path recording;
+  std::optional<std::size_t> frame;      // start at this frame index
+  std::string method;                    // method placing the scan; empty: the first
+  std::string coloring = "height";       // height, intensity or scan
+  std::string camera = "birdseye";       // free, birdseye or follow
+  float point_size = 2.f;
+  MapOptions map;
+  std::filesystem::path screenshot;      // whole window PNG, then go on (or exit)
+  std::filesystem::path view_png;        // the 3D view alone PNG
+  bool exit_after = false;
+  int width = 1600, height = 1000;
+};
+
+class ViewerUi {
+ public:
+  ViewerUi(ViewerData data, const ViewerOptions& options, std::function<void()> make_current,
+           std::function<bool()> is_current);
+  ~ViewerUi();
+
+  void frame(int window_width, int window_height);
+  bool quitRequested() const;
+  // The map is complete (or failed): what a scripted screenshot waits for.
+  bool settled() const;
+  // Writes the main 3D view as last rendered.
+  void saveView(const std::filesystem::path& path);
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
+};
+
+}  // namespace lidarloc::viewer

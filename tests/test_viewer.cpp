@@ -1,0 +1,284 @@
+// The viewer: its data layer (results folders, frames.csv, the downsampled map) and,
+// under Xvfb, the real window: a scripted screenshot checked region by region.
+#include <stb/stb_image.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "app/viewer/layout.h"
+#include "app/viewer/palette.h"
+#include "app/viewer/run_data.h"
+#include "app/viewer/scan_store.h"
+#include "pipeline/common/error.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/scan_io.h"
+#include "test_support.h"
+
+namespace lidarloc {
+namespace {
+namespace fs = std::filesystem;
+using viewer::Layout;
+using viewer::Rect;
+
+constexpr int kFrames = 8;
+constexpr const char* kFramesHeader =
+    "frame_index,frame_id,timestamp,fitness,inlier_ratio,iterations,converged,points_in,points_used,time_ms,flagged,"
+    "reason\n";
+
+Pose groundTruth(int i) { return makePose(Eigen::Vector3d(3.0 * i, 0.2 * i, 1.8), RollPitchYaw{0, 0, 0.03 * i}); }
+
+// A street: ground, two facades and a row of poles, seen from each ground-truth pose.
+void writeRecording(const fs::path& root) {
+  std::vector<Eigen::Vector3f> world;
+  for (float x = -20; x < 60; x += 0.7f)
+    for (float y = -10; y <= 10; y += 0.7f) world.emplace_back(x, y, 0.f);
+  for (float x = -20; x < 60; x += 0.4f)
+    for (float z = 0; z < 6; z += 0.4f) world.emplace_back(x, -10.f, z), world.emplace_back(x, 10.f, z);
+  for (float x = -20; x < 60; x += 8)
+    for (float z = 0; z < 5; z += 0.1f) world.emplace_back(x, 5.f, z);
+  fs::create_directories(root / "scans");
+  std::vector<Pose> poses;
+  for (int i = 0; i < kFrames; ++i) {
+    const Pose pose = groundTruth(i);
+    poses.push_back(pose);
+    PointCloud scan;
+    for (const Eigen::Vector3f& p : world) {
+      const Eigen::Vector3d local = pose.inverse() * p.cast<double>();
+      if (local.head<2>().norm() > 30) continue;
+      scan.points.push_back(local.cast<float>());
+      scan.intensity.push_back(p.z() / 6.f);
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.ply", i);
+    writePly(root / "scans" / name, scan, PlyFormat::BinaryLittleEndian);
+  }
+  writeKittiPoses(root / "poses.txt", poses);
+}
+
+// Two methods: one drifting sideways, one exact; frame 5 of the first is flagged.
+void writeResults(const fs::path& root) {
+  for (const std::string method : {"drifting", "exact"}) {
+    const fs::path dir = root / method;
+    fs::create_directories(dir);
+    std::vector<Pose> poses;
+    std::ofstream csv(dir / "frames.csv");
+    csv << kFramesHeader;
+    for (int i = 0; i < kFrames; ++i) {
+      Pose p = groundTruth(i);
+      if (method == "drifting") p.translation().y() += 0.15 * i * i;
+      poses.push_back(p);
+      const bool flagged = method == "drifting" && i == 5;
+      csv << i << "," << i << "," << 0.1 * i << ",0.02,0.9," << 10 + i << ",1,5000,4000,12.5," << flagged << ","
+          << (flagged ? "fitness" : "") << "\n";
+    }
+    writeKittiPoses(dir / "poses_kitti.txt", poses);
+    std::ofstream(dir / "run.json") << R"({"method":")" << method
+                                    << R"(","parameters":{},"totals":{"frames":8,"median_ms":12.5,"hz":80,"failures":0}})";
+  }
+}
+
+bool haveXvfb() { return std::system("command -v xvfb-run >/dev/null 2>&1") == 0; }
+
+// Runs the viewer (or `lidarloc view` when through_cli) under its own Xvfb server.
+int runUnderXvfb(const std::string& args, const fs::path& log, bool through_cli = false) {
+  const std::string exe = through_cli ? std::string(LIDARLOC_CLI) + " view" : std::string(LIDARLOC_VIEWER);
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1400x900x24' " + exe + " " + args + " >" + log.string() +
+                          ".out 2>" + log.string() + ".err";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+struct Png {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+  const std::uint8_t* at(int x, int y) const { return &rgb[(static_cast<std::size_t>(y) * width + x) * 3]; }
+};
+
+Png readPng(const fs::path& path) {
+  Png png;
+  int channels = 0;
+  std::uint8_t* data = stbi_load(path.c_str(), &png.width, &png.height, &channels, 3);
+  if (!data) return png;
+  png.rgb.assign(data, data + static_cast<std::size_t>(png.width) * png.height * 3);
+  stbi_image_free(data);
+  return png;
+}
+
+// Share of the pixels of rect within tolerance of colour (0..255 per channel).
+double share(const Png& png, const Rect& r, std::array<int, 3> color, int tolerance) {
+  std::size_t hits = 0, total = 0;
+  for (int y = r.y; y < r.y + r.height; ++y)
+    for (int x = r.x; x < r.x + r.width; ++x, ++total) {
+      const std::uint8_t* p = png.at(x, y);
+      if (std::abs(p[0] - color[0]) <= tolerance && std::abs(p[1] - color[1]) <= tolerance &&
+          std::abs(p[2] - color[2]) <= tolerance)
+        ++hits;
+    }
+  return total ? static_cast<double>(hits) / total : 0.0;
+}
+
+std::array<int, 3> bytes(viewer::Rgb c) {
+  return {static_cast<int>(c.r * 255 + 0.5f), static_cast<int>(c.g * 255 + 0.5f), static_cast<int>(c.b * 255 + 0.5f)};
+}
+
+TEST(ViewerData, ReadsResultsAndRecording) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  ASSERT_EQ(data.methods.size(), 2u);
+  EXPECT_EQ(data.methods[0].name, "drifting");
+  EXPECT_EQ(data.frameCount(), static_cast<std::size_t>(kFrames));
+  EXPECT_TRUE(data.hasScans());
+  ASSERT_TRUE(data.hasReference());
+  EXPECT_NEAR((data.reference[3].translation() - groundTruth(3).translation()).norm(), 0.0, 1e-5);
+  ASSERT_EQ(data.methods[0].reports.size(), static_cast<std::size_t>(kFrames));
+  EXPECT_TRUE(data.methods[0].reports[5].flagged);
+  EXPECT_EQ(data.methods[0].reports[5].reason, "fitness");
+  EXPECT_EQ(data.methods[0].reports[4].iterations, 14);
+  EXPECT_EQ(data.methods[0].run_info["totals"]["hz"], 80);
+}
+
+TEST(ViewerData, RejectsInconsistentInput) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  // One pose too few for the recording (frames.csv gone, so the poses are what is compared).
+  fs::remove(dir / "results/exact/frames.csv");
+  std::vector<Pose> poses = readKittiPoses(dir / "results/exact/poses_kitti.txt");
+  poses.pop_back();
+  writeKittiPoses(dir / "results/exact/poses_kitti.txt", poses);
+  try {
+    viewer::loadViewerData(dir / "results", dir / "rec");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), dir / "results/exact/poses_kitti.txt");
+    EXPECT_NE(std::string(e.what()).find("7 poses"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(viewer::loadViewerData(dir / "rec", dir / "rec"), InputError);  // no method folders
+}
+
+TEST(ViewerData, FrameReportErrorsNameLineAndColumn) {
+  const fs::path dir = test::scratchDir();
+  std::ofstream(dir / "frames.csv") << kFramesHeader << "0,0,0.0,0.1,0.9,5,1,10,8,3.5,0,\n"
+                                    << "1,1,0.1,abc,0.9,5,1,10,8,3.5,0,\n";
+  try {
+    viewer::readFrameReports(dir / "frames.csv");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 3u);
+    EXPECT_NE(std::string(e.what()).find("fitness"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "bad_header.csv") << "frame_index,frame_id\n";
+  EXPECT_THROW(viewer::readFrameReports(dir / "bad_header.csv"), InputError);
+}
+
+TEST(ViewerMap, VoxelGridKeepsOnePointPerVoxel) {
+  PointCloud cloud;
+  for (int i = 0; i < 1000; ++i) {
+    cloud.points.emplace_back(0.01f * (i % 10), 0.01f * (i / 100), 5.f + 0.0004f * i);  // all in one 0.5 m voxel
+    cloud.intensity.push_back(1.f);
+  }
+  cloud.points.emplace_back(3.f, 0.f, 0.f);
+  cloud.intensity.push_back(2.f);
+  viewer::VoxelDownsampler grid(0.5);
+  viewer::MapCloud map;
+  EXPECT_EQ(grid.add(cloud, Pose::Identity(), map, 100), 2u);
+  // The same points moved by 10 m fall into new voxels; again unchanged, none.
+  Pose shifted = Pose::Identity();
+  shifted.translation() = Eigen::Vector3d(10, 0, 0);
+  EXPECT_EQ(grid.add(cloud, shifted, map, 100), 2u);
+  EXPECT_EQ(grid.add(cloud, shifted, map, 100), 0u);
+  ASSERT_EQ(map.points.size(), 4u);
+  EXPECT_FLOAT_EQ(map.points[3].x(), 13.f);
+  EXPECT_FLOAT_EQ(map.intensity[3], 2.f);
+}
+
+TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  const Recording rec = Recording::open(dir / "rec");
+  std::vector<Pose> poses;
+  for (const FrameInfo& f : rec.frames()) poses.push_back(*f.ground_truth);
+  viewer::MapOptions options;
+  options.voxel_size = 1.0;
+  options.max_frames = 4;
+  viewer::MapBuilder builder(rec, poses, options);
+  builder.wait();
+  EXPECT_EQ(builder.framesDone(), 4u);
+  EXPECT_TRUE(builder.error().empty());
+  const auto map = builder.snapshot(nullptr);
+  ASSERT_GT(map->points.size(), 1000u);
+  // The street is static: mapped points lie on its ground, facades or poles.
+  for (const Eigen::Vector3f& p : map->points) {
+    const bool on_structure = std::abs(p.z()) < 1e-3 || std::abs(std::abs(p.y()) - 10) < 1e-3 ||
+                              std::abs(p.y() - 5) < 1e-3;
+    ASSERT_TRUE(on_structure) << p.transpose();
+  }
+}
+
+class ViewerWindow : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!haveXvfb()) GTEST_SKIP() << "xvfb-run not installed";
+    dir_ = test::scratchDir();
+    writeRecording(dir_ / "rec");
+    writeResults(dir_ / "results");
+  }
+  fs::path dir_;
+};
+
+TEST_F(ViewerWindow, ScriptedScreenshotShowsPanelsAndScene) {
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --frame 4 --size 1200x760 --color scan --screenshot " + (dir_ / "shot.png").string() +
+                           " --exit";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const Png png = readPng(dir_ / "shot.png");
+  ASSERT_EQ(png.width, 1200);
+  ASSERT_EQ(png.height, 760);
+  const Layout layout = viewer::layoutFor(1200, 760);
+  const std::array<int, 3> panel = {viewer::kPanelBackground[0], viewer::kPanelBackground[1],
+                                    viewer::kPanelBackground[2]};
+  // The control panel's background, and text on it (not one flat colour).
+  const double panel_share = share(png, layout.controls, panel, 1);
+  EXPECT_GT(panel_share, 0.3);
+  EXPECT_LT(panel_share, 0.98);
+  EXPECT_GT(share(png, layout.timeline, panel, 1), 0.02);
+  // The 3D view: white background with the map, the scan in the chosen method's
+  // colour and the reference trajectory in black.
+  const Rect view = {layout.view.x + 2, layout.view.y + 30, layout.view.width - 4, layout.view.height - 34};
+  const double white = share(png, view, {255, 255, 255}, 2);
+  EXPECT_GT(white, 0.3);
+  EXPECT_LT(white, 0.97);
+  EXPECT_GT(share(png, view, bytes(viewer::methodColor(0)), 12), 0.001);
+  EXPECT_GT(share(png, view, {0, 0, 0}, 30), 0.0005);
+  // The pair view: both scans, each in its colour.
+  const Rect pair = {layout.pair.x + 2, layout.pair.y + 30, layout.pair.width - 4, layout.pair.height - 34};
+  EXPECT_GT(share(png, pair, bytes(viewer::scanColor(0)), 12), 0.001);
+  EXPECT_GT(share(png, pair, bytes(viewer::scanColor(1)), 12), 0.001);
+}
+
+TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() + " --save-view " +
+                           (dir_ / "view.png").string() + " --exit";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "cli", /*through_cli=*/true), 0) << test::readText(dir_ / "cli.err");
+  const Png png = readPng(dir_ / "view.png");
+  const Layout layout = viewer::layoutFor(1600, 1000);
+  EXPECT_EQ(png.width, layout.view.width);
+  EXPECT_GT(png.height, layout.view.height / 2);
+}
+
+TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
+  const fs::path dir = test::scratchDir();
+  writeResults(dir / "results");
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(LIDARLOC_VIEWER) + " " +
+                          (dir / "results").string() + " 2>" + (dir / "err.txt").string();
+  const int status = std::system(cmd.c_str());
+  EXPECT_NE(WEXITSTATUS(status), 0);
+  EXPECT_NE(test::readText(dir / "err.txt").find("lidarloc render"), std::string::npos)
+      << test::readText(dir / "err.txt");
+}
+
+}  // namespace
+}  // namespace lidarloc
