@@ -37,17 +37,18 @@ void setFixedColor(vtkActor* actor, Rgb c) {
 
 }  // namespace
 
-// ---- CloudActor ----------------------------------------------------------------
+// ---- layers ----------------------------------------------------------------------
+
+LayerActor::LayerActor() { actor_->SetMapper(mapper_); }
+LayerActor::~LayerActor() = default;
+void LayerActor::addTo(vtkRenderer* renderer) { renderer->AddActor(actor_); }
+void LayerActor::setVisible(bool visible) { actor_->SetVisibility(visible); }
 
 CloudActor::CloudActor() {
-  actor_->SetMapper(mapper_);
   actor_->GetProperty()->SetLighting(false);
   mapper_->SetScalarModeToUsePointData();
   mapper_->SetColorModeToDirectScalars();
 }
-CloudActor::~CloudActor() = default;
-
-void CloudActor::addTo(vtkRenderer* renderer) { renderer->AddActor(actor_); }
 
 void CloudActor::set(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& rgb) {
   vtkNew<vtkPoints> vtk_points;
@@ -66,14 +67,6 @@ void CloudActor::set(const std::vector<Eigen::Vector3f>& points, const std::vect
 }
 
 void CloudActor::setPointSize(float pixels) { actor_->GetProperty()->SetPointSize(pixels); }
-void CloudActor::setVisible(bool visible) { actor_->SetVisibility(visible); }
-
-// ---- PolylineActor -------------------------------------------------------------
-
-PolylineActor::PolylineActor() { actor_->SetMapper(mapper_); }
-PolylineActor::~PolylineActor() = default;
-
-void PolylineActor::addTo(vtkRenderer* renderer) { renderer->AddActor(actor_); }
 
 void PolylineActor::set(const std::vector<Eigen::Vector3d>& points, Rgb color, float width) {
   vtkNew<vtkPoints> vtk_points;
@@ -94,15 +87,6 @@ void PolylineActor::set(const std::vector<Eigen::Vector3d>& points, Rgb color, f
   actor_->GetProperty()->RenderLinesAsTubesOn();
 }
 
-void PolylineActor::setVisible(bool visible) { actor_->SetVisibility(visible); }
-
-// ---- MarkerActor ---------------------------------------------------------------
-
-MarkerActor::MarkerActor() { actor_->SetMapper(mapper_); }
-MarkerActor::~MarkerActor() = default;
-
-void MarkerActor::addTo(vtkRenderer* renderer) { renderer->AddActor(actor_); }
-
 void MarkerActor::set(const std::vector<Eigen::Vector3d>& positions, Rgb color, float diameter_pixels) {
   vtkNew<vtkPoints> vtk_points;
   for (const auto& p : positions) vtk_points->InsertNextPoint(p.x(), p.y(), p.z());
@@ -112,7 +96,5 @@ void MarkerActor::set(const std::vector<Eigen::Vector3d>& positions, Rgb color, 
   actor_->GetProperty()->SetPointSize(diameter_pixels);
   actor_->GetProperty()->RenderPointsAsSpheresOn();
 }
-
-void MarkerActor::setVisible(bool visible) { actor_->SetVisibility(visible); }
 
 }  // namespace lidarloc::viewer

@@ -16,46 +16,38 @@ class vtkRenderer;
 
 namespace lidarloc::viewer {
 
-class CloudActor {
+// One actor and its mapper, added to a renderer once; subclasses replace the data.
+class LayerActor {
+ public:
+  LayerActor();
+  ~LayerActor();
+  LayerActor(const LayerActor&) = delete;
+  LayerActor& operator=(const LayerActor&) = delete;
+  void addTo(vtkRenderer* renderer);
+  void setVisible(bool visible);
+
+ protected:
+  vtkNew<vtkActor> actor_;
+  vtkNew<vtkPolyDataMapper> mapper_;
+};
+
+class CloudActor : public LayerActor {
  public:
   CloudActor();
-  ~CloudActor();
-  void addTo(vtkRenderer* renderer);
   // rgb: 3 bytes per point.
   void set(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& rgb);
   void setPointSize(float pixels);
-  void setVisible(bool visible);
-
- private:
-  vtkNew<vtkActor> actor_;
-  vtkNew<vtkPolyDataMapper> mapper_;
 };
 
-class PolylineActor {
+class PolylineActor : public LayerActor {
  public:
-  PolylineActor();
-  ~PolylineActor();
-  void addTo(vtkRenderer* renderer);
   void set(const std::vector<Eigen::Vector3d>& points, Rgb color, float width);
-  void setVisible(bool visible);
-
- private:
-  vtkNew<vtkActor> actor_;
-  vtkNew<vtkPolyDataMapper> mapper_;
 };
 
 // Round markers of a fixed size on screen (current poses).
-class MarkerActor {
+class MarkerActor : public LayerActor {
  public:
-  MarkerActor();
-  ~MarkerActor();
-  void addTo(vtkRenderer* renderer);
   void set(const std::vector<Eigen::Vector3d>& positions, Rgb color, float diameter_pixels);
-  void setVisible(bool visible);
-
- private:
-  vtkNew<vtkActor> actor_;
-  vtkNew<vtkPolyDataMapper> mapper_;
 };
 
 }  // namespace lidarloc::viewer

@@ -119,6 +119,14 @@ std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
 
 ImVec4 imColor(Rgb c) { return ImVec4(c.r, c.g, c.b, 1.f); }
 
+// Dark text on a translucent white box: readable over any points.
+void caption(ImVec2 at, const char* text) {
+  ImDrawList* draw = ImGui::GetWindowDrawList();
+  const ImVec2 size = ImGui::CalcTextSize(text);
+  draw->AddRectFilled(at, ImVec2(at.x + size.x + 6, at.y + size.y + 4), IM_COL32(255, 255, 255, 210), 3.f);
+  draw->AddText(ImVec2(at.x + 3, at.y + 2), IM_COL32(20, 20, 20, 255), text);
+}
+
 }  // namespace
 
 struct ViewerUi::State {
@@ -176,9 +184,19 @@ struct ViewerUi::State {
   std::size_t frames() const { return data.frameCount(); }
   bool hasMethods() const { return !data.methods.empty(); }
 
-  // The pose that places the current scan: the chosen method's, else the reference.
-  const std::vector<Pose>& placingPoses() const {
-    return hasMethods() ? data.methods[chosen].poses : data.reference;
+  // The pose that places the current scan: the chosen method's, else the reference,
+  // else (a recording without poses) the sensor frame itself.
+  Pose placingPose() const {
+    if (hasMethods()) return data.methods[chosen].poses[current];
+    if (data.hasReference()) return data.reference[current];
+    return Pose::Identity();
+  }
+
+  bool hasPairPoses() const { return hasMethods() || data.hasReference(); }
+  // Who placed the scan (and moved the pair), for the views' captions.
+  const char* placedBy() const {
+    if (hasMethods()) return data.methods[chosen].name.c_str();
+    return data.hasReference() ? "reference" : "none (no poses: sensor frame)";
   }
 
   void setFrame(std::size_t index) {
@@ -191,9 +209,8 @@ struct ViewerUi::State {
     map.reset();
     map_cloud.reset();
     map_version = ~0ull;
-    if (!data.hasScans()) return;
+    if (!data.hasScans() || map_source >= static_cast<int>(data.methods.size())) return;
     const std::vector<Pose>& poses = map_source < 0 ? data.reference : data.methods[map_source].poses;
-    if (poses.empty()) return;
     map = std::make_unique<MapBuilder>(*data.recording, poses, options.map);
   }
 
@@ -241,16 +258,16 @@ struct ViewerUi::State {
     scene_dirty = false;
 
     const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
-    if (data.hasScans() && !placingPoses().empty()) {
+    if (data.hasScans()) {
       const auto cloud = scans->get(current);
       // Height/intensity ranges come from the map so that scan and map agree; before
       // the map has points, from the scan itself.
       if (!map_cloud || map_cloud->points.empty()) {
-        const auto world = transformed(*cloud, placingPoses()[current]);
+        const auto world = transformed(*cloud, placingPose());
         height_range = robustRange(heights(world));
         intensity_range = robustRange(cloud->intensity);
       }
-      const auto world = transformed(*cloud, placingPoses()[current]);
+      const auto world = transformed(*cloud, placingPose());
       scan_actor.set(world, colorsFor(world, cloud->intensity, chosen_color));
       updatePair(cloud);
     }
@@ -272,12 +289,12 @@ struct ViewerUi::State {
   // earlier scan (source) moved into the later one's frame (target) by the method's
   // estimate T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
   void updatePair(const std::shared_ptr<const PointCloud>& cloud) {
-    if (current == 0 || !hasMethods()) {
+    if (current == 0 || !hasPairPoses()) {
       for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target}) a->set({}, {});
       return;
     }
     const auto previous = scans->get(current - 1);
-    const std::vector<Pose>& poses = data.methods[chosen].poses;
+    const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
     const Pose source_to_target = poses[current].inverse() * poses[current - 1];
     const auto source_colors = fixedColors(previous->size(), scanColor(1));
     const auto target_colors = fixedColors(cloud->size(), scanColor(0));
@@ -302,13 +319,9 @@ struct ViewerUi::State {
     return {lo - margin, hi + margin};
   }
 
-  const Pose& vehiclePose() const {
-    return hasMethods() ? data.methods[chosen].poses[current] : data.reference[current];
-  }
-
   void applyMainCamera(double aspect) {
     vtkCamera* camera = main_view->renderer()->GetActiveCamera();
-    const Pose& vehicle = vehiclePose();
+    const Pose vehicle = placingPose();
     if (reset_main_camera) {
       reset_main_camera = false;
       const auto [lo, hi] = trajectoryBounds();
@@ -458,6 +471,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
                   std::to_string(s.frames() - 1) + ")");
     s.current = *options.frame;
   }
+  // The map from the reference, else from the first method; none without poses.
   s.map_source = s.data.hasReference() ? -1 : 0;
   if (s.data.hasScans()) s.scans = std::make_unique<ScanCache>(*s.data.recording, 24);
   s.startMap();
@@ -555,6 +569,7 @@ void ViewerUi::frame(int window_width, int window_height) {
       ImGui::PopID();
     }
     if (s.hasMethods()) ImGui::TextDisabled("checkbox: shown; dot: places the scan (keys 1-9)");
+    else ImGui::TextDisabled("no method results (give a `lidarloc run` folder)");
   }
   if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
     int coloring = static_cast<int>(s.coloring);
@@ -725,8 +740,8 @@ void ViewerUi::frame(int window_width, int window_height) {
         const char* modes[] = {"free", "bird's-eye", "follow"};
         std::snprintf(text, sizeof text, "frame %zu/%zu   camera: %s   scan placed by: %s", s.current, s.frames() - 1,
                       modes[static_cast<int>(s.camera_mode)],
-                      s.hasMethods() ? s.data.methods[s.chosen].name.c_str() : "reference");
-        draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255), text);
+                      s.placedBy());
+        caption(ImVec2(origin.x + 6, origin.y + 4), text);
       });
   if (s.save_requested) {
     s.save_requested = false;
@@ -741,9 +756,10 @@ void ViewerUi::frame(int window_width, int window_height) {
       "Pair alignment", *s.pair_view, layout.pair, [&](double) { s.applyPairCamera(); },
       [&](ImVec2 origin, int, int h) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
-        if (s.current == 0 || !s.hasMethods() || !s.data.hasScans()) {
-          draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255),
-                        !s.data.hasScans() ? "no scans (--gt RECORDING)" : "no pair at the first frame");
+        if (s.current == 0 || !s.hasPairPoses() || !s.data.hasScans()) {
+          caption(ImVec2(origin.x + 6, origin.y + 4), !s.data.hasScans()   ? "no scans (--gt RECORDING)"
+                                                      : !s.hasPairPoses() ? "no poses to align the pair with"
+                                                                          : "no pair at the first frame");
           return;
         }
         const auto id = [&](std::size_t i) {
@@ -751,9 +767,10 @@ void ViewerUi::frame(int window_width, int window_height) {
         };
         char text[128];
         std::snprintf(text, sizeof text, "before: scans %lld and %lld as taken", id(s.current - 1), id(s.current));
-        draw->AddText(ImVec2(origin.x + 8, origin.y + 6), IM_COL32(20, 20, 20, 255), text);
-        std::snprintf(text, sizeof text, "after: %lld moved onto %lld by %s", id(s.current - 1), id(s.current), s.data.methods[s.chosen].name.c_str());
-        draw->AddText(ImVec2(origin.x + 8, origin.y + h / 2.f + 6), IM_COL32(20, 20, 20, 255), text);
+        caption(ImVec2(origin.x + 6, origin.y + 4), text);
+        std::snprintf(text, sizeof text, "after: %lld moved onto %lld by %s", id(s.current - 1), id(s.current),
+                      s.placedBy());
+        caption(ImVec2(origin.x + 6, origin.y + h / 2.f + 4), text);
         draw->AddLine(ImVec2(origin.x, origin.y + h / 2.f), ImVec2(origin.x + 4000, origin.y + h / 2.f),
                       IM_COL32(160, 160, 160, 255));
       });
