@@ -9,6 +9,9 @@
 #include <backends/imgui_impl_opengl3.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <vector>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -50,6 +53,20 @@ viewer::RgbImage readWindow(int width, int height) {
   const std::size_t row = static_cast<std::size_t>(width) * 3;
   for (int y = 0; y < height; ++y) std::memcpy(&image.rgb[y * row], &pixels[(height - 1 - y) * row], row);
   return image;
+}
+
+// Frame times skip the first frames (fonts, shaders and the first map upload).
+void printStats(std::vector<double> frame_ms, const viewer::ViewerUi& ui) {
+  constexpr std::size_t kWarmup = 3;
+  std::fprintf(stderr, "lidarloc-view: at frame %zu; %s\n", ui.currentFrame(), ui.mapSummary().c_str());
+  if (frame_ms.size() <= kWarmup) return;
+  frame_ms.erase(frame_ms.begin(), frame_ms.begin() + kWarmup);
+  std::sort(frame_ms.begin(), frame_ms.end());
+  double sum = 0;
+  for (double v : frame_ms) sum += v;
+  std::fprintf(stderr, "lidarloc-view: %zu frames drawn: mean %.1f ms, median %.1f ms, p95 %.1f ms, max %.1f ms\n",
+               frame_ms.size(), sum / frame_ms.size(), frame_ms[frame_ms.size() / 2],
+               frame_ms[frame_ms.size() * 95 / 100], frame_ms.back());
 }
 
 void parseSize(const std::string& text, int& width, int& height) {
@@ -111,9 +128,13 @@ int runViewer(viewer::ViewerOptions options) {
     // Scripted runs draw a few frames first: ImGui sizes its windows over the first ones.
     int frames_after_settled = 0;
     constexpr int kFramesBeforeCapture = 3;
+    std::vector<double> frame_ms;
+    int recent_input = kFramesBeforeCapture;  // frames still to draw without waiting
     while (!glfwWindowShouldClose(window) && !ui.quitRequested()) {
-      if (scripted) glfwPollEvents();
-      else glfwWaitEventsTimeout(1.0 / 60.0);
+      const auto frame_start = std::chrono::steady_clock::now();
+      // Idle, the viewer sleeps until input; ImGui settles in the frames after it.
+      if (scripted || ui.animating() || recent_input > 0) glfwPollEvents();
+      else glfwWaitEventsTimeout(0.5);
       int fb_width = 0, fb_height = 0;
       glfwGetFramebufferSize(window, &fb_width, &fb_height);
       ImGui_ImplOpenGL3_NewFrame();
@@ -137,7 +158,14 @@ int runViewer(viewer::ViewerOptions options) {
         if (options.exit_after) break;
       }
       glfwSwapBuffers(window);
+      const ImGuiIO& io = ImGui::GetIO();
+      const bool input = ImGui::IsAnyMouseDown() || io.MouseDelta.x != 0 || io.MouseDelta.y != 0 ||
+                         io.MouseWheel != 0 || io.InputQueueCharacters.Size > 0 ||
+                         std::any_of(std::begin(io.KeysDown), std::end(io.KeysDown), [](bool d) { return d; });
+      recent_input = input ? kFramesBeforeCapture : std::max(0, recent_input - 1);
+      frame_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count());
     }
+    if (options.stats) printStats(frame_ms, ui);
     glfwMakeContextCurrent(window);
   }
   ImGui_ImplOpenGL3_Shutdown();
@@ -169,6 +197,8 @@ int main(int argc, char** argv) {
   app.add_option("--screenshot", options.screenshot, "Write the whole window as PNG once the map is complete");
   app.add_option("--save-view", options.view_png, "Write the 3D view alone as PNG once the map is complete");
   app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view files");
+  app.add_flag("--play", options.play, "Start playing (with --screenshot: capture at the end of playback)");
+  app.add_flag("--stats", options.stats, "Print frame times and the map's build time on exit");
   try {
     app.parse(argc, argv);
     options.results = results;

@@ -1,5 +1,9 @@
 #include "app/viewer/scan_store.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 
@@ -10,15 +14,35 @@ namespace lidarloc::viewer {
 ScanCache::ScanCache(const Recording& recording, std::size_t capacity)
     : recording_(recording), capacity_(std::max<std::size_t>(capacity, 1)) {}
 
+ScanCache::~ScanCache() {
+  if (prefetching_.valid()) prefetching_.wait();
+}
+
+std::shared_ptr<const PointCloud> ScanCache::cached(std::size_t index) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = entries_.begin(); it != entries_.end(); ++it)
+    if (it->first == index) {
+      entries_.splice(entries_.begin(), entries_, it);
+      return it->second;
+    }
+  return nullptr;
+}
+
+void ScanCache::prefetch(std::size_t index) {
+  if (index >= recording_.size()) return;
+  if (prefetching_.valid() && prefetching_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  if (cached(index)) return;
+  prefetching_ = std::async(std::launch::async, [this, index] {
+    try {
+      get(index);
+    } catch (const Error&) {
+      // Reported when the frame is shown: get() reads it again and throws there.
+    }
+  });
+}
+
 std::shared_ptr<const PointCloud> ScanCache::get(std::size_t index) {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (auto it = entries_.begin(); it != entries_.end(); ++it)
-      if (it->first == index) {
-        entries_.splice(entries_.begin(), entries_, it);
-        return it->second;
-      }
-  }
+  if (auto hit = cached(index)) return hit;
   auto cloud = std::make_shared<const PointCloud>(recording_.load(index).cloud);
   std::lock_guard<std::mutex> lock(mutex_);
   entries_.emplace_front(index, cloud);
@@ -91,11 +115,18 @@ std::shared_ptr<const MapCloud> MapBuilder::snapshot(std::uint64_t* version) con
   return published_;
 }
 
+double MapBuilder::buildSeconds() const {
+  if (finished_) return build_seconds_;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+}
+
 void MapBuilder::wait() {
   while (!finished_) std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
 void MapBuilder::run() {
+  // Below the UI thread's priority: the map may take a while, the window must not.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   VoxelDownsampler grid(options_.voxel_size);
   MapCloud map;
   auto publish = [&] {
@@ -117,14 +148,16 @@ void MapBuilder::run() {
     }
     if (map.points.size() >= options_.max_points) capped_ = true;
     ++frames_done_;
-    // Publishing copies the map: twice a second is enough to watch it grow.
-    if (std::chrono::steady_clock::now() - last_publish > std::chrono::milliseconds(500)) {
+    // Each update is copied, recoloured and uploaded by the UI: every 1.5 s is enough
+    // to watch the map grow.
+    if (std::chrono::steady_clock::now() - last_publish > std::chrono::milliseconds(1500)) {
       publish();
       last_publish = std::chrono::steady_clock::now();
     }
     if (capped_) break;
   }
   publish();
+  build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   finished_ = true;
 }
 

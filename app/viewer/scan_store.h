@@ -3,8 +3,10 @@
 // in the background from a subset of the frames, voxel-downsampled, so that long
 // recordings open at once and stay responsive.
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <future>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -25,12 +27,19 @@ class ScanCache {
   ScanCache(const Recording& recording, std::size_t capacity);
   // Throws InputError naming the file when the scan cannot be read.
   std::shared_ptr<const PointCloud> get(std::size_t index);
+  // Starts reading index in the background unless it is cached or a read is running
+  // (playback asks for the next frame while the current one is on screen).
+  void prefetch(std::size_t index);
+  ~ScanCache();
 
  private:
+  std::shared_ptr<const PointCloud> cached(std::size_t index);
+
   const Recording& recording_;
   std::size_t capacity_;
   std::mutex mutex_;
   std::list<std::pair<std::size_t, std::shared_ptr<const PointCloud>>> entries_;  // most recent first
+  std::future<void> prefetching_;
 };
 
 struct MapOptions {
@@ -70,6 +79,8 @@ class MapBuilder {
   std::size_t framesTotal() const { return frame_indices_.size(); }
   bool finished() const { return finished_; }
   bool capped() const { return capped_; }
+  // Wall time from start to completion (so far, while running).
+  double buildSeconds() const;
   // Empty unless a scan failed to read (the map stops there).
   std::string error() const;
   // The map so far; version grows with every published update.
@@ -88,6 +99,8 @@ class MapBuilder {
   std::atomic<bool> finished_{false};
   std::atomic<bool> capped_{false};
   std::atomic<bool> stop_{false};
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::atomic<double> build_seconds_{0};
   mutable std::mutex mutex_;
   std::shared_ptr<const MapCloud> published_;
   std::uint64_t version_ = 0;

@@ -101,6 +101,22 @@ std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& po
   return out;
 }
 
+// The pair view's share of a scan: within kPairRadius of the sensor (what its camera
+// shows), every k-th point so that a pair stays under kPairPoints per scan.
+constexpr float kPairRadius = 40.f;
+constexpr std::size_t kPairPoints = 60000;
+
+std::vector<Eigen::Vector3f> pairPoints(const PointCloud& cloud) {
+  std::vector<Eigen::Vector3f> near;
+  for (const Eigen::Vector3f& p : cloud.points)
+    if (p.head<2>().squaredNorm() < kPairRadius * kPairRadius) near.push_back(p);
+  const std::size_t stride = (near.size() + kPairPoints - 1) / kPairPoints;
+  if (stride <= 1) return near;
+  std::vector<Eigen::Vector3f> thinned;
+  for (std::size_t i = 0; i < near.size(); i += stride) thinned.push_back(near[i]);
+  return thinned;
+}
+
 std::vector<std::uint8_t> fixedColors(std::size_t n, Rgb c) {
   std::vector<std::uint8_t> rgb(n * 3);
   for (std::size_t i = 0; i < n; ++i) {
@@ -296,12 +312,18 @@ struct ViewerUi::State {
     const auto previous = scans->get(current - 1);
     const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
     const Pose source_to_target = poses[current].inverse() * poses[current - 1];
-    const auto source_colors = fixedColors(previous->size(), scanColor(1));
-    const auto target_colors = fixedColors(cloud->size(), scanColor(0));
-    before_source.set(previous->points, source_colors);
-    before_target.set(cloud->points, target_colors);
-    after_source.set(transformed(*previous, source_to_target), source_colors);
-    after_target.set(cloud->points, target_colors);
+    const std::vector<Eigen::Vector3f> source = pairPoints(*previous);
+    const std::vector<Eigen::Vector3f> target = pairPoints(*cloud);
+    const auto source_colors = fixedColors(source.size(), scanColor(1));
+    const auto target_colors = fixedColors(target.size(), scanColor(0));
+    before_source.set(source, source_colors);
+    before_target.set(target, target_colors);
+    std::vector<Eigen::Vector3f> moved(source.size());
+    const Eigen::Matrix3f r = source_to_target.rotation().cast<float>();
+    const Eigen::Vector3f t = source_to_target.translation().cast<float>();
+    for (std::size_t i = 0; i < source.size(); ++i) moved[i] = r * source[i] + t;
+    after_source.set(moved, source_colors);
+    after_target.set(target, target_colors);
     for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target})
       a->setPointSize(std::max(1.f, point_size - 0.5f));
   }
@@ -465,12 +487,14 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
   else throw Error("--camera must be free, birdseye or follow, not '" + options.camera + "'");
   s.point_size = options.point_size;
+  s.playing = options.play;
   if (options.frame) {
     if (*options.frame >= s.frames())
       throw Error("--frame " + std::to_string(*options.frame) + " is past the last frame (" +
                   std::to_string(s.frames() - 1) + ")");
     s.current = *options.frame;
   }
+  s.play_time = s.data.timestamps[s.current];
   // The map from the reference, else from the first method; none without poses.
   s.map_source = s.data.hasReference() ? -1 : 0;
   if (s.data.hasScans()) s.scans = std::make_unique<ScanCache>(*s.data.recording, 24);
@@ -483,7 +507,18 @@ ViewerUi::~ViewerUi() {
 }
 
 bool ViewerUi::quitRequested() const { return s_->quit; }
-bool ViewerUi::settled() const { return !s_->map || s_->map->finished(); }
+bool ViewerUi::settled() const { return (!s_->map || s_->map->finished()) && !s_->playing; }
+std::size_t ViewerUi::currentFrame() const { return s_->current; }
+bool ViewerUi::animating() const { return s_->playing || (s_->map && !s_->map->finished()); }
+
+std::string ViewerUi::mapSummary() const {
+  if (!s_->map) return "no map";
+  char text[160];
+  std::snprintf(text, sizeof text, "map of %zu/%zu scans, %zu points, built in %.2f s%s", s_->map->framesDone(),
+                s_->map->framesTotal(), s_->map_cloud ? s_->map_cloud->points.size() : std::size_t{0},
+                s_->map->buildSeconds(), s_->map->capped() ? " (capped)" : "");
+  return text;
+}
 
 void ViewerUi::saveView(const fs::path& path) { writePng(path, s_->main_view->readImage()); }
 
@@ -528,6 +563,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     while (next + 1 < s.frames() && s.data.timestamps[next + 1] <= s.play_time) ++next;
     s.setFrame(next);
     if (next + 1 >= s.frames()) s.playing = false;
+    else if (s.scans) s.scans->prefetch(next + 1);
   }
 
   s.pollMap();

@@ -24,6 +24,8 @@ struct ViewerOptions {
   std::filesystem::path screenshot;      // whole window PNG, then go on (or exit)
   std::filesystem::path view_png;        // the 3D view alone PNG
   bool exit_after = false;
+  bool play = false;                     // start playing (scripted: capture at the end)
+  bool stats = false;                    // print frame and map timings on exit
   int width = 1600, height = 1000;
 };
 
@@ -35,8 +37,15 @@ class ViewerUi {
 
   void frame(int window_width, int window_height);
   bool quitRequested() const;
-  // The map is complete (or failed): what a scripted screenshot waits for.
+  // The map is complete (or failed) and playback stopped: what a scripted screenshot
+  // waits for.
   bool settled() const;
+  std::size_t currentFrame() const;
+  // Something moves on its own (playback, the map growing): draw again soon rather
+  // than wait for input.
+  bool animating() const;
+  // The map's progress and build time, for --stats.
+  std::string mapSummary() const;
   // Writes the main 3D view as last rendered.
   void saveView(const std::filesystem::path& path);
 

@@ -7,6 +7,9 @@
 #include <vtkInteractorStyleTrackballCamera.h>
 #include <vtkNew.h>
 #include <vtkOpenGLFramebufferObject.h>
+#include <vtkCamera.h>
+#include <vtkProp.h>
+#include <vtkPropCollection.h>
 #include <vtkRenderer.h>
 #include <vtkRendererCollection.h>
 #include <vtkTextureObject.h>
@@ -27,6 +30,22 @@ struct VtkView::Impl {
   vtkNew<vtkInteractorStyleTrackballCamera> style;
   vtkNew<vtkCallbackCommand> context_callback;
   bool initialized = false;
+  vtkMTimeType rendered_time = 0;  // content time of the last render
+
+  // The latest modification of anything drawn: cameras, renderers, props with their
+  // mappers and data. Equal to rendered_time: the last image is still right.
+  vtkMTimeType contentTime() {
+    vtkMTimeType time = window->GetMTime();
+    vtkRendererCollection* renderers = window->GetRenderers();
+    renderers->InitTraversal();
+    while (vtkRenderer* r = renderers->GetNextItem()) {
+      time = std::max({time, r->GetMTime(), r->GetActiveCamera()->GetMTime()});
+      vtkPropCollection* props = r->GetViewProps();
+      props->InitTraversal();
+      while (vtkProp* prop = props->GetNextProp()) time = std::max(time, prop->GetRedrawMTime());
+    }
+    return time;
+  }
 
   static void onContextEvent(vtkObject*, unsigned long event, void* client, void* call) {
     auto* self = static_cast<Impl*>(client);
@@ -90,7 +109,10 @@ void VtkView::render(int width, int height) {
     impl_->window->SetSize(width, height);
     impl_->interactor->UpdateSize(width, height);
   }
+  const vtkMTimeType content = impl_->contentTime();
+  if (content == impl_->rendered_time) return;
   impl_->window->Render();
+  impl_->rendered_time = impl_->contentTime();
   if (!impl_->window->GetDisplayFramebuffer() || !impl_->window->GetDisplayFramebuffer()->GetFBOIndex())
     throw Error("VTK did not render: its OpenGL framebuffer could not be created");
 }

@@ -30,7 +30,8 @@ class VtkView {
   vtkRenderer* addRenderer(double xmin, double ymin, double xmax, double ymax);
   vtkRenderer* renderer(int index = 0) const;
 
-  // Renders at size (pixels) into the view's framebuffer.
+  // Renders at size (pixels) into the view's framebuffer, unless nothing drawn has
+  // changed since the last render (the texture still holds it).
   void render(int width, int height);
   // The OpenGL texture of the last render (rows bottom to top).
   std::uintptr_t texture() const;
