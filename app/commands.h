@@ -7,6 +7,7 @@
 namespace lidarloc::app {
 
 void registerInfoCommand(CLI::App& app);
+void registerEvalCommand(CLI::App& app);
 void registerViewCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

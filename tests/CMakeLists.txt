@@ -17,6 +17,10 @@ endfunction()
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
+lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
+add_dependencies(test_cli lidarloc)
+lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
+add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)
