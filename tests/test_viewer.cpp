@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "app/viewer/layout.h"
+#include "app/viewer/metrics_table.h"
 #include "app/viewer/palette.h"
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
@@ -138,6 +139,33 @@ TEST(ViewerData, ReadsResultsAndRecording) {
   EXPECT_EQ(data.methods[0].reports[5].reason, "fitness");
   EXPECT_EQ(data.methods[0].reports[4].iterations, 14);
   EXPECT_EQ(data.methods[0].run_info["totals"]["hz"], 80);
+}
+
+TEST(ViewerData, EvaluatesAgainstTheRecordingForTheMetricsTable) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  ASSERT_TRUE(data.evaluation_error.empty()) << data.evaluation_error;
+  ASSERT_EQ(data.ate_errors.size(), 2u);
+  // The exact method's errors vanish; the drifting one's grow with its drift 0.15 i^2.
+  EXPECT_NEAR(data.ate_errors[1][7], 0.0, 1e-4);
+  EXPECT_NEAR(data.ate_errors[0][7], 0.15 * 49, 1e-3);
+  const viewer::MetricsTable table = viewer::metricsTable(data);
+  ASSERT_EQ(table.methods, (std::vector<std::string>{"drifting", "exact"}));
+  const auto row = std::find(table.rows.begin(), table.rows.end(), "ATE RMSE [m]") - table.rows.begin();
+  ASSERT_LT(static_cast<std::size_t>(row), table.rows.size());
+  EXPECT_GT(std::stod(table.cells[row][0]), 1.0);
+  EXPECT_EQ(table.cells[row][1], "0.000");
+  EXPECT_NE(table.source.find("computed here"), std::string::npos) << table.source;
+
+  // A metrics.json of `lidarloc eval` beside the results is shown instead.
+  std::ofstream(dir / "results/metrics.json")
+      << R"({"methods":[{"method":"exact","ate":{"translation_m":{"rmse":0.25}}}]})";
+  const viewer::MetricsTable from_file = viewer::metricsTable(viewer::loadViewerData(dir / "results", dir / "rec"));
+  EXPECT_EQ(from_file.cells[row][1], "0.250");
+  EXPECT_EQ(from_file.cells[row][0], "-");
+  EXPECT_EQ(from_file.source, "from " + (dir / "results/metrics.json").string());
 }
 
 TEST(ViewerData, RejectsInconsistentInput) {

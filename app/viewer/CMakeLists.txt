@@ -12,6 +12,7 @@ pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 add_library(lidarloc_viewer_data STATIC
   run_data.cpp
   scan_store.cpp
+  metrics_table.cpp
   palette.cpp)
 target_link_libraries(lidarloc_viewer_data PUBLIC lidarloc::pipeline Threads::Threads)
 

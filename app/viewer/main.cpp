@@ -86,7 +86,7 @@ int runViewer(viewer::ViewerOptions options) {
     throw Error(std::string("no display (DISPLAY is not set): the viewer needs a desktop session; ") + kHeadlessHint);
 
   // Reading everything before opening the window: bad input fails fast and clearly.
-  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording);
+  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording, options.metrics);
 
   glfwSetErrorCallback(onGlfwError);
   if (!glfwInit())
@@ -186,6 +186,9 @@ int main(int argc, char** argv) {
   std::size_t frame = 0;
   app.add_option("RESULTS", results, "Results folder of `lidarloc run` (or a recording alone)");
   app.add_option("--gt", options.recording, "Recording with the scans and ground truth (default: run.json's)");
+  app.add_option("--metrics", options.metrics,
+                 "metrics.json of `lidarloc eval` (or its folder); default: RESULTS/metrics.json or RESULTS/eval/, "
+                 "else the viewer evaluates against the recording itself");
   auto* frame_option = app.add_option("--frame", frame, "Start at this frame index");
   app.add_option("--method", options.method, "Method whose poses place the scan (default: the first)");
   app.add_option("--color", options.coloring, "Point colouring: height, intensity or scan")->capture_default_str();

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "pipeline/common/error.h"
+#include "pipeline/evaluation/evaluation.h"
+#include "pipeline/evaluation/report.h"
 #include "pipeline/recording/poses_io.h"
 
 namespace lidarloc::viewer {
@@ -54,7 +56,6 @@ MethodRun readMethod(const fs::path& folder) {
   }
   run.run_info = readJsonIfPresent(folder / "run.json");
   if (run.run_info.is_object() && run.run_info.value("method", "") != "") run.name = run.run_info["method"];
-  run.metrics = readJsonIfPresent(folder / "metrics.json");
   return run;
 }
 
@@ -66,6 +67,44 @@ fs::path recordingOfRun(const MethodRun& run) {
     return {};
   const fs::path p = (*rec)["path"].get<std::string>();
   return fs::is_directory(p) ? p : fs::path();
+}
+
+// metrics.json of `lidarloc eval`: the one given, else beside or below the results.
+fs::path findMetrics(const fs::path& results, const fs::path& given) {
+  if (!given.empty()) {
+    const fs::path file = fs::is_directory(given) ? given / "metrics.json" : given;
+    if (!fs::is_regular_file(file)) throw InputError(file, "not found (expected metrics.json of `lidarloc eval`)");
+    return file;
+  }
+  for (const fs::path& candidate : {results / "metrics.json", results / "eval" / "metrics.json"})
+    if (!results.empty() && fs::is_regular_file(candidate)) return candidate;
+  return {};
+}
+
+// Evaluates the methods against the recording's ground truth with the evaluation's
+// defaults, as `lidarloc eval` would; failures are reported in the panel, not fatal.
+void evaluateHere(ViewerData& data, const fs::path& results, bool table_from_file) {
+  try {
+    const evaluation::Evaluation e = evaluation::evaluate({results}, data.recording->root(), {});
+    if (!table_from_file) {
+      data.metrics = evaluation::evaluationJson(e);
+      data.metrics_source = "computed here with lidarloc eval's defaults (alignment " +
+                            std::string(evaluation::alignmentModeName(e.options.alignment)) + ")";
+    }
+    for (const MethodRun& run : data.methods) {
+      std::vector<double> errors(data.frameCount(), std::nan(""));
+      for (const evaluation::MethodEvaluation& m : e.methods) {
+        if (m.method != run.name) continue;
+        for (std::size_t k = 0; k < m.association.size(); ++k)
+          if (m.association.ground_truth_index[k] < errors.size())
+            errors[m.association.ground_truth_index[k]] = m.ate.translation_errors[k];
+      }
+      data.ate_errors.push_back(std::move(errors));
+    }
+  } catch (const Error& e) {
+    data.evaluation_error = e.what();
+    data.ate_errors.clear();
+  }
 }
 
 }  // namespace
@@ -130,7 +169,7 @@ bool ViewerData::hasScans() const {
   return recording && recording->size() > 0 && !recording->frames().front().scan_path.empty();
 }
 
-ViewerData loadViewerData(const fs::path& results, const fs::path& recording) {
+ViewerData loadViewerData(const fs::path& results, const fs::path& recording, const fs::path& metrics) {
   ViewerData data;
   fs::path recording_path = recording;
   if (!results.empty()) {
@@ -149,7 +188,6 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording) {
         throw InputError(results, "holds no method results (expected <method>/poses_kitti.txt from `lidarloc run`)");
       recording_path = results;  // a recording alone
     }
-    data.metrics = readJsonIfPresent(results / "metrics.json");
   }
   if (recording_path.empty())
     for (const MethodRun& m : data.methods)
@@ -183,6 +221,15 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording) {
                            std::to_string(data.frameCount()) + " frames");
   if (data.frameCount() == 0)
     throw InputError(results.empty() ? recording_path : results, "nothing to show: no frames");
+
+  const fs::path metrics_file = findMetrics(data.methods.empty() ? fs::path() : results, metrics);
+  if (!metrics_file.empty()) {
+    data.metrics = readJsonIfPresent(metrics_file);
+    if (!data.metrics.is_object() || !data.metrics.contains("methods") || !data.metrics["methods"].is_array())
+      throw InputError(metrics_file, "is not metrics.json of `lidarloc eval` (no \"methods\" list)");
+    data.metrics_source = "from " + metrics_file.string();
+  }
+  if (!data.methods.empty() && data.hasReference()) evaluateHere(data, results, !metrics_file.empty());
   return data;
 }
 

@@ -41,7 +41,6 @@ struct MethodRun {
   std::vector<Pose> poses;             // sensor poses, one per frame (poses_kitti.txt)
   std::vector<FrameReport> reports;    // empty when frames.csv is absent
   nlohmann::json run_info;             // run.json, or null
-  nlohmann::json metrics;              // metrics.json (from `lidarloc eval`), or null
 };
 
 struct ViewerData {
@@ -49,7 +48,14 @@ struct ViewerData {
   std::vector<MethodRun> methods;
   std::vector<Pose> reference;    // ground truth sensor poses, empty when there is none
   std::vector<double> timestamps; // one per frame
-  nlohmann::json metrics;         // RESULTS/metrics.json, or null
+  // The evaluation as metrics.json holds it ({"methods": [...]}): the file of
+  // `lidarloc eval` when there is one, else computed here against the reference.
+  nlohmann::json metrics;
+  std::string metrics_source;     // where the metrics come from, for the panel
+  std::string evaluation_error;   // why there are none, when evaluating failed
+  // Per method, per frame: ATE translation error [m] after the evaluation's alignment
+  // (NaN at frames without an associated pose); empty without an evaluation.
+  std::vector<std::vector<double>> ate_errors;
 
   std::size_t frameCount() const { return timestamps.size(); }
   bool hasScans() const;
@@ -58,8 +64,11 @@ struct ViewerData {
 
 // Opens what `lidarloc view` was given. results: a `lidarloc run` folder, or empty;
 // recording: a recording folder, or empty (then run.json's recording path is used
-// when it exists). Either may be a recording alone. Throws InputError naming the
-// file when something is missing, malformed or inconsistent (frame counts differ).
-ViewerData loadViewerData(const std::filesystem::path& results, const std::filesystem::path& recording);
+// when it exists). Either may be a recording alone. metrics: metrics.json of
+// `lidarloc eval` (or its folder), or empty to look for RESULTS/metrics.json and
+// RESULTS/eval/metrics.json. Throws InputError naming the file when something is
+// missing, malformed or inconsistent (frame counts differ).
+ViewerData loadViewerData(const std::filesystem::path& results, const std::filesystem::path& recording,
+                          const std::filesystem::path& metrics = {});
 
 }  // namespace lidarloc::viewer

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "app/viewer/layout.h"
+#include "app/viewer/metrics_table.h"
 #include "app/viewer/png_file.h"
 #include "app/viewer/scene_layers.h"
 #include "app/viewer/time_plot.h"
@@ -76,21 +77,6 @@ TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose
     s.error.push_back(i < reference.size() ? (t - reference[i].translation()).norm() : std::nan(""));
   }
   return s;
-}
-
-// Numbers and strings of a JSON value, keyed by their dotted path.
-void flatten(const nlohmann::json& j, const std::string& prefix, std::map<std::string, std::string>& out) {
-  if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it) flatten(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
-  } else if (j.is_number_float()) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.4g", j.get<double>());
-    out[prefix] = buf;
-  } else if (j.is_number() || j.is_boolean()) {
-    out[prefix] = j.dump();
-  } else if (j.is_string()) {
-    out[prefix] = j.get<std::string>();
-  }
 }
 
 std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& pose) {
@@ -185,6 +171,8 @@ struct ViewerUi::State {
   bool scene_dirty = true;
   bool map_colors_dirty = true;
 
+  MetricsTable metrics;
+  std::string error_title = "position error [m]";
   TrajectorySeries reference_series;
   std::vector<TrajectorySeries> method_series;
   std::vector<double> plot_times;
@@ -470,6 +458,10 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   if (!options.method.empty() && s.hasMethods() && s.data.methods[s.chosen].name != options.method)
     throw InputError(options.results, "has no results of method '" + options.method + "'");
   s.method_visible.assign(s.data.methods.size(), true);
+  s.metrics = metricsTable(s.data);
+  // The evaluation's per-frame ATE replaces the raw position difference where it exists.
+  for (std::size_t m = 0; m < s.data.ate_errors.size() && m < s.method_series.size(); ++m)
+    s.method_series[m].error = s.data.ate_errors[m], s.error_title = "ATE [m] (eval. alignment)";
   s.reference_series = seriesOf(s.data.reference, s.data.reference);
   for (double t : s.data.timestamps) s.plot_times.push_back(t - s.data.timestamps.front());
 
@@ -684,54 +676,22 @@ void ViewerUi::frame(int window_width, int window_height) {
     }
   }
   if (s.hasMethods() && ImGui::CollapsingHeader("Metrics", ImGuiTreeNodeFlags_DefaultOpen)) {
-    std::vector<std::map<std::string, std::string>> columns(s.data.methods.size());
-    bool from_eval = false;
-    for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
-      const MethodRun& run = s.data.methods[m];
-      nlohmann::json metrics = run.metrics;
-      if (metrics.is_null() && s.data.metrics.is_object() && s.data.metrics.contains(run.name))
-        metrics = s.data.metrics[run.name];
-      if (!metrics.is_null()) {
-        flatten(metrics, "", columns[m]);
-        from_eval = true;
-        continue;
-      }
-      if (run.run_info.is_object() && run.run_info.contains("totals")) flatten(run.run_info["totals"], "", columns[m]);
-      if (!run.reports.empty())
-        columns[m]["flagged frames"] = std::to_string(std::count_if(
-            run.reports.begin(), run.reports.end(), [](const FrameReport& r) { return r.flagged; }));
-      if (s.data.hasReference()) {
-        const std::vector<double>& e = s.method_series[m].error;
-        double sum = 0, worst = 0;
-        for (double v : e) sum += v, worst = std::max(worst, v);
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%.3f", sum / e.size());
-        columns[m]["position error mean [m]"] = buf;
-        std::snprintf(buf, sizeof buf, "%.3f", worst);
-        columns[m]["position error max [m]"] = buf;
-        std::snprintf(buf, sizeof buf, "%.3f", e.back());
-        columns[m]["position error end [m]"] = buf;
-      }
-    }
-    ImGui::TextDisabled(from_eval ? "from metrics.json (lidarloc eval)"
-                                  : "from run.json and the poses (unaligned); lidarloc eval gives ATE/RPE");
-    std::vector<std::string> keys;
-    for (const auto& c : columns)
-      for (const auto& [k, v] : c)
-        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
-    if (ImGui::BeginTable("metrics", 1 + static_cast<int>(columns.size()),
+    const MetricsTable& table = s.metrics;
+    ImGui::PushTextWrapPos(0);
+    ImGui::TextDisabled("%s", table.source.c_str());
+    ImGui::PopTextWrapPos();
+    if (ImGui::BeginTable("metrics", 1 + static_cast<int>(table.methods.size()),
                           ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
       ImGui::TableSetupColumn("");
-      for (const MethodRun& m : s.data.methods) ImGui::TableSetupColumn(m.name.c_str());
+      for (const std::string& m : table.methods) ImGui::TableSetupColumn(m.c_str());
       ImGui::TableHeadersRow();
-      for (const std::string& k : keys) {
+      for (std::size_t r = 0; r < table.rows.size(); ++r) {
         ImGui::TableNextRow();
         ImGui::TableNextColumn();
-        ImGui::TextUnformatted(k.c_str());
-        for (const auto& c : columns) {
+        ImGui::TextUnformatted(table.rows[r].c_str());
+        for (const std::string& cell : table.cells[r]) {
           ImGui::TableNextColumn();
-          const auto it = c.find(k);
-          ImGui::TextUnformatted(it == c.end() ? "-" : it->second.c_str());
+          ImGui::TextUnformatted(cell.c_str());
         }
       }
       ImGui::EndTable();
@@ -843,7 +803,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     std::vector<double> TrajectorySeries::*member;
   };
   const PlotDef plots[] = {{"x [m]", &TrajectorySeries::x},         {"y [m]", &TrajectorySeries::y},
-                           {"z [m]", &TrajectorySeries::z},         {"position error [m]", &TrajectorySeries::error},
+                           {"z [m]", &TrajectorySeries::z},         {s.error_title.c_str(), &TrajectorySeries::error},
                            {"roll [deg]", &TrajectorySeries::roll}, {"pitch [deg]", &TrajectorySeries::pitch},
                            {"yaw [deg]", &TrajectorySeries::yaw}};
   const int columns = 4;

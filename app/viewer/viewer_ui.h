@@ -15,6 +15,7 @@ namespace lidarloc::viewer {
 struct ViewerOptions {
   std::filesystem::path results;
   std::filesystem::path recording;
+  std::filesystem::path metrics;         // metrics.json of `lidarloc eval`, or empty
   std::optional<std::size_t> frame;      // start at this frame index
   std::string method;                    // method placing the scan; empty: the first
   std::string coloring = "height";       // height, intensity or scan
