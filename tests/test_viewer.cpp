@@ -297,6 +297,54 @@ TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
   EXPECT_GT(png.height, layout.view.height / 2);
 }
 
+// Drives the real window with synthetic X input: a key saves the view, a mouse drag
+// orbits the camera, Right steps a frame, Ctrl+Q quits.
+TEST_F(ViewerWindow, MouseOrbitsAndKeysStepSaveAndQuit) {
+  if (std::system("command -v xdotool >/dev/null 2>&1") != 0) GTEST_SKIP() << "xdotool not installed";
+  const fs::path work = dir_ / "session";
+  fs::create_directories(work);
+  std::ofstream(work / "drive.sh")
+      << "set -e\ncd '" << work.string() << "'\n"
+      << "'" << LIDARLOC_VIEWER << "' '" << (dir_ / "results").string() << "' --gt '" << (dir_ / "rec").string()
+      << "' --frame 3 --camera free --size 1200x760 & viewer=$!\n"
+         "save() {  # P, then wait for the file and rename it\n"
+         "  xdotool key p\n"
+         "  for i in $(seq 100); do [ -f lidarloc-view-$1.png ] && break; sleep 0.1; done\n"
+         "  sleep 0.2; mv lidarloc-view-$1.png $2\n"
+         "}\n"
+         "win=$(xdotool search --sync --name 'lidarloc view' | head -1)\n"
+         "sleep 1.5\n"
+         "save 000003 first.png\n"
+         "save 000003 again.png\n"
+         "xdotool mousemove --window $win 600 200 mousedown 1 mousemove --window $win 700 260 sleep 0.2 "
+         "mousemove --window $win 800 300 sleep 0.2 mouseup 1\n"
+         "sleep 0.5\n"
+         "save 000003 orbited.png\n"
+         "xdotool key Right\n"
+         "save 000004 stepped.png\n"
+         "xdotool key ctrl+q\n"
+         "wait $viewer\n";
+  const std::string cmd = "timeout 120 xvfb-run -a -s '-screen 0 1400x900x24' bash " + (work / "drive.sh").string() +
+                          " >" + (work / "log.out").string() + " 2>" + (work / "log.err").string();
+  const int status = std::system(cmd.c_str());
+  ASSERT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 0) << test::readText(work / "log.err");
+  const Png first = readPng(work / "first.png"), again = readPng(work / "again.png");
+  const Png orbited = readPng(work / "orbited.png"), stepped = readPng(work / "stepped.png");
+  ASSERT_GT(first.width, 0);
+  ASSERT_EQ(first.rgb.size(), orbited.rgb.size());
+  ASSERT_EQ(first.rgb.size(), again.rgb.size());
+  ASSERT_GT(stepped.width, 0);
+  auto changed = [](const Png& a, const Png& b) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < a.rgb.size(); i += 3)
+      if (std::abs(a.rgb[i] - b.rgb[i]) + std::abs(a.rgb[i + 1] - b.rgb[i + 1]) + std::abs(a.rgb[i + 2] - b.rgb[i + 2]) > 30)
+        ++n;
+    return static_cast<double>(n) / (a.rgb.size() / 3);
+  };
+  EXPECT_LT(changed(first, again), 0.001);  // nothing moves on its own
+  EXPECT_GT(changed(first, orbited), 0.02);  // the drag turned the camera
+}
+
 TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
   const fs::path dir = test::scratchDir();
   writeResults(dir / "results");

@@ -118,6 +118,14 @@ int runViewer(viewer::ViewerOptions options) {
   style.WindowRounding = 0;
   style.Colors[ImGuiCol_WindowBg] = ImVec4(viewer::kPanelBackground[0] / 255.f, viewer::kPanelBackground[1] / 255.f,
                                            viewer::kPanelBackground[2] / 255.f, 1.f);
+  // Set before ImGui's backend, which then forwards key events here after its own.
+  std::vector<viewer::KeyPress> key_presses;
+  glfwSetWindowUserPointer(window, &key_presses);
+  glfwSetKeyCallback(window, [](GLFWwindow* w, int key, int, int action, int mods) {
+    if (action == GLFW_RELEASE) return;
+    static_cast<std::vector<viewer::KeyPress>*>(glfwGetWindowUserPointer(w))
+        ->push_back({key, (mods & GLFW_MOD_SHIFT) != 0, (mods & GLFW_MOD_CONTROL) != 0});
+  });
   ImGui_ImplGlfw_InitForOpenGL(window, true);
   ImGui_ImplOpenGL3_Init("#version 150");
 
@@ -140,6 +148,9 @@ int runViewer(viewer::ViewerOptions options) {
       ImGui_ImplOpenGL3_NewFrame();
       ImGui_ImplGlfw_NewFrame();
       ImGui::NewFrame();
+      for (const viewer::KeyPress& k : key_presses) ui.keyPressed(k);
+      const bool had_keys = !key_presses.empty();
+      key_presses.clear();
       ui.frame(fb_width, fb_height);
       ImGui::Render();
       glViewport(0, 0, fb_width, fb_height);
@@ -159,7 +170,7 @@ int runViewer(viewer::ViewerOptions options) {
       }
       glfwSwapBuffers(window);
       const ImGuiIO& io = ImGui::GetIO();
-      const bool input = ImGui::IsAnyMouseDown() || io.MouseDelta.x != 0 || io.MouseDelta.y != 0 ||
+      const bool input = had_keys || ImGui::IsAnyMouseDown() || io.MouseDelta.x != 0 || io.MouseDelta.y != 0 ||
                          io.MouseWheel != 0 || io.InputQueueCharacters.Size > 0 ||
                          std::any_of(std::begin(io.KeysDown), std::end(io.KeysDown), [](bool d) { return d; });
       recent_input = input ? kFramesBeforeCapture : std::max(0, recent_input - 1);

@@ -177,6 +177,7 @@ struct ViewerUi::State {
   std::vector<TrajectorySeries> method_series;
   std::vector<double> plot_times;
 
+  std::vector<KeyPress> key_presses;  // since the last frame
   std::string status;
   bool show_help = false;
   bool quit = false;
@@ -499,6 +500,7 @@ ViewerUi::~ViewerUi() {
 }
 
 bool ViewerUi::quitRequested() const { return s_->quit; }
+void ViewerUi::keyPressed(const KeyPress& key) { s_->key_presses.push_back(key); }
 bool ViewerUi::settled() const { return (!s_->map || s_->map->finished()) && !s_->playing; }
 std::size_t ViewerUi::currentFrame() const { return s_->current; }
 bool ViewerUi::animating() const { return s_->playing || (s_->map && !s_->map->finished()); }
@@ -521,31 +523,44 @@ void ViewerUi::frame(int window_width, int window_height) {
   const double dt = std::chrono::duration<double>(now - s.last_tick).count();
   s.last_tick = now;
 
-  // ---- keyboard (not while typing in a field)
-  if (!io.WantTextInput) {
-    auto pressed = [](int key) { return ImGui::IsKeyPressed(key, true); };
-    const int step = io.KeyShift ? 10 : 1;
-    if (ImGui::IsKeyPressed(GLFW_KEY_SPACE, false)) s.playing = !s.playing, s.play_time = s.data.timestamps[s.current];
-    if (pressed(GLFW_KEY_RIGHT)) s.playing = false, s.setFrame(s.current + step);
-    if (pressed(GLFW_KEY_LEFT)) s.playing = false, s.setFrame(s.current >= static_cast<std::size_t>(step) ? s.current - step : 0);
-    if (pressed(GLFW_KEY_HOME)) s.setFrame(0);
-    if (pressed(GLFW_KEY_END)) s.setFrame(s.frames() - 1);
-    if (pressed(GLFW_KEY_EQUAL) || pressed(GLFW_KEY_KP_ADD)) s.speed_index = std::min(s.speed_index + 1, 5);
-    if (pressed(GLFW_KEY_MINUS) || pressed(GLFW_KEY_KP_SUBTRACT)) s.speed_index = std::max(s.speed_index - 1, 0);
-    if (ImGui::IsKeyPressed(GLFW_KEY_B, false)) s.setCameraMode(CameraMode::BirdsEye);
-    if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) s.setCameraMode(CameraMode::Follow);
-    if (ImGui::IsKeyPressed(GLFW_KEY_C, false)) s.setCameraMode(CameraMode::Free);
-    if (ImGui::IsKeyPressed(GLFW_KEY_R, false)) s.reset_main_camera = s.reset_pair_camera = true;
-    if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) s.show_map = !s.show_map;
-    if (ImGui::IsKeyPressed(GLFW_KEY_K, false)) {
-      s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
-      s.map_colors_dirty = s.scene_dirty = true;
+  // ---- keyboard shortcuts, in the order pressed (not while typing in a field)
+  std::vector<KeyPress> keys;
+  keys.swap(s.key_presses);
+  if (io.WantTextInput) keys.clear();
+  for (const KeyPress& k : keys) {
+    const int step = k.shift ? 10 : 1;
+    switch (k.key) {
+      case GLFW_KEY_SPACE: s.playing = !s.playing, s.play_time = s.data.timestamps[s.current]; break;
+      case GLFW_KEY_RIGHT: s.playing = false, s.setFrame(s.current + step); break;
+      case GLFW_KEY_LEFT:
+        s.playing = false, s.setFrame(s.current >= static_cast<std::size_t>(step) ? s.current - step : 0);
+        break;
+      case GLFW_KEY_HOME: s.setFrame(0); break;
+      case GLFW_KEY_END: s.setFrame(s.frames() - 1); break;
+      case GLFW_KEY_EQUAL:
+      case GLFW_KEY_KP_ADD: s.speed_index = std::min(s.speed_index + 1, 5); break;
+      case GLFW_KEY_MINUS:
+      case GLFW_KEY_KP_SUBTRACT: s.speed_index = std::max(s.speed_index - 1, 0); break;
+      case GLFW_KEY_B: s.setCameraMode(CameraMode::BirdsEye); break;
+      case GLFW_KEY_F: s.setCameraMode(CameraMode::Follow); break;
+      case GLFW_KEY_C: s.setCameraMode(CameraMode::Free); break;
+      case GLFW_KEY_R: s.reset_main_camera = s.reset_pair_camera = true; break;
+      case GLFW_KEY_M: s.show_map = !s.show_map; break;
+      case GLFW_KEY_K:
+        s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
+        s.map_colors_dirty = s.scene_dirty = true;
+        break;
+      case GLFW_KEY_P: s.requestSave(s.defaultSavePath()); break;
+      case GLFW_KEY_H:
+      case GLFW_KEY_F1: s.show_help = !s.show_help; break;
+      case GLFW_KEY_Q:
+        if (k.ctrl) s.quit = true;
+        break;
+      default:
+        if (k.key >= GLFW_KEY_1 && k.key <= GLFW_KEY_9 && k.key - GLFW_KEY_1 < static_cast<int>(s.data.methods.size()))
+          s.chosen = k.key - GLFW_KEY_1, s.scene_dirty = true;
+        break;
     }
-    if (ImGui::IsKeyPressed(GLFW_KEY_P, false)) s.requestSave(s.defaultSavePath());
-    if (ImGui::IsKeyPressed(GLFW_KEY_H, false) || ImGui::IsKeyPressed(GLFW_KEY_F1, false)) s.show_help = !s.show_help;
-    if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) s.quit = true;
-    for (int k = 0; k < 9 && k < static_cast<int>(s.data.methods.size()); ++k)
-      if (ImGui::IsKeyPressed(GLFW_KEY_1 + k, false)) s.chosen = k, s.scene_dirty = true;
   }
 
   // ---- playback in the recording's time, scaled by the speed

@@ -30,6 +30,12 @@ struct ViewerOptions {
   int width = 1600, height = 1000;
 };
 
+// A key press as the window reports it (GLFW key codes), repeats included.
+struct KeyPress {
+  int key = 0;
+  bool shift = false, ctrl = false;
+};
+
 class ViewerUi {
  public:
   ViewerUi(ViewerData data, const ViewerOptions& options, std::function<void()> make_current,
@@ -37,6 +43,9 @@ class ViewerUi {
   ~ViewerUi();
 
   void frame(int window_width, int window_height);
+  // Queued by the window's key callback: ImGui 1.86 would miss a press and release
+  // that fall within one frame.
+  void keyPressed(const KeyPress& key);
   bool quitRequested() const;
   // The map is complete (or failed) and playback stopped: what a scripted screenshot
   // waits for.
