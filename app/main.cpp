@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
 
   lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerEvalCommand(app);
+  lidarloc::app::registerSimulateCommand(app);
   lidarloc::app::registerViewCommand(app);
 
   std::signal(SIGINT, onInterrupt);

@@ -21,6 +21,9 @@ lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
 add_dependencies(test_cli lidarloc)
 lidarloc_add_test(test_evaluation SOURCES test_evaluation.cpp LIBS lidarloc_evaluation)
 add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
+lidarloc_add_test(test_simulation SOURCES test_simulation.cpp LIBS lidarloc_simulation TBB::tbb)
+target_compile_definitions(test_simulation PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(test_simulation lidarloc)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)
