@@ -26,21 +26,19 @@ fs::path viewerExecutable() {
 }  // namespace
 
 void registerViewCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("view", "Explore a run (and its recording) in an interactive window");
-  cmd->allow_extras();  // the viewer's own options pass through (see lidarloc-view --help)
-  static std::string results, recording;
-  cmd->add_option("RESULTS", results, "Results folder of `lidarloc run`, or a recording alone");
-  cmd->add_option("--gt", recording, "Recording with the scans and ground truth");
-  cmd->footer("Viewer options (--frame N, --method M, --color height|intensity|scan, --camera birdseye|follow|free, "
-              "--size WxH, --screenshot PNG, --save-view PNG, --exit): see `lidarloc-view --help`.");
+  auto* cmd = app.add_subcommand(
+      "view",
+      "Explore a run (and its recording) in an interactive window: lidarloc view RESULTS [--gt RECORDING] "
+      "[--frame N] [--method M] ...; `lidarloc view --help` lists the viewer's options");
+  // Every argument, --help included, goes to the viewer unchanged: it parses them.
+  cmd->prefix_command();
+  cmd->set_help_flag();
   cmd->callback([cmd] {
     const fs::path viewer = viewerExecutable();
     if (!fs::exists(viewer))
       throw Error("the viewer executable " + viewer.string() + " is missing (build the target lidarloc-view)");
     std::vector<std::string> args = {viewer.string()};
-    if (!results.empty()) args.push_back(results);
-    if (!recording.empty()) args.insert(args.end(), {"--gt", recording});
-    for (const std::string& extra : cmd->remaining()) args.push_back(extra);
+    for (const std::string& arg : cmd->remaining()) args.push_back(arg);
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

@@ -288,9 +288,11 @@ TEST_F(ViewerWindow, ScriptedScreenshotShowsPanelsAndScene) {
 }
 
 TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
-  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() + " --save-view " +
-                           (dir_ / "view.png").string() + " --exit";
+  // Options before and after RESULTS reach the viewer unchanged.
+  const std::string args = "--frame 2 " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --save-view " + (dir_ / "view.png").string() + " --exit --stats";
   ASSERT_EQ(runUnderXvfb(args, dir_ / "cli", /*through_cli=*/true), 0) << test::readText(dir_ / "cli.err");
+  EXPECT_NE(test::readText(dir_ / "cli.err").find("at frame 2;"), std::string::npos) << test::readText(dir_ / "cli.err");
   const Png png = readPng(dir_ / "view.png");
   const Layout layout = viewer::layoutFor(1600, 1000);
   EXPECT_EQ(png.width, layout.view.width);
