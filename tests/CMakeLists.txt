@@ -24,6 +24,10 @@ add_dependencies(test_evaluation lidarloc)  # the CLI tests run it
 lidarloc_add_test(test_simulation SOURCES test_simulation.cpp LIBS lidarloc_simulation TBB::tbb)
 target_compile_definitions(test_simulation PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(test_simulation lidarloc)
+lidarloc_add_test(test_registration_methods SOURCES test_registration_methods.cpp LIBS lidarloc_registration)
+lidarloc_add_test(test_registration_runner SOURCES test_registration_runner.cpp LIBS lidarloc_registration)
+lidarloc_add_test(test_cli_run SOURCES test_cli_run.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_run lidarloc)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)
