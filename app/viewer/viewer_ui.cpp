@@ -76,6 +76,16 @@ TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose
     s.yaw.push_back(unwrap[2] * kRadToDeg);
     s.error.push_back(i < reference.size() ? (t - reference[i].translation()).norm() : std::nan(""));
   }
+  // Unwrapped angles start on the reference's branch (yaw 180 and -180 are one).
+  if (!poses.empty() && !reference.empty()) {
+    const RollPitchYaw first = rpyFromRotation(reference.front().rotation());
+    const double reference_start[3] = {first.roll * kRadToDeg, first.pitch * kRadToDeg, first.yaw * kRadToDeg};
+    std::vector<double>* angles[3] = {&s.roll, &s.pitch, &s.yaw};
+    for (int k = 0; k < 3; ++k) {
+      const double turns = std::round((reference_start[k] - angles[k]->front()) / 360.0);
+      for (double& v : *angles[k]) v += turns * 360.0;
+    }
+  }
   return s;
 }
 
