@@ -11,6 +11,8 @@ void registerEvalCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);
 void registerRunCommand(CLI::App& app);
 void registerBenchCommand(CLI::App& app);
+void registerRenderCommand(CLI::App& app);
+void registerReportCommand(CLI::App& app);
 void registerViewCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

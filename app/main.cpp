@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   lidarloc::app::registerSimulateCommand(app);
   lidarloc::app::registerRunCommand(app);
   lidarloc::app::registerBenchCommand(app);
+  lidarloc::app::registerRenderCommand(app);
+  lidarloc::app::registerReportCommand(app);
   lidarloc::app::registerViewCommand(app);
 
   std::signal(SIGINT, onInterrupt);

@@ -28,6 +28,11 @@ lidarloc_add_test(test_registration_methods SOURCES test_registration_methods.cp
 lidarloc_add_test(test_registration_runner SOURCES test_registration_runner.cpp LIBS lidarloc_registration)
 lidarloc_add_test(test_cli_run SOURCES test_cli_run.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_run lidarloc)
+lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
+vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
+lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)
+lidarloc_add_test(test_report SOURCES test_report.cpp LIBS lidarloc_plots lidarloc_viz_scenes)
+add_dependencies(test_report lidarloc)  # runs the CLI
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)

@@ -2,3 +2,10 @@
 add_executable(bench_raycast bench_raycast.cpp)
 target_include_directories(bench_raycast PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(bench_raycast PRIVATE lidarloc_simulation TBB::tbb benchmark::benchmark)
+add_executable(bench_figures bench_figures.cpp)
+target_include_directories(bench_figures PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_figures PRIVATE lidarloc_viz_offscreen lidarloc_recording benchmark::benchmark)
+target_compile_definitions(bench_figures PRIVATE
+  LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
+add_dependencies(bench_figures lidarloc)
