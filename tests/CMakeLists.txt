@@ -35,6 +35,6 @@ lidarloc_add_test(test_report SOURCES test_report.cpp LIBS lidarloc_plots lidarl
 add_dependencies(test_report lidarloc)  # runs the CLI
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
-lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data stb)
+lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)
 target_compile_definitions(test_viewer PRIVATE LIDARLOC_VIEWER="$<TARGET_FILE:lidarloc-view>")
 add_dependencies(test_viewer lidarloc-view lidarloc)

@@ -1,7 +1,5 @@
 // The viewer: its data layer (results folders, frames.csv, the downsampled map) and,
 // under Xvfb, the real window: a scripted screenshot checked region by region.
-#include <stb/stb_image.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -15,6 +13,7 @@
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/scan_io.h"
 #include "test_support.h"
+#include "viz/image.h"
 
 namespace lidarloc {
 namespace {
@@ -97,13 +96,9 @@ struct Png {
 };
 
 Png readPng(const fs::path& path) {
-  Png png;
-  int channels = 0;
-  std::uint8_t* data = stbi_load(path.c_str(), &png.width, &png.height, &channels, 3);
-  if (!data) return png;
-  png.rgb.assign(data, data + static_cast<std::size_t>(png.width) * png.height * 3);
-  stbi_image_free(data);
-  return png;
+  if (!fs::exists(path)) return {};
+  viz::Image image = viz::readPng(path);
+  return {image.width, image.height, std::move(image.rgb)};
 }
 
 // Share of the pixels of rect within tolerance of colour (0..255 per channel).
@@ -345,6 +340,39 @@ TEST_F(ViewerWindow, MouseOrbitsAndKeysStepSaveAndQuit) {
   };
   EXPECT_LT(changed(first, again), 0.001);  // nothing moves on its own
   EXPECT_GT(changed(first, orbited), 0.02);  // the drag turned the camera
+}
+
+// The pair view of the viewer (GLX window) and the alignment figure of `lidarloc
+// render` (OSMesa) come from the same viz scene: their content agrees.
+TEST_F(ViewerWindow, PairViewAgreesWithRenderedAlignmentFigure) {
+  const std::string viewer_args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                                  " --frame 4 --method drifting --save-pair " + (dir_ / "pair.png").string() + " --exit";
+  ASSERT_EQ(runUnderXvfb(viewer_args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const std::string render_args = "-q render " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                                  " --pair 3 --size 1200x600 --out " + (dir_ / "figures").string();
+  ASSERT_EQ(test::runCli(render_args, dir_ / "render"), 0) << test::readText(dir_ / "render.err");
+  const Png viewer_pair = readPng(dir_ / "pair.png");
+  const Png figure = readPng(dir_ / "figures" / "09_alignment_drifting.png");
+  ASSERT_GT(viewer_pair.width, 0);
+  ASSERT_GT(figure.width, 0);
+  // Before above after in the viewer; before left of after in the figure.
+  const Rect viewer_panels[2] = {{0, 0, viewer_pair.width, viewer_pair.height / 2},
+                                 {0, viewer_pair.height / 2, viewer_pair.width, viewer_pair.height / 2}};
+  const Rect figure_panels[2] = {{0, 0, figure.width / 2, figure.height},
+                                 {figure.width / 2, 0, figure.width / 2, figure.height}};
+  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
+  for (int panel = 0; panel < 2; ++panel) {
+    const double vt = share(viewer_pair, viewer_panels[panel], target, 40);
+    const double vs = share(viewer_pair, viewer_panels[panel], source, 40);
+    const double ft = share(figure, figure_panels[panel], target, 40);
+    const double fs = share(figure, figure_panels[panel], source, 40);
+    ASSERT_GT(vt, 0.002) << "panel " << panel;
+    ASSERT_GT(vs, 0.002) << "panel " << panel;
+    ASSERT_GT(ft, 0.002) << "panel " << panel;
+    ASSERT_GT(fs, 0.002) << "panel " << panel;
+    // The same scans in the same colours: the same mix of the two.
+    EXPECT_NEAR(vt / (vt + vs), ft / (ft + fs), 0.12) << "panel " << panel;
+  }
 }
 
 TEST(ViewerWithoutDisplay, ExitsPointingToRender) {

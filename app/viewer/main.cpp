@@ -19,10 +19,11 @@
 #include <string>
 
 #include "app/viewer/layout.h"
-#include "app/viewer/png_file.h"
 #include "app/viewer/viewer_ui.h"
 #include "lidarloc/version.h"
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "viz/image.h"
 
 namespace {
 
@@ -40,8 +41,8 @@ void onGlfwError(int code, const char* description) {
 }
 
 // The window's back buffer as an image (after ImGui drew into it, before the swap).
-viewer::RgbImage readWindow(int width, int height) {
-  viewer::RgbImage image;
+lidarloc::viz::Image readWindow(int width, int height) {
+  lidarloc::viz::Image image;
   image.width = width;
   image.height = height;
   std::vector<std::uint8_t> pixels(static_cast<std::size_t>(width) * height * 3);
@@ -97,7 +98,7 @@ int runViewer(viewer::ViewerOptions options) {
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
   glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
   glfwWindowHint(GLFW_DEPTH_BITS, 24);
-  const bool scripted = !options.screenshot.empty() || !options.view_png.empty();
+  const bool scripted = !options.screenshot.empty() || !options.view_png.empty() || !options.pair_png.empty();
   // A scripted run must get exactly the requested size (no window manager resizing it).
   if (scripted) glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
   std::string title = "lidarloc view";
@@ -159,12 +160,16 @@ int runViewer(viewer::ViewerOptions options) {
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       if (scripted && ui.settled() && ++frames_after_settled == kFramesBeforeCapture) {
         if (!options.screenshot.empty()) {
-          viewer::writePng(options.screenshot, readWindow(fb_width, fb_height));
+          lidarloc::writeFileAtomically(options.screenshot, lidarloc::viz::encodePng(readWindow(fb_width, fb_height)));
           std::fprintf(stderr, "lidarloc-view: wrote %s (%dx%d)\n", options.screenshot.c_str(), fb_width, fb_height);
         }
         if (!options.view_png.empty()) {
           ui.saveView(options.view_png);
           std::fprintf(stderr, "lidarloc-view: wrote %s\n", options.view_png.c_str());
+        }
+        if (!options.pair_png.empty()) {
+          ui.savePair(options.pair_png);
+          std::fprintf(stderr, "lidarloc-view: wrote %s\n", options.pair_png.c_str());
         }
         if (options.exit_after) break;
       }
@@ -210,7 +215,8 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "Window size WIDTHxHEIGHT")->capture_default_str();
   app.add_option("--screenshot", options.screenshot, "Write the whole window as PNG once the map is complete");
   app.add_option("--save-view", options.view_png, "Write the 3D view alone as PNG once the map is complete");
-  app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view files");
+  app.add_option("--save-pair", options.pair_png, "Write the pair alignment view alone as PNG once the map is complete");
+  app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view / --save-pair files");
   app.add_flag("--play", options.play, "Start playing (with --screenshot: capture at the end of playback)");
   app.add_flag("--stats", options.stats, "Print frame times and the map's build time on exit");
   try {
@@ -220,8 +226,8 @@ int main(int argc, char** argv) {
     parseSize(size, options.width, options.height);
     if (results.empty() && options.recording.empty())
       throw Error("nothing to show: give a results folder of `lidarloc run` and/or --gt RECORDING");
-    if (options.exit_after && options.screenshot.empty() && options.view_png.empty())
-      throw Error("--exit needs --screenshot or --save-view");
+    if (options.exit_after && options.screenshot.empty() && options.view_png.empty() && options.pair_png.empty())
+      throw Error("--exit needs --screenshot, --save-view or --save-pair");
     if (options.map.voxel_size <= 0) throw Error("--map-voxel must be positive");
     return runViewer(options);
   } catch (const CLI::ParseError& e) {

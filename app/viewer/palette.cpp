@@ -4,47 +4,26 @@
 #include <array>
 
 namespace lidarloc::viewer {
-namespace {
 
-constexpr Rgb hexColor(unsigned hex) {
-  return {((hex >> 16) & 0xff) / 255.f, ((hex >> 8) & 0xff) / 255.f, (hex & 0xff) / 255.f};
-}
-
-// The figures' palette (viz/palette.cpp): Okabe-Ito, safe for colour-blind readers.
-constexpr std::array<unsigned, 8> kMethodColors = {0x0072b2, 0xd55e00, 0x009e73, 0xcc79a7,
-                                                   0xe69f00, 0x56b4e9, 0x8c564b, 0x7f7f7f};
-constexpr std::array<unsigned, 2> kScanColors = {0x1f5fbf, 0xe8590c};
-
-// Viridis sampled at nine evenly spaced points; linear in between.
-constexpr std::array<Rgb, 9> kViridis = {{{0.267f, 0.005f, 0.329f},
-                                          {0.278f, 0.175f, 0.483f},
-                                          {0.230f, 0.322f, 0.546f},
-                                          {0.173f, 0.449f, 0.558f},
-                                          {0.128f, 0.567f, 0.551f},
-                                          {0.153f, 0.683f, 0.502f},
-                                          {0.361f, 0.787f, 0.388f},
-                                          {0.667f, 0.862f, 0.196f},
-                                          {0.993f, 0.906f, 0.144f}}};
-
-}  // namespace
-
-Rgb methodColor(std::size_t method_index) { return hexColor(kMethodColors[method_index % kMethodColors.size()]); }
-Rgb referenceColor() { return {0.f, 0.f, 0.f}; }
-Rgb scanColor(std::size_t index) { return hexColor(kScanColors[index % kScanColors.size()]); }
 Rgb mapColor() { return {0.62f, 0.62f, 0.62f}; }
 
 std::vector<std::uint8_t> viridisColors(const std::vector<float>& values, float lo, float hi) {
+  // A table of the map saves an interpolation per point (maps have millions).
+  constexpr int kLevels = 256;
+  static const std::array<std::array<std::uint8_t, 3>, kLevels> table = [] {
+    std::array<std::array<std::uint8_t, 3>, kLevels> t{};
+    for (int i = 0; i < kLevels; ++i) {
+      const viz::Color c = viz::mapColor(viz::ColorMap::Viridis, i / double(kLevels - 1));
+      t[i] = {static_cast<std::uint8_t>(c.r * 255 + 0.5f), static_cast<std::uint8_t>(c.g * 255 + 0.5f),
+              static_cast<std::uint8_t>(c.b * 255 + 0.5f)};
+    }
+    return t;
+  }();
   std::vector<std::uint8_t> rgb(values.size() * 3);
-  const float span = hi > lo ? hi - lo : 1.f;
+  const float to_level = (kLevels - 1) / (hi > lo ? hi - lo : 1.f);
   for (std::size_t i = 0; i < values.size(); ++i) {
-    const float t = std::clamp((values[i] - lo) / span, 0.f, 1.f) * (kViridis.size() - 1);
-    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(t), kViridis.size() - 2);
-    const float f = t - k;
-    const Rgb& a = kViridis[k];
-    const Rgb& b = kViridis[k + 1];
-    rgb[3 * i + 0] = static_cast<std::uint8_t>(255.f * (a.r + f * (b.r - a.r)) + 0.5f);
-    rgb[3 * i + 1] = static_cast<std::uint8_t>(255.f * (a.g + f * (b.g - a.g)) + 0.5f);
-    rgb[3 * i + 2] = static_cast<std::uint8_t>(255.f * (a.b + f * (b.b - a.b)) + 0.5f);
+    const int level = static_cast<int>(std::clamp((values[i] - lo) * to_level, 0.f, float(kLevels - 1)) + 0.5f);
+    std::copy(table[level].begin(), table[level].end(), &rgb[3 * i]);
   }
   return rgb;
 }

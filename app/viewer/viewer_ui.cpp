@@ -13,11 +13,14 @@
 
 #include "app/viewer/layout.h"
 #include "app/viewer/metrics_table.h"
-#include "app/viewer/png_file.h"
 #include "app/viewer/scene_layers.h"
 #include "app/viewer/time_plot.h"
 #include "app/viewer/vtk_view.h"
+#include "plots/figures.h"
+#include "viz/scenes.h"
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "viz/image.h"
 
 namespace lidarloc::viewer {
 namespace fs = std::filesystem;
@@ -97,21 +100,12 @@ std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& po
   return out;
 }
 
-// The pair view's share of a scan: within kPairRadius of the sensor (what its camera
-// shows), every k-th point so that a pair stays under kPairPoints per scan.
-constexpr float kPairRadius = 40.f;
-constexpr std::size_t kPairPoints = 60000;
-
-std::vector<Eigen::Vector3f> pairPoints(const PointCloud& cloud) {
-  std::vector<Eigen::Vector3f> near;
-  for (const Eigen::Vector3f& p : cloud.points)
-    if (p.head<2>().squaredNorm() < kPairRadius * kPairRadius) near.push_back(p);
-  const std::size_t stride = (near.size() + kPairPoints - 1) / kPairPoints;
-  if (stride <= 1) return near;
-  std::vector<Eigen::Vector3f> thinned;
-  for (std::size_t i = 0; i < near.size(); i += stride) thinned.push_back(near[i]);
-  return thinned;
-}
+// The pair view shows the scans within this radius of the later one's sensor, as the
+// alignment figure of `lidarloc render` does.
+constexpr double kPairRadius = 40.0;
+// Fonts, lines and points of the viz panels relative to a 1600x1000 figure: readable
+// in a side panel of a screen.
+constexpr double kPairStyle = 0.6;
 
 std::vector<std::uint8_t> fixedColors(std::size_t n, Rgb c) {
   std::vector<std::uint8_t> rgb(n * 3);
@@ -177,7 +171,9 @@ struct ViewerUi::State {
   MarkerActor reference_marker;
   std::vector<std::unique_ptr<PolylineActor>> method_lines;
   std::vector<std::unique_ptr<MarkerActor>> method_markers;
-  CloudActor before_source, before_target, after_source, after_target;
+  vtkNew<vtkCamera> pair_camera;
+  viz::ImageSize pair_size{0, 0};
+  bool pair_dirty = true;
   bool scene_dirty = true;
   bool map_colors_dirty = true;
 
@@ -284,7 +280,7 @@ struct ViewerUi::State {
       }
       const auto world = transformed(*cloud, placingPose());
       scan_actor.set(world, colorsFor(world, cloud->intensity, chosen_color));
-      updatePair(cloud);
+      pair_dirty = true;
     }
 
     const float marker = 14.f;
@@ -300,31 +296,39 @@ struct ViewerUi::State {
     }
   }
 
-  // Before: the pair as the sensor saw it, both scans in their own frames. After: the
-  // earlier scan (source) moved into the later one's frame (target) by the method's
-  // estimate T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
-  void updatePair(const std::shared_ptr<const PointCloud>& cloud) {
-    if (current == 0 || !hasPairPoses()) {
-      for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target}) a->set({}, {});
-      return;
+  // The pair as `lidarloc render` draws it (plots::alignmentFigure): before, both
+  // scans in their own frames; after, the earlier scan (source) moved into the later
+  // one's frame (target) by T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
+  // One camera for both panels, kept across frames until reset.
+  void rebuildPair() {
+    pair_dirty = false;
+    std::vector<vtkSmartPointer<vtkRenderer>> renderers;
+    const int half = std::max(1, pair_size.height / 2);
+    if (current > 0 && hasPairPoses() && data.hasScans()) {
+      const auto target = scans->get(current);
+      const auto source = scans->get(current - 1);
+      const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
+      const Pose source_to_target = poses[current].inverse() * poses[current - 1];
+      const viz::Figure figure =
+          plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
+      for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
+        auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
+        renderer->SetViewport(0, panel == 0 ? 0.5 : 0.0, 1, panel == 0 ? 1.0 : 0.5);
+        renderers.push_back(renderer);
+      }
+    } else {
+      renderers.push_back(vtkSmartPointer<vtkRenderer>::New());
     }
-    const auto previous = scans->get(current - 1);
-    const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
-    const Pose source_to_target = poses[current].inverse() * poses[current - 1];
-    const std::vector<Eigen::Vector3f> source = pairPoints(*previous);
-    const std::vector<Eigen::Vector3f> target = pairPoints(*cloud);
-    const auto source_colors = fixedColors(source.size(), scanColor(1));
-    const auto target_colors = fixedColors(target.size(), scanColor(0));
-    before_source.set(source, source_colors);
-    before_target.set(target, target_colors);
-    std::vector<Eigen::Vector3f> moved(source.size());
-    const Eigen::Matrix3f r = source_to_target.rotation().cast<float>();
-    const Eigen::Vector3f t = source_to_target.translation().cast<float>();
-    for (std::size_t i = 0; i < source.size(); ++i) moved[i] = r * source[i] + t;
-    after_source.set(moved, source_colors);
-    after_target.set(target, target_colors);
-    for (CloudActor* a : {&before_source, &before_target, &after_source, &after_target})
-      a->setPointSize(std::max(1.f, point_size - 0.5f));
+    if (reset_pair_camera) {
+      pair_camera->DeepCopy(renderers.front()->GetActiveCamera());
+      reset_pair_camera = false;
+    }
+    for (auto& r : renderers) {
+      r->SetActiveCamera(pair_camera);
+      r->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+      r->SetBackgroundAlpha(1.0);
+    }
+    pair_view->setRenderers(renderers);
   }
 
   // Bounds of everything drawn of the trajectories: min and max corners.
@@ -394,18 +398,14 @@ struct ViewerUi::State {
     main_view->renderer()->ResetCameraClippingRange();
   }
 
-  void applyPairCamera() {
-    vtkCamera* camera = pair_view->renderer(0)->GetActiveCamera();
-    if (reset_pair_camera) {
-      reset_pair_camera = false;
-      camera->ParallelProjectionOn();
-      camera->SetFocalPoint(0, 0, 0);
-      camera->SetPosition(0, 0, 200);
-      camera->SetViewUp(1, 0, 0);  // the sensor's forward axis up the screen
-      camera->SetParallelScale(30);
+  void applyPairCamera(int width, int height) {
+    if (width != pair_size.width || height != pair_size.height) {
+      pair_size = {width, height};
+      pair_dirty = true;
     }
-    pair_view->renderer(0)->ResetCameraClippingRange();
-    pair_view->renderer(1)->ResetCameraClippingRange();
+    if (reset_pair_camera) pair_dirty = true;
+    if (pair_dirty) rebuildPair();
+    for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
   }
 
   void setCameraMode(CameraMode mode) {
@@ -437,14 +437,6 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   // Opaque: ImGui blends the view's texture by its alpha.
   main->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
   main->SetBackgroundAlpha(1.0);
-  // Before above after, one camera for both so that they compare at a glance.
-  vtkRenderer* before = s.pair_view->addRenderer(0, 0.5, 1, 1);
-  vtkRenderer* after = s.pair_view->addRenderer(0, 0, 1, 0.5);
-  after->SetActiveCamera(before->GetActiveCamera());
-  for (vtkRenderer* r : {before, after}) {
-    r->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
-    r->SetBackgroundAlpha(1.0);
-  }
 
   s.map_actor.addTo(main);
   s.scan_actor.addTo(main);
@@ -476,10 +468,6 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   s.reference_series = seriesOf(s.data.reference, s.data.reference);
   for (double t : s.data.timestamps) s.plot_times.push_back(t - s.data.timestamps.front());
 
-  s.before_source.addTo(before);
-  s.before_target.addTo(before);
-  s.after_source.addTo(after);
-  s.after_target.addTo(after);
 
   if (options.coloring == "height") s.coloring = PointColoring::Height;
   else if (options.coloring == "intensity") s.coloring = PointColoring::Intensity;
@@ -524,7 +512,11 @@ std::string ViewerUi::mapSummary() const {
   return text;
 }
 
-void ViewerUi::saveView(const fs::path& path) { writePng(path, s_->main_view->readImage()); }
+void ViewerUi::savePair(const fs::path& path) {
+  writeFileAtomically(path, viz::encodePng(s_->pair_view->readImage()));
+}
+
+void ViewerUi::saveView(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->main_view->readImage())); }
 
 void ViewerUi::frame(int window_width, int window_height) {
   State& s = *s_;
@@ -734,7 +726,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     ImGui::Begin(title, nullptr, fixed | ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
     const ImVec2 avail = ImGui::GetContentRegionAvail();
     const int w = std::max(16, static_cast<int>(avail.x)), h = std::max(16, static_cast<int>(avail.y));
-    before_render(static_cast<double>(w) / h);
+    before_render(w, h);
     view.render(w, h);
     const ImVec2 origin = ImGui::GetCursorScreenPos();
     ImGui::Image(reinterpret_cast<ImTextureID>(view.texture()), ImVec2(static_cast<float>(w), static_cast<float>(h)),
@@ -754,7 +746,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     ImGui::End();
   };
   vtkPanel(
-      "3D view", *s.main_view, layout.view, [&](double aspect) { s.applyMainCamera(aspect); },
+      "3D view", *s.main_view, layout.view, [&](int w, int h) { s.applyMainCamera(static_cast<double>(w) / h); },
       [&](ImVec2 origin, int, int) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
         char text[160];
@@ -774,7 +766,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     }
   }
   vtkPanel(
-      "Pair alignment", *s.pair_view, layout.pair, [&](double) { s.applyPairCamera(); },
+      "Pair alignment", *s.pair_view, layout.pair, [&](int w, int h) { s.applyPairCamera(w, h); },
       [&](ImVec2 origin, int, int h) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
         if (s.current == 0 || !s.hasPairPoses() || !s.data.hasScans()) {
@@ -783,15 +775,6 @@ void ViewerUi::frame(int window_width, int window_height) {
                                                                           : "no pair at the first frame");
           return;
         }
-        const auto id = [&](std::size_t i) {
-          return static_cast<long long>(s.data.recording->info(i).id);
-        };
-        char text[128];
-        std::snprintf(text, sizeof text, "before: scans %lld and %lld as taken", id(s.current - 1), id(s.current));
-        caption(ImVec2(origin.x + 6, origin.y + 4), text);
-        std::snprintf(text, sizeof text, "after: %lld moved onto %lld by %s", id(s.current - 1), id(s.current),
-                      s.placedBy());
-        caption(ImVec2(origin.x + 6, origin.y + h / 2.f + 4), text);
         draw->AddLine(ImVec2(origin.x, origin.y + h / 2.f), ImVec2(origin.x + 4000, origin.y + h / 2.f),
                       IM_COL32(160, 160, 160, 255));
       });

@@ -24,6 +24,7 @@ struct ViewerOptions {
   MapOptions map;
   std::filesystem::path screenshot;      // whole window PNG, then go on (or exit)
   std::filesystem::path view_png;        // the 3D view alone PNG
+  std::filesystem::path pair_png;        // the pair alignment view alone PNG
   bool exit_after = false;
   bool play = false;                     // start playing (scripted: capture at the end)
   bool stats = false;                    // print frame and map timings on exit
@@ -58,6 +59,8 @@ class ViewerUi {
   std::string mapSummary() const;
   // Writes the main 3D view as last rendered.
   void saveView(const std::filesystem::path& path);
+  // Writes the pair alignment view as last rendered.
+  void savePair(const std::filesystem::path& path);
 
  private:
   struct State;

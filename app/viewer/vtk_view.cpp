@@ -90,7 +90,16 @@ vtkRenderer* VtkView::addRenderer(double xmin, double ymin, double xmax, double 
   return renderer;
 }
 
+void VtkView::setRenderers(const std::vector<vtkSmartPointer<vtkRenderer>>& renderers) {
+  vtkRendererCollection* current = impl_->window->GetRenderers();
+  while (current->GetNumberOfItems() > 0) impl_->window->RemoveRenderer(current->GetFirstRenderer());
+  for (const auto& r : renderers) impl_->window->AddRenderer(r);
+  // The camera style must not keep driving a renderer that is gone.
+  impl_->style->SetCurrentRenderer(nullptr);
+}
+
 vtkRenderer* VtkView::renderer(int index) const {
+  if (index >= impl_->window->GetRenderers()->GetNumberOfItems()) return nullptr;
   return vtkRenderer::SafeDownCast(impl_->window->GetRenderers()->GetItemAsObject(index));
 }
 
@@ -126,8 +135,8 @@ std::uintptr_t VtkView::texture() const {
 int VtkView::width() const { return impl_->window->GetSize()[0]; }
 int VtkView::height() const { return impl_->window->GetSize()[1]; }
 
-RgbImage VtkView::readImage() {
-  RgbImage image;
+viz::Image VtkView::readImage() {
+  viz::Image image;
   image.width = width();
   image.height = height();
   vtkNew<vtkUnsignedCharArray> pixels;

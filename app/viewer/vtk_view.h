@@ -8,15 +8,14 @@
 #include <memory>
 #include <vector>
 
+#include "viz/image.h"
+
+#include <vtkSmartPointer.h>
+
 class vtkRenderer;
 class vtkCamera;
 
 namespace lidarloc::viewer {
-
-struct RgbImage {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;  // rows top to bottom
-};
 
 class VtkView {
  public:
@@ -28,7 +27,10 @@ class VtkView {
 
   // Renderers are drawn in the order added; each keeps its own viewport.
   vtkRenderer* addRenderer(double xmin, double ymin, double xmax, double ymax);
+  // Null past the last one.
   vtkRenderer* renderer(int index = 0) const;
+  // Replaces all renderers (a scene rebuilt by viz).
+  void setRenderers(const std::vector<vtkSmartPointer<vtkRenderer>>& renderers);
 
   // Renders at size (pixels) into the view's framebuffer, unless nothing drawn has
   // changed since the last render (the texture still holds it).
@@ -38,7 +40,7 @@ class VtkView {
   int width() const;
   int height() const;
   // The last render read back, for "save PNG".
-  RgbImage readImage();
+  viz::Image readImage();
 
   enum class Button { Left, Middle, Right };
   // Positions in pixels from the image's top-left corner.
