@@ -19,8 +19,6 @@ Rgb mapColor();  // the accumulated map when clouds are coloured by scan
 
 enum class PointColoring { Height, Intensity, Scan };
 
-// RGB bytes for values on the viridis map over [lo, hi] (clamped).
-std::vector<std::uint8_t> viridisColors(const std::vector<float>& values, float lo, float hi);
 // The 2nd and 98th percentiles of values (robust to a few outliers).
 std::pair<float, float> robustRange(const std::vector<float>& values);
 

@@ -1,53 +1,36 @@
 #pragma once
-// The viewer's 3D layers as persistent VTK actors whose data is replaced in place
-// when the frame changes (rebuilding renderers every frame would stall on large maps).
-#include <Eigen/Core>
-#include <cstdint>
-#include <utility>
+// Layers of the viewer's live 3D view, built by the viz scene builder (the same code
+// that draws the figures) and swapped in place when their data changes; the rest of
+// the scene (the large map above all) is left as it is.
+#include <vtkSmartPointer.h>
+
 #include <vector>
 
-#include <vtkNew.h>
-
-#include "app/viewer/palette.h"
+#include "viz/figure.h"
 
 class vtkActor;
-class vtkPolyDataMapper;
 class vtkRenderer;
 
 namespace lidarloc::viewer {
 
-// One actor and its mapper, added to a renderer once; subclasses replace the data.
-class LayerActor {
+class SceneLayer {
  public:
-  LayerActor();
-  ~LayerActor();
-  LayerActor(const LayerActor&) = delete;
-  LayerActor& operator=(const LayerActor&) = delete;
-  void addTo(vtkRenderer* renderer);
+  explicit SceneLayer(vtkRenderer* renderer) : renderer_(renderer) {}
+  ~SceneLayer();
+  SceneLayer(const SceneLayer&) = delete;
+  SceneLayer& operator=(const SceneLayer&) = delete;
+
+  // Replaces the layer by the clouds, polylines and markers of panel, coloured by
+  // its colour scale (camera, title and colour bar are not used).
+  void set(const viz::ScenePanel& panel);
   void setVisible(bool visible);
-
- protected:
-  vtkNew<vtkActor> actor_;
-  vtkNew<vtkPolyDataMapper> mapper_;
-};
-
-class CloudActor : public LayerActor {
- public:
-  CloudActor();
-  // rgb: 3 bytes per point.
-  void set(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& rgb);
+  // Changes the point size of its clouds without rebuilding them [pixels].
   void setPointSize(float pixels);
-};
 
-class PolylineActor : public LayerActor {
- public:
-  void set(const std::vector<Eigen::Vector3d>& points, Rgb color, float width);
-};
-
-// Round markers of a fixed size on screen (current poses).
-class MarkerActor : public LayerActor {
- public:
-  void set(const std::vector<Eigen::Vector3d>& positions, Rgb color, float diameter_pixels);
+ private:
+  vtkRenderer* renderer_;
+  std::vector<vtkSmartPointer<vtkActor>> actors_;
+  bool visible_ = true;
 };
 
 }  // namespace lidarloc::viewer

@@ -13,6 +13,7 @@
 
 #include "app/viewer/layout.h"
 #include "app/viewer/metrics_table.h"
+#include "app/viewer/palette.h"
 #include "app/viewer/scene_layers.h"
 #include "app/viewer/time_plot.h"
 #include "app/viewer/vtk_view.h"
@@ -107,16 +108,6 @@ constexpr double kPairRadius = 40.0;
 // in a side panel of a screen.
 constexpr double kPairStyle = 0.6;
 
-std::vector<std::uint8_t> fixedColors(std::size_t n, Rgb c) {
-  std::vector<std::uint8_t> rgb(n * 3);
-  for (std::size_t i = 0; i < n; ++i) {
-    rgb[3 * i] = static_cast<std::uint8_t>(c.r * 255.f + 0.5f);
-    rgb[3 * i + 1] = static_cast<std::uint8_t>(c.g * 255.f + 0.5f);
-    rgb[3 * i + 2] = static_cast<std::uint8_t>(c.b * 255.f + 0.5f);
-  }
-  return rgb;
-}
-
 std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
   std::vector<float> z(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) z[i] = points[i].z();
@@ -166,11 +157,9 @@ struct ViewerUi::State {
   Pose follow_last = Pose::Identity();
 
   std::unique_ptr<VtkView> main_view, pair_view;
-  CloudActor map_actor, scan_actor;
-  PolylineActor reference_line;
-  MarkerActor reference_marker;
-  std::vector<std::unique_ptr<PolylineActor>> method_lines;
-  std::vector<std::unique_ptr<MarkerActor>> method_markers;
+  // Layers of the main view (each rebuilt by viz when its data changes).
+  std::unique_ptr<SceneLayer> map_layer, scan_layer, reference_path, reference_marker;
+  std::vector<std::unique_ptr<SceneLayer>> method_paths, method_markers;
   vtkNew<vtkCamera> pair_camera;
   viz::ImageSize pair_size{0, 0};
   bool pair_dirty = true;
@@ -240,59 +229,77 @@ struct ViewerUi::State {
     scene_dirty = true;  // the scan's colours follow the map's ranges
   }
 
-  std::vector<std::uint8_t> colorsFor(const std::vector<Eigen::Vector3f>& world, const std::vector<float>& intensity,
-                                      Rgb scan_color) const {
+  // A cloud coloured as the panel says: by height or intensity on the map's ranges
+  // (so that scan and map agree), or in one colour per scan.
+  viz::ScenePanel cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity, Rgb scan_color,
+                             float size) const {
+    viz::ScenePanel panel;
+    viz::CloudLayer cloud;
+    cloud.points = std::move(points);
+    cloud.intensity = std::move(intensity);
+    cloud.point_size = size;
     switch (coloring) {
-      case PointColoring::Height: return viridisColors(heights(world), height_range.first, height_range.second);
-      case PointColoring::Intensity: return viridisColors(intensity, intensity_range.first, intensity_range.second);
-      case PointColoring::Scan: return fixedColors(world.size(), scan_color);
+      case PointColoring::Height:
+        cloud.coloring = viz::CloudColoring::Height;
+        panel.color_scale = viz::ColorScale{"height [m]", height_range};
+        break;
+      case PointColoring::Intensity:
+        cloud.coloring = viz::CloudColoring::Intensity;
+        panel.color_scale = viz::ColorScale{"intensity", intensity_range};
+        break;
+      case PointColoring::Scan:
+        cloud.coloring = viz::CloudColoring::Fixed;
+        cloud.color = scan_color;
+        break;
     }
-    return {};
+    panel.clouds.push_back(std::move(cloud));
+    return panel;
   }
 
-  void updateMapActor() {
+  void updateMapLayer() {
     if (!map_colors_dirty) return;
     map_colors_dirty = false;
-    if (!map_cloud) {
-      map_actor.set({}, {});
-      return;
-    }
-    map_actor.set(map_cloud->points, colorsFor(map_cloud->points, map_cloud->intensity, mapColor()));
+    map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size)
+                             : viz::ScenePanel{});
+  }
+
+  static viz::ScenePanel markerPanel(const Eigen::Vector3d& position, Rgb color, float size) {
+    viz::ScenePanel panel;
+    panel.markers.push_back({{position}, color, size});
+    return panel;
   }
 
   void updateScene() {
-    map_actor.setPointSize(point_size);
-    map_actor.setVisible(show_map);
-    scan_actor.setPointSize(point_size + 1.f);
-    scan_actor.setVisible(show_scan);
+    map_layer->setPointSize(point_size);
+    map_layer->setVisible(show_map);
+    scan_layer->setPointSize(point_size + 1.f);
+    scan_layer->setVisible(show_scan);
     if (!scene_dirty) return;
     scene_dirty = false;
 
     const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
     if (data.hasScans()) {
       const auto cloud = scans->get(current);
-      // Height/intensity ranges come from the map so that scan and map agree; before
-      // the map has points, from the scan itself.
+      const auto world = transformed(*cloud, placingPose());
+      // Before the map has points, the ranges come from the scan itself.
       if (!map_cloud || map_cloud->points.empty()) {
-        const auto world = transformed(*cloud, placingPose());
         height_range = robustRange(heights(world));
         intensity_range = robustRange(cloud->intensity);
       }
-      const auto world = transformed(*cloud, placingPose());
-      scan_actor.set(world, colorsFor(world, cloud->intensity, chosen_color));
+      scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f));
       pair_dirty = true;
     }
 
     const float marker = 14.f;
-    reference_line.setVisible(reference_visible && data.hasReference());
-    reference_marker.setVisible(reference_visible && data.hasReference());
+    reference_path->setVisible(reference_visible && data.hasReference());
+    reference_marker->setVisible(reference_visible && data.hasReference());
     if (data.hasReference())
-      reference_marker.set({data.reference[current].translation()}, referenceColor(), marker);
+      reference_marker->set(markerPanel(data.reference[current].translation(), referenceColor(), marker));
     for (std::size_t m = 0; m < data.methods.size(); ++m) {
-      method_lines[m]->setVisible(method_visible[m]);
+      method_paths[m]->setVisible(method_visible[m]);
+      method_markers[m]->set(markerPanel(data.methods[m].poses[current].translation(), methodColor(m),
+                                         static_cast<int>(m) == chosen ? marker + 4.f : marker));
       method_markers[m]->setVisible(method_visible[m]);
-      method_markers[m]->set({data.methods[m].poses[current].translation()}, methodColor(m),
-                             static_cast<int>(m) == chosen ? marker + 4.f : marker);
     }
   }
 
@@ -438,23 +445,22 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   main->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
   main->SetBackgroundAlpha(1.0);
 
-  s.map_actor.addTo(main);
-  s.scan_actor.addTo(main);
-  s.reference_line.addTo(main);
-  s.reference_marker.addTo(main);
-  if (s.data.hasReference()) {
-    std::vector<Eigen::Vector3d> line;
-    for (const Pose& p : s.data.reference) line.push_back(p.translation());
-    s.reference_line.set(line, referenceColor(), 3.f);
-  }
+  auto pathPanel = [](const std::vector<Pose>& poses, Rgb color, float width) {
+    viz::ScenePanel panel;
+    viz::PolylineLayer line{{}, color, width};
+    for (const Pose& p : poses) line.points.push_back(p.translation());
+    panel.polylines.push_back(std::move(line));
+    return panel;
+  };
+  s.map_layer = std::make_unique<SceneLayer>(main);
+  s.scan_layer = std::make_unique<SceneLayer>(main);
+  s.reference_path = std::make_unique<SceneLayer>(main);
+  s.reference_marker = std::make_unique<SceneLayer>(main);
+  if (s.data.hasReference()) s.reference_path->set(pathPanel(s.data.reference, referenceColor(), 3.f));
   for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
-    s.method_lines.push_back(std::make_unique<PolylineActor>());
-    s.method_markers.push_back(std::make_unique<MarkerActor>());
-    s.method_lines[m]->addTo(main);
-    s.method_markers[m]->addTo(main);
-    std::vector<Eigen::Vector3d> line;
-    for (const Pose& p : s.data.methods[m].poses) line.push_back(p.translation());
-    s.method_lines[m]->set(line, methodColor(m), 2.5f);
+    s.method_paths.push_back(std::make_unique<SceneLayer>(main));
+    s.method_markers.push_back(std::make_unique<SceneLayer>(main));
+    s.method_paths[m]->set(pathPanel(s.data.methods[m].poses, methodColor(m), 2.5f));
     s.method_series.push_back(seriesOf(s.data.methods[m].poses, s.data.reference));
     if (s.data.methods[m].name == options.method) s.chosen = static_cast<int>(m);
   }
@@ -718,7 +724,7 @@ void ViewerUi::frame(int window_width, int window_height) {
   ImGui::End();
 
   // ---- the 3D scene and its view
-  s.updateMapActor();
+  s.updateMapLayer();
   s.updateScene();
   ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
   auto vtkPanel = [&](const char* title, VtkView& view, const Rect& rect, auto&& before_render, auto&& overlay) {
