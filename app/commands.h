@@ -14,5 +14,6 @@ void registerRunCommand(CLI::App& app);
 void registerBenchCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);
+void registerViewCommand(CLI::App& app);
 
 }  // namespace lidarloc::app

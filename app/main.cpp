@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   lidarloc::app::registerRenderCommand(app);
   lidarloc::app::registerReportCommand(app);
   lidarloc::app::registerBenchCommand(app);
+  lidarloc::app::registerViewCommand(app);
 
   std::signal(SIGINT, onInterrupt);
   std::signal(SIGTERM, onInterrupt);

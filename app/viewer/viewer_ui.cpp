@@ -1,0 +1,873 @@
+#include "app/viewer/viewer_ui.h"
+
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <vtkCamera.h>
+#include <vtkRenderer.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "app/viewer/layout.h"
+#include "app/viewer/metrics_table.h"
+#include "app/viewer/palette.h"
+#include "app/viewer/scene_layers.h"
+#include "app/viewer/time_plot.h"
+#include "app/viewer/vtk_view.h"
+#include "plots/figures.h"
+#include "viz/scenes.h"
+#include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "viz/image.h"
+
+namespace lidarloc::viewer {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr float kSpeeds[] = {0.25f, 0.5f, 1.f, 2.f, 4.f, 8.f};
+constexpr const char* kSpeedNames[] = {"0.25x", "0.5x", "1x", "2x", "4x", "8x"};
+constexpr const char* kColoringNames[] = {"height", "intensity", "scan"};
+
+// The time plots sit on a dark panel, where the reference's near-black would vanish.
+constexpr Rgb kPlotReference{0.92f, 0.92f, 0.92f};
+constexpr const char* kShortcuts =
+    "Space      play / pause\n"
+    "Left/Right step one frame (Shift: ten)\n"
+    "Home/End   first / last frame\n"
+    "+ / -      playback speed\n"
+    "1..9       method placing the scan\n"
+    "B / F / C  bird's-eye / follow / free camera\n"
+    "R          reset the cameras\n"
+    "K          cycle the point colouring\n"
+    "M          map on / off\n"
+    "P          save the 3D view as PNG\n"
+    "H, F1      this help\n"
+    "Ctrl+Q     quit\n"
+    "Mouse in a 3D view: left drag orbit,\n"
+    "Shift+left or middle drag pan,\n"
+    "wheel or right drag zoom";
+
+enum class CameraMode { Free, BirdsEye, Follow };
+
+// Per-frame quantities of one trajectory, for the time plots.
+struct TrajectorySeries {
+  std::vector<double> x, y, z, roll, pitch, yaw;  // metres, degrees (angles unwrapped)
+  std::vector<double> error;                      // position error to the reference [m], NaN without one
+};
+
+TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose>& reference) {
+  TrajectorySeries s;
+  double unwrap[3] = {0, 0, 0};
+  double previous[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d t = poses[i].translation();
+    s.x.push_back(t.x());
+    s.y.push_back(t.y());
+    s.z.push_back(t.z());
+    const RollPitchYaw rpy = rpyFromRotation(poses[i].rotation());
+    const double angles[3] = {rpy.roll, rpy.pitch, rpy.yaw};
+    for (int k = 0; k < 3; ++k) {
+      if (i > 0) unwrap[k] += wrapAngle(angles[k] - previous[k]);
+      else unwrap[k] = angles[k];
+      previous[k] = angles[k];
+    }
+    s.roll.push_back(unwrap[0] * kRadToDeg);
+    s.pitch.push_back(unwrap[1] * kRadToDeg);
+    s.yaw.push_back(unwrap[2] * kRadToDeg);
+    s.error.push_back(i < reference.size() ? (t - reference[i].translation()).norm() : std::nan(""));
+  }
+  // Unwrapped angles start on the reference's branch (yaw 180 and -180 are one).
+  if (!poses.empty() && !reference.empty()) {
+    const RollPitchYaw first = rpyFromRotation(reference.front().rotation());
+    const double reference_start[3] = {first.roll * kRadToDeg, first.pitch * kRadToDeg, first.yaw * kRadToDeg};
+    std::vector<double>* angles[3] = {&s.roll, &s.pitch, &s.yaw};
+    for (int k = 0; k < 3; ++k) {
+      const double turns = std::round((reference_start[k] - angles[k]->front()) / 360.0);
+      for (double& v : *angles[k]) v += turns * 360.0;
+    }
+  }
+  return s;
+}
+
+std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& pose) {
+  const Eigen::Matrix3f r = pose.rotation().cast<float>();
+  const Eigen::Vector3f t = pose.translation().cast<float>();
+  std::vector<Eigen::Vector3f> out(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) out[i] = r * cloud.points[i] + t;
+  return out;
+}
+
+// The pair view shows the scans within this radius of the later one's sensor, as the
+// alignment figure of `lidarloc render` does.
+constexpr double kPairRadius = 40.0;
+// Fonts, lines and points of the viz panels relative to a 1600x1000 figure: readable
+// in a side panel of a screen.
+constexpr double kPairStyle = 0.6;
+
+std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
+  std::vector<float> z(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) z[i] = points[i].z();
+  return z;
+}
+
+ImVec4 imColor(Rgb c) { return ImVec4(c.r, c.g, c.b, 1.f); }
+
+// Dark text on a translucent white box: readable over any points.
+void caption(ImVec2 at, const char* text) {
+  ImDrawList* draw = ImGui::GetWindowDrawList();
+  const ImVec2 size = ImGui::CalcTextSize(text);
+  draw->AddRectFilled(at, ImVec2(at.x + size.x + 6, at.y + size.y + 4), IM_COL32(255, 255, 255, 210), 3.f);
+  draw->AddText(ImVec2(at.x + 3, at.y + 2), IM_COL32(20, 20, 20, 255), text);
+}
+
+}  // namespace
+
+struct ViewerUi::State {
+  ViewerData data;
+  ViewerOptions options;
+  std::function<void()> make_current;
+  std::unique_ptr<ScanCache> scans;
+  std::unique_ptr<MapBuilder> map;
+  int map_source = -1;  // -1: reference poses, else a method index
+  std::uint64_t map_version = ~0ull;
+  std::shared_ptr<const MapCloud> map_cloud;
+  std::pair<float, float> height_range{0.f, 1.f}, intensity_range{0.f, 1.f};
+
+  std::vector<bool> method_visible;
+  bool reference_visible = true;
+  int chosen = 0;
+  PointColoring coloring = PointColoring::Height;
+  float point_size = 2.f;
+  bool show_map = true;
+  bool show_scan = true;
+
+  std::size_t current = 0;
+  bool playing = false;
+  int speed_index = 2;
+  double play_time = 0;
+  std::chrono::steady_clock::time_point last_tick = std::chrono::steady_clock::now();
+
+  CameraMode camera_mode = CameraMode::BirdsEye;
+  bool reset_main_camera = true;
+  bool reset_pair_camera = true;
+  Pose follow_last = Pose::Identity();
+
+  std::unique_ptr<VtkView> main_view, pair_view;
+  // Layers of the main view (each rebuilt by viz when its data changes).
+  std::unique_ptr<SceneLayer> map_layer, scan_layer, reference_path, reference_marker;
+  std::vector<std::unique_ptr<SceneLayer>> method_paths, method_markers;
+  vtkNew<vtkCamera> pair_camera;
+  viz::ImageSize pair_size{0, 0};
+  bool pair_dirty = true;
+  bool scene_dirty = true;
+  bool map_colors_dirty = true;
+
+  MetricsTable metrics;
+  std::string error_title = "position error [m]";
+  TrajectorySeries reference_series;
+  std::vector<TrajectorySeries> method_series;
+  std::vector<double> plot_times;
+
+  std::vector<KeyPress> key_presses;  // since the last frame
+  std::string status;
+  bool show_help = false;
+  bool quit = false;
+  bool save_requested = false;
+  fs::path save_path;
+
+  State(ViewerData d, const ViewerOptions& o) : data(std::move(d)), options(o) {}
+
+  std::size_t frames() const { return data.frameCount(); }
+  bool hasMethods() const { return !data.methods.empty(); }
+
+  // The pose that places the current scan: the chosen method's, else the reference,
+  // else (a recording without poses) the sensor frame itself.
+  Pose placingPose() const {
+    if (hasMethods()) return data.methods[chosen].poses[current];
+    if (data.hasReference()) return data.reference[current];
+    return Pose::Identity();
+  }
+
+  bool hasPairPoses() const { return hasMethods() || data.hasReference(); }
+  // Who placed the scan (and moved the pair), for the views' captions.
+  const char* placedBy() const {
+    if (hasMethods()) return data.methods[chosen].name.c_str();
+    return data.hasReference() ? "reference" : "none (no poses: sensor frame)";
+  }
+
+  void setFrame(std::size_t index) {
+    index = std::min(index, frames() - 1);
+    if (index != current) scene_dirty = true;
+    current = index;
+  }
+
+  void startMap() {
+    map.reset();
+    map_cloud.reset();
+    map_version = ~0ull;
+    if (!data.hasScans() || map_source >= static_cast<int>(data.methods.size())) return;
+    const std::vector<Pose>& poses = map_source < 0 ? data.reference : data.methods[map_source].poses;
+    map = std::make_unique<MapBuilder>(*data.recording, poses, options.map);
+  }
+
+  void pollMap() {
+    if (!map) return;
+    std::uint64_t version = 0;
+    auto cloud = map->snapshot(&version);
+    if (version == map_version) return;
+    map_version = version;
+    map_cloud = cloud;
+    if (!cloud->points.empty()) {
+      height_range = robustRange(heights(cloud->points));
+      intensity_range = robustRange(cloud->intensity);
+    }
+    map_colors_dirty = true;
+    scene_dirty = true;  // the scan's colours follow the map's ranges
+  }
+
+  // A cloud coloured as the panel says: by height or intensity on the map's ranges
+  // (so that scan and map agree), or in one colour per scan.
+  viz::ScenePanel cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity, Rgb scan_color,
+                             float size) const {
+    viz::ScenePanel panel;
+    viz::CloudLayer cloud;
+    cloud.points = std::move(points);
+    cloud.intensity = std::move(intensity);
+    cloud.point_size = size;
+    switch (coloring) {
+      case PointColoring::Height:
+        cloud.coloring = viz::CloudColoring::Height;
+        panel.color_scale = viz::ColorScale{"height [m]", height_range};
+        break;
+      case PointColoring::Intensity:
+        cloud.coloring = viz::CloudColoring::Intensity;
+        panel.color_scale = viz::ColorScale{"intensity", intensity_range};
+        break;
+      case PointColoring::Scan:
+        cloud.coloring = viz::CloudColoring::Fixed;
+        cloud.color = scan_color;
+        break;
+    }
+    panel.clouds.push_back(std::move(cloud));
+    return panel;
+  }
+
+  void updateMapLayer() {
+    if (!map_colors_dirty) return;
+    map_colors_dirty = false;
+    map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size)
+                             : viz::ScenePanel{});
+  }
+
+  static viz::ScenePanel markerPanel(const Eigen::Vector3d& position, Rgb color, float size) {
+    viz::ScenePanel panel;
+    panel.markers.push_back({{position}, color, size});
+    return panel;
+  }
+
+  void updateScene() {
+    map_layer->setPointSize(point_size);
+    map_layer->setVisible(show_map);
+    scan_layer->setPointSize(point_size + 1.f);
+    scan_layer->setVisible(show_scan);
+    if (!scene_dirty) return;
+    scene_dirty = false;
+
+    const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
+    if (data.hasScans()) {
+      const auto cloud = scans->get(current);
+      const auto world = transformed(*cloud, placingPose());
+      // Before the map has points, the ranges come from the scan itself.
+      if (!map_cloud || map_cloud->points.empty()) {
+        height_range = robustRange(heights(world));
+        intensity_range = robustRange(cloud->intensity);
+      }
+      scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f));
+      pair_dirty = true;
+    }
+
+    const float marker = 14.f;
+    reference_path->setVisible(reference_visible && data.hasReference());
+    reference_marker->setVisible(reference_visible && data.hasReference());
+    if (data.hasReference())
+      reference_marker->set(markerPanel(data.reference[current].translation(), referenceColor(), marker));
+    for (std::size_t m = 0; m < data.methods.size(); ++m) {
+      method_paths[m]->setVisible(method_visible[m]);
+      method_markers[m]->set(markerPanel(data.methods[m].poses[current].translation(), methodColor(m),
+                                         static_cast<int>(m) == chosen ? marker + 4.f : marker));
+      method_markers[m]->setVisible(method_visible[m]);
+    }
+  }
+
+  // The pair as `lidarloc render` draws it (plots::alignmentFigure): before, both
+  // scans in their own frames; after, the earlier scan (source) moved into the later
+  // one's frame (target) by T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
+  // One camera for both panels, kept across frames until reset.
+  void rebuildPair() {
+    pair_dirty = false;
+    std::vector<vtkSmartPointer<vtkRenderer>> renderers;
+    const int half = std::max(1, pair_size.height / 2);
+    if (current > 0 && hasPairPoses() && data.hasScans()) {
+      const auto target = scans->get(current);
+      const auto source = scans->get(current - 1);
+      const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
+      const Pose source_to_target = poses[current].inverse() * poses[current - 1];
+      const viz::Figure figure =
+          plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
+      for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
+        auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
+        renderer->SetViewport(0, panel == 0 ? 0.5 : 0.0, 1, panel == 0 ? 1.0 : 0.5);
+        renderers.push_back(renderer);
+      }
+    } else {
+      renderers.push_back(vtkSmartPointer<vtkRenderer>::New());
+    }
+    if (reset_pair_camera) {
+      pair_camera->DeepCopy(renderers.front()->GetActiveCamera());
+      reset_pair_camera = false;
+    }
+    for (auto& r : renderers) {
+      r->SetActiveCamera(pair_camera);
+      r->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+      r->SetBackgroundAlpha(1.0);
+    }
+    pair_view->setRenderers(renderers);
+  }
+
+  // Bounds of everything drawn of the trajectories: min and max corners.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> trajectoryBounds() const {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    auto grow = [&](const std::vector<Pose>& poses) {
+      for (const Pose& p : poses) lo = lo.cwiseMin(p.translation()), hi = hi.cwiseMax(p.translation());
+    };
+    grow(data.reference);
+    for (const MethodRun& m : data.methods) grow(m.poses);
+    if (lo.x() > hi.x()) lo = hi = Eigen::Vector3d::Zero();
+    const Eigen::Vector3d margin = Eigen::Vector3d::Constant(20.0);
+    return {lo - margin, hi + margin};
+  }
+
+  void applyMainCamera(double aspect) {
+    vtkCamera* camera = main_view->renderer()->GetActiveCamera();
+    const Pose vehicle = placingPose();
+    if (reset_main_camera) {
+      reset_main_camera = false;
+      const auto [lo, hi] = trajectoryBounds();
+      const Eigen::Vector3d center = (lo + hi) / 2;
+      const Eigen::Vector3d extent = hi - lo;
+      camera->SetViewUp(0, 1, 0);
+      camera->ParallelProjectionOff();
+      if (camera_mode == CameraMode::BirdsEye) {
+        camera->ParallelProjectionOn();
+        camera->SetFocalPoint(center.x(), center.y(), center.z());
+        camera->SetPosition(center.x(), center.y(), center.z() + extent.norm() + 100.0);
+        camera->SetParallelScale(0.55 * std::max(extent.y(), extent.x() / std::max(aspect, 0.1)));
+      } else if (camera_mode == CameraMode::Follow) {
+        const Eigen::Vector3d p = vehicle.translation();
+        const double yaw = rpyFromRotation(vehicle.rotation()).yaw;
+        const Eigen::Vector3d eye = p + Eigen::Vector3d(-25 * std::cos(yaw), -25 * std::sin(yaw), 12);
+        camera->SetFocalPoint(p.x(), p.y(), p.z());
+        camera->SetPosition(eye.x(), eye.y(), eye.z());
+        camera->SetViewUp(0, 0, 1);
+        camera->SetViewAngle(50);
+      } else {
+        camera->SetFocalPoint(center.x(), center.y(), center.z());
+        camera->SetPosition(center.x(), center.y() - 1, center.z() + 1);
+        camera->SetViewUp(0, 0, 1);
+        main_view->renderer()->ResetCamera(lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z());
+        camera->Azimuth(-30);
+        camera->Elevation(-10);
+        camera->OrthogonalizeViewUp();
+      }
+      follow_last = vehicle;
+    } else if (camera_mode == CameraMode::Follow) {
+      // Keep the viewer's orbit around the vehicle: carry the camera along with the
+      // vehicle's motion in the horizontal plane (turning with its heading).
+      const double dyaw = rpyFromRotation(vehicle.rotation()).yaw - rpyFromRotation(follow_last.rotation()).yaw;
+      const Eigen::AngleAxisd turn(dyaw, Eigen::Vector3d::UnitZ());
+      double f[3], e[3];
+      camera->GetFocalPoint(f);
+      camera->GetPosition(e);
+      const Eigen::Vector3d offset = turn * (Eigen::Vector3d(e[0], e[1], e[2]) - Eigen::Vector3d(f[0], f[1], f[2]));
+      const Eigen::Vector3d p = vehicle.translation();
+      camera->SetFocalPoint(p.x(), p.y(), p.z());
+      camera->SetPosition(p.x() + offset.x(), p.y() + offset.y(), p.z() + offset.z());
+      double up[3];
+      camera->GetViewUp(up);
+      const Eigen::Vector3d turned_up = turn * Eigen::Vector3d(up[0], up[1], up[2]);
+      camera->SetViewUp(turned_up.x(), turned_up.y(), turned_up.z());
+      follow_last = vehicle;
+    }
+    main_view->renderer()->ResetCameraClippingRange();
+  }
+
+  void applyPairCamera(int width, int height) {
+    if (width != pair_size.width || height != pair_size.height) {
+      pair_size = {width, height};
+      pair_dirty = true;
+    }
+    if (reset_pair_camera) pair_dirty = true;
+    if (pair_dirty) rebuildPair();
+    for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
+  }
+
+  void setCameraMode(CameraMode mode) {
+    camera_mode = mode;
+    reset_main_camera = true;
+  }
+
+  void requestSave(fs::path path) {
+    save_requested = true;
+    save_path = std::move(path);
+  }
+
+  fs::path defaultSavePath() const {
+    const std::int64_t id = data.recording ? data.recording->info(current).id : static_cast<std::int64_t>(current);
+    char name[64];
+    std::snprintf(name, sizeof name, "lidarloc-view-%06lld.png", static_cast<long long>(id));
+    return fs::current_path() / name;
+  }
+};
+
+ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<void()> make_current,
+                   std::function<bool()> is_current)
+    : s_(std::make_unique<State>(std::move(data), options)) {
+  State& s = *s_;
+  s.make_current = make_current;
+  s.main_view = std::make_unique<VtkView>(make_current, is_current);
+  s.pair_view = std::make_unique<VtkView>(make_current, is_current);
+  vtkRenderer* main = s.main_view->addRenderer(0, 0, 1, 1);
+  // Opaque: ImGui blends the view's texture by its alpha.
+  main->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+  main->SetBackgroundAlpha(1.0);
+
+  auto pathPanel = [](const std::vector<Pose>& poses, Rgb color, float width) {
+    viz::ScenePanel panel;
+    viz::PolylineLayer line{{}, color, width};
+    for (const Pose& p : poses) line.points.push_back(p.translation());
+    panel.polylines.push_back(std::move(line));
+    return panel;
+  };
+  s.map_layer = std::make_unique<SceneLayer>(main);
+  s.scan_layer = std::make_unique<SceneLayer>(main);
+  s.reference_path = std::make_unique<SceneLayer>(main);
+  s.reference_marker = std::make_unique<SceneLayer>(main);
+  if (s.data.hasReference()) s.reference_path->set(pathPanel(s.data.reference, referenceColor(), 3.f));
+  for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+    s.method_paths.push_back(std::make_unique<SceneLayer>(main));
+    s.method_markers.push_back(std::make_unique<SceneLayer>(main));
+    s.method_paths[m]->set(pathPanel(s.data.methods[m].poses, methodColor(m), 2.5f));
+    s.method_series.push_back(seriesOf(s.data.methods[m].poses, s.data.reference));
+    if (s.data.methods[m].name == options.method) s.chosen = static_cast<int>(m);
+  }
+  if (!options.method.empty() && s.hasMethods() && s.data.methods[s.chosen].name != options.method)
+    throw InputError(options.results, "has no results of method '" + options.method + "'");
+  s.method_visible.assign(s.data.methods.size(), true);
+  s.metrics = metricsTable(s.data);
+  // The evaluation's per-frame ATE replaces the raw position difference where it exists.
+  for (std::size_t m = 0; m < s.data.ate_errors.size() && m < s.method_series.size(); ++m)
+    s.method_series[m].error = s.data.ate_errors[m], s.error_title = "ATE [m] (eval. alignment)";
+  s.reference_series = seriesOf(s.data.reference, s.data.reference);
+  for (double t : s.data.timestamps) s.plot_times.push_back(t - s.data.timestamps.front());
+
+
+  if (options.coloring == "height") s.coloring = PointColoring::Height;
+  else if (options.coloring == "intensity") s.coloring = PointColoring::Intensity;
+  else if (options.coloring == "scan") s.coloring = PointColoring::Scan;
+  else throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
+  if (options.camera == "free") s.camera_mode = CameraMode::Free;
+  else if (options.camera == "birdseye") s.camera_mode = CameraMode::BirdsEye;
+  else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
+  else throw Error("--camera must be free, birdseye or follow, not '" + options.camera + "'");
+  s.point_size = options.point_size;
+  s.playing = options.play;
+  if (options.frame) {
+    if (*options.frame >= s.frames())
+      throw Error("--frame " + std::to_string(*options.frame) + " is past the last frame (" +
+                  std::to_string(s.frames() - 1) + ")");
+    s.current = *options.frame;
+  }
+  s.play_time = s.data.timestamps[s.current];
+  // The map from the reference, else from the first method; none without poses.
+  s.map_source = s.data.hasReference() ? -1 : 0;
+  if (s.data.hasScans()) s.scans = std::make_unique<ScanCache>(*s.data.recording, 24);
+  s.startMap();
+}
+
+ViewerUi::~ViewerUi() {
+  // VTK releases its GL objects on destruction: the context must be current then.
+  s_->make_current();
+}
+
+bool ViewerUi::quitRequested() const { return s_->quit; }
+void ViewerUi::keyPressed(const KeyPress& key) { s_->key_presses.push_back(key); }
+bool ViewerUi::settled() const { return (!s_->map || s_->map->finished()) && !s_->playing; }
+std::size_t ViewerUi::currentFrame() const { return s_->current; }
+bool ViewerUi::animating() const { return s_->playing || (s_->map && !s_->map->finished()); }
+
+std::string ViewerUi::mapSummary() const {
+  if (!s_->map) return "no map";
+  char text[160];
+  std::snprintf(text, sizeof text, "map of %zu/%zu scans, %zu points, built in %.2f s%s", s_->map->framesDone(),
+                s_->map->framesTotal(), s_->map_cloud ? s_->map_cloud->points.size() : std::size_t{0},
+                s_->map->buildSeconds(), s_->map->capped() ? " (capped)" : "");
+  return text;
+}
+
+void ViewerUi::savePair(const fs::path& path) {
+  writeFileAtomically(path, viz::encodePng(s_->pair_view->readImage()));
+}
+
+void ViewerUi::saveView(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->main_view->readImage())); }
+
+void ViewerUi::frame(int window_width, int window_height) {
+  State& s = *s_;
+  const ImGuiIO& io = ImGui::GetIO();
+  const auto now = std::chrono::steady_clock::now();
+  const double dt = std::chrono::duration<double>(now - s.last_tick).count();
+  s.last_tick = now;
+
+  // ---- keyboard shortcuts, in the order pressed (not while typing in a field)
+  std::vector<KeyPress> keys;
+  keys.swap(s.key_presses);
+  if (io.WantTextInput) keys.clear();
+  for (const KeyPress& k : keys) {
+    const int step = k.shift ? 10 : 1;
+    switch (k.key) {
+      case GLFW_KEY_SPACE: s.playing = !s.playing, s.play_time = s.data.timestamps[s.current]; break;
+      case GLFW_KEY_RIGHT: s.playing = false, s.setFrame(s.current + step); break;
+      case GLFW_KEY_LEFT:
+        s.playing = false, s.setFrame(s.current >= static_cast<std::size_t>(step) ? s.current - step : 0);
+        break;
+      case GLFW_KEY_HOME: s.setFrame(0); break;
+      case GLFW_KEY_END: s.setFrame(s.frames() - 1); break;
+      case GLFW_KEY_EQUAL:
+      case GLFW_KEY_KP_ADD: s.speed_index = std::min(s.speed_index + 1, 5); break;
+      case GLFW_KEY_MINUS:
+      case GLFW_KEY_KP_SUBTRACT: s.speed_index = std::max(s.speed_index - 1, 0); break;
+      case GLFW_KEY_B: s.setCameraMode(CameraMode::BirdsEye); break;
+      case GLFW_KEY_F: s.setCameraMode(CameraMode::Follow); break;
+      case GLFW_KEY_C: s.setCameraMode(CameraMode::Free); break;
+      case GLFW_KEY_R: s.reset_main_camera = s.reset_pair_camera = true; break;
+      case GLFW_KEY_M: s.show_map = !s.show_map; break;
+      case GLFW_KEY_K:
+        s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
+        s.map_colors_dirty = s.scene_dirty = true;
+        break;
+      case GLFW_KEY_P: s.requestSave(s.defaultSavePath()); break;
+      case GLFW_KEY_H:
+      case GLFW_KEY_F1: s.show_help = !s.show_help; break;
+      case GLFW_KEY_Q:
+        if (k.ctrl) s.quit = true;
+        break;
+      default:
+        if (k.key >= GLFW_KEY_1 && k.key <= GLFW_KEY_9 && k.key - GLFW_KEY_1 < static_cast<int>(s.data.methods.size()))
+          s.chosen = k.key - GLFW_KEY_1, s.scene_dirty = true;
+        break;
+    }
+  }
+
+  // ---- playback in the recording's time, scaled by the speed
+  if (s.playing) {
+    s.play_time += dt * kSpeeds[s.speed_index];
+    std::size_t next = s.current;
+    while (next + 1 < s.frames() && s.data.timestamps[next + 1] <= s.play_time) ++next;
+    s.setFrame(next);
+    if (next + 1 >= s.frames()) s.playing = false;
+    else if (s.scans) s.scans->prefetch(next + 1);
+  }
+
+  s.pollMap();
+  const Layout layout = layoutFor(window_width, window_height);
+  const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                                 ImGuiWindowFlags_NoSavedSettings;
+  auto place = [](const Rect& r) {
+    ImGui::SetNextWindowPos(ImVec2(static_cast<float>(r.x), static_cast<float>(r.y)));
+    ImGui::SetNextWindowSize(ImVec2(static_cast<float>(r.width), static_cast<float>(r.height)));
+  };
+
+  // ---- controls
+  place(layout.controls);
+  ImGui::Begin("lidarloc view", nullptr, fixed);
+  if (ImGui::CollapsingHeader("Data", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (!s.options.results.empty()) ImGui::TextWrapped("results: %s", s.options.results.string().c_str());
+    if (s.data.recording)
+      ImGui::TextWrapped("recording: %s (%s, %zu frames)", s.data.recording->root().string().c_str(),
+                         layoutName(s.data.recording->layout()), s.data.recording->size());
+    else
+      ImGui::TextDisabled("no recording: trajectories only (--gt RECORDING)");
+    if (!s.data.hasReference()) ImGui::TextDisabled("no ground truth");
+  }
+  if (ImGui::CollapsingHeader("Methods", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (s.data.hasReference()) {
+      ImGui::ColorButton("##ref", imColor(referenceColor()), ImGuiColorEditFlags_NoTooltip, ImVec2(14, 14));
+      ImGui::SameLine();
+      if (ImGui::Checkbox("reference (ground truth)", &s.reference_visible)) s.scene_dirty = true;
+    }
+    for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+      ImGui::PushID(static_cast<int>(m));
+      ImGui::ColorButton("##c", imColor(methodColor(m)), ImGuiColorEditFlags_NoTooltip, ImVec2(14, 14));
+      ImGui::SameLine();
+      bool visible = s.method_visible[m];
+      if (ImGui::Checkbox("##v", &visible)) s.method_visible[m] = visible, s.scene_dirty = true;
+      ImGui::SameLine();
+      if (ImGui::RadioButton(s.data.methods[m].name.c_str(), s.chosen == static_cast<int>(m)))
+        s.chosen = static_cast<int>(m), s.scene_dirty = true;
+      ImGui::PopID();
+    }
+    if (s.hasMethods()) ImGui::TextDisabled("checkbox: shown; dot: places the scan (keys 1-9)");
+    else ImGui::TextDisabled("no method results (give a `lidarloc run` folder)");
+  }
+  if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
+    int coloring = static_cast<int>(s.coloring);
+    if (ImGui::Combo("colour by", &coloring, kColoringNames, 3)) {
+      s.coloring = static_cast<PointColoring>(coloring);
+      s.map_colors_dirty = s.scene_dirty = true;
+    }
+    ImGui::SliderFloat("point size", &s.point_size, 1.f, 8.f, "%.1f px");
+    ImGui::Checkbox("map (M)", &s.show_map);
+    ImGui::SameLine();
+    ImGui::Checkbox("scan", &s.show_scan);
+    if (s.map) {
+      const float done = s.map->framesTotal() ? static_cast<float>(s.map->framesDone()) / s.map->framesTotal() : 1.f;
+      char overlay[96];
+      std::snprintf(overlay, sizeof overlay, "map: %zu/%zu scans, %zu points", s.map->framesDone(),
+                    s.map->framesTotal(), s.map_cloud ? s.map_cloud->points.size() : std::size_t{0});
+      ImGui::ProgressBar(done, ImVec2(-1, 0), overlay);
+      if (s.map->capped()) ImGui::TextDisabled("map capped at %zu points", s.options.map.max_points);
+      if (!s.map->error().empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", s.map->error().c_str());
+      if (s.hasMethods()) {
+        std::vector<std::string> sources;
+        if (s.data.hasReference()) sources.push_back("reference");
+        for (const MethodRun& m : s.data.methods) sources.push_back(m.name);
+        const int offset = s.data.hasReference() ? 1 : 0;
+        int source = s.map_source + offset;
+        if (ImGui::BeginCombo("map from", sources[source].c_str())) {
+          for (int i = 0; i < static_cast<int>(sources.size()); ++i)
+            if (ImGui::Selectable(sources[i].c_str(), i == source) && i != source) {
+              s.map_source = i - offset;
+              s.startMap();
+            }
+          ImGui::EndCombo();
+        }
+      }
+      ImGui::TextDisabled("map voxel %.2f m, every %zu-th scan at most", s.options.map.voxel_size,
+                          std::max<std::size_t>(1, s.frames() / std::max<std::size_t>(1, s.options.map.max_frames)));
+    }
+  }
+  if (ImGui::CollapsingHeader("Camera", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::RadioButton("bird's-eye (B)", s.camera_mode == CameraMode::BirdsEye)) s.setCameraMode(CameraMode::BirdsEye);
+    ImGui::SameLine();
+    if (ImGui::RadioButton("follow (F)", s.camera_mode == CameraMode::Follow)) s.setCameraMode(CameraMode::Follow);
+    ImGui::SameLine();
+    if (ImGui::RadioButton("free (C)", s.camera_mode == CameraMode::Free)) s.setCameraMode(CameraMode::Free);
+    if (ImGui::Button("reset (R)")) s.reset_main_camera = s.reset_pair_camera = true;
+    ImGui::SameLine();
+    if (ImGui::Button("save PNG (P)")) s.requestSave(s.defaultSavePath());
+    if (!s.status.empty()) ImGui::TextWrapped("%s", s.status.c_str());
+  }
+  if (s.hasMethods() && ImGui::CollapsingHeader("Registration of this frame", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::BeginTable("report", 1 + static_cast<int>(s.data.methods.size()),
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
+      ImGui::TableSetupColumn("");
+      for (const MethodRun& m : s.data.methods) ImGui::TableSetupColumn(m.name.c_str());
+      ImGui::TableHeadersRow();
+      auto row = [&](const char* label, auto&& cell) {
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(label);
+        for (const MethodRun& m : s.data.methods) {
+          ImGui::TableNextColumn();
+          if (m.reports.empty()) ImGui::TextDisabled("-");
+          else cell(m.reports[s.current]);
+        }
+      };
+      row("fitness [m^2]", [](const FrameReport& r) { ImGui::Text("%.4g", r.fitness); });
+      row("inliers", [](const FrameReport& r) { ImGui::Text("%.1f %%", 100 * r.inlier_ratio); });
+      row("iterations", [](const FrameReport& r) { ImGui::Text("%d%s", r.iterations, r.converged ? "" : " (not conv.)"); });
+      row("points", [](const FrameReport& r) { ImGui::Text("%zu/%zu", r.points_used, r.points_in); });
+      row("time", [](const FrameReport& r) { ImGui::Text("%.1f ms", r.time_ms); });
+      row("flagged", [](const FrameReport& r) {
+        if (r.flagged) ImGui::TextColored(ImVec4(1, 0.35f, 0.35f, 1), "yes %s", r.reason.c_str());
+        else ImGui::TextUnformatted("no");
+      });
+      ImGui::EndTable();
+    }
+  }
+  if (s.hasMethods() && ImGui::CollapsingHeader("Metrics", ImGuiTreeNodeFlags_DefaultOpen)) {
+    const MetricsTable& table = s.metrics;
+    ImGui::PushTextWrapPos(0);
+    ImGui::TextDisabled("%s", table.source.c_str());
+    ImGui::PopTextWrapPos();
+    if (ImGui::BeginTable("metrics", 1 + static_cast<int>(table.methods.size()),
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
+      ImGui::TableSetupColumn("");
+      for (const std::string& m : table.methods) ImGui::TableSetupColumn(m.c_str());
+      ImGui::TableHeadersRow();
+      for (std::size_t r = 0; r < table.rows.size(); ++r) {
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(table.rows[r].c_str());
+        for (const std::string& cell : table.cells[r]) {
+          ImGui::TableNextColumn();
+          ImGui::TextUnformatted(cell.c_str());
+        }
+      }
+      ImGui::EndTable();
+    }
+  }
+  if (ImGui::CollapsingHeader("Keyboard shortcuts (H)")) ImGui::TextUnformatted(kShortcuts);
+  ImGui::End();
+
+  // ---- the 3D scene and its view
+  s.updateMapLayer();
+  s.updateScene();
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+  auto vtkPanel = [&](const char* title, VtkView& view, const Rect& rect, auto&& before_render, auto&& overlay) {
+    place(rect);
+    ImGui::Begin(title, nullptr, fixed | ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    const ImVec2 avail = ImGui::GetContentRegionAvail();
+    const int w = std::max(16, static_cast<int>(avail.x)), h = std::max(16, static_cast<int>(avail.y));
+    before_render(w, h);
+    view.render(w, h);
+    const ImVec2 origin = ImGui::GetCursorScreenPos();
+    ImGui::Image(reinterpret_cast<ImTextureID>(view.texture()), ImVec2(static_cast<float>(w), static_cast<float>(h)),
+                 ImVec2(0, 1), ImVec2(1, 0));
+    // Mouse over the image drives VTK's camera; a drag keeps it until released.
+    const bool hovered = ImGui::IsItemHovered();
+    const int mx = static_cast<int>(io.MousePos.x - origin.x), my = static_cast<int>(io.MousePos.y - origin.y);
+    const VtkView::Button buttons[3] = {VtkView::Button::Left, VtkView::Button::Right, VtkView::Button::Middle};
+    for (int b = 0; b < 3; ++b) {
+      if (hovered && ImGui::IsMouseClicked(b)) view.mouseButton(buttons[b], true, mx, my, io.KeyCtrl, io.KeyShift);
+      if (ImGui::IsMouseReleased(b)) view.mouseButton(buttons[b], false, mx, my, io.KeyCtrl, io.KeyShift);
+    }
+    if (hovered || ImGui::IsMouseDown(0) || ImGui::IsMouseDown(1) || ImGui::IsMouseDown(2))
+      if (io.MouseDelta.x != 0 || io.MouseDelta.y != 0) view.mouseMove(mx, my, io.KeyCtrl, io.KeyShift);
+    if (hovered && io.MouseWheel != 0) view.mouseWheel(io.MouseWheel, mx, my);
+    overlay(origin, w, h);
+    ImGui::End();
+  };
+  vtkPanel(
+      "3D view", *s.main_view, layout.view, [&](int w, int h) { s.applyMainCamera(static_cast<double>(w) / h); },
+      [&](ImVec2 origin, int, int) {
+        ImDrawList* draw = ImGui::GetWindowDrawList();
+        char text[160];
+        const char* modes[] = {"free", "bird's-eye", "follow"};
+        std::snprintf(text, sizeof text, "frame %zu/%zu   camera: %s   scan placed by: %s", s.current, s.frames() - 1,
+                      modes[static_cast<int>(s.camera_mode)],
+                      s.placedBy());
+        caption(ImVec2(origin.x + 6, origin.y + 4), text);
+      });
+  if (s.save_requested) {
+    s.save_requested = false;
+    try {
+      saveView(s.save_path);
+      s.status = "saved " + s.save_path.string();
+    } catch (const Error& e) {
+      s.status = e.what();
+    }
+  }
+  vtkPanel(
+      "Pair alignment", *s.pair_view, layout.pair, [&](int w, int h) { s.applyPairCamera(w, h); },
+      [&](ImVec2 origin, int, int h) {
+        ImDrawList* draw = ImGui::GetWindowDrawList();
+        if (s.current == 0 || !s.hasPairPoses() || !s.data.hasScans()) {
+          caption(ImVec2(origin.x + 6, origin.y + 4), !s.data.hasScans()   ? "no scans (--gt RECORDING)"
+                                                      : !s.hasPairPoses() ? "no poses to align the pair with"
+                                                                          : "no pair at the first frame");
+          return;
+        }
+        draw->AddLine(ImVec2(origin.x, origin.y + h / 2.f), ImVec2(origin.x + 4000, origin.y + h / 2.f),
+                      IM_COL32(160, 160, 160, 255));
+      });
+  ImGui::PopStyleVar();
+
+  // ---- timeline and time plots
+  place(layout.timeline);
+  ImGui::Begin("Timeline", nullptr, fixed | ImGuiWindowFlags_NoScrollbar);
+  if (ImGui::Button("|<")) s.setFrame(0);
+  ImGui::SameLine();
+  if (ImGui::Button("<")) s.playing = false, s.setFrame(s.current ? s.current - 1 : 0);
+  ImGui::SameLine();
+  if (ImGui::Button(s.playing ? "pause" : "play ", ImVec2(56, 0)))
+    s.playing = !s.playing, s.play_time = s.data.timestamps[s.current];
+  ImGui::SameLine();
+  if (ImGui::Button(">")) s.playing = false, s.setFrame(s.current + 1);
+  ImGui::SameLine();
+  if (ImGui::Button(">|")) s.setFrame(s.frames() - 1);
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(70);
+  ImGui::Combo("speed", &s.speed_index, kSpeedNames, 6);
+  ImGui::SameLine();
+  int frame = static_cast<int>(s.current);
+  ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x - 190);
+  if (ImGui::SliderInt("##frame", &frame, 0, static_cast<int>(s.frames()) - 1, "frame %d"))
+    s.playing = false, s.setFrame(static_cast<std::size_t>(frame));
+  ImGui::SameLine();
+  ImGui::Text("t = %.2f s  id %lld", s.plot_times[s.current],
+              static_cast<long long>(s.data.recording ? s.data.recording->info(s.current).id
+                                                      : static_cast<std::int64_t>(s.current)));
+
+  struct PlotDef {
+    const char* title;
+    std::vector<double> TrajectorySeries::*member;
+  };
+  const PlotDef plots[] = {{"x [m]", &TrajectorySeries::x},         {"y [m]", &TrajectorySeries::y},
+                           {"z [m]", &TrajectorySeries::z},         {s.error_title.c_str(), &TrajectorySeries::error},
+                           {"roll [deg]", &TrajectorySeries::roll}, {"pitch [deg]", &TrajectorySeries::pitch},
+                           {"yaw [deg]", &TrajectorySeries::yaw}};
+  const int columns = 4;
+  const float spacing = ImGui::GetStyle().ItemSpacing.x;
+  const float plot_w = (ImGui::GetContentRegionAvail().x - spacing * (columns - 1)) / columns;
+  const float plot_h = (ImGui::GetContentRegionAvail().y - ImGui::GetStyle().ItemSpacing.y) / 2;
+  int index = 0;
+  for (const PlotDef& plot : plots) {
+    std::vector<PlotSeries> series;
+    const bool is_error = plot.member == &TrajectorySeries::error;
+    if (s.data.hasReference() && s.reference_visible && !is_error) {
+      series.push_back({&(s.reference_series.*plot.member), kPlotReference.r, kPlotReference.g, kPlotReference.b});
+    }
+    for (std::size_t m = 0; m < s.data.methods.size(); ++m)
+      if (s.method_visible[m]) {
+        const Rgb c = methodColor(m);
+        series.push_back({&(s.method_series[m].*plot.member), c.r, c.g, c.b});
+      }
+    if (index % columns) ImGui::SameLine();
+    if (auto picked = timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h)) {
+      const auto it = std::lower_bound(s.plot_times.begin(), s.plot_times.end(), *picked);
+      s.playing = false;
+      s.setFrame(static_cast<std::size_t>(std::min<std::ptrdiff_t>(it - s.plot_times.begin(), s.frames() - 1)));
+    }
+    ++index;
+  }
+  ImGui::SameLine();
+  ImGui::BeginChild("legend", ImVec2(plot_w, plot_h));
+  if (s.data.hasReference()) {
+    ImGui::ColorButton("##lr", imColor(kPlotReference), ImGuiColorEditFlags_NoTooltip, ImVec2(12, 12));
+    ImGui::SameLine();
+    ImGui::TextUnformatted("reference");
+  }
+  for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
+    ImGui::PushID(static_cast<int>(m));
+    ImGui::ColorButton("##l", imColor(methodColor(m)), ImGuiColorEditFlags_NoTooltip, ImVec2(12, 12));
+    ImGui::SameLine();
+    ImGui::TextUnformatted(s.data.methods[m].name.c_str());
+    ImGui::PopID();
+  }
+  ImGui::TextDisabled("click or drag a plot to seek");
+  ImGui::EndChild();
+  ImGui::End();
+
+  if (s.show_help) {
+    ImGui::SetNextWindowPos(ImVec2(window_width / 2.f, window_height / 3.f), ImGuiCond_Appearing, ImVec2(0.5f, 0.5f));
+    ImGui::Begin("Help", &s.show_help, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings);
+    ImGui::TextUnformatted(kShortcuts);
+    ImGui::End();
+  }
+}
+
+}  // namespace lidarloc::viewer

@@ -1,0 +1,390 @@
+// The viewer: its data layer (results folders, frames.csv, the downsampled map) and,
+// under Xvfb, the real window: a scripted screenshot checked region by region.
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "app/viewer/layout.h"
+#include "app/viewer/metrics_table.h"
+#include "app/viewer/palette.h"
+#include "app/viewer/run_data.h"
+#include "app/viewer/scan_store.h"
+#include "pipeline/common/error.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/scan_io.h"
+#include "test_support.h"
+#include "viz/image.h"
+
+namespace lidarloc {
+namespace {
+namespace fs = std::filesystem;
+using viewer::Layout;
+using viewer::Rect;
+
+constexpr int kFrames = 8;
+constexpr const char* kFramesHeader =
+    "frame_index,frame_id,timestamp,fitness,inlier_ratio,iterations,converged,points_in,points_used,time_ms,flagged,"
+    "reason\n";
+
+Pose groundTruth(int i) { return makePose(Eigen::Vector3d(3.0 * i, 0.2 * i, 1.8), RollPitchYaw{0, 0, 0.03 * i}); }
+
+// A street: ground, two facades and a row of poles, seen from each ground-truth pose.
+void writeRecording(const fs::path& root) {
+  std::vector<Eigen::Vector3f> world;
+  for (float x = -20; x < 60; x += 0.7f)
+    for (float y = -10; y <= 10; y += 0.7f) world.emplace_back(x, y, 0.f);
+  for (float x = -20; x < 60; x += 0.4f)
+    for (float z = 0; z < 6; z += 0.4f) world.emplace_back(x, -10.f, z), world.emplace_back(x, 10.f, z);
+  for (float x = -20; x < 60; x += 8)
+    for (float z = 0; z < 5; z += 0.1f) world.emplace_back(x, 5.f, z);
+  fs::create_directories(root / "scans");
+  std::vector<Pose> poses;
+  for (int i = 0; i < kFrames; ++i) {
+    const Pose pose = groundTruth(i);
+    poses.push_back(pose);
+    PointCloud scan;
+    for (const Eigen::Vector3f& p : world) {
+      const Eigen::Vector3d local = pose.inverse() * p.cast<double>();
+      if (local.head<2>().norm() > 30) continue;
+      scan.points.push_back(local.cast<float>());
+      scan.intensity.push_back(p.z() / 6.f);
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.ply", i);
+    writePly(root / "scans" / name, scan, PlyFormat::BinaryLittleEndian);
+  }
+  writeKittiPoses(root / "poses.txt", poses);
+}
+
+// Two methods: one drifting sideways, one exact; frame 5 of the first is flagged.
+void writeResults(const fs::path& root) {
+  for (const std::string method : {"drifting", "exact"}) {
+    const fs::path dir = root / method;
+    fs::create_directories(dir);
+    std::vector<Pose> poses;
+    std::ofstream csv(dir / "frames.csv");
+    csv << kFramesHeader;
+    for (int i = 0; i < kFrames; ++i) {
+      Pose p = groundTruth(i);
+      if (method == "drifting") p.translation().y() += 0.15 * i * i;
+      poses.push_back(p);
+      const bool flagged = method == "drifting" && i == 5;
+      csv << i << "," << i << "," << 0.1 * i << ",0.02,0.9," << 10 + i << ",1,5000,4000,12.5," << flagged << ","
+          << (flagged ? "fitness" : "") << "\n";
+    }
+    writeKittiPoses(dir / "poses_kitti.txt", poses);
+    std::ofstream(dir / "run.json") << R"({"method":")" << method
+                                    << R"(","parameters":{},"totals":{"frames":8,"median_ms":12.5,"hz":80,"failures":0}})";
+  }
+}
+
+bool haveXvfb() { return std::system("command -v xvfb-run >/dev/null 2>&1") == 0; }
+
+// Runs the viewer (or `lidarloc view` when through_cli) under its own Xvfb server.
+int runUnderXvfb(const std::string& args, const fs::path& log, bool through_cli = false) {
+  const std::string exe = through_cli ? std::string(LIDARLOC_CLI) + " view" : std::string(LIDARLOC_VIEWER);
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1400x900x24' " + exe + " " + args + " >" + log.string() +
+                          ".out 2>" + log.string() + ".err";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+struct Png {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+  const std::uint8_t* at(int x, int y) const { return &rgb[(static_cast<std::size_t>(y) * width + x) * 3]; }
+};
+
+Png readPng(const fs::path& path) {
+  if (!fs::exists(path)) return {};
+  viz::Image image = viz::readPng(path);
+  return {image.width, image.height, std::move(image.rgb)};
+}
+
+// Share of the pixels of rect within tolerance of colour (0..255 per channel).
+double share(const Png& png, const Rect& r, std::array<int, 3> color, int tolerance) {
+  std::size_t hits = 0, total = 0;
+  for (int y = r.y; y < r.y + r.height; ++y)
+    for (int x = r.x; x < r.x + r.width; ++x, ++total) {
+      const std::uint8_t* p = png.at(x, y);
+      if (std::abs(p[0] - color[0]) <= tolerance && std::abs(p[1] - color[1]) <= tolerance &&
+          std::abs(p[2] - color[2]) <= tolerance)
+        ++hits;
+    }
+  return total ? static_cast<double>(hits) / total : 0.0;
+}
+
+std::array<int, 3> bytes(viewer::Rgb c) {
+  return {static_cast<int>(c.r * 255 + 0.5f), static_cast<int>(c.g * 255 + 0.5f), static_cast<int>(c.b * 255 + 0.5f)};
+}
+
+TEST(ViewerData, ReadsResultsAndRecording) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  ASSERT_EQ(data.methods.size(), 2u);
+  EXPECT_EQ(data.methods[0].name, "drifting");
+  EXPECT_EQ(data.frameCount(), static_cast<std::size_t>(kFrames));
+  EXPECT_TRUE(data.hasScans());
+  ASSERT_TRUE(data.hasReference());
+  EXPECT_NEAR((data.reference[3].translation() - groundTruth(3).translation()).norm(), 0.0, 1e-5);
+  ASSERT_EQ(data.methods[0].reports.size(), static_cast<std::size_t>(kFrames));
+  EXPECT_TRUE(data.methods[0].reports[5].flagged);
+  EXPECT_EQ(data.methods[0].reports[5].reason, "fitness");
+  EXPECT_EQ(data.methods[0].reports[4].iterations, 14);
+  EXPECT_EQ(data.methods[0].run_info["totals"]["hz"], 80);
+}
+
+TEST(ViewerData, EvaluatesAgainstTheRecordingForTheMetricsTable) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  ASSERT_TRUE(data.evaluation_error.empty()) << data.evaluation_error;
+  ASSERT_EQ(data.ate_errors.size(), 2u);
+  // The exact method's errors vanish; the drifting one's grow with its drift 0.15 i^2.
+  EXPECT_NEAR(data.ate_errors[1][7], 0.0, 1e-4);
+  EXPECT_NEAR(data.ate_errors[0][7], 0.15 * 49, 1e-3);
+  const viewer::MetricsTable table = viewer::metricsTable(data);
+  ASSERT_EQ(table.methods, (std::vector<std::string>{"drifting", "exact"}));
+  const auto row = std::find(table.rows.begin(), table.rows.end(), "ATE RMSE [m]") - table.rows.begin();
+  ASSERT_LT(static_cast<std::size_t>(row), table.rows.size());
+  EXPECT_GT(std::stod(table.cells[row][0]), 1.0);
+  EXPECT_EQ(table.cells[row][1], "0.000");
+  EXPECT_NE(table.source.find("computed here"), std::string::npos) << table.source;
+
+  // A metrics.json of `lidarloc eval` beside the results is shown instead.
+  std::ofstream(dir / "results/metrics.json")
+      << R"({"methods":[{"method":"exact","ate":{"translation_m":{"rmse":0.25}}}]})";
+  const viewer::MetricsTable from_file = viewer::metricsTable(viewer::loadViewerData(dir / "results", dir / "rec"));
+  EXPECT_EQ(from_file.cells[row][1], "0.250");
+  EXPECT_EQ(from_file.cells[row][0], "-");
+  EXPECT_EQ(from_file.source, "from " + (dir / "results/metrics.json").string());
+}
+
+TEST(ViewerData, RejectsInconsistentInput) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  // One pose too few for the recording (frames.csv gone, so the poses are what is compared).
+  fs::remove(dir / "results/exact/frames.csv");
+  std::vector<Pose> poses = readKittiPoses(dir / "results/exact/poses_kitti.txt");
+  poses.pop_back();
+  writeKittiPoses(dir / "results/exact/poses_kitti.txt", poses);
+  try {
+    viewer::loadViewerData(dir / "results", dir / "rec");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), dir / "results/exact/poses_kitti.txt");
+    EXPECT_NE(std::string(e.what()).find("7 poses"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(viewer::loadViewerData(dir / "rec", dir / "rec"), InputError);  // no method folders
+}
+
+TEST(ViewerData, FrameReportErrorsNameLineAndColumn) {
+  const fs::path dir = test::scratchDir();
+  std::ofstream(dir / "frames.csv") << kFramesHeader << "0,0,0.0,0.1,0.9,5,1,10,8,3.5,0,\n"
+                                    << "1,1,0.1,abc,0.9,5,1,10,8,3.5,0,\n";
+  try {
+    viewer::readFrameReports(dir / "frames.csv");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 3u);
+    EXPECT_NE(std::string(e.what()).find("fitness"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "bad_header.csv") << "frame_index,frame_id\n";
+  EXPECT_THROW(viewer::readFrameReports(dir / "bad_header.csv"), InputError);
+}
+
+TEST(ViewerMap, VoxelGridKeepsOnePointPerVoxel) {
+  PointCloud cloud;
+  for (int i = 0; i < 1000; ++i) {
+    cloud.points.emplace_back(0.01f * (i % 10), 0.01f * (i / 100), 5.f + 0.0004f * i);  // all in one 0.5 m voxel
+    cloud.intensity.push_back(1.f);
+  }
+  cloud.points.emplace_back(3.f, 0.f, 0.f);
+  cloud.intensity.push_back(2.f);
+  viewer::VoxelDownsampler grid(0.5);
+  viewer::MapCloud map;
+  EXPECT_EQ(grid.add(cloud, Pose::Identity(), map, 100), 2u);
+  // The same points moved by 10 m fall into new voxels; again unchanged, none.
+  Pose shifted = Pose::Identity();
+  shifted.translation() = Eigen::Vector3d(10, 0, 0);
+  EXPECT_EQ(grid.add(cloud, shifted, map, 100), 2u);
+  EXPECT_EQ(grid.add(cloud, shifted, map, 100), 0u);
+  ASSERT_EQ(map.points.size(), 4u);
+  EXPECT_FLOAT_EQ(map.points[3].x(), 13.f);
+  EXPECT_FLOAT_EQ(map.intensity[3], 2.f);
+}
+
+TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  const Recording rec = Recording::open(dir / "rec");
+  std::vector<Pose> poses;
+  for (const FrameInfo& f : rec.frames()) poses.push_back(*f.ground_truth);
+  viewer::MapOptions options;
+  options.voxel_size = 1.0;
+  options.max_frames = 4;
+  viewer::MapBuilder builder(rec, poses, options);
+  builder.wait();
+  EXPECT_EQ(builder.framesDone(), 4u);
+  EXPECT_TRUE(builder.error().empty());
+  const auto map = builder.snapshot(nullptr);
+  ASSERT_GT(map->points.size(), 1000u);
+  // The street is static: mapped points lie on its ground, facades or poles.
+  for (const Eigen::Vector3f& p : map->points) {
+    const bool on_structure = std::abs(p.z()) < 1e-3 || std::abs(std::abs(p.y()) - 10) < 1e-3 ||
+                              std::abs(p.y() - 5) < 1e-3;
+    ASSERT_TRUE(on_structure) << p.transpose();
+  }
+}
+
+class ViewerWindow : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!haveXvfb()) GTEST_SKIP() << "xvfb-run not installed";
+    dir_ = test::scratchDir();
+    writeRecording(dir_ / "rec");
+    writeResults(dir_ / "results");
+  }
+  fs::path dir_;
+};
+
+TEST_F(ViewerWindow, ScriptedScreenshotShowsPanelsAndScene) {
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --frame 4 --size 1200x760 --color scan --screenshot " + (dir_ / "shot.png").string() +
+                           " --exit";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const Png png = readPng(dir_ / "shot.png");
+  ASSERT_EQ(png.width, 1200);
+  ASSERT_EQ(png.height, 760);
+  const Layout layout = viewer::layoutFor(1200, 760);
+  const std::array<int, 3> panel = {viewer::kPanelBackground[0], viewer::kPanelBackground[1],
+                                    viewer::kPanelBackground[2]};
+  // The control panel's background, and text on it (not one flat colour).
+  const double panel_share = share(png, layout.controls, panel, 1);
+  EXPECT_GT(panel_share, 0.3);
+  EXPECT_LT(panel_share, 0.98);
+  EXPECT_GT(share(png, layout.timeline, panel, 1), 0.02);
+  // The 3D view: white background with the map, the scan in the chosen method's
+  // colour and the reference trajectory in black.
+  const Rect view = {layout.view.x + 2, layout.view.y + 30, layout.view.width - 4, layout.view.height - 34};
+  const double white = share(png, view, {255, 255, 255}, 2);
+  EXPECT_GT(white, 0.3);
+  EXPECT_LT(white, 0.97);
+  EXPECT_GT(share(png, view, bytes(viewer::methodColor(0)), 12), 0.001);
+  EXPECT_GT(share(png, view, {0, 0, 0}, 30), 0.0005);
+  // The pair view: both scans, each in its colour.
+  const Rect pair = {layout.pair.x + 2, layout.pair.y + 30, layout.pair.width - 4, layout.pair.height - 34};
+  EXPECT_GT(share(png, pair, bytes(viewer::scanColor(0)), 12), 0.001);
+  EXPECT_GT(share(png, pair, bytes(viewer::scanColor(1)), 12), 0.001);
+}
+
+TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
+  // Options before and after RESULTS reach the viewer unchanged.
+  const std::string args = "--frame 2 " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --save-view " + (dir_ / "view.png").string() + " --exit --stats";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "cli", /*through_cli=*/true), 0) << test::readText(dir_ / "cli.err");
+  EXPECT_NE(test::readText(dir_ / "cli.err").find("at frame 2;"), std::string::npos) << test::readText(dir_ / "cli.err");
+  const Png png = readPng(dir_ / "view.png");
+  const Layout layout = viewer::layoutFor(1600, 1000);
+  EXPECT_EQ(png.width, layout.view.width);
+  EXPECT_GT(png.height, layout.view.height / 2);
+}
+
+// Drives the real window with synthetic X input: a key saves the view, a mouse drag
+// orbits the camera, Right steps a frame, Ctrl+Q quits.
+TEST_F(ViewerWindow, MouseOrbitsAndKeysStepSaveAndQuit) {
+  if (std::system("command -v xdotool >/dev/null 2>&1") != 0) GTEST_SKIP() << "xdotool not installed";
+  const fs::path work = dir_ / "session";
+  fs::create_directories(work);
+  std::ofstream(work / "drive.sh")
+      << "set -e\ncd '" << work.string() << "'\n"
+      << "'" << LIDARLOC_VIEWER << "' '" << (dir_ / "results").string() << "' --gt '" << (dir_ / "rec").string()
+      << "' --frame 3 --camera free --size 1200x760 & viewer=$!\n"
+         "save() {  # P, then wait for the file and rename it\n"
+         "  xdotool key p\n"
+         "  for i in $(seq 100); do [ -f lidarloc-view-$1.png ] && break; sleep 0.1; done\n"
+         "  sleep 0.2; mv lidarloc-view-$1.png $2\n"
+         "}\n"
+         "win=$(xdotool search --sync --name 'lidarloc view' | head -1)\n"
+         "sleep 1.5\n"
+         "save 000003 first.png\n"
+         "save 000003 again.png\n"
+         "xdotool mousemove --window $win 600 200 mousedown 1 mousemove --window $win 700 260 sleep 0.2 "
+         "mousemove --window $win 800 300 sleep 0.2 mouseup 1\n"
+         "sleep 0.5\n"
+         "save 000003 orbited.png\n"
+         "xdotool key Right\n"
+         "save 000004 stepped.png\n"
+         "xdotool key ctrl+q\n"
+         "wait $viewer\n";
+  const std::string cmd = "timeout 120 xvfb-run -a -s '-screen 0 1400x900x24' bash " + (work / "drive.sh").string() +
+                          " >" + (work / "log.out").string() + " 2>" + (work / "log.err").string();
+  const int status = std::system(cmd.c_str());
+  ASSERT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 0) << test::readText(work / "log.err");
+  const Png first = readPng(work / "first.png"), again = readPng(work / "again.png");
+  const Png orbited = readPng(work / "orbited.png"), stepped = readPng(work / "stepped.png");
+  ASSERT_GT(first.width, 0);
+  ASSERT_EQ(first.rgb.size(), orbited.rgb.size());
+  ASSERT_EQ(first.rgb.size(), again.rgb.size());
+  ASSERT_GT(stepped.width, 0);
+  auto changed = [](const Png& a, const Png& b) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < a.rgb.size(); i += 3)
+      if (std::abs(a.rgb[i] - b.rgb[i]) + std::abs(a.rgb[i + 1] - b.rgb[i + 1]) + std::abs(a.rgb[i + 2] - b.rgb[i + 2]) > 30)
+        ++n;
+    return static_cast<double>(n) / (a.rgb.size() / 3);
+  };
+  EXPECT_LT(changed(first, again), 0.001);  // nothing moves on its own
+  EXPECT_GT(changed(first, orbited), 0.02);  // the drag turned the camera
+}
+
+// The pair view of the viewer (GLX window) and the alignment figure of `lidarloc
+// render` (OSMesa) come from the same viz scene: their content agrees.
+TEST_F(ViewerWindow, PairViewAgreesWithRenderedAlignmentFigure) {
+  const std::string viewer_args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                                  " --frame 4 --method drifting --save-pair " + (dir_ / "pair.png").string() + " --exit";
+  ASSERT_EQ(runUnderXvfb(viewer_args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const std::string render_args = "-q render " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                                  " --pair 3 --size 1200x600 --out " + (dir_ / "figures").string();
+  ASSERT_EQ(test::runCli(render_args, dir_ / "render"), 0) << test::readText(dir_ / "render.err");
+  const Png viewer_pair = readPng(dir_ / "pair.png");
+  const Png figure = readPng(dir_ / "figures" / "09_alignment_drifting.png");
+  ASSERT_GT(viewer_pair.width, 0);
+  ASSERT_GT(figure.width, 0);
+  // Before above after in the viewer; before left of after in the figure.
+  const Rect viewer_panels[2] = {{0, 0, viewer_pair.width, viewer_pair.height / 2},
+                                 {0, viewer_pair.height / 2, viewer_pair.width, viewer_pair.height / 2}};
+  const Rect figure_panels[2] = {{0, 0, figure.width / 2, figure.height},
+                                 {figure.width / 2, 0, figure.width / 2, figure.height}};
+  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
+  for (int panel = 0; panel < 2; ++panel) {
+    const double vt = share(viewer_pair, viewer_panels[panel], target, 40);
+    const double vs = share(viewer_pair, viewer_panels[panel], source, 40);
+    const double ft = share(figure, figure_panels[panel], target, 40);
+    const double fs = share(figure, figure_panels[panel], source, 40);
+    ASSERT_GT(vt, 0.002) << "panel " << panel;
+    ASSERT_GT(vs, 0.002) << "panel " << panel;
+    ASSERT_GT(ft, 0.002) << "panel " << panel;
+    ASSERT_GT(fs, 0.002) << "panel " << panel;
+    // The same scans in the same colours: the same mix of the two.
+    EXPECT_NEAR(vt / (vt + vs), ft / (ft + fs), 0.12) << "panel " << panel;
+  }
+}
+
+TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
+  const fs::path dir = test::scratchDir();
+  writeResults(dir / "results");
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(LIDARLOC_VIEWER) + " " +
+                          (dir / "results").string() + " 2>" + (dir / "err.txt").string();
+  const int status = std::system(cmd.c_str());
+  EXPECT_NE(WEXITSTATUS(status), 0);
+  EXPECT_NE(test::readText(dir / "err.txt").find("lidarloc render"), std::string::npos)
+      << test::readText(dir / "err.txt");
+}
+
+}  // namespace
+}  // namespace lidarloc
