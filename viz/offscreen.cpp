@@ -20,6 +20,14 @@ namespace lidarloc::viz {
 
 struct OffscreenRenderer::Context {
   OsMesaContext osmesa;
+  // One window for every render, so that VTK compiles its shaders once.
+  vtkSmartPointer<vtkGenericOpenGLRenderWindow> window;
+
+  ~Context() {
+    if (!window) return;
+    osmesa.makeCurrent();
+    window->Finalize();
+  }
 };
 
 namespace {
@@ -59,19 +67,25 @@ Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, Imag
     throw Error("image size " + std::to_string(size.width) + "x" + std::to_string(size.height) +
                 " is out of range (1..16384)");
   context_->osmesa.bind(size.width, size.height);
-
-  auto window = vtkSmartPointer<vtkGenericOpenGLRenderWindow>::New();
-  auto callback = vtkSmartPointer<vtkCallbackCommand>::New();
-  callback->SetClientData(&context_->osmesa);
-  callback->SetCallback(answerWindowEvent);
-  for (unsigned long event : {vtkCommand::WindowMakeCurrentEvent, vtkCommand::WindowIsCurrentEvent,
-                              vtkCommand::WindowSupportsOpenGLEvent, vtkCommand::WindowIsDirectEvent})
-    window->AddObserver(event, callback);
+  vtkSmartPointer<vtkGenericOpenGLRenderWindow>& window = context_->window;
+  if (!window) {
+    window = vtkSmartPointer<vtkGenericOpenGLRenderWindow>::New();
+    auto callback = vtkSmartPointer<vtkCallbackCommand>::New();
+    callback->SetClientData(&context_->osmesa);
+    callback->SetCallback(answerWindowEvent);
+    for (unsigned long event : {vtkCommand::WindowMakeCurrentEvent, vtkCommand::WindowIsCurrentEvent,
+                                vtkCommand::WindowSupportsOpenGLEvent, vtkCommand::WindowIsDirectEvent})
+      window->AddObserver(event, callback);
+    window->SetSize(size.width, size.height);
+    window->SetMultiSamples(0);
+    window->SetReadyForRendering(true);
+    if (!window->InitializeFromCurrentContext()) {
+      const std::string message = window->GetOpenGLSupportMessage();
+      window = nullptr;
+      throw Error("VTK could not initialise OpenGL on the OSMesa context: " + message);
+    }
+  }
   window->SetSize(size.width, size.height);
-  window->SetMultiSamples(0);
-  window->SetReadyForRendering(true);
-  if (!window->InitializeFromCurrentContext())
-    throw Error("VTK could not initialise OpenGL on the OSMesa context: " + window->GetOpenGLSupportMessage());
   for (vtkRenderer* renderer : renderers) window->AddRenderer(renderer);
   window->Render();
 
@@ -83,10 +97,12 @@ Image OffscreenRenderer::render(const std::vector<vtkRenderer*>& renderers, Imag
   grab->Update();
   Image image = imageFromVtk(grab->GetOutput());
 
-  // Releases the renderers' GL resources while the context is still current, so the
-  // renderers can be drawn again in another window.
-  for (vtkRenderer* renderer : renderers) window->RemoveRenderer(renderer);
-  window->Finalize();
+  // Frees the renderers' GL resources now, while the context is current; they can be
+  // drawn again later.
+  for (vtkRenderer* renderer : renderers) {
+    renderer->ReleaseGraphicsResources(window);
+    window->RemoveRenderer(renderer);
+  }
   return image;
 }
 

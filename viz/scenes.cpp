@@ -470,8 +470,6 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
   y_axis->SetPoint1(left, bottom);
   y_axis->SetPoint2(left, bottom + height);
   const std::vector<double> y_ticks = styleAxis(y_axis, panel.y_axis, yr, height, kYTickSpacing, style);
-  x_axis->Update();
-  y_axis->Update();
   Overlay grid;
   const auto grid_width = static_cast<float>(style);
   if (!has_bar)
@@ -557,6 +555,8 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
   addOverlayItem(actor->GetScene(), std::move(grid));
   actor->GetScene()->AddItem(x_axis);
   actor->GetScene()->AddItem(y_axis);
+  x_axis->Update();  // in the scene: it asks the scene about tiling
+  y_axis->Update();
   addOverlayItem(actor->GetScene(), std::move(data));
   addOverlayItem(actor->GetScene(), std::move(overlay));
   renderer->AddActor(actor);
