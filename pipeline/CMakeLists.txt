@@ -6,11 +6,12 @@ add_subdirectory(common)
 add_subdirectory(geometry)
 add_subdirectory(recording)
 add_subdirectory(simulation)
+add_subdirectory(registration/odometry)
 add_subdirectory(registration)
 add_subdirectory(evaluation)
 
 add_library(lidarloc_pipeline INTERFACE)
 target_link_libraries(lidarloc_pipeline INTERFACE
-  lidarloc_common lidarloc_geometry lidarloc_recording lidarloc_simulation lidarloc_registration
-  lidarloc_evaluation)
+  lidarloc_common lidarloc_geometry lidarloc_recording lidarloc_simulation lidarloc_odometry
+  lidarloc_registration lidarloc_evaluation)
 add_library(lidarloc::pipeline ALIAS lidarloc_pipeline)

@@ -33,6 +33,7 @@ vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
 lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)
 lidarloc_add_test(test_report SOURCES test_report.cpp LIBS lidarloc_plots lidarloc_viz_scenes)
 add_dependencies(test_report lidarloc)  # runs the CLI
+lidarloc_add_test(test_odometry SOURCES test_odometry.cpp LIBS lidarloc_odometry lidarloc_recording)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)

@@ -3,6 +3,7 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/registration/parameters.h"
+#include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "pipeline/registration/pcl_methods.h"
 #include "pipeline/registration/registration.h"
 
@@ -19,6 +20,7 @@ struct MethodEntry {
 // In the order `--method all` runs them and tables list them.
 const std::vector<MethodEntry>& methodTable() {
   static const std::vector<MethodEntry> table = {
+      {"lidarloc", createLidarlocOdometry},
       {"thesis-icp", createThesisIcp},
       {"thesis-voxel-icp", createThesisVoxelIcp},
       {"pcl-icp", createPclIcp},

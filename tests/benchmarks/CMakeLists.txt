@@ -9,3 +9,7 @@ target_compile_definitions(bench_figures PRIVATE
   LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
   LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
 add_dependencies(bench_figures lidarloc)
+add_executable(bench_odometry bench_odometry.cpp)
+target_include_directories(bench_odometry PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_odometry PRIVATE lidarloc_odometry lidarloc_recording benchmark::benchmark)
+target_compile_definitions(bench_odometry PRIVATE LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}")
