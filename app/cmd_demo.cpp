@@ -24,6 +24,7 @@ struct DemoOptions {
   std::size_t frames = 250;
   std::uint64_t seed = 3;  // a drive with a turn and a 7 m climb
   std::string methods = "lidarloc,pcl-gicp,pcl-ndt,pcl-icp-plane,thesis-voxel-icp";
+  bool force = false;
 };
 
 void step(int number, const char* what) { std::fprintf(stderr, "demo [%d/4] %s\n", number, what); }
@@ -34,7 +35,12 @@ void runDemo(const DemoOptions& o) {
   const fs::path results_dir = out / "results";
   const std::vector<std::string> methods = parseMethodList(o.methods);
   RegistrationSetup setup = setUpRegistration(methods, ParameterOverrides());
-  fs::create_directories(out);
+  // Each part is checked before the first one takes minutes.
+  const OutputPolicy policy{"demo", {}, o.force};
+  OutputContainer folder(out, policy);
+  checkOutputTarget(recording_dir, policy);
+  checkOutputTarget(out / "report", policy);
+  for (const std::string& method : methods) checkOutputTarget(results_dir / method, policy);
 
   step(1, "simulating the town drive");
   sim::SimulationConfig config;
@@ -43,13 +49,13 @@ void runDemo(const DemoOptions& o) {
   config.frames = o.frames;
   config.lidar = sim::lidarPreset(o.lidar);
   config.format = PlyFormat::BinaryLittleEndian;  // ASCII sweeps of 120k points are 6 MB each
-  const sim::SimulationSummary summary = sim::simulate(config, recording_dir);
+  const sim::SimulationSummary summary = sim::simulate(config, recording_dir, policy);
   std::fprintf(stderr, "demo: %zu frames, %.0f m driven, %.1f s\n", summary.frames, summary.driven_length,
                summary.wall_seconds);
 
   step(2, ("registering with " + o.methods).c_str());
   const Recording recording = Recording::open(recording_dir);
-  ResultFolders folders(results_dir, methods);
+  ResultFolders folders(results_dir, methods, {"demo", {recording_dir}, o.force});
   const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, 0});
   folders.writeAndCommit(recording, runs, setup.limits);
 
@@ -58,8 +64,10 @@ void runDemo(const DemoOptions& o) {
   report.results = {results_dir.string()};
   report.ground_truth = recording_dir.string();
   report.out = (out / "report").string();
+  report.force = o.force;
   const fs::path index = writeReport(report);
 
+  folder.keep();
   step(4, "done");
   std::printf("%-18s %10s %8s %8s\n", "method", "median ms", "Hz", "flagged");
   for (const MethodRun& run : runs) {
@@ -77,6 +85,7 @@ void registerDemoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "demo", "The main job: simulate the default town, register with the main methods, evaluate, write the report");
   cmd->add_option("-o,--out", options.out, "Output folder (recording/, results/, report/)")->capture_default_str();
+  cmd->add_flag("--force", options.force, kForceHelp);
   cmd->add_option("--town", options.town, "Town in assets/towns/")->capture_default_str();
   cmd->add_option("--lidar", options.lidar, "LIDAR preset")->capture_default_str();
   cmd->add_option("--frames", options.frames, "Frames to simulate (10 Hz)")

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/evaluation/evaluation.h"
 #include "pipeline/evaluation/report.h"
 
@@ -19,6 +20,7 @@ void registerEvalCommand(CLI::App& app) {
   static std::vector<std::string> results;
   static std::string ground_truth, alignment = "origin", delta_unit = "frames", association = "auto", out;
   static double delta = 1, max_time_difference = 0.01;
+  static bool force = false;
   static std::vector<double> segments;
   cmd->add_option("RESULTS", results,
                   "`lidarloc run` output folders (every method in them), method folders, KITTI/TUM files, or "
@@ -47,7 +49,8 @@ void registerEvalCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--out", out,
                   "Write metrics.json, metrics.csv, metrics.md and per-method errors and trajectories here "
-                  "(replaced atomically); without it only the table is printed");
+                  "(replaced atomically when lidarloc wrote it); without it only the table is printed");
+  cmd->add_flag("--force", force, kForceHelp);
   cmd->callback([] {
     evaluation::EvaluationOptions options;
     options.alignment = evaluation::parseAlignmentMode(alignment);
@@ -57,12 +60,15 @@ void registerEvalCommand(CLI::App& app) {
     options.association.mode = evaluation::parseAssociationMode(association);
     options.association.max_time_difference = max_time_difference;
     const std::vector<fs::path> paths(results.begin(), results.end());
+    OutputPolicy policy{"eval", paths, force};
+    policy.inputs.push_back(ground_truth);
+    if (!out.empty()) checkOutputTarget(out, policy);  // before the evaluation's work
     const evaluation::Evaluation e = evaluation::evaluate(paths, ground_truth, options);
     const std::string table = evaluation::metricsMarkdown(e);
     std::fwrite(table.data(), 1, table.size(), stdout);
     std::fflush(stdout);
     if (!out.empty()) {
-      evaluation::writeEvaluation(e, out);
+      evaluation::writeEvaluation(e, out, policy);
       std::fprintf(stderr, "wrote %s (metrics.json, metrics.csv, metrics.md, %zu method folder%s)\n", out.c_str(),
                    e.methods.size(), e.methods.size() == 1 ? "" : "s");
     }

@@ -26,7 +26,7 @@ void registerRenderCommand(CLI::App& app) {
   addFigureOptions(cmd, options, "figures");
   cmd->callback([] {
     const viz::ImageSize size = options.imageSize();
-    AtomicDirectory out(options.out);
+    AtomicDirectory out(options.out, options.outputPolicy("render"));
     std::vector<plots::FigureJob> jobs;
     std::optional<evaluation::Evaluation> evaluated;
     std::optional<Recording> recording;

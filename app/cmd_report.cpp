@@ -45,7 +45,8 @@ std::string commandLine(const FigureCommandOptions& o) {
 
 fs::path writeReport(const FigureCommandOptions& o) {
   const viz::ImageSize size = o.imageSize();
-  AtomicDirectory out(o.out);
+  const OutputPolicy policy = o.outputPolicy("report");
+  AtomicDirectory out(o.out, policy);
   const evaluation::Evaluation evaluated = evaluateForFigures(o);
   std::optional<Recording> recording;
   if (evaluated.ground_truth.from_recording) recording = Recording::open(o.ground_truth);
@@ -54,7 +55,7 @@ fs::path writeReport(const FigureCommandOptions& o) {
   fs::create_directories(out.path() / "figures");
   std::string backend;
   const auto figures = renderFigures(jobs, out.path() / "figures", size, &backend);
-  evaluation::writeEvaluation(evaluated, out.path() / "metrics");
+  evaluation::writeEvaluation(evaluated, out.path() / "metrics", policy);
 
   plots::ReportInput input;
   input.evaluation = &evaluated;

@@ -22,6 +22,7 @@ struct RunOptions {
   std::vector<std::string> configs;
   std::vector<std::string> assignments;
   std::size_t max_frames = 0;
+  bool force = false;
 };
 
 void printSummary(const std::vector<MethodRun>& runs, const fs::path& out) {
@@ -43,7 +44,9 @@ void run(const RunOptions& o) {
   const Recording recording = Recording::open(o.recording);
   // The result folders exist (as staging folders) before hours of work, so that an
   // unwritable RESULTS fails now.
-  ResultFolders folders(o.out, methods);
+  OutputPolicy policy{"run", {o.recording}, o.force};
+  policy.inputs.insert(policy.inputs.end(), o.configs.begin(), o.configs.end());
+  ResultFolders folders(o.out, methods, policy);
   const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, o.max_frames});
   folders.writeAndCommit(recording, runs, setup.limits);
   printSummary(runs, o.out);
@@ -61,7 +64,10 @@ void registerRunCommand(CLI::App& app) {
       ->required();
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)
       ->required();
-  cmd->add_option("-o,--out", options.out, "Results folder: each method writes RESULTS/<method>/")->required();
+  cmd->add_option("-o,--out", options.out,
+                  "Results folder: each method writes RESULTS/<method>/, replacing only a folder lidarloc wrote")
+      ->required();
+  cmd->add_flag("--force", options.force, kForceHelp);
   cmd->add_option("-c,--config", options.configs,
                   "Parameter file, JSON or YAML: {method: {name: value}, plausibility: {...}} (may repeat)");
   cmd->add_option("--set", options.assignments,

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/simulation/simulation.h"
 
@@ -19,7 +20,7 @@ struct SimulateOptions {
   double route_length = 0;
   int traffic = 0;
   std::vector<double> mount;
-  bool list = false, no_sweep_motion = false;
+  bool list = false, no_sweep_motion = false, force = false;
   std::vector<double> parameter_values;
   std::vector<CLI::Option*> parameter_options;
   CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr;
@@ -68,7 +69,8 @@ void registerSimulateCommand(CLI::App& app) {
       "Simulate a LIDAR recording in a procedural town (thesis/CARLA layout: pointclouds/, actortransforms/, "
       "relative_transform.txt, recording.json)");
   auto o = std::make_shared<SimulateOptions>();
-  cmd->add_option("--out", o->out, "Output recording folder (replaced if it exists)");
+  cmd->add_option("--out", o->out, "Output recording folder (replaced only when lidarloc wrote it)");
+  cmd->add_flag("--force", o->force, kForceHelp);
   cmd->add_option("--town", o->town, "Town name in assets/towns/ or path to a scene .json")->capture_default_str();
   o->town_seed_opt = cmd->add_option("--town-seed", o->town_seed, "Override the town file's layout_seed");
   cmd->add_option("--seed", o->seed, "Seed of route, traffic and sensor noise")->capture_default_str();
@@ -111,7 +113,9 @@ void registerSimulateCommand(CLI::App& app) {
     if (o->list) return printLists();
     if (o->out.empty()) throw CLI::RequiredError("--out");
     const sim::SimulationConfig config = configFrom(*o);
-    const sim::SimulationSummary s = sim::simulate(config, o->out);
+    OutputPolicy policy{"simulate", {}, o->force};
+    if (std::filesystem::exists(o->town)) policy.inputs.push_back(o->town);  // a scene file, not a town name
+    const sim::SimulationSummary s = sim::simulate(config, o->out, policy);
     std::printf("wrote %s: %zu frames (%s, %s PLY), %.1f s simulated, %.0f m driven\n", o->out.c_str(), s.frames,
                 config.lidar.preset.c_str(), o->format.c_str(), s.duration, s.driven_length);
     std::printf("points per frame: min %zu, mean %.0f, max %zu; %zu rays cast in %.1f s\n", s.points_min,

@@ -6,6 +6,11 @@
 
 namespace lidarloc::app {
 
+// The --force flag of every command that writes --out (see pipeline/common/atomic_output.h).
+inline constexpr const char* kForceHelp =
+    "Replace an existing --out that lidarloc did not write (never '/', the home or working folder, an input of the "
+    "command, or a folder holding one)";
+
 void registerDemoCommand(CLI::App& app);
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "app/commands.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
@@ -28,11 +29,18 @@ plots::FigureSetOptions FigureCommandOptions::figureSetOptions() const {
   return o;
 }
 
+OutputPolicy FigureCommandOptions::outputPolicy(const std::string& command) const {
+  OutputPolicy policy{command, {ground_truth}, force};
+  policy.inputs.insert(policy.inputs.end(), results.begin(), results.end());
+  return policy;
+}
+
 void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string& default_out) {
   o.out = default_out;
   cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording folder (any layout) or a KITTI/TUM file")
       ->required();
-  cmd->add_option("--out", o.out, "Output folder (replaced atomically)")->capture_default_str();
+  cmd->add_option("--out", o.out, "Output folder (replaced atomically when lidarloc wrote it)")->capture_default_str();
+  cmd->add_flag("--force", o.force, kForceHelp);
   cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels")->capture_default_str();
   cmd->add_option("--align", o.alignment,
                   "Alignment of the estimates before plotting and ATE: none, origin, se3 or sim3")

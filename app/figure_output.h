@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/evaluation/evaluation.h"
 #include "plots/figure_set.h"
 #include "viz/figure.h"
@@ -25,12 +26,15 @@ struct FigureCommandOptions {
   long long pair_frame = -1;     // -1: the middle of the run
   std::size_t map_scans = 60;
   double map_voxel = 0.2;
+  bool force = false;
 
   viz::ImageSize imageSize() const;
   plots::FigureSetOptions figureSetOptions() const;
+  // What `command` may replace: its inputs are the results and the ground truth.
+  OutputPolicy outputPolicy(const std::string& command) const;
 };
 
-// Adds --gt, --out, --size, --align, --segments, --associate, --t-max-diff, --pair,
+// Adds --gt, --out, --force, --size, --align, --segments, --associate, --t-max-diff, --pair,
 // --map-scans and --map-voxel to a subcommand (RESULTS is added by the caller).
 void addFigureOptions(CLI::App* command, FigureCommandOptions& options, const std::string& default_out);
 

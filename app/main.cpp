@@ -1,6 +1,10 @@
 // lidarloc: LIDAR localization in a simulated or real urban environment.
+#include <unistd.h>
+
+#include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 
 #include <CLI/CLI.hpp>
@@ -12,10 +16,30 @@
 #include "pipeline/common/progress.h"
 
 namespace {
+std::atomic<int> g_signals{0};
+
+// The first Ctrl-C asks the running loop to stop and clean up. A second one (GNU
+// timeout sends the signal to the process and to its group) must not cut the
+// clean-up short; only a third quits at once, and may leave staging folders.
 void onInterrupt(int) {
-  // Second Ctrl-C kills at once; the first lets the running loop clean up.
-  if (lidarloc::interruptRequested()) std::_Exit(130);
+  const int count = ++g_signals;
   lidarloc::requestInterrupt();
+  if (count >= 3) {
+    static const char kMessage[] = "lidarloc: interrupted three times: quitting without clean-up\n";
+    [[maybe_unused]] const ssize_t written = ::write(STDERR_FILENO, kMessage, sizeof kMessage - 1);
+    std::_Exit(130);
+  }
+}
+
+void printInterrupted() {
+  const auto& kept = lidarloc::committedOutputs();
+  if (kept.empty()) {
+    std::fprintf(stderr, "interrupted: nothing written\n");
+    return;
+  }
+  std::fprintf(stderr, "interrupted: kept the outputs completed before the interrupt:");
+  for (const auto& path : kept) std::fprintf(stderr, " %s", path.c_str());
+  std::fprintf(stderr, "; nothing else written\n");
 }
 }  // namespace
 
@@ -37,15 +61,28 @@ int main(int argc, char** argv) {
   lidarloc::app::registerBenchCommand(app);
   lidarloc::app::registerViewCommand(app);
 
-  std::signal(SIGINT, onInterrupt);
-  std::signal(SIGTERM, onInterrupt);
+  struct sigaction action {};
+  action.sa_handler = onInterrupt;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const std::exception& e) {
+    // Work stopped by the interrupt may end in another error; the interrupt is the cause.
+    if (lidarloc::interruptRequested()) {
+      printInterrupted();
+      return 130;
+    }
     std::fprintf(stderr, "lidarloc: error: %s\n", e.what());
-    return lidarloc::interruptRequested() ? 130 : 1;
+    return 1;
+  }
+  if (lidarloc::interruptRequested()) {
+    // Interrupted after its outputs were all in place: the command finished.
+    std::fprintf(stderr, "interrupted after the outputs were complete\n");
+    return 130;
   }
   return 0;
 }

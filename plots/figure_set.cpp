@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/simulation/town.h"
 #include "plots/figures.h"
 
@@ -140,13 +141,7 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
 std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<Trajectory> reference) {
   const fs::path file = gt.trajectory.source / "recording.json";
   if (!gt.from_recording || !fs::exists(file)) return std::nullopt;
-  nlohmann::json json;
-  try {
-    std::ifstream in(file);
-    json = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file, std::string("not valid JSON: ") + e.what());
-  }
+  const nlohmann::json json = readJsonFile(file);
   if (!json.is_object() || !json.contains("town") || !json["town"].is_object()) return std::nullopt;
   const nlohmann::json& town = json["town"];
   if (!town.contains("name") || !town["name"].is_string())

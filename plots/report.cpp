@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/evaluation/metrics.h"
 #include "pipeline/evaluation/report.h"
 
@@ -174,12 +175,7 @@ std::string recordingSection(const evaluation::Evaluation& e) {
 nlohmann::json runJsonOf(const evaluation::MethodEvaluation& m) {
   const fs::path file = m.estimate.source / "run.json";
   if (!fs::is_directory(m.estimate.source) || !fs::exists(file)) return {};
-  std::ifstream in(file);
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& ex) {
-    throw InputError(file, std::string("not valid JSON: ") + ex.what());
-  }
+  return readJsonFile(file);
 }
 
 std::string parametersSection(const evaluation::Evaluation& e) {

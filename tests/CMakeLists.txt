@@ -15,6 +15,7 @@ function(lidarloc_add_test name)
 endfunction()
 
 lidarloc_add_test(test_geometry SOURCES test_geometry.cpp LIBS lidarloc_geometry)
+lidarloc_add_test(test_output SOURCES test_output.cpp LIBS lidarloc_common)
 lidarloc_add_test(test_recording SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
 lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)

@@ -7,10 +7,12 @@
 
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/thesis_pairs.h"
 #include "tests/registration_scene.h"
@@ -22,12 +24,27 @@ using test::StreetScene;
 
 namespace {
 
-// Result entries other than complete method folders (staging names, stray files).
+// The entries of a results folder but its marker: method folders, staging names, stray files.
 std::vector<std::string> leftovers(const fs::path& results) {
   std::vector<std::string> names;
   if (!fs::exists(results)) return names;
-  for (const auto& entry : fs::directory_iterator(results)) names.push_back(entry.path().filename().string());
+  for (const auto& entry : fs::directory_iterator(results))
+    if (entry.path().filename() != kOutputMarker) names.push_back(entry.path().filename().string());
   return names;
+}
+
+bool staged(const fs::path& results) {
+  for (const std::string& name : leftovers(results))
+    if (name.find(".partial-") != std::string::npos) return true;
+  return false;
+}
+
+// Every file under dir with its contents, to show that a refused command touched nothing.
+std::map<std::string, std::string> snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir))
+    files[entry.path().lexically_relative(dir).string()] = entry.is_regular_file() ? test::readText(entry.path()) : "/";
+  return files;
 }
 
 TEST(CliRun, WritesEveryOutputOfEveryMethod) {
@@ -83,7 +100,9 @@ TEST(CliRun, FailedRunLeavesNoOutput) {
   EXPECT_TRUE(leftovers(dir / "results").empty());
 }
 
-TEST(CliRun, InterruptedRunLeavesNoCompleteLookingOutput) {
+// Runs `lidarloc run` on a 40-frame drive, sends `signals` SIGINTs once its result
+// folders are staged, and checks that nothing that looks like output is left.
+void interruptRun(int signals) {
   const fs::path dir = test::scratchDir();
   test::writeScanFolder(dir / "drive", StreetScene(), 40, test::drivingMotion(0.02));
   const fs::path results = dir / "results";
@@ -99,16 +118,82 @@ TEST(CliRun, InterruptedRunLeavesNoCompleteLookingOutput) {
   }
   // Interrupt once the run has set up its (staging) result folders.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (leftovers(results).empty() && std::chrono::steady_clock::now() < deadline)
+  while (!staged(results) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  ASSERT_FALSE(leftovers(results).empty()) << test::readText(dir / "cli.err");
-  kill(child, SIGINT);
+  ASSERT_TRUE(staged(results)) << test::readText(dir / "cli.err");
+  for (int i = 0; i < signals; ++i) kill(child, SIGINT);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(dir / "cli.err");
-  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted"), std::string::npos);
-  EXPECT_TRUE(leftovers(results).empty()) << leftovers(results).front();
+  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted: nothing written"), std::string::npos)
+      << test::readText(dir / "cli.err");
+  EXPECT_FALSE(fs::exists(results)) << "the results folder this run created is gone, with its staging folders";
+}
+
+TEST(CliRun, InterruptedRunLeavesNoCompleteLookingOutput) { interruptRun(1); }
+// GNU `timeout -s INT` signals the process and its group: two signals at once.
+TEST(CliRun, SecondInterruptDuringCleanUpLeavesNothingEither) { interruptRun(2); }
+
+TEST(CliOutput, RefusedOutputsTouchNothing) {
+  const fs::path dir = test::scratchDir();
+  test::writeScanFolder(dir / "data/drive", StreetScene(), 3, test::drivingMotion(0.5));
+  const std::string drive = (dir / "data/drive").string();
+  ASSERT_EQ(test::runCli("run " + drive + " --method pcl-icp --out " + (dir / "data/results").string(), dir / "run"),
+            0)
+      << test::readText(dir / "run.err");
+  std::ofstream(dir / "data/notes.txt") << "my notes\n";
+  fs::create_directories(dir / "data/thesis");
+  std::ofstream(dir / "data/thesis/chapter.tex") << "years of work\n";
+  const auto before = snapshot(dir / "data");
+  const std::string results = (dir / "data/results").string();
+  const std::string eval = "eval " + results + " --gt " + drive;
+  struct Case {
+    std::string args, expected;
+  };
+  const std::vector<Case> cases = {
+      {eval + " --out " + (dir / "data").string(), "contains " + results},
+      {eval + " --out " + (dir / "data/notes.txt").string(), "a file of that name exists"},
+      {eval + " --out " + drive + " --force", "is an input of this command"},
+      {eval + " --out " + results, "is an input of this command"},
+      {eval + " --out " + (dir / "data/thesis").string(), "not written by lidarloc"},
+      {"render --gt " + drive + " --out " + drive, "is an input of this command"},
+      {"report " + results + " --gt " + drive + " --out " + results, "is an input of this command"},
+      {"simulate --frames 2 --out " + (dir / "data/thesis").string(), "chapter.tex"},
+      {"simulate --frames 2 --out /", "root folder"},
+      {"run " + drive + " --method pcl-icp --out " + (dir / "data").string(), "contains " + drive},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path log = dir / ("case" + std::to_string(i));
+    EXPECT_EQ(test::runCli(cases[i].args, log), 1) << cases[i].args;
+    const std::string err = test::readText(log.string() + ".err");
+    EXPECT_NE(err.find(cases[i].expected), std::string::npos) << cases[i].args << "\n" << err;
+    EXPECT_EQ(snapshot(dir / "data"), before) << cases[i].args;
+  }
+  // From inside the working folder: '.' and '..' are refused too.
+  const std::string from_data = "cd " + (dir / "data").string() + " && " + LIDARLOC_CLI + " ";
+  for (const char* out : {".", "..", "./"}) {
+    const std::string command = from_data + "eval results --gt drive --out " + out + " >/dev/null 2>&1";
+    const int status = std::system(command.c_str());
+    EXPECT_EQ(WEXITSTATUS(status), 1) << out;
+  }
+  EXPECT_EQ(snapshot(dir / "data"), before);
+}
+
+TEST(CliOutput, RunReplacesOnlyWhatItWrote) {
+  const fs::path dir = test::scratchDir();
+  test::writeScanFolder(dir / "drive", StreetScene(), 3, test::drivingMotion(0.5));
+  const std::string run = "run " + (dir / "drive").string() + " --method pcl-icp --out " + (dir / "results").string();
+  ASSERT_EQ(test::runCli(run, dir / "first"), 0) << test::readText(dir / "first.err");
+  std::ofstream(dir / "results/my-notes.txt") << "beside the method folders\n";
+  ASSERT_EQ(test::runCli(run, dir / "second"), 0) << test::readText(dir / "second.err");
+  EXPECT_EQ(test::readText(dir / "results/my-notes.txt"), "beside the method folders\n");
+
+  std::ofstream(dir / "results/pcl-icp/analysis.txt") << "inside a method folder\n";
+  EXPECT_EQ(test::runCli(run, dir / "third"), 1);
+  EXPECT_NE(test::readText(dir / "third.err").find("analysis.txt"), std::string::npos);
+  EXPECT_EQ(test::readText(dir / "results/pcl-icp/analysis.txt"), "inside a method folder\n");
+  EXPECT_EQ(readKittiPoses(dir / "results/pcl-icp/poses_kitti.txt").size(), 3u);
 }
 
 }  // namespace

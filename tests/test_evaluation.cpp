@@ -609,7 +609,7 @@ TEST(EvaluationRunResults, EveryMethodOfARunFolder) {
   EXPECT_EQ(two.methods[1].association.mode, AssociationMode::Timestamp);
   EXPECT_NEAR(two.methods[1].ate.translation.rmse, odometry.ate.translation.rmse, 1e-6);
 
-  writeEvaluation(e, dir / "out");
+  writeEvaluation(e, dir / "out", {"eval"});
   const nlohmann::json j = nlohmann::json::parse(test::readText(dir / "out" / "metrics.json"));
   EXPECT_EQ(j["options"]["alignment"], "origin");
   EXPECT_EQ(j["methods"][1]["run"]["flagged_frames"], 2);

@@ -2,6 +2,7 @@
 // the native (CARLA) frame of pair files, and parameter overrides.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -90,7 +91,7 @@ TEST(Runner, OutputFilesParseBackAndMatch) {
   const std::vector<Pose> truth = test::writeScanFolder(scratch / "drive", StreetScene(), 5, test::drivingMotion(0.5));
   const Recording recording = Recording::open(scratch / "drive");
   RegistrationSetup setup = setUp("pcl-gicp,pcl-icp", {"pcl-icp.max_iterations=40"});
-  ResultFolders folders(scratch / "results", {"pcl-gicp", "pcl-icp"});
+  ResultFolders folders(scratch / "results", {"pcl-gicp", "pcl-icp"}, {"run"});
   const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, 0});
   folders.writeAndCommit(recording, runs, setup.limits);
 
@@ -146,19 +147,43 @@ TEST(Runner, OutputFilesParseBackAndMatch) {
   EXPECT_EQ(readKittiPoses(scratch / "results/pcl-icp/poses_kitti.txt").size(), 5u);
   EXPECT_EQ(nlohmann::json::parse(test::readText(scratch / "results/pcl-icp/run.json"))["parameters"]["max_iterations"],
             40);
-  // Nothing but the method folders is left behind.
-  std::size_t entries = 0;
-  for (const auto& entry : fs::directory_iterator(scratch / "results")) entries += entry.is_directory() ? 1 : 100;
-  EXPECT_EQ(entries, 2u);
+  // Nothing but the method folders (and the marker of the folder run created) is left behind.
+  std::vector<std::string> entries;
+  for (const auto& entry : fs::directory_iterator(scratch / "results")) entries.push_back(entry.path().filename());
+  std::sort(entries.begin(), entries.end());
+  EXPECT_EQ(entries, (std::vector<std::string>{".lidarloc-output.json", "pcl-gicp", "pcl-icp"}));
+  for (const char* method : {"pcl-gicp", "pcl-icp"})
+    EXPECT_TRUE(fs::exists(scratch / "results" / method / ".lidarloc-output.json")) << method;
 }
 
 TEST(Runner, UncommittedFoldersLeaveNothing) {
   const fs::path results = test::scratchDir() / "results";
   {
-    ResultFolders folders(results, {"pcl-icp", "pcl-ndt"});
-    // A failed or interrupted pass destroys the folders without writeAndCommit.
+    ResultFolders folders(results, {"pcl-icp", "pcl-ndt"}, {"run"});
+    // The folders are staged now, with something in them; a failed or interrupted
+    // pass destroys them without writeAndCommit.
+    std::size_t staged = 0;
+    for (const auto& entry : fs::directory_iterator(results))
+      if (entry.path().filename().string().find(".partial-") != std::string::npos) {
+        std::ofstream(entry.path() / "frames.csv") << "half written\n";
+        ++staged;
+      }
+    ASSERT_EQ(staged, 2u);
   }
-  EXPECT_TRUE(!fs::exists(results) || fs::is_empty(results));
+  EXPECT_FALSE(fs::exists(results)) << "the results folder this run created is removed again";
+
+  // An earlier run's results stay as they were.
+  fs::create_directories(results / "pcl-icp");
+  std::ofstream(results / "pcl-icp" / ".lidarloc-output.json")
+      << R"({"written_by": "lidarloc", "command": "run", "entries": ["frames.csv"]})";
+  std::ofstream(results / "pcl-icp" / "frames.csv") << "earlier run\n";
+  {
+    ResultFolders folders(results, {"pcl-icp"}, {"run"});
+  }
+  std::vector<std::string> left;
+  for (const auto& entry : fs::directory_iterator(results)) left.push_back(entry.path().filename());
+  EXPECT_EQ(left, std::vector<std::string>{"pcl-icp"});
+  EXPECT_EQ(test::readText(results / "pcl-icp" / "frames.csv"), "earlier run\n");
 }
 
 TEST(Runner, PairFilesOfCarlaRecordingsAreInTheNativeFrame) {
@@ -186,7 +211,7 @@ TEST(Runner, PairFilesOfCarlaRecordingsAreInTheNativeFrame) {
   const Recording recording = Recording::open(dir);
   ASSERT_TRUE(recording.nativeFrameLeftHanded());
   RegistrationSetup setup = setUp("pcl-gicp");
-  ResultFolders folders(dir.parent_path() / "results", {"pcl-gicp"});
+  ResultFolders folders(dir.parent_path() / "results", {"pcl-gicp"}, {"run"});
   const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, 0});
   folders.writeAndCommit(recording, runs, setup.limits);
 

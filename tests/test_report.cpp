@@ -81,7 +81,8 @@ TEST(Render, ReferenceFiguresOfARecordingAlone) {
     EXPECT_EQ(image.width, 800) << name;
     EXPECT_EQ(image.height, 500) << name;
   }
-  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 4);
+  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 5) << "4 figures and the marker";
+  EXPECT_TRUE(fs::exists(out / ".lidarloc-output.json"));
 }
 
 TEST(Report, WholeReportOfTwoMethods) {

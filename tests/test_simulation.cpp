@@ -281,7 +281,7 @@ TEST(SimulationRecording, RoundTripThroughCarlaReader) {
   SimulationConfig config = quickConfig();
   config.frames = 30;  // 3 s: the ego gets moving
   config.lidar.mount = {0.4, -0.2, 1.9, 1.0, -2.0, 3.0};  // a mount with rotation exercises the conventions
-  const SimulationSummary summary = simulate(config, dir);
+  const SimulationSummary summary = simulate(config, dir, {"simulate"});
   EXPECT_EQ(summary.frames, 30u);
   EXPECT_FALSE(fs::exists(dir.string() + ".partial-" + std::to_string(::getpid())));
   const Simulation sim(tinyTown(), config);
@@ -372,14 +372,16 @@ TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {
   config.lidar.noise_stddev = 0.05;
   config.lidar.dropoff_general_rate = 0.2;
   config.format = PlyFormat::BinaryLittleEndian;
-  simulate(config, dir / "a");
+  simulate(config, dir / "a", {"simulate"});
   {
     tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
-    simulate(config, dir / "b");
+    simulate(config, dir / "b", {"simulate"});
   }
   config.seed = 2;
-  simulate(config, dir / "c");
-  const auto a = filesUnder(dir / "a"), b = filesUnder(dir / "b"), c = filesUnder(dir / "c");
+  simulate(config, dir / "c", {"simulate"});
+  auto a = filesUnder(dir / "a"), b = filesUnder(dir / "b"), c = filesUnder(dir / "c");
+  // The output marker records when it was written; everything else must be the same.
+  for (auto* files : {&a, &b, &c}) ASSERT_EQ(files->erase(kOutputMarker), 1u);
   ASSERT_EQ(a.size(), 2u * 4u + 2u);
   EXPECT_TRUE(a == b) << "same seed, different thread count: different bytes";
   EXPECT_NE(a.at("pointclouds/000003.ply"), c.at("pointclouds/000003.ply"));

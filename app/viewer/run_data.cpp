@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/evaluation/evaluation.h"
 #include "pipeline/evaluation/report.h"
 #include "pipeline/recording/poses_io.h"
@@ -32,12 +33,7 @@ std::vector<std::string> splitCsv(const std::string& line) {
 
 nlohmann::json readJsonIfPresent(const fs::path& path) {
   if (!fs::exists(path)) return nullptr;
-  std::ifstream in(path);
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, std::string("not valid JSON: ") + e.what());
-  }
+  return readJsonFile(path);
 }
 
 bool isMethodFolder(const fs::path& dir) { return fs::is_regular_file(dir / "poses_kitti.txt"); }

@@ -2,6 +2,7 @@ add_library(lidarloc_common STATIC
   error.cpp
   progress.cpp
   atomic_output.cpp
+  json_io.cpp
   assets.cpp)
 target_include_directories(lidarloc_common PUBLIC
   "${PROJECT_SOURCE_DIR}"

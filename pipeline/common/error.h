@@ -13,6 +13,12 @@ class Error : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The user interrupted the command (Ctrl-C, SIGTERM); see throwIfInterrupted().
+class Interrupted : public Error {
+ public:
+  Interrupted() : Error("interrupted") {}
+};
+
 // A problem with an input file: "path:line: message" (line 0 = whole file).
 class InputError : public Error {
  public:

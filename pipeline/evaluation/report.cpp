@@ -9,6 +9,7 @@
 
 #include "lidarloc/version.h"
 #include "pipeline/common/atomic_output.h"
+#include "pipeline/common/json_io.h"
 
 namespace lidarloc::evaluation {
 namespace fs = std::filesystem;
@@ -369,9 +370,9 @@ std::string driftSegmentsCsv(const MethodEvaluation& m) {
   return csv;
 }
 
-void writeEvaluation(const Evaluation& e, const fs::path& dir) {
-  AtomicDirectory out(dir);
-  writeFileAtomically(out.path() / "metrics.json", evaluationJson(e).dump(2) + "\n");
+void writeEvaluation(const Evaluation& e, const fs::path& dir, const OutputPolicy& policy) {
+  AtomicDirectory out(dir, policy);
+  writeFileAtomically(out.path() / "metrics.json", dumpJson(evaluationJson(e)));
   writeFileAtomically(out.path() / "metrics.csv", metricsCsv(e));
   writeFileAtomically(out.path() / "metrics.md", metricsMarkdown(e));
   for (std::size_t i = 0; i < e.methods.size(); ++i) {

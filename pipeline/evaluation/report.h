@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/evaluation/evaluation.h"
 
 namespace lidarloc::evaluation {
@@ -28,6 +29,6 @@ std::string methodFolderName(const Evaluation& evaluation, std::size_t method_in
 //   <method>/per_frame.csv, <method>/drift_segments.csv,
 //   <method>/estimate_kitti.txt, <method>/groundtruth_kitti.txt (associated poses,
 //   estimate unaligned), and the same as _tum.txt when the poses have times.
-void writeEvaluation(const Evaluation& evaluation, const std::filesystem::path& dir);
+void writeEvaluation(const Evaluation& evaluation, const std::filesystem::path& dir, const OutputPolicy& policy);
 
 }  // namespace lidarloc::evaluation

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 
@@ -111,20 +112,10 @@ std::optional<double> jsonNumber(const nlohmann::json& object, const char* key) 
   return object[key].get<double>();
 }
 
-nlohmann::json readJson(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file, "cannot open");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file, std::string("not valid JSON: ") + e.what());
-  }
-}
-
 std::string methodName(const fs::path& folder) {
   const fs::path run_json = folder / "run.json";
   if (fs::exists(run_json)) {
-    const nlohmann::json run = readJson(run_json);
+    const nlohmann::json run = readJsonFile(run_json);
     if (run.is_object() && run.contains("method") && run["method"].is_string()) return run["method"];
   }
   return fs::absolute(folder).lexically_normal().filename().string();
@@ -240,7 +231,7 @@ RunSummary readRunSummary(const fs::path& folder) {
   RunSummary run;
   const fs::path run_json = folder / "run.json";
   if (fs::exists(run_json)) {
-    const nlohmann::json json = readJson(run_json);
+    const nlohmann::json json = readJsonFile(run_json);
     run.has_run_json = true;
     if (json.is_object() && json.contains("totals")) {
       const nlohmann::json& totals = json["totals"];

@@ -8,6 +8,7 @@
 
 #include "lidarloc/version.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/common/progress.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/thesis_pairs.h"
@@ -90,7 +91,7 @@ void writeRun(const fs::path& dir, const Recording& recording, const MethodRun& 
     writeThesisPair(pairs, pair);
   }
   writeFileAtomically(dir / "frames.csv", framesCsv(run));
-  writeFileAtomically(dir / "run.json", runJson(recording, run, limits).dump(2) + "\n");
+  writeFileAtomically(dir / "run.json", dumpJson(runJson(recording, run, limits)));
 }
 
 // The per-method state of one pass.
@@ -251,9 +252,10 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
   return runs;
 }
 
-ResultFolders::ResultFolders(const fs::path& results, const std::vector<std::string>& methods)
-    : results_(results), methods_(methods) {
-  for (const std::string& m : methods_) folders_.push_back(std::make_unique<AtomicDirectory>(results_ / m));
+ResultFolders::ResultFolders(const fs::path& results, const std::vector<std::string>& methods,
+                             const OutputPolicy& policy)
+    : methods_(methods), results_(results, policy) {
+  for (const std::string& m : methods_) folders_.push_back(std::make_unique<AtomicDirectory>(results / m, policy));
 }
 
 void ResultFolders::writeAndCommit(const Recording& recording, const std::vector<MethodRun>& runs,
@@ -268,7 +270,10 @@ void ResultFolders::writeAndCommit(const Recording& recording, const std::vector
   }
   // Nothing is renamed into place unless every folder was written completely.
   throwIfInterrupted();
-  for (auto& folder : folders_) folder->commit();
+  std::vector<AtomicDirectory*> outputs;
+  for (auto& folder : folders_) outputs.push_back(folder.get());
+  AtomicDirectory::commitAll(outputs);
+  results_.keep();
 }
 
 }  // namespace lidarloc

@@ -94,15 +94,18 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
 // writeAndCommit(). Destroyed before that (failure, Ctrl-C), it leaves nothing behind.
 class ResultFolders {
  public:
-  ResultFolders(const std::filesystem::path& results, const std::vector<std::string>& methods);
+  // RESULTS may exist and hold other things; each RESULTS/<method>/ is replaced only
+  // as the policy allows (see atomic_output.h).
+  ResultFolders(const std::filesystem::path& results, const std::vector<std::string>& methods,
+                const OutputPolicy& policy);
   // Writes poses_kitti.txt, poses_tum.txt, pairs/, frames.csv and run.json for every
   // run, then renames all folders into place.
   void writeAndCommit(const Recording& recording, const std::vector<MethodRun>& runs,
                       const PlausibilityLimits& limits);
 
  private:
-  std::filesystem::path results_;
   std::vector<std::string> methods_;
+  OutputContainer results_;
   std::vector<std::unique_ptr<AtomicDirectory>> folders_;
 };
 

@@ -12,6 +12,7 @@
 #include "lidarloc/version.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/common/progress.h"
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/poses_io.h"
@@ -356,11 +357,12 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
 
 }  // namespace
 
-SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir) {
+SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir, const OutputPolicy& policy) {
   validate(config.lidar);  // before the town takes its time to generate
+  checkOutputTarget(out_dir, policy);  // before minutes of town and route planning
   auto town = std::make_shared<const Town>(loadTown(config.town, config.town_seed));
   const Simulation sim(town, config);
-  AtomicDirectory out(out_dir);
+  AtomicDirectory out(out_dir, policy);
   const fs::path clouds = out.path() / "pointclouds", transforms = out.path() / "actortransforms";
   fs::create_directories(clouds);
   fs::create_directories(transforms);
@@ -392,7 +394,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   summary.duration = sim.frameTimestamp(sim.frameCount() - 1);
   summary.driven_length = sim.egoDistance(summary.duration);
   progress.finish();
-  writeFileAtomically(out.path() / "recording.json", describe(sim, summary).dump(2) + "\n");
+  writeFileAtomically(out.path() / "recording.json", dumpJson(describe(sim, summary)));
   out.commit();
   summary.wall_seconds = progress.elapsedSeconds();
   return summary;

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/geometry/pose.h"
 #include "pipeline/recording/point_cloud.h"
 #include "pipeline/recording/scan_io.h"
@@ -112,6 +113,7 @@ struct SimulationSummary {
 // complete only out_dir.partial-<pid> exists): pointclouds/NNNNNN.ply (CARLA's
 // left-handed sensor frame, x y z I time), actortransforms/NNNNNN.txt (vehicle pose,
 // CARLA convention), relative_transform.txt (mount), recording.json. Progress on stderr.
-SimulationSummary simulate(const SimulationConfig& config, const std::filesystem::path& out_dir);
+SimulationSummary simulate(const SimulationConfig& config, const std::filesystem::path& out_dir,
+                           const OutputPolicy& policy);
 
 }  // namespace lidarloc::sim

@@ -98,7 +98,7 @@ void BM_Record(benchmark::State& state) {
   SimulationConfig config;
   config.frames = 60;
   config.format = PlyFormat::BinaryLittleEndian;
-  for (auto _ : state) simulate(config, out);
+  for (auto _ : state) simulate(config, out, {"simulate"});
   fs::remove_all(out);
   // Rate inverted: elapsed seconds / (runs * 60 / 300) = seconds per 300 frames.
   state.counters["s/300frames"] = benchmark::Counter(60.0 / 300.0 * static_cast<double>(state.iterations()),

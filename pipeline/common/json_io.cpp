@@ -1,0 +1,69 @@
+#include "pipeline/common/json_io.h"
+
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "pipeline/common/error.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+nlohmann::json parseJsonText(const std::string& text, const fs::path& file) {
+  // The parser's callback sees the depth before any value is built, so a hostile
+  // file stops at kMaxJsonDepth instead of building (and later walking) a deep tree.
+  bool too_deep = false;
+  const json::parser_callback_t limit = [&](int depth, json::parse_event_t event, json&) {
+    if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
+        static_cast<std::size_t>(depth) >= kMaxJsonDepth)
+      too_deep = true;
+    return !too_deep;
+  };
+  json value;
+  try {
+    value = json::parse(text, limit);
+  } catch (const json::exception& e) {
+    if (!too_deep) throw InputError(file, std::string("not valid JSON: ") + e.what());
+  }
+  if (too_deep) throw InputError(file, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  return value;
+}
+
+nlohmann::json readJsonFile(const fs::path& file) {
+  std::error_code ec;
+  if (fs::is_directory(file, ec)) throw InputError(file, "is a folder, expected a JSON file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file, "cannot open");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parseJsonText(text.str(), file);
+}
+
+void checkJsonDepth(const nlohmann::json& value, const fs::path& file) {
+  struct Item {
+    const json* value;
+    std::size_t depth;
+    std::string where;
+  };
+  std::vector<Item> stack{{&value, 0, ""}};
+  while (!stack.empty()) {
+    const Item item = stack.back();
+    stack.pop_back();
+    if (!item.value->is_structured()) continue;
+    if (item.depth >= kMaxJsonDepth)
+      throw InputError(file, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels (at " +
+                                 item.where.substr(0, 200) + ")");
+    if (item.value->is_object())
+      for (const auto& [key, child] : item.value->items()) stack.push_back({&child, item.depth + 1, item.where + "." + key});
+    else
+      for (std::size_t i = 0; i < item.value->size(); ++i)
+        stack.push_back({&(*item.value)[i], item.depth + 1, item.where + "[" + std::to_string(i) + "]"});
+  }
+}
+
+std::string dumpJson(const nlohmann::json& value) {
+  return value.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace lidarloc
