@@ -1,0 +1,220 @@
+// PLY: a strict reader of our own (ascii, binary little and big endian) and the
+// CARLA-style writer the simulator uses.
+#include <algorithm>
+#include <charconv>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "pipeline/common/error.h"
+#include "pipeline/recording/scan_io.h"
+#include "pipeline/recording/scan_parsing.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+namespace scan_parsing {
+namespace {
+
+// A strict reader of our own: it reports the line (ASCII) or byte count where a file
+// goes wrong and reads 120k-point CARLA sweeps much faster than a callback parser.
+struct PlyProperty {
+  std::string name;
+  int size = 4;
+  char kind = 'f';  // f float, i signed, u unsigned
+};
+
+int plyTypeSize(const std::string& t, char& kind) {
+  if (t == "float" || t == "float32") return kind = 'f', 4;
+  if (t == "double" || t == "float64") return kind = 'f', 8;
+  if (t == "char" || t == "int8") return kind = 'i', 1;
+  if (t == "uchar" || t == "uint8") return kind = 'u', 1;
+  if (t == "short" || t == "int16") return kind = 'i', 2;
+  if (t == "ushort" || t == "uint16") return kind = 'u', 2;
+  if (t == "int" || t == "int32") return kind = 'i', 4;
+  if (t == "uint" || t == "uint32") return kind = 'u', 4;
+  return 0;
+}
+
+float plyBinaryValue(const char* p, const PlyProperty& prop, bool swap) {
+  char b[8];
+  std::memcpy(b, p, prop.size);
+  if (swap) std::reverse(b, b + prop.size);
+  switch (prop.kind) {
+    case 'f': if (prop.size == 4) { float v; std::memcpy(&v, b, 4); return v; } else { double v; std::memcpy(&v, b, 8); return static_cast<float>(v); }
+    case 'i':
+      if (prop.size == 1) return static_cast<std::int8_t>(b[0]);
+      if (prop.size == 2) { std::int16_t v; std::memcpy(&v, b, 2); return v; }
+      { std::int32_t v; std::memcpy(&v, b, 4); return static_cast<float>(v); }
+    default:
+      if (prop.size == 1) return static_cast<std::uint8_t>(b[0]);
+      if (prop.size == 2) { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
+      { std::uint32_t v; std::memcpy(&v, b, 4); return static_cast<float>(v); }
+  }
+}
+
+}  // namespace
+
+PointCloud readPly(const fs::path& path, std::size_t& dropped) {
+  const std::string file = readFileBytes(path);
+  if (file.compare(0, 3, "ply") != 0) throw InputError(path, 1, "not a PLY file (no 'ply' magic)");
+  std::string format;
+  std::size_t vertices = 0, pos = 0, line_no = 0;
+  bool in_vertex = false, seen_vertex = false, header_done = false;
+  std::vector<PlyProperty> props;
+  while (pos < file.size()) {
+    const std::size_t eol = file.find('\n', pos);
+    if (eol == std::string::npos) break;
+    std::string line = file.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    if (key == "ply" || key == "comment" || key == "obj_info" || key.empty()) continue;
+    if (key == "format") {
+      ss >> format;
+    } else if (key == "element") {
+      std::string name, count_text, rest;
+      ss >> name >> count_text >> rest;
+      std::uint64_t count = 0;
+      const auto r = std::from_chars(count_text.data(), count_text.data() + count_text.size(), count);
+      if (name.empty() || r.ec != std::errc() || r.ptr != count_text.data() + count_text.size() || !rest.empty())
+        throw InputError(path, line_no, "malformed element line: '" + line.substr(0, 80) + "'");
+      if (name == "vertex") {
+        if (seen_vertex) throw InputError(path, line_no, "second vertex element");
+        seen_vertex = in_vertex = true;
+        vertices = static_cast<std::size_t>(count);
+      } else {
+        if (!seen_vertex)
+          throw InputError(path, line_no, "element '" + name + "' before vertex is not supported");
+        in_vertex = false;
+      }
+    } else if (key == "property") {
+      std::string type, name;
+      ss >> type >> name;
+      if (!in_vertex) continue;
+      if (type == "list") throw InputError(path, line_no, "list property in vertex element is not supported");
+      PlyProperty prop;
+      prop.name = name;
+      prop.size = plyTypeSize(type, prop.kind);
+      if (prop.size == 0 || name.empty()) throw InputError(path, line_no, "unknown property type '" + type + "'");
+      props.push_back(prop);
+    } else if (key == "end_header") {
+      header_done = true;
+      break;
+    } else {
+      throw InputError(path, line_no, "unknown PLY header line: '" + line + "'");
+    }
+  }
+  if (!header_done) throw InputError(path, "header has no end_header (truncated or not a PLY file)");
+  if (!seen_vertex) throw InputError(path, "no vertex element");
+  std::vector<std::string> names;
+  for (const auto& p : props) names.push_back(p.name);
+  const int xi = findName(names, {"x"}), yi = findName(names, {"y"}), zi = findName(names, {"z"});
+  if (xi < 0 || yi < 0 || zi < 0) throw InputError(path, "vertex element lacks x, y or z");
+  const int ii = findName(names, kIntensityNames), ti = findName(names, kTimeNames);
+
+  if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+    throw InputError(path, "unknown PLY format '" + format.substr(0, 40) + "'");
+  // The vertex count is checked against the file size before anything is reserved.
+  std::size_t stride = 0;
+  std::vector<std::size_t> offsets;
+  for (const auto& prop : props) offsets.push_back(stride), stride += prop.size;
+  const std::size_t available = file.size() - pos;
+  const bool ascii = format == "ascii";
+  // An ascii value takes at least one character and a separator.
+  const std::size_t min_vertex_bytes = ascii ? 2 * props.size() : stride;
+  if ((available + (ascii ? 1 : 0)) / min_vertex_bytes < vertices)
+    throw InputError(path, "truncated: header says " + std::to_string(vertices) + " vertices of " +
+                               (ascii ? std::to_string(props.size()) + " values" : std::to_string(stride) + " bytes") +
+                               " but only " + std::to_string(available) + " bytes of data follow");
+  PointCloud cloud;
+  cloud.reserve(vertices, ti >= 0);
+  std::vector<float> row(props.size());
+  if (ascii) {
+    const char* p = file.data() + pos;
+    const char* end = file.data() + file.size();
+    for (std::size_t v = 0; v < vertices; ++v) {
+      ++line_no;
+      for (std::size_t k = 0; k < props.size(); ++k) {
+        while (p < end && (*p == ' ' || *p == '\t')) ++p;
+        if (p >= end || *p == '\n' || *p == '\r') {
+          if (p >= end)
+            throw InputError(path, line_no, "truncated: header says " + std::to_string(vertices) +
+                                                " vertices, data ends at vertex " + std::to_string(v));
+          throw InputError(path, line_no, "expected " + std::to_string(props.size()) + " values, got " +
+                                              std::to_string(k));
+        }
+        if (!parseNumberToken(p, end, row[k]))
+          throw InputError(path, line_no, "not a number: value " + std::to_string(k + 1) + " of vertex " +
+                                              std::to_string(v));
+      }
+      while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+      if (p < end && *p != '\n')
+        throw InputError(path, line_no, "more than " + std::to_string(props.size()) + " values");
+      if (p < end) ++p;
+      const float t = ti >= 0 ? row[ti] : 0.0f;
+      appendPoint(cloud, row[xi], row[yi], row[zi], ii >= 0 ? row[ii] : 0.0f, ti >= 0 ? &t : nullptr, dropped);
+    }
+  } else {
+    const bool swap = format == "binary_big_endian";
+    for (std::size_t v = 0; v < vertices; ++v) {
+      const char* base = file.data() + pos + v * stride;
+      for (std::size_t k = 0; k < props.size(); ++k) row[k] = plyBinaryValue(base + offsets[k], props[k], swap);
+      const float t = ti >= 0 ? row[ti] : 0.0f;
+      appendPoint(cloud, row[xi], row[yi], row[zi], ii >= 0 ? row[ii] : 0.0f, ti >= 0 ? &t : nullptr, dropped);
+    }
+  }
+  return cloud;
+}
+
+}  // namespace scan_parsing
+
+namespace {
+void appendFloat(std::string& out, float v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+}  // namespace
+
+void writePly(const fs::path& path, const PointCloud& cloud, PlyFormat format) {
+  const bool with_time = cloud.hasTime();
+  std::string out;
+  out.reserve(64 + cloud.size() * (format == PlyFormat::Ascii ? 48 : 20));
+  out += "ply\nformat ";
+  out += format == PlyFormat::Ascii ? "ascii 1.0\n" : "binary_little_endian 1.0\n";
+  out += "element vertex " + std::to_string(cloud.size()) + "\n";
+  out += "property float32 x\nproperty float32 y\nproperty float32 z\nproperty float32 I\n";
+  if (with_time) out += "property float32 time\n";
+  out += "end_header\n";
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const float values[5] = {cloud.points[i].x(), cloud.points[i].y(), cloud.points[i].z(), cloud.intensity[i],
+                             with_time ? cloud.time[i] : 0.0f};
+    const int count = with_time ? 5 : 4;
+    if (format == PlyFormat::Ascii) {
+      for (int k = 0; k < count; ++k) {
+        if (k) out += ' ';
+        appendFloat(out, values[k]);
+      }
+      out += '\n';
+    } else {
+      out.append(reinterpret_cast<const char*>(values), count * sizeof(float));
+    }
+  }
+  const fs::path tmp = path.string() + ".partial";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw Error("cannot write " + tmp.string());
+    f.write(out.data(), static_cast<std::streamsize>(out.size()));
+    if (!f) throw Error("write failed: " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+}  // namespace lidarloc

@@ -1,0 +1,41 @@
+#pragma once
+// What the scan readers (scan_io.cpp, pcd_io.cpp, ply_io.cpp) share: reading a file
+// whole, number tokens, field names and dropping non-finite points. Internal to the
+// recording module.
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pipeline/recording/point_cloud.h"
+
+namespace lidarloc::scan_parsing {
+
+extern const std::vector<std::string> kIntensityNames;
+extern const std::vector<std::string> kTimeNames;
+
+// Index of the first candidate found in names, or -1.
+int findName(const std::vector<std::string>& names, const std::vector<std::string>& candidates);
+
+// The whole file; InputError when it is not a regular file or cannot be read.
+std::string readFileBytes(const std::filesystem::path& path);
+
+// Parses the number at p (a decimal, "nan" or "inf", optionally signed) that ends at
+// whitespace or `end`, and moves p past it. False when the token is not a number.
+// Values beyond float's range become +-inf (dropped later as non-finite).
+bool parseNumberToken(const char*& p, const char* end, float& value);
+
+// Appends a point unless it is non-finite (then counts it).
+void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, const float* time,
+                 std::size_t& dropped);
+
+// a * b, or InputError naming the file and what overflowed.
+std::size_t checkedProduct(std::size_t a, std::size_t b, const std::filesystem::path& path, const char* what);
+
+// Readers of one format. Each validates the header against the file size before it
+// allocates anything sized by the header.
+PointCloud readPcd(const std::filesystem::path& path, std::size_t& dropped);
+PointCloud readPly(const std::filesystem::path& path, std::size_t& dropped);
+
+}  // namespace lidarloc::scan_parsing
