@@ -33,19 +33,21 @@ void registerEvalCommand(CLI::App& app) {
                   "(Umeyama with scale)")
       ->check(CLI::IsMember({"none", "origin", "se3", "sim3"}))
       ->capture_default_str();
-  cmd->add_option("--delta", delta, "RPE delta")->capture_default_str();
+  cmd->add_option("--delta", delta, "RPE delta")->check(CLI::Range(1e-6, 1e7))->capture_default_str();
   cmd->add_option("--delta-unit", delta_unit, "RPE delta unit: frames or m (of ground-truth path)")
       ->check(CLI::IsMember({"frames", "m"}))
       ->capture_default_str();
   cmd->add_option("--segments", segments,
                   "KITTI drift segment lengths in metres, comma-separated (default 100,200,...,800; shorter "
                   "recordings need shorter ones, e.g. 10,20,30,40,50)")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(CLI::Range(1e-3, 1e7));
   cmd->add_option("--associate", association,
                   "Association: auto (frame id, else timestamp, else index), id, time or index")
       ->check(CLI::IsMember({"auto", "id", "time", "index"}))
       ->capture_default_str();
   cmd->add_option("--t-max-diff", max_time_difference, "Largest time difference for timestamp association [s]")
+      ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   cmd->add_option("--out", out,
                   "Write metrics.json, metrics.csv, metrics.md and per-method errors and trajectories here "

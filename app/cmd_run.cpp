@@ -72,7 +72,8 @@ void registerRunCommand(CLI::App& app) {
                   "Parameter file, JSON or YAML: {method: {name: value}, plausibility: {...}} (may repeat)");
   cmd->add_option("--set", options.assignments,
                   "One parameter, METHOD.NAME=VALUE or plausibility.NAME=VALUE (may repeat; after --config)");
-  cmd->add_option("--max-frames", options.max_frames, "Register only the first N frames (0: all)");
+  cmd->add_option("--max-frames", options.max_frames, "Register only the first N frames (0: all)")
+      ->check(CLI::Range(std::size_t{0}, std::size_t{1000000000}));
   cmd->footer("Defaults and their documentation: assets/config/registration.json.");
   cmd->callback([] { run(options); });
 }

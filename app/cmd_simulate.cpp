@@ -76,7 +76,7 @@ void registerSimulateCommand(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "Seed of route, traffic and sensor noise")->capture_default_str();
   o->frames_opt = cmd->add_option("--frames", o->frames,
                                   "Frames to write (default 100, or until the end of --route-length)")
-                      ->check(CLI::PositiveNumber);
+                      ->check(CLI::Range(std::size_t{1}, std::size_t{100000}));
   o->route_opt = cmd->add_option("--route-length", o->route_length,
                                  "Ego route length in metres; the vehicle halts at its end")
                      ->check(CLI::Range(10.0, 1e6));

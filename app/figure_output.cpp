@@ -49,16 +49,23 @@ void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string&
   cmd->add_option("--segments", o.segments,
                   "KITTI drift segment lengths in metres, comma-separated (default: 100,...,800 when the path is "
                   "long enough, else eight lengths that fit it)")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(CLI::Range(1e-3, 1e7));
   cmd->add_option("--associate", o.association, "Association: auto, id, time or index")
       ->check(CLI::IsMember({"auto", "id", "time", "index"}))
       ->capture_default_str();
   cmd->add_option("--t-max-diff", o.max_time_difference, "Largest time difference for timestamp association [s]")
+      ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   cmd->add_option("--pair", o.pair_frame,
-                  "Source frame index (in the recording) of the scan-alignment figure; default: the middle");
-  cmd->add_option("--map-scans", o.map_scans, "Scans accumulated in each map figure")->capture_default_str();
-  cmd->add_option("--map-voxel", o.map_voxel, "Voxel size of the map figures [m]")->capture_default_str();
+                  "Source frame index (in the recording) of the scan-alignment figure; default: the middle")
+      ->check(CLI::Range(0LL, 1000000000LL));
+  cmd->add_option("--map-scans", o.map_scans, "Scans accumulated in each map figure")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{100000}))
+      ->capture_default_str();
+  cmd->add_option("--map-voxel", o.map_voxel, "Voxel size of the map figures [m]")
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
 }
 
 evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& o) {

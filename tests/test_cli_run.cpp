@@ -197,3 +197,29 @@ TEST(CliOutput, RunReplacesOnlyWhatItWrote) {
 }
 
 }  // namespace
+
+namespace lidarloc {
+namespace {
+TEST(CliRun, OutOfRangeArgumentsGetReadableMessages) {
+  const fs::path dir = test::scratchDir();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"simulate --frames 0 --out " + (dir / "sim").string(), "--frames: Value 0 not in range 1 to 100000"},
+      {"run " + dir.string() + " --method pcl-icp --out " + (dir / "r").string() + " --max-frames -1",
+       "--max-frames: Value -1 not in range"},
+      {"eval a --gt b --t-max-diff -0.5", "--t-max-diff: Value -0.5 not in range"},
+      {"run " + dir.string() + " --method pcl-icp --out " + (dir / "r").string() +
+           " --set plausibility.min_inlier_ratio=2",
+       "must lie in [0, 1]"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path log = dir / ("case" + std::to_string(i));
+    EXPECT_NE(test::runCli(cases[i].first, log), 0) << cases[i].first;
+    const std::string err = test::readText(log.string() + ".err");
+    EXPECT_NE(err.find(cases[i].second), std::string::npos) << cases[i].first << "\n" << err;
+    EXPECT_LT(err.size(), 400u) << err;
+  }
+  EXPECT_FALSE(fs::exists(dir / "sim"));
+  EXPECT_FALSE(fs::exists(dir / "r"));
+}
+}  // namespace
+}  // namespace lidarloc

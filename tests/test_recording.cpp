@@ -4,6 +4,7 @@
 #include <pcl/point_types.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "pipeline/common/error.h"
@@ -398,3 +399,131 @@ TEST(RecordingShared, ThesisCarlaPosesOnly) {
   EXPECT_NEAR(rpyFromRotation(p.linear()).yaw, -M_PI / 2, 1e-5);
   EXPECT_THROW(rec.load(0), InputError);
 }
+
+namespace {
+
+// ---------------------------------------------------------------- hostile files
+// Crafted headers end in an InputError naming the file, before anything sized by the
+// header is allocated (these files are a few hundred bytes; each would ask for
+// gigabytes or read out of bounds if the header were trusted).
+std::string pcdWith(const std::string& fields_lines, const std::string& counts_lines, const std::string& data) {
+  return "VERSION 0.7\n" + fields_lines + counts_lines + "VIEWPOINT 0 0 0 1 0 0 0\nDATA " + data + "\n";
+}
+
+TEST(HostileInput, PcdHeaderCountsAreRangeAndOverflowChecked) {
+  const fs::path dir = test::scratchDir();
+  const std::string xyz = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+  const std::string tail = std::string(64, '\0');
+  struct Case {
+    std::string name, text, expected;
+  };
+  const std::vector<Case> cases = {
+      {"huge_points", pcdWith(xyz, "WIDTH 1099511627776\nHEIGHT 1\nPOINTS 1099511627776\n", "binary") + tail,
+       "truncated"},
+      {"overflow", pcdWith(xyz, "WIDTH 4294967296\nHEIGHT 8589934592\n", "binary") + tail, "overflows"},
+      {"points_beyond_64_bit", pcdWith(xyz, "WIDTH 1\nPOINTS 99999999999999999999999\n", "binary"), "out of range"},
+      {"negative", pcdWith(xyz, "WIDTH -3\nPOINTS 3\n", "binary"), "not a non-negative integer"},
+      {"size_zero", pcdWith("FIELDS x y z\nSIZE 4 0 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 1\nPOINTS 1\n", "binary"),
+       "SIZE 0 is not valid"},
+      {"size_3", pcdWith("FIELDS x y z\nSIZE 4 3 4\nTYPE F U F\nCOUNT 1 1 1\n", "WIDTH 1\nPOINTS 1\n", "binary"),
+       "SIZE 3 is not valid"},
+      {"count_huge",
+       pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 4294967296 1\n", "WIDTH 1\nPOINTS 1\n", "binary"),
+       "COUNT 4294967296 is outside"},
+      {"count_zero", pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 0 1\n", "WIDTH 1\nPOINTS 1\n", "binary"),
+       "COUNT 0 is outside"},
+      {"ascii_huge", pcdWith(xyz, "WIDTH 1099511627776\nPOINTS 1099511627776\n", "ascii") + "1 2 3\n",
+       "POINTS 1099511627776 but the data has 1 rows"},
+  };
+  for (const Case& c : cases) {
+    const fs::path file = dir / (c.name + ".pcd");
+    writeText(file, c.text);
+    expectInputError([&] { readScan(file); }, {file.string(), c.expected});
+  }
+}
+
+TEST(HostileInput, PcdCompressedSizesAreCheckedBeforeDecompressing) {
+  const fs::path dir = test::scratchDir();
+  const std::string header = pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 2\nPOINTS 2\n",
+                                     "binary_compressed");
+  auto sizes = [](std::uint32_t compressed, std::uint32_t uncompressed) {
+    std::string s(8, '\0');
+    std::memcpy(s.data(), &compressed, 4);
+    std::memcpy(s.data() + 4, &uncompressed, 4);
+    return s;
+  };
+  struct Case {
+    std::string name, body, expected;
+  };
+  const std::vector<Case> cases = {
+      {"beyond_file", sizes(4000000000u, 24), "truncated: compressed block of 4000000000 bytes"},
+      {"wrong_uncompressed", sizes(4, 4000000000u) + "abcd", "does not match POINTS x point size = 24"},
+      {"corrupt_lzf", sizes(4, 24) + std::string("\xff\xff\xff\xff", 4), "corrupt LZF data"},
+      {"no_sizes", "abc", "no size words"},
+  };
+  for (const Case& c : cases) {
+    const fs::path file = dir / (c.name + ".pcd");
+    writeText(file, header + c.body);
+    expectInputError([&] { readScan(file); }, {file.string(), c.expected});
+  }
+  // A header promising far more points than its few compressed bytes can hold.
+  const fs::path ratio = dir / "ratio.pcd";
+  writeText(ratio, pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 100000000\n",
+                           "binary_compressed") +
+                       sizes(4, 1200000000u) + "abcd");
+  expectInputError([&] { readScan(ratio); }, {ratio.string(), "cannot hold"});
+}
+
+TEST(HostileInput, TokensThatAreNotNumbersAreErrors) {
+  const fs::path dir = test::scratchDir();
+  const fs::path pcd = dir / "words.pcd";
+  writeText(pcd, pcdHeader("ascii", 2) + "1 2 3 4\nabc def ghi jkl\n");
+  expectInputError([&] { readScan(pcd); }, {"words.pcd:13:", "not a number"});
+  const fs::path suffix = dir / "suffix.pcd";
+  writeText(suffix, pcdHeader("ascii", 1) + "1 2 3x 4\n");
+  expectInputError([&] { readScan(suffix); }, {"suffix.pcd:12:", "not a number"});
+  const fs::path ply = dir / "words.ply";
+  writeText(ply, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                 "end_header\n1 two 3\n");
+  expectInputError([&] { readScan(ply); }, {"words.ply:8:", "not a number"});
+  // What other writers spell, and what must still be read.
+  const fs::path spelled = dir / "spelled.pcd";
+  writeText(spelled, pcdHeader("ascii", 3) + "+1 -2 3e0 0\nnan nan nan 0\n1e50 0 0 0\n");
+  ScanReadStats stats;
+  const PointCloud cloud = readScan(spelled, &stats);
+  ASSERT_EQ(cloud.size(), 1u);
+  EXPECT_EQ(cloud.points[0], Eigen::Vector3f(1, -2, 3));
+  EXPECT_EQ(stats.dropped_nonfinite, 2u) << "NaN and a value beyond float's range are dropped";
+}
+
+TEST(HostileInput, PlyVertexCountsAreCheckedAgainstTheFileSize) {
+  const fs::path dir = test::scratchDir();
+  const std::string props = "property float x\nproperty float y\nproperty float z\nend_header\n";
+  const fs::path binary = dir / "binary.ply";
+  writeText(binary, "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\n" + props + "abcd");
+  expectInputError([&] { readScan(binary); }, {binary.string(), "truncated: header says 1000000000000 vertices"});
+  const fs::path ascii = dir / "ascii.ply";
+  writeText(ascii, "ply\nformat ascii 1.0\nelement vertex 1000000000000\n" + props + "1 2 3\n");
+  expectInputError([&] { readScan(ascii); }, {ascii.string(), "truncated"});
+  const fs::path huge = dir / "huge.ply";
+  writeText(huge, "ply\nformat ascii 1.0\nelement vertex 99999999999999999999999\n" + props);
+  expectInputError([&] { readScan(huge); }, {"huge.ply:3:", "malformed element line"});
+  const fs::path folder = dir / "folder.ply";
+  fs::create_directories(folder);
+  expectInputError([&] { readScan(folder); }, {folder.string(), "not a regular file"});
+}
+
+TEST(HostileInput, PosesThatWouldMakeMetricsInfiniteAndPairIdsOutOfRange) {
+  const fs::path dir = test::scratchDir();
+  const fs::path kitti = dir / "poses.txt";
+  writeText(kitti, "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1e308 0 1 0 0 0 0 1 0\n");
+  expectInputError([&] { readKittiPoses(kitti); }, {"poses.txt:2:", "beyond 1e9 m"});
+  const fs::path tum = dir / "poses_tum.txt";
+  writeText(tum, "0 1e300 0 0 0 0 0 1\n");
+  expectInputError([&] { readTumPoses(tum); }, {"poses_tum.txt:1:", "beyond 1e9 m"});
+  const fs::path pair = dir / "123456789012345678901234-000002.txt";
+  writeText(pair, "1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n0 0 0\n");
+  expectInputError([&] { readThesisPair(pair); }, {pair.string(), "out of range"});
+}
+
+}  // namespace

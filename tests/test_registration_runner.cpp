@@ -288,3 +288,57 @@ TEST(Parameters, MistakesAreReportedWithTheirOrigin) {
 }
 
 }  // namespace
+
+namespace lidarloc {
+namespace {
+
+// Hostile configuration files end in an error naming the file, never in a stack
+// overflow or an allocation without bound.
+TEST(Parameters, HostileConfigFilesNameTheFile) {
+  const fs::path dir = test::scratchDir();
+  struct Case {
+    std::string name, text, expected;
+  };
+  std::string laughs = "a: &a [x, x, x, x, x, x, x, x, x]\n";
+  for (char c = 'b'; c <= 'j'; ++c)
+    laughs += std::string(1, c) + ": &" + c + " [*" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) +
+              ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" +
+              char(c - 1) + ", *" + char(c - 1) + "]\n";
+  const std::vector<Case> cases = {
+      {"deep.yaml", "pcl-icp: " + std::string(100000, '[') + std::string(100000, ']') + "\n", "deep.yaml"},
+      {"deep.json", std::string(100000, '[') + std::string(100000, ']'), "nested deeper than 64"},
+      {"laughs.yaml", laughs, "more than 100000 values"},
+      {"self.yaml", "pcl-icp: &loop\n  max_iterations: *loop\n", "self.yaml"},
+      {"huge.yaml", "pcl-icp:\n  max_correspondence_distance: 1e400\n", "pcl-icp.max_correspondence_distance"},
+      {"huge.json", R"({"pcl-icp": {"max_correspondence_distance": 1e400}})", "number overflow"},
+  };
+  for (const Case& c : cases) {
+    std::ofstream(dir / c.name) << c.text;
+    try {
+      ParameterOverrides overrides;
+      overrides.addFile(dir / c.name);
+      setUpRegistration({"pcl-icp"}, overrides);
+      ADD_FAILURE() << c.name << ": no error";
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find((dir / c.name).string()), std::string::npos) << c.name << ": " << message;
+      EXPECT_NE(message.find(c.expected), std::string::npos) << c.name << ": " << message;
+    }
+  }
+}
+
+TEST(Parameters, RatiosLieBetweenZeroAndOne) {
+  for (const char* value : {"1.5", "-0.1"}) {
+    ParameterOverrides overrides;
+    overrides.addAssignment(std::string("plausibility.min_inlier_ratio=") + value);
+    try {
+      setUpRegistration({"pcl-icp"}, overrides);
+      ADD_FAILURE() << value;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("must lie in [0, 1]"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lidarloc

@@ -120,6 +120,18 @@ std::string toKittiLine(const Pose& pose) {
   return line;
 }
 
+namespace {
+// Positions beyond this are no vehicle's (UTM coordinates are below 1e7 m); larger
+// values would make the squared errors of the metrics overflow to infinity.
+constexpr double kMaxPositionMetres = 1e9;
+
+void checkPosition(const Eigen::Vector3d& t) {
+  if (!(t.array().abs() <= kMaxPositionMetres).all())
+    throw std::invalid_argument("position beyond 1e9 m (" + std::to_string(t.cwiseAbs().maxCoeff()) +
+                                "): not a vehicle pose, and it would make the metrics infinite");
+}
+}  // namespace
+
 Pose parseKittiLine(std::string_view line) {
   const std::vector<double> v = parseNumbers(line);
   if (v.size() != 12)
@@ -130,6 +142,7 @@ Pose parseKittiLine(std::string_view line) {
   Pose p = Pose::Identity();
   p.linear() = nearestRotation(r);
   p.translation() << v[3], v[7], v[11];
+  checkPosition(p.translation());
   return p;
 }
 
@@ -149,7 +162,9 @@ StampedPose parseTumLine(std::string_view line) {
                                 std::to_string(v.size()));
   const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
   if (std::abs(q.norm() - 1.0) > 1e-2) throw std::invalid_argument("quaternion is not of unit length");
-  return {v[0], makePose(Eigen::Vector3d(v[1], v[2], v[3]), q)};
+  const Eigen::Vector3d t(v[1], v[2], v[3]);
+  checkPosition(t);
+  return {v[0], makePose(t, q)};
 }
 
 }  // namespace lidarloc

@@ -71,7 +71,11 @@ std::string formatCarla(const CarlaTransform& t) {
   return buf;
 }
 
-CarlaTransform carlaFromNumbers(const std::vector<double>& v) { return {v[0], v[1], v[2], v[3], v[4], v[5]}; }
+CarlaTransform carlaFromNumbers(const std::vector<double>& v) {
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(v[i]) > 1e9) throw std::invalid_argument("position beyond 1e9 m: not a vehicle pose");
+  return {v[0], v[1], v[2], v[3], v[4], v[5]};
+}
 
 }  // namespace
 

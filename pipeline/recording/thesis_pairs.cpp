@@ -43,6 +43,9 @@ ThesisPairResult readThesisPair(const fs::path& path) {
   if (!std::regex_match(name, m, kPairName))
     throw InputError(path, "not a thesis pair result name (expected AAAAAA-BBBBBB.txt)");
   ThesisPairResult r;
+  // Frame ids are at most 18 digits (they fit int64); longer ones are not frame numbers.
+  if (m[1].length() > 18 || m[2].length() > 18)
+    throw InputError(path, "frame ids in the name are out of range (at most 18 digits)");
   r.source_id = std::stoll(m[1]);
   r.target_id = std::stoll(m[2]);
   std::ifstream in(path);
@@ -61,6 +64,8 @@ ThesisPairResult readThesisPair(const fs::path& path) {
   const std::vector<double> e = lineNumbers(path, 6, lines[5], 3);
   r.euler = Eigen::Vector3d(e[0], e[1], e[2]);
   if (!r.transform.allFinite()) throw InputError(path, "transformation has non-finite entries");
+  if (!(r.transform.topRightCorner<3, 1>().array().abs() <= 1e6).all())
+    throw InputError(path, "translation beyond 1e6 m between two scans: not a registration result");
   return r;
 }
 

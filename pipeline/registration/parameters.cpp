@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -11,6 +12,7 @@
 
 #include "pipeline/common/assets.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
@@ -42,59 +44,83 @@ bool sameKind(const json& a, const json& b) {
          (a.is_array() && b.is_array()) || (a.is_object() && b.is_object());
 }
 
-// YAML scalars carry no type; read them the way YAML 1.2's core schema does, and
-// keep quoted scalars as strings.
-json yamlScalar(const YAML::Node& node) {
-  const std::string& text = node.Scalar();
-  if (node.Tag() == "!") return text;
-  const std::string low = lower(text);
-  if (low == "true") return true;
-  if (low == "false") return false;
-  if (low == "null" || low == "~" || text.empty()) return nullptr;
-  char* end = nullptr;
-  const long long integer = std::strtoll(text.c_str(), &end, 10);
-  if (end == text.c_str() + text.size()) return integer;
-  const double real = std::strtod(text.c_str(), &end);
-  if (end == text.c_str() + text.size() && std::isfinite(real)) return real;
-  return text;
-}
+// A parameter file holds a few hundred values; more nodes than this come from
+// aliases expanding exponentially ("billion laughs"), not from a configuration.
+constexpr std::size_t kMaxYamlNodes = 100000;
 
-json yamlToJson(const YAML::Node& node) {
-  switch (node.Type()) {
-    case YAML::NodeType::Map: {
-      json object = json::object();
-      for (const auto& item : node) object[item.first.as<std::string>()] = yamlToJson(item.second);
-      return object;
+// Converts a YAML document to JSON with the file's name for errors: nesting and
+// node count are bounded (recursive or exponential aliases end here, not in a stack
+// overflow), and numbers beyond double's range are errors naming the key.
+class YamlConverter {
+ public:
+  explicit YamlConverter(const fs::path& file) : file_(file) {}
+
+  json convert(const YAML::Node& node, const std::string& key = "", std::size_t depth = 0) {
+    if (depth >= kMaxJsonDepth)
+      throw InputError(file_, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels at '" +
+                                  key.substr(0, 200) + "' (or an alias that contains itself)");
+    if (++nodes_ > kMaxYamlNodes)
+      throw InputError(file_, "more than " + std::to_string(kMaxYamlNodes) + " values (aliases expanding without end?)");
+    switch (node.Type()) {
+      case YAML::NodeType::Map: {
+        json object = json::object();
+        for (const auto& item : node) {
+          const std::string name = item.first.IsScalar() ? item.first.Scalar() : "?";
+          object[name] = convert(item.second, key.empty() ? name : key + "." + name, depth + 1);
+        }
+        return object;
+      }
+      case YAML::NodeType::Sequence: {
+        json array = json::array();
+        for (const auto& item : node)
+          array.push_back(convert(item, key + "[" + std::to_string(array.size()) + "]", depth + 1));
+        return array;
+      }
+      case YAML::NodeType::Scalar: return scalar(node, key);
+      default: return nullptr;
     }
-    case YAML::NodeType::Sequence: {
-      json array = json::array();
-      for (const auto& item : node) array.push_back(yamlToJson(item));
-      return array;
-    }
-    case YAML::NodeType::Scalar: return yamlScalar(node);
-    default: return nullptr;
   }
-}
+
+ private:
+  // YAML scalars carry no type; read them the way YAML 1.2's core schema does, and
+  // keep quoted scalars as strings.
+  json scalar(const YAML::Node& node, const std::string& key) const {
+    const std::string& text = node.Scalar();
+    if (node.Tag() == "!") return text;
+    const std::string low = lower(text);
+    if (low == "true") return true;
+    if (low == "false") return false;
+    if (low == "null" || low == "~" || text.empty()) return nullptr;
+    char* end = nullptr;
+    errno = 0;
+    const long long integer = std::strtoll(text.c_str(), &end, 10);
+    const bool is_integer = end == text.c_str() + text.size();
+    if (is_integer && errno != ERANGE) return integer;
+    errno = 0;
+    const double real = std::strtod(text.c_str(), &end);
+    if (end != text.c_str() + text.size()) return text;
+    if (errno == ERANGE && std::abs(real) > 1.0)
+      throw InputError(file_, key + ": " + text.substr(0, 40) + " is out of range for a number");
+    return std::isfinite(real) ? json(real) : json(text);
+  }
+
+  fs::path file_;
+  std::size_t nodes_ = 0;
+};
 
 }  // namespace
 
 json readJsonOrYaml(const fs::path& file) {
+  const std::string ext = lower(file.extension().string());
+  if (ext != ".yaml" && ext != ".yml") return readJsonFile(file);
   std::ifstream in(file);
   if (!in) throw InputError(file, "cannot open");
   std::stringstream text;
   text << in.rdbuf();
-  const std::string ext = lower(file.extension().string());
-  if (ext == ".yaml" || ext == ".yml") {
-    try {
-      return yamlToJson(YAML::Load(text.str()));
-    } catch (const YAML::Exception& e) {
-      throw InputError(file, static_cast<std::size_t>(e.mark.line + 1), "invalid YAML: " + e.msg);
-    }
-  }
   try {
-    return json::parse(text.str());
-  } catch (const json::parse_error& e) {
-    throw InputError(file, std::string("invalid JSON: ") + e.what());
+    return YamlConverter(file).convert(YAML::Load(text.str()));
+  } catch (const YAML::Exception& e) {
+    throw InputError(file, static_cast<std::size_t>(e.mark.line + 1), "invalid YAML: " + e.msg);
   }
 }
 
@@ -231,6 +257,12 @@ int ParameterReader::integer(const std::string& key, int minimum) const {
     throw Error(owner_ + "." + key + ": expects a whole number >= " + std::to_string(minimum) + ", got " +
                 at(key).dump());
   return static_cast<int>(v);
+}
+
+double ParameterReader::ratio(const std::string& key) const {
+  const double v = number(key);
+  if (!(v >= 0 && v <= 1)) throw Error(owner_ + "." + key + ": must lie in [0, 1], got " + at(key).dump());
+  return v;
 }
 
 bool ParameterReader::flag(const std::string& key) const {

@@ -76,6 +76,8 @@ class ParameterReader {
   double positive(const std::string& key, bool zero_allowed = false) const;
   // A whole number >= minimum.
   int integer(const std::string& key, int minimum = 0) const;
+  // A share: a number in [0, 1].
+  double ratio(const std::string& key) const;
   bool flag(const std::string& key) const;
   std::string text(const std::string& key) const;
   // One of the listed words.

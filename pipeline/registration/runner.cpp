@@ -109,7 +109,7 @@ PlausibilityLimits PlausibilityLimits::fromParameters(const json& params) {
   PlausibilityLimits limits;
   limits.max_speed_mps = p.positive("max_speed_mps");
   limits.max_angular_speed_dps = p.positive("max_angular_speed_dps");
-  limits.min_inlier_ratio = p.positive("min_inlier_ratio", true);
+  limits.min_inlier_ratio = p.ratio("min_inlier_ratio");
   limits.reject_unconverged = p.flag("reject_unconverged");
   return limits;
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pipeline/common/atomic_output.h"
+
 namespace lidarloc::sim {
 namespace {
 
@@ -86,6 +88,7 @@ DrivingResult simulateDriving(const std::vector<Driver>& drivers, double duratio
   const auto steps = static_cast<std::size_t>(std::ceil(duration / kStep));
   std::vector<double> accel(n);
   for (std::size_t step = 0;; ++step) {
+    if (step % 1024 == 0) throwIfInterrupted();  // planned before the first frame
     for (std::size_t i = 0; i < n; ++i) {
       state[i].point = drivers[i].route.path.at(state[i].s);
       distance[i].push_back(state[i].s);

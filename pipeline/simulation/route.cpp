@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "pipeline/common/atomic_output.h"
+
 namespace lidarloc::sim {
 using Eigen::Vector2d;
 
@@ -179,6 +181,7 @@ Route planRoute(const Town& town, const GridStart& start, const RouteRequest& re
   };
   constexpr double kTurnLead = 2.0;  // turns begin a little before the intersection
   while (true) {
+    throwIfInterrupted();  // long routes take a while before the first frame
     Path& path = route.path;
     const Vector2d centre = grid.intersection(node.x(), node.y());
     const Vector2d d_in = stepDirection(heading);
