@@ -126,13 +126,28 @@ std::vector<DevkitError> devkitErrors(const std::vector<Eigen::Matrix4d>& gt, co
       const Eigen::Matrix4d delta_gt = gt[first].inverse() * gt[last];
       const Eigen::Matrix4d delta_est = est[first].inverse() * est[last];
       const Eigen::Matrix4d e = delta_est.inverse() * delta_gt;
-      const float d = 0.5 * (e(0, 0) + e(1, 1) + e(2, 2) - 1.0);
+      // rotationError and translationError: the entries as float first.
+      const float a = e(0, 0), b = e(1, 1), c = e(2, 2);
+      const float d = 0.5 * (a + b + c - 1.0);
       const float r_err = std::acos(std::max(std::min(d, 1.0f), -1.0f));
-      const float t_err = std::sqrt(e(0, 3) * e(0, 3) + e(1, 3) * e(1, 3) + e(2, 3) * e(2, 3));
+      const float tx = e(0, 3), ty = e(1, 3), tz = e(2, 3);
+      const float t_err = std::sqrt(tx * tx + ty * ty + tz * tz);
       errors.push_back({first, last, r_err / len, t_err / len, len});
     }
   }
   return errors;
+}
+
+// The devkit's saveStats: float sums over all segments, divided by a float count;
+// returned as percent and deg/100 m.
+std::pair<double, double> devkitStats(const std::vector<DevkitError>& errors) {
+  float t_err = 0, r_err = 0;
+  for (const DevkitError& e : errors) {
+    t_err += e.t_err;
+    r_err += e.r_err;
+  }
+  const float num = static_cast<float>(errors.size());
+  return {100.0 * (t_err / num), 100.0 * (r_err / num) / kDeg};
 }
 
 std::vector<Pose> posesOf(const std::vector<Eigen::Matrix4d>& matrices) {
@@ -232,18 +247,19 @@ TEST(EvaluationMetrics, PureYawDrift) {
 
   // Drift over 5 m: the devkit's last frame is the first strictly beyond 5 m (b = a + 11),
   // r_err = 11 omega / 5, t_err = 5.5 * 2 |sin(a omega / 2)| / 5; starts a = 0, 10, 20.
+  // In the devkit's float precision: acos of a float cosine resolves ~5e-7 rad here.
   const DriftResult drift = computeKittiDrift(gt, est, DriftOptions{{5}, 10});
   ASSERT_EQ(drift.segments.size(), 3u);
   double t_sum = 0;
   for (const DriftSegment& s : drift.segments) {
     EXPECT_EQ(s.last, s.first + 11);
-    EXPECT_NEAR(s.rotation_error, 11 * omega / 5, 1e-12);
+    EXPECT_NEAR(s.rotation_error, 11 * omega / 5, 2e-7);
     const double t_err = 5.5 * 2 * std::abs(std::sin(s.first * omega / 2)) / 5;
-    EXPECT_NEAR(s.translation_error, t_err, 1e-12);
+    EXPECT_NEAR(s.translation_error, t_err, 1e-6 * t_err + 1e-9);
     t_sum += t_err;
   }
-  EXPECT_NEAR(drift.translation_percent, 100 * t_sum / 3, 1e-9);
-  EXPECT_NEAR(drift.rotation_deg_per_100m, 100 * 11 * omega / 5 / kDeg, 1e-9);
+  EXPECT_NEAR(drift.translation_percent, 100 * t_sum / 3, 1e-6 * drift.translation_percent);
+  EXPECT_NEAR(drift.rotation_deg_per_100m, 100 * 11 * omega / 5 / kDeg, 1e-5 * drift.rotation_deg_per_100m);
   ASSERT_EQ(drift.per_length.size(), 1u);
   EXPECT_EQ(drift.per_length[0].segments, 3u);
 }
@@ -462,6 +478,37 @@ TEST(EvaluationThesisPairs, ThesisCarlaData) {
 }
 
 // ---------------------------------------------------------------- KITTI devkit
+// An accurate estimate on a short sequence: the devkit's float acos near 1 moves the
+// rotation error by far more than 0.1 % from the double-precision value; lidarloc
+// must give the devkit's number, not the double one.
+TEST(EvaluationKitti, DriftIsInTheDevkitsSinglePrecision) {
+  LIDARLOC_REQUIRE_SHARED(data, "kitti-odometry-gt");
+  Eigen::Matrix4d d = Eigen::Matrix4d::Identity();
+  d.topLeftCorner<3, 3>() = Eigen::AngleAxisd(1e-5, Eigen::Vector3d(0.3, 1, 0.1).normalized()).toRotationMatrix();
+  d.topRightCorner<3, 1>() = Eigen::Vector3d(1e-4, -2e-4, 5e-5);
+  const std::vector<Eigen::Matrix4d> gt = readKittiRaw(data / "04.txt");
+  std::vector<Eigen::Matrix4d> est = {gt[0]};
+  for (std::size_t k = 0; k + 1 < gt.size(); ++k) est.push_back(est.back() * gt[k].inverse() * gt[k + 1] * d);
+  const std::vector<float> lengths = {100, 200, 300};
+  const std::vector<DevkitError> reference = devkitErrors(gt, est, lengths);
+  const auto [t_ref, r_ref] = devkitStats(reference);
+  const DriftResult drift = computeKittiDrift(posesOf(gt), posesOf(est), DriftOptions{{100, 200, 300}, 10});
+  ASSERT_EQ(drift.segments.size(), reference.size());
+  EXPECT_NEAR(drift.rotation_deg_per_100m, r_ref, 1e-4 * r_ref);
+  EXPECT_NEAR(drift.translation_percent, t_ref, 1e-4 * t_ref);
+
+  // The same segments in double precision differ by more than the 0.1 % asked for.
+  double r_double = 0;
+  for (const DevkitError& e : reference) {
+    const Eigen::Matrix4d err = (est[e.first_frame].inverse() * est[e.last_frame]).inverse() *
+                                (gt[e.first_frame].inverse() * gt[e.last_frame]);
+    const Eigen::AngleAxisd angle(Eigen::Matrix3d(err.topLeftCorner<3, 3>()));
+    r_double += angle.angle() / e.len;
+  }
+  r_double = 100 * r_double / reference.size() / kDeg;
+  EXPECT_GT(std::abs(r_ref - r_double), 1e-3 * r_double) << "the perturbation is too large to show float rounding";
+}
+
 TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
   LIDARLOC_REQUIRE_SHARED(data, "kitti-odometry-gt");
   // A constant per-frame error D on every ground-truth motion: est_{k+1} = est_k M_k D.
@@ -480,14 +527,11 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
     const std::vector<DevkitError> reference = devkitErrors(gt, est, lengths);
     const DriftResult drift = computeKittiDrift(posesOf(gt), posesOf(est), {});
     ASSERT_EQ(drift.segments.size(), reference.size()) << sequence;
-    double t_sum = 0, r_sum = 0;
     for (std::size_t i = 0; i < reference.size(); ++i) {
       EXPECT_EQ(static_cast<int>(drift.segments[i].first), reference[i].first_frame);
       EXPECT_EQ(static_cast<int>(drift.segments[i].last), reference[i].last_frame);
-      t_sum += reference[i].t_err;
-      r_sum += reference[i].r_err;
     }
-    const double t_ref = 100 * t_sum / reference.size(), r_ref = 100 * r_sum / reference.size() / kDeg;
+    const auto [t_ref, r_ref] = devkitStats(reference);
     EXPECT_NEAR(drift.translation_percent, t_ref, 1e-6 * t_ref) << sequence;
     EXPECT_NEAR(drift.rotation_deg_per_100m, r_ref, 1e-6 * r_ref) << sequence;
     EXPECT_GT(drift.translation_percent, 0.5) << sequence;  // the perturbation is visible
@@ -500,7 +544,7 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
           ++count;
         }
       EXPECT_EQ(per.segments, count);
-      EXPECT_NEAR(per.translation_percent, 100 * t / count, 1e-6 * per.translation_percent);
+      EXPECT_NEAR(per.translation_percent, 100 * t / count, 1e-5 * per.translation_percent);  // float sums
     }
 
     // Every one-frame relative error is D^-1 itself: closed form.

@@ -240,6 +240,34 @@ RpeResult computeRpe(const std::vector<Pose>& ground_truth, const std::vector<Po
 
 std::vector<double> kittiSegmentLengths() { return {100, 200, 300, 400, 500, 600, 700, 800}; }
 
+namespace {
+// The devkit's trajectoryDistances: float steps (differences of the double poses
+// rounded to float) accumulated in float.
+std::vector<float> devkitDistances(const std::vector<Pose>& poses) {
+  std::vector<float> d(poses.size(), 0.0f);
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    const Eigen::Vector3d delta = poses[i - 1].translation() - poses[i].translation();
+    const float dx = static_cast<float>(delta.x()), dy = static_cast<float>(delta.y()), dz = static_cast<float>(delta.z());
+    d[i] = d[i - 1] + std::sqrt(dx * dx + dy * dy + dz * dz);
+  }
+  return d;
+}
+
+// The devkit's rotationError and translationError of E (computed in double): float
+// diagonal, d = 0.5 (a + b + c - 1) in double stored as float, acos of the clamped float.
+float devkitRotationError(const Pose& e) {
+  const float a = static_cast<float>(e.matrix()(0, 0)), b = static_cast<float>(e.matrix()(1, 1)),
+              c = static_cast<float>(e.matrix()(2, 2));
+  const float d = static_cast<float>(0.5 * (a + b + c - 1.0));
+  return std::acos(std::max(std::min(d, 1.0f), -1.0f));
+}
+float devkitTranslationError(const Pose& e) {
+  const float dx = static_cast<float>(e.translation().x()), dy = static_cast<float>(e.translation().y()),
+              dz = static_cast<float>(e.translation().z());
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+}  // namespace
+
 DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::vector<Pose>& estimate,
                               const DriftOptions& options) {
   checkSameSize(ground_truth, estimate, "KITTI drift");
@@ -252,16 +280,23 @@ DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::
   std::vector<double>& lengths = r.options.lengths;
   std::sort(lengths.begin(), lengths.end());
   lengths.erase(std::unique(lengths.begin(), lengths.end()), lengths.end());
-  const std::vector<double> d = pathDistances(ground_truth);
+  const std::vector<float> d = devkitDistances(ground_truth);
   r.path_length = d.empty() ? 0.0 : d.back();
+  // Sums in float in the devkit's order (saveStats), each error divided in float.
+  float t_sum = 0, r_sum = 0;
   for (std::size_t first = 0; first < ground_truth.size(); first += options.step) {
     for (double length : lengths) {
+      const float len = static_cast<float>(length);
       // The devkit's lastFrameFromSegmentLength: the first pose strictly beyond the length.
-      const auto it = std::upper_bound(d.begin() + first, d.end(), d[first] + length);
+      const float end = d[first] + len;
+      const auto it = std::upper_bound(d.begin() + first, d.end(), end);
       if (it == d.end()) continue;
       const std::size_t last = static_cast<std::size_t>(it - d.begin());
       const Pose e = relativeError(ground_truth[first], ground_truth[last], estimate[first], estimate[last]);
-      r.segments.push_back({first, last, length, e.translation().norm() / length, rotationAngle(e.linear()) / length});
+      const float t_err = devkitTranslationError(e) / len, r_err = devkitRotationError(e) / len;
+      t_sum += t_err;
+      r_sum += r_err;
+      r.segments.push_back({first, last, length, t_err, r_err});
     }
   }
   if (r.segments.empty()) {
@@ -271,25 +306,22 @@ DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::
     r.unavailable = buf;
     return r;
   }
-  double t_sum = 0, r_sum = 0;
-  for (const DriftSegment& s : r.segments) {
-    t_sum += s.translation_error;
-    r_sum += s.rotation_error;
-  }
-  const double count = static_cast<double>(r.segments.size());
-  r.translation_percent = 100.0 * t_sum / count;
-  r.rotation_deg_per_100m = 100.0 * kRadToDeg * r_sum / count;
+  const float count = static_cast<float>(r.segments.size());
+  r.translation_percent = 100.0 * static_cast<double>(t_sum / count);
+  r.rotation_deg_per_100m = 100.0 * kRadToDeg * static_cast<double>(r_sum / count);
   for (double length : lengths) {
     DriftLength per{length, 0, 0, 0};
+    float t = 0, rot = 0;
     for (const DriftSegment& s : r.segments) {
       if (s.length != length) continue;
       ++per.segments;
-      per.translation_percent += s.translation_error;
-      per.rotation_deg_per_100m += s.rotation_error;
+      t += static_cast<float>(s.translation_error);
+      rot += static_cast<float>(s.rotation_error);
     }
     if (per.segments == 0) continue;
-    per.translation_percent *= 100.0 / per.segments;
-    per.rotation_deg_per_100m *= 100.0 * kRadToDeg / per.segments;
+    const float n = static_cast<float>(per.segments);
+    per.translation_percent = 100.0 * static_cast<double>(t / n);
+    per.rotation_deg_per_100m = 100.0 * kRadToDeg * static_cast<double>(rot / n);
     r.per_length.push_back(per);
   }
   return r;

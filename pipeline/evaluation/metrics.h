@@ -131,8 +131,9 @@ struct DriftResult {
 // Exactly the devkit: cumulative ground-truth path d; starts at every step-th pose;
 // for each length L the last pose is the first i >= start with d[i] > d[start] + L;
 // E = inv(inv(P_est[a]) P_est[b]) * (inv(P_gt[a]) P_gt[b]); rotation angle
-// acos(clamp(0.5 (trace(R(E)) - 1), -1, 1)). Computed in double (the devkit stores
-// its errors in float).
+// acos(clamp(0.5 (trace(R(E)) - 1), -1, 1)). In the devkit's precision: distances,
+// per-segment errors and their sums in single precision (float), E in double. On
+// short or accurate runs float's acos near 1 changes the rotation error by up to ~1 %.
 DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::vector<Pose>& estimate,
                               const DriftOptions& options);
 

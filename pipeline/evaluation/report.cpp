@@ -188,6 +188,8 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
                                          "along the ground-truth path; E = inv(inv(Pe[a]) Pe[b]) * (inv(Pg[a]) "
                                          "Pg[b]); t_err = |t(E)| / length, r_err = angle(R(E)) / length; means over "
                                          "all segments (the devkit's plots use only lengths with >= 3 segments)"},
+                          {"precision", "float32 as the devkit: path distances, per-segment errors (acos of a "
+                                        "clamped float) and their means; E in float64"},
                           {"step_frames", d.options.step},
                           {"segment_lengths_requested_m", d.options.lengths},
                           {"segment_lengths_used_m", used},
@@ -329,7 +331,8 @@ std::string metricsMarkdown(const Evaluation& e) {
   md += "- " + std::string(kAngleWrapStatement) + "; " + kErrorSignStatement + ".\n";
   md += "- Euler angles: " + std::string(kEulerStatement) + ".\n";
   md += "- AM and MSE are over all associated absolute poses (the first included).\n";
-  md += "- KITTI drift: devkit definition, a segment starts every " + std::to_string(e.options.drift.step) +
+  md += "- KITTI drift: devkit definition and precision (float32 distances, errors and means, as "
+        "evaluate_odometry.cpp), a segment starts every " + std::to_string(e.options.drift.step) +
         "th frame; lengths requested " + lengthsText(e.options.drift.lengths) + " m.\n";
   for (const MethodEvaluation& m : e.methods) {
     md += "\n**" + m.method + "**: " + m.estimate.description + " (" + m.estimate.source.string() + "); associated by " +
