@@ -192,16 +192,35 @@ TEST(LidarlocOdometry, SameResultForAnyThreadCount) {
 }
 
 TEST(LidarlocOdometry, CommittedFallbackDrivesThePrediction) {
-  // The runner may reject an estimate and commit its own motion instead; the next
-  // prediction, and so the next result, must follow what was committed.
+  // The runner may reject an estimate and commit its own motion instead; the odometry's
+  // pose, and so the next result, must follow what was committed, not what it estimated.
   const StandingDrive& d = standingDrive();
   const auto odometry = createLidarlocOdometry(nlohmann::json::object());
   for (std::size_t k = 0; k < 4; ++k) odometry->commit(odometry->estimate(d.sweep(k), 0.1 * k).motion);
-  odometry->estimate(d.sweep(4), 0.4);
-  const Pose truth = d.drive.poses[3].inverse() * d.drive.poses[4];
-  odometry->commit(truth);
-  const FrameRegistration r = odometry->estimate(d.sweep(5), 0.5);
-  EXPECT_LT(errorOf(d.drive.poses[4].inverse() * d.drive.poses[5], r.motion).translation, 0.02);
+  const Pose truth_34 = d.drive.poses[3].inverse() * d.drive.poses[4];
+  const FrameRegistration estimated = odometry->estimate(d.sweep(4), 0.4);
+  ASSERT_LT(errorOf(truth_34, estimated.motion).translation, 0.02);
+  // The runner commits a motion 0.8 m longer than the estimate.
+  const Pose committed = truth_34 * makePose(Eigen::Vector3d(0.8, 0, 0), RollPitchYaw{});
+  odometry->commit(committed);
+  // The next scan sees only the ground: it fixes height, roll and pitch well, the
+  // forward motion only weakly (the sampled ground has some texture), so the result
+  // stays much nearer the prediction, which must be the committed motion (constant
+  // velocity): with the estimate as prediction it would be about 1.0 m, not 1.4 m.
+  PointCloud ground;
+  const PointCloud& next = d.sweep(5);
+  float lowest = 0;
+  for (const auto& p : next.points) lowest = std::min(lowest, p.z());
+  for (std::size_t i = 0; i < next.size(); ++i)
+    if (next.points[i].z() < lowest + 0.1f) {
+      ground.points.push_back(next.points[i]);
+      ground.intensity.push_back(next.intensity[i]);
+      if (next.hasTime()) ground.time.push_back(next.time[i]);
+    }
+  ASSERT_GT(ground.size(), 1000u);
+  const FrameRegistration r = odometry->estimate(ground, 0.5);
+  EXPECT_LT(r.motion.translation().x(), committed.translation().x() + 0.05);
+  EXPECT_GT(r.motion.translation().x() - estimated.motion.translation().x(), 0.25) << "the committed motion was ignored";
 }
 
 TEST(LidarlocOdometry, RejectsBadInput) {
