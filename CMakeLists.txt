@@ -12,6 +12,22 @@ endif()
 
 option(LIDARLOC_BUILD_TESTS "Build the unit tests" ON)
 option(LIDARLOC_BUILD_BENCHMARKS "Build the benchmarks" ON)
+# Address and undefined-behaviour sanitizers for everything built (CI runs the unit
+# tests labelled 'sanitize' in such a build).
+option(LIDARLOC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# libFuzzer targets of the file readers (needs clang; tests labelled 'fuzz').
+option(LIDARLOC_FUZZ "Build the libFuzzer targets (clang)" OFF)
+
+if(LIDARLOC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(LIDARLOC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LIDARLOC_FUZZ needs clang (e.g. CXX=clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
@@ -38,4 +54,7 @@ if(LIDARLOC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+  if(LIDARLOC_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
 endif()

@@ -223,3 +223,38 @@ TEST(CliRun, OutOfRangeArgumentsGetReadableMessages) {
 }
 }  // namespace
 }  // namespace lidarloc
+
+namespace lidarloc {
+namespace {
+// A recording whose path is not valid UTF-8 (possible on Linux file systems): the
+// finished run is written, run.json included (with U+FFFD in the path).
+TEST(CliRun, PathsThatAreNotUtf8DoNotLoseAFinishedRun) {
+  const fs::path dir = test::scratchDir();
+  const fs::path drive = dir / "drive-\xff\xfe";
+  test::writeScanFolder(drive, StreetScene(), 3, test::drivingMotion(0.5));
+  const int status = test::runCli(
+      "run '" + drive.string() + "' --method pcl-icp --out '" + (dir / "results-\xff").string() + "'", dir / "cli");
+  ASSERT_EQ(status, 0) << test::readText(dir / "cli.err");
+  const nlohmann::json info = nlohmann::json::parse(test::readText(dir / "results-\xff/pcl-icp/run.json"));
+  EXPECT_NE(info["recording"]["path"].get<std::string>().find("drive-\xef\xbf\xbd"), std::string::npos);
+  EXPECT_EQ(readKittiPoses(dir / "results-\xff/pcl-icp/poses_kitti.txt").size(), 3u);
+}
+
+// Long planning before the first frame (a 1000 km route) stops on Ctrl-C too.
+TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
+  const fs::path dir = test::scratchDir();
+  const auto begin = std::chrono::steady_clock::now();
+  const std::string command = "timeout --preserve-status -s INT 2 " + std::string(LIDARLOC_CLI) + " simulate --route-length 1000000 --out " +
+                              (dir / "sim").string() + " >" + (dir / "cli.out").string() + " 2>" +
+                              (dir / "cli.err").string();
+  const int status = std::system(command.c_str());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(dir / "cli.err");
+  EXPECT_LT(seconds, 20.0);
+  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted: nothing written"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "sim"));
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find(".partial-"), std::string::npos) << entry.path();
+}
+}  // namespace
+}  // namespace lidarloc

@@ -62,6 +62,12 @@ void checkJsonDepth(const nlohmann::json& value, const fs::path& file) {
   }
 }
 
+std::string jsonForMessage(const nlohmann::json& value) {
+  std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (text.size() > 80) text = text.substr(0, 77) + "...";
+  return text;
+}
+
 std::string dumpJson(const nlohmann::json& value) {
   return value.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }

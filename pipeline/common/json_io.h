@@ -24,5 +24,8 @@ void checkJsonDepth(const nlohmann::json& value, const std::filesystem::path& fi
 
 // Indented text with a final newline; invalid UTF-8 is replaced by U+FFFD.
 std::string dumpJson(const nlohmann::json& value);
+// A value as it appears in an error message: compact, invalid UTF-8 replaced, at
+// most about 80 characters.
+std::string jsonForMessage(const nlohmann::json& value);
 
 }  // namespace lidarloc

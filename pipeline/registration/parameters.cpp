@@ -180,7 +180,7 @@ json ParameterDefaults::merged(const std::string& section, const json& overrides
       throw Error(section + ": unknown parameter '" + key + "' (parameters: " + joined(known) + ")");
     }
     if (!sameKind(result[key], value))
-      throw Error(section + "." + key + ": expects " + kindOf(result[key]) + ", got " + value.dump());
+      throw Error(section + "." + key + ": expects " + kindOf(result[key]) + ", got " + jsonForMessage(value));
     result[key] = value;
   }
   return result;
@@ -240,14 +240,14 @@ const json& ParameterReader::at(const std::string& key) const {
 
 double ParameterReader::number(const std::string& key) const {
   const json& v = at(key);
-  if (!v.is_number()) throw Error(owner_ + "." + key + ": expects a number, got " + v.dump());
+  if (!v.is_number()) throw Error(owner_ + "." + key + ": expects a number, got " + jsonForMessage(v));
   return v.get<double>();
 }
 
 double ParameterReader::positive(const std::string& key, bool zero_allowed) const {
   const double v = number(key);
   if (!std::isfinite(v) || v < 0 || (v == 0 && !zero_allowed))
-    throw Error(owner_ + "." + key + ": must be " + (zero_allowed ? ">= 0" : "> 0") + ", got " + at(key).dump());
+    throw Error(owner_ + "." + key + ": must be " + (zero_allowed ? ">= 0" : "> 0") + ", got " + jsonForMessage(at(key)));
   return v;
 }
 
@@ -255,25 +255,25 @@ int ParameterReader::integer(const std::string& key, int minimum) const {
   const double v = number(key);
   if (v != std::floor(v) || v < minimum || v > 1e9)
     throw Error(owner_ + "." + key + ": expects a whole number >= " + std::to_string(minimum) + ", got " +
-                at(key).dump());
+                jsonForMessage(at(key)));
   return static_cast<int>(v);
 }
 
 double ParameterReader::ratio(const std::string& key) const {
   const double v = number(key);
-  if (!(v >= 0 && v <= 1)) throw Error(owner_ + "." + key + ": must lie in [0, 1], got " + at(key).dump());
+  if (!(v >= 0 && v <= 1)) throw Error(owner_ + "." + key + ": must lie in [0, 1], got " + jsonForMessage(at(key)));
   return v;
 }
 
 bool ParameterReader::flag(const std::string& key) const {
   const json& v = at(key);
-  if (!v.is_boolean()) throw Error(owner_ + "." + key + ": expects true or false, got " + v.dump());
+  if (!v.is_boolean()) throw Error(owner_ + "." + key + ": expects true or false, got " + jsonForMessage(v));
   return v.get<bool>();
 }
 
 std::string ParameterReader::text(const std::string& key) const {
   const json& v = at(key);
-  if (!v.is_string()) throw Error(owner_ + "." + key + ": expects a string, got " + v.dump());
+  if (!v.is_string()) throw Error(owner_ + "." + key + ": expects a string, got " + jsonForMessage(v));
   return v.get<std::string>();
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/local_map.h"
 #include "pipeline/registration/odometry/motion.h"
@@ -319,25 +320,25 @@ class LidarlocOdometry final : public Registration {
 LidarlocOdometryParams LidarlocOdometryParams::fromJson(const nlohmann::json& params) {
   LidarlocOdometryParams p;
   if (params.is_null()) return p;
-  if (!params.is_object()) throw Error("lidarloc odometry parameters must be a JSON object, got " + params.dump());
+  if (!params.is_object()) throw Error("lidarloc odometry parameters must be a JSON object, got " + jsonForMessage(params));
   const ParamFields& fields = paramFields();
   for (const auto& [key, value] : params.items()) {
     bool known = false;
     for (const auto& [name, field] : fields.numbers)
       if (key == name) {
-        if (!value.is_number()) badParameter(key, "must be a number, got " + value.dump());
+        if (!value.is_number()) badParameter(key, "must be a number, got " + jsonForMessage(value));
         p.*field = value.get<double>();
         known = true;
       }
     for (const auto& [name, field] : fields.integers)
       if (key == name) {
-        if (!value.is_number_integer()) badParameter(key, "must be an integer, got " + value.dump());
+        if (!value.is_number_integer()) badParameter(key, "must be an integer, got " + jsonForMessage(value));
         p.*field = value.get<int>();
         known = true;
       }
     for (const auto& [name, field] : fields.flags)
       if (key == name) {
-        if (!value.is_boolean()) badParameter(key, "must be true or false, got " + value.dump());
+        if (!value.is_boolean()) badParameter(key, "must be true or false, got " + jsonForMessage(value));
         p.*field = value.get<bool>();
         known = true;
       }
