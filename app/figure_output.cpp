@@ -12,12 +12,17 @@
 namespace lidarloc::app {
 namespace fs = std::filesystem;
 
+// The largest side: offscreen rendering takes about 200 bytes per pixel (3.3 GB and
+// 25 s for four 4096x4096 figures on 2 cores; 8000x8000 needed 12 GB).
+constexpr int kMaxFigureSide = 4096;
+
 viz::ImageSize FigureCommandOptions::imageSize() const {
   int width = 0, height = 0;
   char tail = 0;
   if (std::sscanf(size.c_str(), "%dx%d%c", &width, &height, &tail) != 2 || width < 200 || height < 150 ||
-      width > 8000 || height > 8000)
-    throw Error("--size " + size + ": expected WIDTHxHEIGHT in pixels, from 200x150 to 8000x8000");
+      width > kMaxFigureSide || height > kMaxFigureSide)
+    throw Error("--size " + size + ": expected WIDTHxHEIGHT in pixels, from 200x150 to " +
+                std::to_string(kMaxFigureSide) + "x" + std::to_string(kMaxFigureSide));
   return {width, height};
 }
 
@@ -41,7 +46,8 @@ void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string&
       ->required();
   cmd->add_option("--out", o.out, "Output folder (replaced atomically when lidarloc wrote it)")->capture_default_str();
   cmd->add_flag("--force", o.force, kForceHelp);
-  cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels")->capture_default_str();
+  cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels, 200x150 to 4096x4096")
+      ->capture_default_str();
   cmd->add_option("--align", o.alignment,
                   "Alignment of the estimates before plotting and ATE: none, origin, se3 or sim3")
       ->check(CLI::IsMember({"none", "origin", "se3", "sim3"}))

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <regex>
+#include <utility>
 
 #include "plots/report.h"
 #include "tests/synthetic_results.h"
@@ -83,6 +84,33 @@ TEST(Render, ReferenceFiguresOfARecordingAlone) {
   }
   EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 5) << "4 figures and the marker";
   EXPECT_TRUE(fs::exists(out / ".lidarloc-output.json"));
+}
+
+// The documented --size range renders at its edges, and what lies beyond is refused.
+TEST(Render, SizesAtTheEdgesOfTheDocumentedRange) {
+  const fs::path dir = test::scratchDir();
+  ::unsetenv("DISPLAY");
+  const auto& run = syntheticRun();
+  for (const auto& [width, height] : {std::pair{200, 150}, std::pair{4096, 150}, std::pair{200, 4096}}) {
+    const std::string size = std::to_string(width) + "x" + std::to_string(height);
+    const fs::path out = dir / size;
+    ASSERT_EQ(test::runCli("-q render --gt " + run.recording.string() + " --out " + out.string() + " --size " + size,
+                           dir / "cli"),
+              0)
+        << size << ": " << test::readText(dir / "cli.err");
+    const viz::Image image = viz::readPng(out / "01_path.png");
+    EXPECT_EQ(image.width, width);
+    EXPECT_EQ(image.height, height);
+  }
+  for (const char* size : {"4097x150", "200x4097", "199x150", "0x0", "800x600x2"}) {
+    EXPECT_EQ(test::runCli("-q render --gt " + run.recording.string() + " --out " + (dir / "no").string() +
+                               " --size " + size,
+                           dir / "bad"),
+              1)
+        << size;
+    EXPECT_NE(test::readText(dir / "bad.err").find("from 200x150 to 4096x4096"), std::string::npos) << size;
+  }
+  EXPECT_FALSE(fs::exists(dir / "no"));
 }
 
 TEST(Report, WholeReportOfTwoMethods) {
