@@ -244,7 +244,7 @@ TEST(CliRun, PathsThatAreNotUtf8DoNotLoseAFinishedRun) {
 TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
   const fs::path dir = test::scratchDir();
   const auto begin = std::chrono::steady_clock::now();
-  const std::string command = "timeout --preserve-status -s INT 2 " + std::string(LIDARLOC_CLI) + " simulate --route-length 1000000 --out " +
+  const std::string command = "timeout --preserve-status -k 10 -s INT 2 " + std::string(LIDARLOC_CLI) + " simulate --route-length 1000000 --out " +
                               (dir / "sim").string() + " >" + (dir / "cli.out").string() + " 2>" +
                               (dir / "cli.err").string();
   const int status = std::system(command.c_str());
@@ -255,6 +255,28 @@ TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
   EXPECT_FALSE(fs::exists(dir / "sim"));
   for (const auto& entry : fs::directory_iterator(dir))
     EXPECT_EQ(entry.path().filename().string().find(".partial-"), std::string::npos) << entry.path();
+}
+}  // namespace
+}  // namespace lidarloc
+
+namespace lidarloc {
+namespace {
+// PCL's NDT asked for a billion tiny steps runs for hours inside one align(); Ctrl-C
+// still ends it at once.
+TEST(CliRun, InterruptStopsALongPclRegistration) {
+  const fs::path dir = test::scratchDir();
+  test::writeScanFolder(dir / "drive", StreetScene(), 4, test::drivingMotion(0.5));
+  const auto begin = std::chrono::steady_clock::now();
+  const std::string command = "timeout --preserve-status -k 10 -s INT 3 " + std::string(LIDARLOC_CLI) + " run " +
+                              (dir / "drive").string() + " --method pcl-ndt --out " + (dir / "results").string() +
+                              " --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
+                              " --set pcl-ndt.transformation_epsilon=1e-300 2>" + (dir / "cli.err").string();
+  const int status = std::system(command.c_str());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(dir / "cli.err");
+  EXPECT_LT(seconds, 15.0);
+  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted: nothing written"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "results"));
 }
 }  // namespace
 }  // namespace lidarloc
