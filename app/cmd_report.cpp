@@ -3,13 +3,13 @@
 // twin, with the figures and the metrics files beside them.
 #include <Eigen/Core>
 #include <cstdio>
-#include <ctime>
 #include <optional>
 
 #include "app/commands.h"
 #include "app/figure_output.h"
 #include "lidarloc/version.h"
 #include "pipeline/common/atomic_output.h"
+#include "pipeline/common/utc_time.h"
 #include "pipeline/evaluation/report.h"
 #include "pipeline/recording/recording.h"
 #include "plots/report.h"
@@ -18,15 +18,6 @@
 namespace lidarloc::app {
 namespace fs = std::filesystem;
 namespace {
-
-std::string utcNow() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", &tm);
-  return buf;
-}
 
 // The command as it could be typed again.
 std::string commandLine(const FigureCommandOptions& o) {
@@ -67,7 +58,7 @@ fs::path writeReport(const FigureCommandOptions& o) {
                                   std::to_string(EIGEN_MINOR_VERSION)},
                     {"compiler", __VERSION__}};
   input.command_line = commandLine(o);
-  input.generated_at = utcNow();
+  input.generated_at = utcTime("%Y-%m-%d %H:%M:%S UTC");
   input.metrics_folder = "metrics";
   const plots::ReportDocuments docs = plots::buildReport(input);
   writeFileAtomically(out.path() / "index.html", docs.html);

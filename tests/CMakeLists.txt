@@ -33,6 +33,7 @@ endfunction()
 
 lidarloc_add_test(test_geometry PIPELINE SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_output PIPELINE SOURCES test_output.cpp LIBS lidarloc_common)
+lidarloc_add_test(test_results PIPELINE SOURCES test_results.cpp LIBS lidarloc_results)
 lidarloc_add_test(test_recording PIPELINE SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
 lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)

@@ -131,6 +131,21 @@ void interruptRun(int signals) {
   EXPECT_FALSE(fs::exists(results)) << "the results folder this run created is gone, with its staging folders";
 }
 
+// Runs the CLI under GNU timeout, which sends SIGINT after `seconds` (and SIGKILL 10 s
+// later, so that a command that ignores the interrupt fails the test instead of
+// hanging it); expects exit code 130 soon after, with "interrupted: nothing written".
+void interruptCliAfter(int seconds, const std::string& args, const fs::path& log_prefix) {
+  const auto begin = std::chrono::steady_clock::now();
+  const std::string err = log_prefix.string() + ".err";
+  const std::string command = "timeout --preserve-status -k 10 -s INT " + std::to_string(seconds) + " " +
+                              std::string(LIDARLOC_CLI) + " " + args + " >" + log_prefix.string() + ".out 2>" + err;
+  const int status = std::system(command.c_str());
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(err);
+  EXPECT_LT(elapsed, seconds + 8.0);
+  EXPECT_NE(test::readText(err).find("interrupted: nothing written"), std::string::npos) << test::readText(err);
+}
+
 TEST(CliRun, InterruptedRunLeavesNoCompleteLookingOutput) { interruptRun(1); }
 // GNU `timeout -s INT` signals the process and its group: two signals at once.
 TEST(CliRun, SecondInterruptDuringCleanUpLeavesNothingEither) { interruptRun(2); }
@@ -196,10 +211,6 @@ TEST(CliOutput, RunReplacesOnlyWhatItWrote) {
   EXPECT_EQ(readKittiPoses(dir / "results/pcl-icp/poses_kitti.txt").size(), 3u);
 }
 
-}  // namespace
-
-namespace lidarloc {
-namespace {
 TEST(CliRun, OutOfRangeArgumentsGetReadableMessages) {
   const fs::path dir = test::scratchDir();
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -221,11 +232,6 @@ TEST(CliRun, OutOfRangeArgumentsGetReadableMessages) {
   EXPECT_FALSE(fs::exists(dir / "sim"));
   EXPECT_FALSE(fs::exists(dir / "r"));
 }
-}  // namespace
-}  // namespace lidarloc
-
-namespace lidarloc {
-namespace {
 // A recording whose path is not valid UTF-8 (possible on Linux file systems): the
 // finished run is written, run.json included (with U+FFFD in the path).
 TEST(CliRun, PathsThatAreNotUtf8DoNotLoseAFinishedRun) {
@@ -243,40 +249,21 @@ TEST(CliRun, PathsThatAreNotUtf8DoNotLoseAFinishedRun) {
 // Long planning before the first frame (a 1000 km route) stops on Ctrl-C too.
 TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
   const fs::path dir = test::scratchDir();
-  const auto begin = std::chrono::steady_clock::now();
-  const std::string command = "timeout --preserve-status -k 10 -s INT 2 " + std::string(LIDARLOC_CLI) + " simulate --route-length 1000000 --out " +
-                              (dir / "sim").string() + " >" + (dir / "cli.out").string() + " 2>" +
-                              (dir / "cli.err").string();
-  const int status = std::system(command.c_str());
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(dir / "cli.err");
-  EXPECT_LT(seconds, 20.0);
-  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted: nothing written"), std::string::npos);
+  interruptCliAfter(2, "simulate --route-length 1000000 --out " + (dir / "sim").string(), dir / "cli");
   EXPECT_FALSE(fs::exists(dir / "sim"));
   for (const auto& entry : fs::directory_iterator(dir))
     EXPECT_EQ(entry.path().filename().string().find(".partial-"), std::string::npos) << entry.path();
 }
-}  // namespace
-}  // namespace lidarloc
-
-namespace lidarloc {
-namespace {
 // PCL's NDT asked for a billion tiny steps runs for hours inside one align(); Ctrl-C
 // still ends it at once.
 TEST(CliRun, InterruptStopsALongPclRegistration) {
   const fs::path dir = test::scratchDir();
   test::writeScanFolder(dir / "drive", StreetScene(), 4, test::drivingMotion(0.5));
-  const auto begin = std::chrono::steady_clock::now();
-  const std::string command = "timeout --preserve-status -k 10 -s INT 3 " + std::string(LIDARLOC_CLI) + " run " +
-                              (dir / "drive").string() + " --method pcl-ndt --out " + (dir / "results").string() +
-                              " --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
-                              " --set pcl-ndt.transformation_epsilon=1e-300 2>" + (dir / "cli.err").string();
-  const int status = std::system(command.c_str());
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readText(dir / "cli.err");
-  EXPECT_LT(seconds, 15.0);
-  EXPECT_NE(test::readText(dir / "cli.err").find("interrupted: nothing written"), std::string::npos);
+  interruptCliAfter(3,
+                    "run " + (dir / "drive").string() + " --method pcl-ndt --out " + (dir / "results").string() +
+                        " --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
+                        " --set pcl-ndt.transformation_epsilon=1e-300",
+                    dir / "cli");
   EXPECT_FALSE(fs::exists(dir / "results"));
 }
 }  // namespace
-}  // namespace lidarloc

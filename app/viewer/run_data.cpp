@@ -1,10 +1,6 @@
 #include "app/viewer/run_data.h"
 
 #include <algorithm>
-#include <array>
-#include <fstream>
-#include <map>
-#include <sstream>
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
@@ -15,21 +11,6 @@
 namespace lidarloc::viewer {
 namespace fs = std::filesystem;
 namespace {
-
-constexpr std::array<const char*, 12> kFrameColumns = {
-    "frame_index", "frame_id",    "timestamp", "fitness", "inlier_ratio", "iterations",
-    "converged",   "points_in",   "points_used", "time_ms", "flagged",    "reason"};
-
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  for (auto& c : cells)
-    if (!c.empty() && c.back() == '\r') c.pop_back();
-  return cells;
-}
 
 nlohmann::json readJsonIfPresent(const fs::path& path) {
   if (!fs::exists(path)) return nullptr;
@@ -106,59 +87,10 @@ void evaluateHere(ViewerData& data, const fs::path& results, bool table_from_fil
 }  // namespace
 
 std::vector<FrameReport> readFrameReports(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "cannot be read");
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(path, "is empty (expected a header line)");
-  const std::vector<std::string> header = splitCsv(line);
-  std::map<std::string, std::size_t> column;
-  for (std::size_t i = 0; i < header.size(); ++i) column[header[i]] = i;
-  for (const char* name : kFrameColumns)
-    if (!column.count(name)) throw InputError(path, 1, std::string("header lacks the column '") + name + "'");
-
-  std::vector<FrameReport> reports;
-  std::size_t line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line == "\r") continue;
-    const std::vector<std::string> cells = splitCsv(line);
-    if (cells.size() < header.size() - 1 || cells.size() > header.size())
-      throw InputError(path, line_no, "has " + std::to_string(cells.size()) + " fields, the header " +
-                                          std::to_string(header.size()));
-    auto cell = [&](const char* name) -> std::string {
-      const std::size_t i = column.at(name);
-      return i < cells.size() ? cells[i] : std::string();
-    };
-    auto number = [&](const char* name) {
-      const std::string text = cell(name);
-      try {
-        std::size_t used = 0;
-        const double v = std::stod(text, &used);
-        if (used != text.size()) throw std::invalid_argument(text);
-        return v;
-      } catch (const std::exception&) {
-        throw InputError(path, line_no, std::string("column '") + name + "' is not a number: '" + text + "'");
-      }
-    };
-    FrameReport r;
-    r.frame_index = static_cast<std::size_t>(number("frame_index"));
-    r.frame_id = static_cast<std::int64_t>(number("frame_id"));
-    r.timestamp = number("timestamp");
-    r.fitness = number("fitness");
-    r.inlier_ratio = number("inlier_ratio");
-    r.iterations = static_cast<int>(number("iterations"));
-    r.converged = number("converged") != 0;
-    r.points_in = static_cast<std::size_t>(number("points_in"));
-    r.points_used = static_cast<std::size_t>(number("points_used"));
-    r.time_ms = number("time_ms");
-    r.flagged = number("flagged") != 0;
-    r.reason = cell("reason");
-    if (r.frame_index != reports.size())
-      throw InputError(path, line_no, "frame_index " + std::to_string(r.frame_index) + " out of order (expected " +
-                                          std::to_string(reports.size()) + ")");
-    reports.push_back(r);
-  }
-  return reports;
+  results::FramesTable table = results::readFramesCsv(path);
+  for (const char* column : results::kFrameColumns)
+    if (!table.has(column)) throw InputError(path, 1, std::string("header lacks the column '") + column + "'");
+  return std::move(table.rows);
 }
 
 bool ViewerData::hasScans() const {

@@ -13,26 +13,15 @@
 
 #include "pipeline/geometry/pose.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/results/frames_csv.h"
 
 namespace lidarloc::viewer {
 
 // One row of a method's frames.csv: the registration report of one frame.
-struct FrameReport {
-  std::size_t frame_index = 0;
-  std::int64_t frame_id = 0;
-  double timestamp = 0;
-  double fitness = 0;
-  double inlier_ratio = 0;
-  int iterations = 0;
-  bool converged = false;
-  std::size_t points_in = 0;
-  std::size_t points_used = 0;
-  double time_ms = 0;
-  bool flagged = false;
-  std::string reason;
-};
+using FrameReport = results::FrameRow;
 
-// Reads frames.csv (header checked by name); throws InputError with file and line.
+// Reads frames.csv (pipeline/results' rules) and checks that it has every column the
+// viewer shows; throws InputError with file and line.
 std::vector<FrameReport> readFrameReports(const std::filesystem::path& path);
 
 struct MethodRun {

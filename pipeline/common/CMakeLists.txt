@@ -3,6 +3,7 @@ add_library(lidarloc_common STATIC
   progress.cpp
   atomic_output.cpp
   json_io.cpp
+  utc_time.cpp
   assets.cpp)
 target_include_directories(lidarloc_common PUBLIC
   "${PROJECT_SOURCE_DIR}"

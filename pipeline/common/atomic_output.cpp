@@ -7,7 +7,6 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -17,6 +16,7 @@
 #include "lidarloc/version.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/common/utc_time.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
@@ -136,20 +136,11 @@ std::vector<std::string> manifest(const fs::path& dir) {
   return entries;
 }
 
-std::string utcNow() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 void writeMarkerFile(const fs::path& dir, const std::string& command, const std::vector<std::string>& entries) {
   const nlohmann::json marker = {{"written_by", "lidarloc"},
                                  {"command", command},
                                  {"lidarloc_version", kVersion},
-                                 {"time", utcNow()},
+                                 {"time", utcTime("%Y-%m-%dT%H:%M:%SZ")},
                                  {"entries", entries}};
   writeFileAtomically(dir / kOutputMarker, dumpJson(marker));
 }

@@ -2,16 +2,15 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
-#include <sstream>
 #include <unordered_map>
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/results/frames_csv.h"
 
 namespace lidarloc::evaluation {
 namespace fs = std::filesystem;
@@ -39,71 +38,21 @@ bool isMethodFolder(const fs::path& folder) {
          fs::exists(folder / "run.json") || fs::is_directory(folder / "pairs");
 }
 
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::istringstream ss(line);
-  while (std::getline(ss, field, ',')) {
-    if (!field.empty() && field.back() == '\r') field.pop_back();
-    fields.push_back(field);
-  }
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
-// frames.csv as written by `lidarloc run` (columns found by name; only frame_id is required).
+// What the evaluation takes from frames.csv (read by pipeline/results).
 struct FramesCsv {
   std::vector<std::int64_t> ids;
   std::vector<double> timestamps;  // empty when the file has no timestamp column
-  std::vector<bool> flagged;
-  std::vector<bool> converged;
-  std::vector<std::string> reasons;
+  std::vector<results::FrameRow> rows;
 };
 
 FramesCsv readFramesCsv(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file, "cannot open");
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(file, "empty: expected a header line");
-  const std::vector<std::string> header = splitCsv(line);
-  auto column = [&](const std::string& name) -> int {
-    const auto it = std::find(header.begin(), header.end(), name);
-    return it == header.end() ? -1 : static_cast<int>(it - header.begin());
-  };
-  const int id_col = column("frame_id"), time_col = column("timestamp"), flagged_col = column("flagged"),
-            converged_col = column("converged"), reason_col = column("reason");
-  if (id_col < 0) throw InputError(file, 1, "no frame_id column in the header");
+  results::FramesTable table = results::readFramesCsv(file);
   FramesCsv csv;
-  std::size_t number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const std::vector<std::string> f = splitCsv(line);
-    if (f.size() != header.size())
-      throw InputError(file, number, "expected " + std::to_string(header.size()) + " fields as in the header, got " +
-                                         std::to_string(f.size()));
-    auto number_at = [&](int col, const char* what) {
-      char* end = nullptr;
-      const double v = std::strtod(f[col].c_str(), &end);
-      if (f[col].empty() || end != f[col].c_str() + f[col].size())
-        throw InputError(file, number, std::string(what) + " is not a number: '" + f[col] + "'");
-      return v;
-    };
-    auto flag_at = [&](int col, const char* what) {
-      if (f[col] != "0" && f[col] != "1")
-        throw InputError(file, number, std::string(what) + " must be 0 or 1, got '" + f[col] + "'");
-      return f[col] == "1";
-    };
-    const double id = number_at(id_col, "frame_id");
-    if (id != static_cast<double>(static_cast<std::int64_t>(id)))
-      throw InputError(file, number, "frame_id is not an integer: '" + f[id_col] + "'");
-    csv.ids.push_back(static_cast<std::int64_t>(id));
-    if (time_col >= 0) csv.timestamps.push_back(number_at(time_col, "timestamp"));
-    csv.flagged.push_back(flagged_col >= 0 && flag_at(flagged_col, "flagged"));
-    csv.converged.push_back(converged_col < 0 || flag_at(converged_col, "converged"));
-    csv.reasons.push_back(reason_col >= 0 ? f[reason_col] : std::string());
+  for (const results::FrameRow& r : table.rows) {
+    csv.ids.push_back(r.frame_id);
+    if (table.has("timestamp")) csv.timestamps.push_back(r.timestamp);
   }
-  if (csv.ids.empty()) throw InputError(file, "no frames (only a header)");
+  csv.rows = std::move(table.rows);
   return csv;
 }
 
@@ -246,12 +195,12 @@ RunSummary readRunSummary(const fs::path& folder) {
     const FramesCsv frames = readFramesCsv(csv);
     run.has_frames_csv = true;
     run.frames = frames.ids.size();
-    for (std::size_t i = 0; i < frames.ids.size(); ++i) {
-      if (!frames.converged[i]) ++run.not_converged;
-      if (!frames.flagged[i]) continue;
+    for (const results::FrameRow& r : frames.rows) {
+      if (!r.converged) ++run.not_converged;
+      if (!r.flagged) continue;
       ++run.flagged;
-      run.flagged_ids.push_back(frames.ids[i]);
-      ++run.flag_reasons[frames.reasons[i].empty() ? "unspecified" : frames.reasons[i]];
+      run.flagged_ids.push_back(r.frame_id);
+      ++run.flag_reasons[r.reason.empty() ? "unspecified" : r.reason];
     }
   }
   return run;

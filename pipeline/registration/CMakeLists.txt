@@ -13,7 +13,7 @@ add_library(lidarloc_registration STATIC
   pcl_icp.cpp
   pcl_gicp_ndt.cpp)
 target_link_libraries(lidarloc_registration PUBLIC lidarloc_parameters lidarloc_recording lidarloc_odometry
-  nlohmann_json::nlohmann_json)
+  lidarloc_results nlohmann_json::nlohmann_json)
 target_include_directories(lidarloc_registration PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(lidarloc_registration PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(lidarloc_registration PRIVATE

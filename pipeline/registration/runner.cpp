@@ -12,6 +12,7 @@
 #include "pipeline/common/progress.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/thesis_pairs.h"
+#include "pipeline/results/frames_csv.h"
 #include "pipeline/registration/parameters.h"
 
 namespace lidarloc {
@@ -40,18 +41,13 @@ Eigen::Matrix4d inNativeFrame(const Recording& recording, const Pose& transform)
 }
 
 std::string framesCsv(const MethodRun& run) {
-  std::string text =
-      "frame_index,frame_id,timestamp,fitness,inlier_ratio,iterations,converged,points_in,points_used,time_ms,"
-      "flagged,reason\n";
-  char line[512];
+  std::vector<results::FrameRow> rows;
   for (const FrameRecord& f : run.frames) {
     const FrameRegistration& r = f.registration;
-    std::snprintf(line, sizeof line, "%zu,%lld,%.6f,%.9g,%.6f,%d,%d,%zu,%zu,%.3f,%d,%s\n", f.index,
-                  static_cast<long long>(f.id), f.timestamp, r.fitness, r.inlier_ratio, r.iterations,
-                  r.converged ? 1 : 0, r.points_in, r.points_used, r.time_ms, f.flagged ? 1 : 0, f.reason.c_str());
-    text += line;
+    rows.push_back({f.index, f.id, f.timestamp, r.fitness, r.inlier_ratio, r.iterations, r.converged, r.points_in,
+                    r.points_used, r.time_ms, f.flagged, f.reason});
   }
-  return text;
+  return results::formatFramesCsv(rows);
 }
 
 json runJson(const Recording& recording, const MethodRun& run, const PlausibilityLimits& limits) {

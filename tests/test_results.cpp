@@ -1,0 +1,85 @@
+// The run folder's frames.csv (pipeline/results): what the runner writes reads back
+// exactly, and every way a row can be wrong names the file and line.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "pipeline/common/error.h"
+#include "pipeline/results/frames_csv.h"
+#include "tests/test_support.h"
+
+namespace lidarloc::results {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(FramesCsv, WhatIsWrittenReadsBack) {
+  const std::vector<FrameRow> rows = {{0, 40, 0.5, 0, 0, 0, true, 1200, 0, 0.25, false, ""},
+                                      {1, 41, 0.6, 0.0123, 0.875, 7, false, 1300, 640, 3.5, true, "unconverged"}};
+  const fs::path file = test::scratchDir() / "frames.csv";
+  std::ofstream(file) << formatFramesCsv(rows);
+  const FramesTable table = readFramesCsv(file);
+  ASSERT_EQ(table.rows.size(), 2u);
+  for (const char* column : kFrameColumns) EXPECT_TRUE(table.has(column)) << column;
+  const FrameRow& r = table.rows[1];
+  EXPECT_EQ(r.frame_index, 1u);
+  EXPECT_EQ(r.frame_id, 41);
+  EXPECT_DOUBLE_EQ(r.timestamp, 0.6);
+  EXPECT_DOUBLE_EQ(r.fitness, 0.0123);
+  EXPECT_DOUBLE_EQ(r.inlier_ratio, 0.875);
+  EXPECT_EQ(r.iterations, 7);
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.points_in, 1300u);
+  EXPECT_EQ(r.points_used, 640u);
+  EXPECT_DOUBLE_EQ(r.time_ms, 3.5);
+  EXPECT_TRUE(r.flagged);
+  EXPECT_EQ(r.reason, "unconverged");
+  EXPECT_TRUE(table.rows[0].converged);
+  EXPECT_EQ(table.rows[0].reason, "");
+}
+
+TEST(FramesCsv, OnlyFrameIdIsRequired) {
+  const fs::path file = test::scratchDir() / "frames.csv";
+  std::ofstream(file) << "frame_id,timestamp\r\n7,0.1\r\n9,0.2\r\n";
+  const FramesTable table = readFramesCsv(file);
+  ASSERT_EQ(table.rows.size(), 2u);
+  EXPECT_EQ(table.rows[1].frame_id, 9);
+  EXPECT_EQ(table.rows[1].frame_index, 1u);
+  EXPECT_TRUE(table.rows[1].converged);
+  EXPECT_FALSE(table.rows[1].flagged);
+  EXPECT_FALSE(table.has("fitness"));
+}
+
+TEST(FramesCsv, BadRowsNameFileAndLine) {
+  const fs::path dir = test::scratchDir();
+  const std::string header = "frame_index,frame_id,converged,flagged,reason\n";
+  struct Case {
+    std::string text, expected;
+    std::size_t line;
+  };
+  const std::vector<Case> cases = {
+      {"frame_index,timestamp\n0,0.1\n", "no frame_id column", 1},
+      {header + "0,1,1,0,\n1,2,1,0\n", "expected 5 fields as in the header, got 4", 3},
+      {header + "0,1,1,2,\n", "flagged must be 0 or 1", 2},
+      {header + "0,1.5,1,0,\n", "frame_id is not an integer", 2},
+      {header + "0,abc,1,0,\n", "frame_id is not a number", 2},
+      {header + "1,1,1,0,\n", "frame_index 1 out of order", 2},
+      {header + "-1,1,1,0,\n", "frame_index is not a count", 2},
+      {header, "no frames", 0},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path file = dir / ("case" + std::to_string(i) + ".csv");
+    std::ofstream(file) << cases[i].text;
+    try {
+      readFramesCsv(file);
+      ADD_FAILURE() << cases[i].expected;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(cases[i].expected), std::string::npos) << e.what();
+      EXPECT_EQ(e.line(), cases[i].line) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lidarloc::results
