@@ -375,6 +375,40 @@ TEST_F(ViewerWindow, PairViewAgreesWithRenderedAlignmentFigure) {
   }
 }
 
+// Coloured by height, the map and the current scan would look alike: by default the
+// scan is drawn in the colour of the method that places it; --scan-like-map turns
+// that off.
+TEST_F(ViewerWindow, CurrentScanStandsOutInItsMethodsColour) {
+  const std::string base = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() + " --frame 4 --save-view ";
+  ASSERT_EQ(runUnderXvfb(base + (dir_ / "own.png").string() + " --exit", dir_ / "own"), 0)
+      << test::readText(dir_ / "own.err");
+  ASSERT_EQ(runUnderXvfb(base + (dir_ / "like_map.png").string() + " --scan-like-map --exit", dir_ / "like"), 0)
+      << test::readText(dir_ / "like.err");
+  const Png own = readPng(dir_ / "own.png"), like_map = readPng(dir_ / "like_map.png");
+  ASSERT_GT(own.width, 0);
+  ASSERT_EQ(own.rgb.size(), like_map.rgb.size());
+  const Rect all = {0, 30, own.width, own.height - 30};
+  const double own_share = share(own, all, bytes(viewer::methodColor(0)), 12);
+  EXPECT_GT(own_share, 0.002);
+  EXPECT_GT(own_share, 3 * share(like_map, all, bytes(viewer::methodColor(0)), 12));
+}
+
+// Played from the first frame (which has no pair) to the end, the pair view shows the
+// last pair: both scans in both panels.
+TEST_F(ViewerWindow, PairViewHasContentAfterPlayback) {
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --play --save-pair " + (dir_ / "pair.png").string() + " --exit";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const Png pair = readPng(dir_ / "pair.png");
+  ASSERT_GT(pair.width, 0);
+  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
+  for (int panel = 0; panel < 2; ++panel) {
+    const Rect rect = {0, panel * pair.height / 2, pair.width, pair.height / 2};
+    EXPECT_GT(share(pair, rect, target, 40), 0.002) << "panel " << panel;
+    EXPECT_GT(share(pair, rect, source, 40), 0.002) << "panel " << panel;
+  }
+}
+
 TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
   const fs::path dir = test::scratchDir();
   writeResults(dir / "results");

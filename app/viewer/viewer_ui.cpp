@@ -141,6 +141,8 @@ struct ViewerUi::State {
   bool reference_visible = true;
   int chosen = 0;
   PointColoring coloring = PointColoring::Height;
+  // The current scan in its own colour stands out from the map it lies in.
+  bool scan_own_color = true;
   float point_size = 2.f;
   bool show_map = true;
   bool show_scan = true;
@@ -229,16 +231,16 @@ struct ViewerUi::State {
     scene_dirty = true;  // the scan's colours follow the map's ranges
   }
 
-  // A cloud coloured as the panel says: by height or intensity on the map's ranges
-  // (so that scan and map agree), or in one colour per scan.
+  // A cloud coloured by height or intensity on the map's ranges (so that scan and map
+  // agree), or in one colour per scan.
   viz::ScenePanel cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity, Rgb scan_color,
-                             float size) const {
+                             float size, PointColoring mode) const {
     viz::ScenePanel panel;
     viz::CloudLayer cloud;
     cloud.points = std::move(points);
     cloud.intensity = std::move(intensity);
     cloud.point_size = size;
-    switch (coloring) {
+    switch (mode) {
       case PointColoring::Height:
         cloud.coloring = viz::CloudColoring::Height;
         panel.color_scale = viz::ColorScale{"height [m]", height_range};
@@ -259,7 +261,7 @@ struct ViewerUi::State {
   void updateMapLayer() {
     if (!map_colors_dirty) return;
     map_colors_dirty = false;
-    map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size)
+    map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring)
                              : viz::ScenePanel{});
   }
 
@@ -286,7 +288,8 @@ struct ViewerUi::State {
         height_range = robustRange(heights(world));
         intensity_range = robustRange(cloud->intensity);
       }
-      scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f));
+      scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f,
+                                 scan_own_color ? PointColoring::Scan : coloring));
       pair_dirty = true;
     }
 
@@ -306,12 +309,15 @@ struct ViewerUi::State {
   // The pair as `lidarloc render` draws it (plots::alignmentFigure): before, both
   // scans in their own frames; after, the earlier scan (source) moved into the later
   // one's frame (target) by T = inv(P_k) * P_{k-1}, as in the thesis' pair files.
-  // One camera for both panels, kept across frames until reset.
+  // One camera for both panels, kept across frames until reset. It is taken from the
+  // first renderer that shows a pair: the empty one at the first frame (where playback
+  // starts) has a default camera that sees nothing of the later pairs.
   void rebuildPair() {
     pair_dirty = false;
     std::vector<vtkSmartPointer<vtkRenderer>> renderers;
     const int half = std::max(1, pair_size.height / 2);
-    if (current > 0 && hasPairPoses() && data.hasScans()) {
+    const bool has_pair = current > 0 && hasPairPoses() && data.hasScans();
+    if (has_pair) {
       const auto target = scans->get(current);
       const auto source = scans->get(current - 1);
       const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
@@ -326,7 +332,7 @@ struct ViewerUi::State {
     } else {
       renderers.push_back(vtkSmartPointer<vtkRenderer>::New());
     }
-    if (reset_pair_camera) {
+    if (reset_pair_camera && has_pair) {
       pair_camera->DeepCopy(renderers.front()->GetActiveCamera());
       reset_pair_camera = false;
     }
@@ -479,6 +485,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   else if (options.coloring == "intensity") s.coloring = PointColoring::Intensity;
   else if (options.coloring == "scan") s.coloring = PointColoring::Scan;
   else throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
+  s.scan_own_color = !options.scan_like_map;
   if (options.camera == "free") s.camera_mode = CameraMode::Free;
   else if (options.camera == "birdseye") s.camera_mode = CameraMode::BirdsEye;
   else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
@@ -632,6 +639,8 @@ void ViewerUi::frame(int window_width, int window_height) {
     ImGui::Checkbox("map (M)", &s.show_map);
     ImGui::SameLine();
     ImGui::Checkbox("scan", &s.show_scan);
+    ImGui::SameLine();
+    if (ImGui::Checkbox("in its colour", &s.scan_own_color)) s.scene_dirty = true;
     if (s.map) {
       const float done = s.map->framesTotal() ? static_cast<float>(s.map->framesDone()) / s.map->framesTotal() : 1.f;
       char overlay[96];

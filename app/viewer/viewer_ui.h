@@ -19,6 +19,7 @@ struct ViewerOptions {
   std::optional<std::size_t> frame;      // start at this frame index
   std::string method;                    // method placing the scan; empty: the first
   std::string coloring = "height";       // height, intensity or scan
+  bool scan_like_map = false;            // the current scan coloured as the map (else in its method's colour)
   std::string camera = "birdseye";       // free, birdseye or follow
   float point_size = 2.f;
   MapOptions map;
