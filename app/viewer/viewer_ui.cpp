@@ -101,6 +101,9 @@ std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& po
   return out;
 }
 
+// How often the pair view follows playback [Hz]: each rebuild uploads two scans.
+constexpr double kPairRateHz = 4.0;
+
 // The pair view shows the scans within this radius of the later one's sensor, as the
 // alignment figure of `lidarloc render` does.
 constexpr double kPairRadius = 40.0;
@@ -152,6 +155,7 @@ struct ViewerUi::State {
   int speed_index = 2;
   double play_time = 0;
   std::chrono::steady_clock::time_point last_tick = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_pair_rebuild;
 
   CameraMode camera_mode = CameraMode::BirdsEye;
   bool reset_main_camera = true;
@@ -411,13 +415,20 @@ struct ViewerUi::State {
     main_view->renderer()->ResetCameraClippingRange();
   }
 
+  // During playback the pair is rebuilt (scans re-uploaded) at kPairRateHz at most; it
+  // always shows the current pair once playback stops.
   void applyPairCamera(int width, int height) {
     if (width != pair_size.width || height != pair_size.height) {
       pair_size = {width, height};
       pair_dirty = true;
     }
     if (reset_pair_camera) pair_dirty = true;
-    if (pair_dirty) rebuildPair();
+    const auto now = std::chrono::steady_clock::now();
+    const bool due = !playing || now - last_pair_rebuild >= std::chrono::duration<double>(1.0 / kPairRateHz);
+    if (pair_dirty && due) {
+      rebuildPair();
+      last_pair_rebuild = now;
+    }
     for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
   }
 
