@@ -11,6 +11,7 @@
 #include "pipeline/common/progress.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/recording/scan_io.h"
 
 namespace lidarloc::app {
 namespace fs = std::filesystem;
@@ -37,7 +38,38 @@ void describeTrajectory(const fs::path& file) {
               format == TrajectoryFormat::Kitti ? "KITTI 3x4" : "TUM", poses.size(), pathLength(poses));
 }
 
-void describeRecording(const Recording& rec, bool scan_points) {
+// How the scans are described: not at all, by their headers, or by reading every point.
+enum class ScanDetail { None, Headers, Points };
+
+void describeScans(const Recording& rec, ScanDetail detail) {
+  std::vector<std::size_t> counts;
+  std::size_t dropped = 0;
+  bool with_time = false;
+  Progress progress(detail == ScanDetail::Points ? "reading scans" : "reading scan headers", rec.size());
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    throwIfInterrupted();
+    if (detail == ScanDetail::Points) {
+      const Frame frame = rec.load(i);
+      counts.push_back(frame.cloud.size());
+      dropped += frame.dropped_nonfinite;
+      with_time = with_time || frame.cloud.hasTime();
+    } else {
+      const ScanHeader header = readScanHeader(rec.info(i).scan_path);
+      counts.push_back(header.points);
+      with_time = with_time || header.has_time;
+    }
+    progress.advance();
+  }
+  progress.finish();
+  std::sort(counts.begin(), counts.end());
+  std::printf("points/scan:  min %zu, median %zu, max %zu%s\n", counts.front(), counts[counts.size() / 2],
+              counts.back(),
+              detail == ScanDetail::Points ? " (finite points)" : " (from the headers; --points reads every point)");
+  std::printf("point times:  %s\n", with_time ? "per-point times present (deskewing possible)" : "none");
+  if (dropped) std::printf("warning:      %zu NaN/Inf points dropped\n", dropped);
+}
+
+void describeRecording(const Recording& rec, ScanDetail detail) {
   std::printf("recording:    %s\n", rec.root().string().c_str());
   std::printf("layout:       %s\n", layoutName(rec.layout()));
   std::printf("frames:       %zu", rec.size());
@@ -54,25 +86,8 @@ void describeRecording(const Recording& rec, bool scan_points) {
     std::printf("ground truth: none\n");
   }
   const bool has_scans = rec.size() > 0 && !rec.frames().front().scan_path.empty();
-  if (has_scans && scan_points) {
-    std::vector<std::size_t> counts;
-    std::size_t dropped = 0;
-    bool with_time = false;
-    Progress progress("reading scans", rec.size());
-    for (std::size_t i = 0; i < rec.size(); ++i) {
-      throwIfInterrupted();
-      const Frame frame = rec.load(i);
-      counts.push_back(frame.cloud.size());
-      dropped += frame.dropped_nonfinite;
-      with_time = with_time || frame.cloud.hasTime();
-      progress.advance();
-    }
-    progress.finish();
-    std::sort(counts.begin(), counts.end());
-    std::printf("points/scan:  min %zu, median %zu, max %zu\n", counts.front(), counts[counts.size() / 2],
-                counts.back());
-    std::printf("point times:  %s\n", with_time ? "per-point times present (deskewing possible)" : "none");
-    if (dropped) std::printf("warning:      %zu NaN/Inf points dropped\n", dropped);
+  if (has_scans && detail != ScanDetail::None) {
+    describeScans(rec, detail);
   } else if (!has_scans) {
     std::printf("scans:        none (poses only)\n");
   }
@@ -85,14 +100,19 @@ void describeRecording(const Recording& rec, bool scan_points) {
 void registerInfoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("info", "Describe a recording (any layout) or a trajectory file");
   static std::string path;
-  static bool no_scans = false;
+  static bool no_scans = false, points = false;
   cmd->add_option("PATH", path, "Recording folder, or a KITTI/TUM trajectory file")->required();
   cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");
+  cmd->add_flag("--points", points,
+                "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only")
+      ->excludes("--no-scans");
   cmd->callback([] {
     const fs::path p(path);
     if (fs::is_regular_file(p)) return describeTrajectory(p);
     try {
-      describeRecording(Recording::open(p), !no_scans);
+      describeRecording(Recording::open(p), no_scans ? ScanDetail::None
+                                            : points ? ScanDetail::Points
+                                                     : ScanDetail::Headers);
     } catch (const InputError& e) {
       // A folder of trajectory files (such as KITTI ground truth) is described file by file.
       std::vector<fs::path> trajectories;

@@ -205,21 +205,29 @@ void appendStored(PointCloud& cloud, const PcdHeader& h, const char* data, bool 
   }
 }
 
-PointCloud readBinary(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
-  const std::size_t available = file.size() - h.data_offset;
+void checkBinarySize(const fs::path& path, const PcdHeader& h, std::uintmax_t file_size) {
+  const std::size_t available = static_cast<std::size_t>(file_size) - h.data_offset;
   const std::size_t needed = checkedProduct(h.points, h.point_bytes, path, "POINTS x point size");
   if (available < needed)
     throw InputError(path, "truncated: header says " + std::to_string(h.points) + " points of " +
                                std::to_string(h.point_bytes) + " bytes (" + std::to_string(needed) +
                                " bytes) but only " + std::to_string(available) + " bytes of data follow");
+}
+
+PointCloud readBinary(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
+  checkBinarySize(path, h, file.size());
   PointCloud cloud;
   appendStored(cloud, h, file.data() + h.data_offset, false, dropped);
   return cloud;
 }
 
-PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
-  const std::size_t available = file.size() - h.data_offset;
-  if (available < 8) throw InputError(path, "truncated: binary_compressed data has no size words");
+// The compressed block's size, after checking both size words against the file and
+// the points. `file` holds at least the header and the size words when they exist.
+std::uint32_t checkCompressedSizes(const fs::path& path, const PcdHeader& h, const std::string& file,
+                                   std::uintmax_t file_size) {
+  const std::size_t available = static_cast<std::size_t>(file_size) - h.data_offset;
+  if (available < 8 || file.size() < h.data_offset + 8)
+    throw InputError(path, "truncated: binary_compressed data has no size words");
   std::uint32_t compressed = 0, uncompressed = 0;
   std::memcpy(&compressed, file.data() + h.data_offset, 4);
   std::memcpy(&uncompressed, file.data() + h.data_offset + 4, 4);
@@ -233,6 +241,12 @@ PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::s
   if (expected > kMaxLzfRatio * static_cast<std::size_t>(compressed) + 64)
     throw InputError(path, "binary_compressed: " + std::to_string(compressed) + " compressed bytes cannot hold " +
                                std::to_string(expected) + " bytes of points");
+  return compressed;
+}
+
+PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
+  const std::uint32_t compressed = checkCompressedSizes(path, h, file, file.size());
+  const std::size_t expected = h.points * h.point_bytes;  // checked above
   PointCloud cloud;
   if (expected == 0) return cloud;
   std::vector<char> data(expected);
@@ -285,6 +299,16 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
 }
 
 }  // namespace
+
+ScanHeader readPcdHeader(const fs::path& path) {
+  const std::string start = readFilePrefix(path, kHeaderBytes);
+  const std::uintmax_t size = fileSize(path);
+  const PcdHeader header = parseHeader(path, start);
+  if (header.data == "binary") checkBinarySize(path, header, size);
+  if (header.data == "binary_compressed") checkCompressedSizes(path, header, start, size);
+  const UsedFields u = usedFields(header);
+  return {header.points, u.intensity != nullptr, u.time != nullptr};
+}
 
 PointCloud readPcd(const fs::path& path, std::size_t& dropped) {
   const std::string file = readFileBytes(path);

@@ -55,15 +55,26 @@ float plyBinaryValue(const char* p, const PlyProperty& prop, bool swap) {
   }
 }
 
-}  // namespace
-
-PointCloud readPly(const fs::path& path, std::size_t& dropped) {
-  const std::string file = readFileBytes(path);
-  if (file.compare(0, 3, "ply") != 0) throw InputError(path, 1, "not a PLY file (no 'ply' magic)");
+struct PlyHeader {
   std::string format;
-  std::size_t vertices = 0, pos = 0, line_no = 0;
-  bool in_vertex = false, seen_vertex = false, header_done = false;
+  std::size_t vertices = 0;
   std::vector<PlyProperty> props;
+  std::size_t data_offset = 0;  // first byte after end_header
+  std::size_t header_lines = 0;
+  int x = -1, y = -1, z = -1, intensity = -1, time = -1;  // property indices
+  std::size_t stride = 0;                                 // bytes per binary vertex
+};
+
+// The header (from the start of the file, which `file` may hold only the start of),
+// checked against the file's size before anything is allocated for its vertices.
+PlyHeader parsePlyHeader(const fs::path& path, const std::string& file, std::uintmax_t file_size) {
+  if (file.compare(0, 3, "ply") != 0) throw InputError(path, 1, "not a PLY file (no 'ply' magic)");
+  PlyHeader h;
+  std::string& format = h.format;
+  std::size_t& vertices = h.vertices;
+  std::vector<PlyProperty>& props = h.props;
+  std::size_t pos = 0, line_no = 0;
+  bool in_vertex = false, seen_vertex = false, header_done = false;
   while (pos < file.size()) {
     const std::size_t eol = file.find('\n', pos);
     if (eol == std::string::npos) break;
@@ -114,24 +125,44 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
   if (!seen_vertex) throw InputError(path, "no vertex element");
   std::vector<std::string> names;
   for (const auto& p : props) names.push_back(p.name);
-  const int xi = findName(names, {"x"}), yi = findName(names, {"y"}), zi = findName(names, {"z"});
-  if (xi < 0 || yi < 0 || zi < 0) throw InputError(path, "vertex element lacks x, y or z");
-  const int ii = findName(names, kIntensityNames), ti = findName(names, kTimeNames);
-
+  h.x = findName(names, {"x"}), h.y = findName(names, {"y"}), h.z = findName(names, {"z"});
+  if (h.x < 0 || h.y < 0 || h.z < 0) throw InputError(path, "vertex element lacks x, y or z");
+  h.intensity = findName(names, kIntensityNames), h.time = findName(names, kTimeNames);
   if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
     throw InputError(path, "unknown PLY format '" + format.substr(0, 40) + "'");
+  for (const auto& prop : props) h.stride += prop.size;
+  h.data_offset = pos;
+  h.header_lines = line_no;
   // The vertex count is checked against the file size before anything is reserved.
-  std::size_t stride = 0;
-  std::vector<std::size_t> offsets;
-  for (const auto& prop : props) offsets.push_back(stride), stride += prop.size;
-  const std::size_t available = file.size() - pos;
+  const std::size_t available = static_cast<std::size_t>(file_size) - pos;
   const bool ascii = format == "ascii";
   // An ascii value takes at least one character and a separator.
-  const std::size_t min_vertex_bytes = ascii ? 2 * props.size() : stride;
+  const std::size_t min_vertex_bytes = ascii ? 2 * props.size() : h.stride;
   if ((available + (ascii ? 1 : 0)) / min_vertex_bytes < vertices)
     throw InputError(path, "truncated: header says " + std::to_string(vertices) + " vertices of " +
-                               (ascii ? std::to_string(props.size()) + " values" : std::to_string(stride) + " bytes") +
+                               (ascii ? std::to_string(props.size()) + " values" : std::to_string(h.stride) + " bytes") +
                                " but only " + std::to_string(available) + " bytes of data follow");
+  return h;
+}
+
+}  // namespace
+
+ScanHeader readPlyHeader(const fs::path& path) {
+  const PlyHeader h = parsePlyHeader(path, readFilePrefix(path, kHeaderBytes), fileSize(path));
+  return {h.vertices, h.intensity >= 0, h.time >= 0};
+}
+
+PointCloud readPly(const fs::path& path, std::size_t& dropped) {
+  const std::string file = readFileBytes(path);
+  const PlyHeader h = parsePlyHeader(path, file, file.size());
+  const std::vector<PlyProperty>& props = h.props;
+  const std::size_t vertices = h.vertices;
+  const int xi = h.x, yi = h.y, zi = h.z, ii = h.intensity, ti = h.time;
+  const bool ascii = h.format == "ascii";
+  std::size_t pos = h.data_offset, line_no = h.header_lines;
+  std::vector<std::size_t> offsets;
+  for (std::size_t k = 0, offset = 0; k < props.size(); offset += props[k].size, ++k) offsets.push_back(offset);
+  const std::size_t stride = h.stride;
   PointCloud cloud;
   cloud.reserve(vertices, ti >= 0);
   std::vector<float> row(props.size());
@@ -161,7 +192,7 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
       appendPoint(cloud, row[xi], row[yi], row[zi], ii >= 0 ? row[ii] : 0.0f, ti >= 0 ? &t : nullptr, dropped);
     }
   } else {
-    const bool swap = format == "binary_big_endian";
+    const bool swap = h.format == "binary_big_endian";
     for (std::size_t v = 0; v < vertices; ++v) {
       const char* base = file.data() + pos + v * stride;
       for (std::size_t k = 0; k < props.size(); ++k) row[k] = plyBinaryValue(base + offsets[k], props[k], swap);

@@ -29,17 +29,26 @@ int findName(const std::vector<std::string>& names, const std::vector<std::strin
   return -1;
 }
 
-std::string readFileBytes(const fs::path& path) {
+std::uintmax_t fileSize(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path, "not a regular file");
   const std::uintmax_t size = fs::file_size(path, ec);
   if (ec) throw InputError(path, "cannot read its size: " + ec.message());
+  return size;
+}
+
+std::string readFilePrefix(const fs::path& path, std::size_t max_bytes) {
+  const std::uintmax_t size = std::min<std::uintmax_t>(fileSize(path), max_bytes);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open");
   std::string data(static_cast<std::size_t>(size), '\0');
   in.read(data.data(), static_cast<std::streamsize>(data.size()));
   if (in.gcount() != static_cast<std::streamsize>(data.size())) throw InputError(path, "read failed");
   return data;
+}
+
+std::string readFileBytes(const fs::path& path) {
+  return readFilePrefix(path, std::numeric_limits<std::size_t>::max());
 }
 
 bool parseNumberToken(const char*& p, const char* end, float& value) {
@@ -81,12 +90,16 @@ std::size_t checkedProduct(std::size_t a, std::size_t b, const fs::path& path, c
 namespace {
 
 // KITTI .bin: float32 x y z reflectance, nothing else.
+std::size_t binPoints(const fs::path& path, std::uintmax_t size) {
+  if (size % 16 != 0)
+    throw InputError(path, "size " + std::to_string(size) +
+                               " bytes is not a multiple of 16 (float32 x y z reflectance): truncated or not a KITTI scan");
+  return static_cast<std::size_t>(size / 16);
+}
+
 PointCloud readBin(const fs::path& path, std::size_t& dropped) {
   const std::string data = scan_parsing::readFileBytes(path);
-  if (data.size() % 16 != 0)
-    throw InputError(path, "size " + std::to_string(data.size()) +
-                               " bytes is not a multiple of 16 (float32 x y z reflectance): truncated or not a KITTI scan");
-  const std::size_t n = data.size() / 16;
+  const std::size_t n = binPoints(path, data.size());
   PointCloud cloud;
   cloud.reserve(n, false);
   for (std::size_t i = 0; i < n; ++i) {
@@ -97,22 +110,34 @@ PointCloud readBin(const fs::path& path, std::size_t& dropped) {
   return cloud;
 }
 
-}  // namespace
-
-PointCloud readScan(const fs::path& path, ScanReadStats* stats) {
+std::string lowerExtension(const fs::path& path) {
   if (!fs::exists(path)) throw InputError(path, "scan file not found");
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".bin" && ext != ".pcd" && ext != ".ply")
+    throw InputError(path, "unknown scan format '" + ext + "' (expected .pcd, .ply or .bin)");
+  return ext;
+}
+
+}  // namespace
+
+ScanHeader readScanHeader(const fs::path& path) {
+  const std::string ext = lowerExtension(path);
+  if (ext == ".pcd") return scan_parsing::readPcdHeader(path);
+  if (ext == ".ply") return scan_parsing::readPlyHeader(path);
+  return {binPoints(path, scan_parsing::fileSize(path)), true, false};
+}
+
+PointCloud readScan(const fs::path& path, ScanReadStats* stats) {
+  const std::string ext = lowerExtension(path);
   std::size_t dropped = 0;
   PointCloud cloud;
   if (ext == ".bin")
     cloud = readBin(path, dropped);
   else if (ext == ".pcd")
     cloud = scan_parsing::readPcd(path, dropped);
-  else if (ext == ".ply")
-    cloud = scan_parsing::readPly(path, dropped);
   else
-    throw InputError(path, "unknown scan format '" + ext + "' (expected .pcd, .ply or .bin)");
+    cloud = scan_parsing::readPly(path, dropped);
   if (stats) stats->dropped_nonfinite = dropped;
   if (cloud.empty())
     throw InputError(path, dropped ? "empty scan: all " + std::to_string(dropped) + " points are NaN or Inf"

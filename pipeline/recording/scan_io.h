@@ -17,6 +17,16 @@ struct ScanReadStats {
 // counted in stats; an empty scan (no finite point) is an InputError.
 PointCloud readScan(const std::filesystem::path& path, ScanReadStats* stats = nullptr);
 
+// What a scan file's header says, read without its points (a KITTI .bin: its size).
+struct ScanHeader {
+  std::size_t points = 0;  // points stored, non-finite ones included
+  bool has_intensity = false;
+  bool has_time = false;  // per-point times
+};
+// The header, checked against the file's size as readScan checks it (the values of
+// an ascii body are not read); InputError naming the file.
+ScanHeader readScanHeader(const std::filesystem::path& path);
+
 enum class PlyFormat { Ascii, BinaryLittleEndian };
 
 // CARLA-style PLY: x y z I (float), plus "time" when the cloud has per-point times.

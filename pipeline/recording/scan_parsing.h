@@ -3,12 +3,14 @@
 // whole, number tokens, field names and dropping non-finite points. Internal to the
 // recording module.
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "pipeline/recording/point_cloud.h"
+#include "pipeline/recording/scan_io.h"
 
 namespace lidarloc::scan_parsing {
 
@@ -20,6 +22,11 @@ int findName(const std::vector<std::string>& names, const std::vector<std::strin
 
 // The whole file; InputError when it is not a regular file or cannot be read.
 std::string readFileBytes(const std::filesystem::path& path);
+// The first max_bytes of it (all of a shorter file), for its header.
+std::string readFilePrefix(const std::filesystem::path& path, std::size_t max_bytes);
+std::uintmax_t fileSize(const std::filesystem::path& path);
+// Scan headers are far shorter than this.
+inline constexpr std::size_t kHeaderBytes = 1 << 20;
 
 // Parses the number at p (a decimal, "nan" or "inf", optionally signed) that ends at
 // whitespace or `end`, and moves p past it. False when the token is not a number.
@@ -37,5 +44,7 @@ std::size_t checkedProduct(std::size_t a, std::size_t b, const std::filesystem::
 // allocates anything sized by the header.
 PointCloud readPcd(const std::filesystem::path& path, std::size_t& dropped);
 PointCloud readPly(const std::filesystem::path& path, std::size_t& dropped);
+ScanHeader readPcdHeader(const std::filesystem::path& path);
+ScanHeader readPlyHeader(const std::filesystem::path& path);
 
 }  // namespace lidarloc::scan_parsing
