@@ -393,6 +393,25 @@ TEST_F(ViewerWindow, CurrentScanStandsOutInItsMethodsColour) {
   EXPECT_GT(own_share, 3 * share(like_map, all, bytes(viewer::methodColor(0)), 12));
 }
 
+// X (or --swap-views) puts the pair view in the large place: it is saved at the 3D
+// view's size and still shows both scans in both panels.
+TEST_F(ViewerWindow, PairViewCanBeEnlarged) {
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
+                           " --frame 4 --size 1200x760 --swap-views --save-pair " + (dir_ / "pair.png").string() +
+                           " --exit";
+  ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
+  const Png pair = readPng(dir_ / "pair.png");
+  const Layout layout = viewer::layoutFor(1200, 760);
+  EXPECT_EQ(pair.width, layout.view.width);
+  EXPECT_GT(pair.height, layout.view.height / 2);
+  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
+  for (int panel = 0; panel < 2; ++panel) {
+    const Rect rect = {0, panel * pair.height / 2, pair.width, pair.height / 2};
+    EXPECT_GT(share(pair, rect, target, 40), 0.002) << "panel " << panel;
+    EXPECT_GT(share(pair, rect, source, 40), 0.002) << "panel " << panel;
+  }
+}
+
 // Played from the first frame (which has no pair) to the end, the pair view shows the
 // last pair: both scans in both panels.
 TEST_F(ViewerWindow, PairViewHasContentAfterPlayback) {

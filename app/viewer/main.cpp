@@ -208,6 +208,8 @@ int main(int argc, char** argv) {
   auto* frame_option = app.add_option("--frame", frame, "Start at this frame index");
   app.add_option("--method", options.method, "Method whose poses place the scan (default: the first)");
   app.add_option("--color", options.coloring, "Point colouring: height, intensity or scan")->capture_default_str();
+  app.add_flag("--swap-views", options.swap_views,
+               "Start with the pair view in the large place and the 3D view in the small one (key X)");
   app.add_flag("--scan-like-map", options.scan_like_map,
                "Colour the current scan as the map (default: in the colour of the method that places it)");
   app.add_option("--camera", options.camera, "Camera: birdseye, follow or free")->capture_default_str();

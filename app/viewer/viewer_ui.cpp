@@ -44,6 +44,7 @@ constexpr const char* kShortcuts =
     "R          reset the cameras\n"
     "K          cycle the point colouring\n"
     "M          map on / off\n"
+    "X          swap the 3D view and the pair view (enlarge the pair)\n"
     "P          save the 3D view as PNG\n"
     "H, F1      this help\n"
     "Ctrl+Q     quit\n"
@@ -144,6 +145,8 @@ struct ViewerUi::State {
   bool reference_visible = true;
   int chosen = 0;
   PointColoring coloring = PointColoring::Height;
+  // The pair view in the large place and the 3D view in the small one (X).
+  bool views_swapped = false;
   // The current scan in its own colour stands out from the map it lies in.
   bool scan_own_color = true;
   float point_size = 2.f;
@@ -497,6 +500,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   else if (options.coloring == "scan") s.coloring = PointColoring::Scan;
   else throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
   s.scan_own_color = !options.scan_like_map;
+  s.views_swapped = options.swap_views;
   if (options.camera == "free") s.camera_mode = CameraMode::Free;
   else if (options.camera == "birdseye") s.camera_mode = CameraMode::BirdsEye;
   else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
@@ -572,6 +576,7 @@ void ViewerUi::frame(int window_width, int window_height) {
       case GLFW_KEY_C: s.setCameraMode(CameraMode::Free); break;
       case GLFW_KEY_R: s.reset_main_camera = s.reset_pair_camera = true; break;
       case GLFW_KEY_M: s.show_map = !s.show_map; break;
+      case GLFW_KEY_X: s.views_swapped = !s.views_swapped; break;
       case GLFW_KEY_K:
         s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
         s.map_colors_dirty = s.scene_dirty = true;
@@ -687,6 +692,8 @@ void ViewerUi::frame(int window_width, int window_height) {
     if (ImGui::RadioButton("free (C)", s.camera_mode == CameraMode::Free)) s.setCameraMode(CameraMode::Free);
     if (ImGui::Button("reset (R)")) s.reset_main_camera = s.reset_pair_camera = true;
     ImGui::SameLine();
+    if (ImGui::Button(s.views_swapped ? "3D view large (X)" : "pair view large (X)")) s.views_swapped = !s.views_swapped;
+    ImGui::SameLine();
     if (ImGui::Button("save PNG (P)")) s.requestSave(s.defaultSavePath());
     if (!s.status.empty()) ImGui::TextWrapped("%s", s.status.c_str());
   }
@@ -771,8 +778,10 @@ void ViewerUi::frame(int window_width, int window_height) {
     overlay(origin, w, h);
     ImGui::End();
   };
+  const Rect& main_rect = s.views_swapped ? layout.pair : layout.view;
+  const Rect& pair_rect = s.views_swapped ? layout.view : layout.pair;
   vtkPanel(
-      "3D view", *s.main_view, layout.view, [&](int w, int h) { s.applyMainCamera(static_cast<double>(w) / h); },
+      "3D view", *s.main_view, main_rect, [&](int w, int h) { s.applyMainCamera(static_cast<double>(w) / h); },
       [&](ImVec2 origin, int, int) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
         char text[160];
@@ -792,7 +801,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     }
   }
   vtkPanel(
-      "Pair alignment", *s.pair_view, layout.pair, [&](int w, int h) { s.applyPairCamera(w, h); },
+      "Pair alignment", *s.pair_view, pair_rect, [&](int w, int h) { s.applyPairCamera(w, h); },
       [&](ImVec2 origin, int, int h) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
         if (s.current == 0 || !s.hasPairPoses() || !s.data.hasScans()) {

@@ -20,6 +20,7 @@ struct ViewerOptions {
   std::string method;                    // method placing the scan; empty: the first
   std::string coloring = "height";       // height, intensity or scan
   bool scan_like_map = false;            // the current scan coloured as the map (else in its method's colour)
+  bool swap_views = false;               // the pair view large, the 3D view small
   std::string camera = "birdseye";       // free, birdseye or follow
   float point_size = 2.f;
   MapOptions map;
