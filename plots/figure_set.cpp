@@ -7,10 +7,9 @@
 #include <map>
 #include <fstream>
 #include <memory>
-#include <nlohmann/json.hpp>
 
 #include "pipeline/common/error.h"
-#include "pipeline/common/json_io.h"
+#include "pipeline/simulation/simulation.h"
 #include "pipeline/simulation/town.h"
 #include "plots/figures.h"
 
@@ -139,26 +138,18 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
 // Figure 11 for a recording made by `lidarloc simulate`: its recording.json names the
 // town (file and layout seed) that the simulator can build again.
 std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<Trajectory> reference) {
-  const fs::path file = gt.trajectory.source / "recording.json";
-  if (!gt.from_recording || !fs::exists(file)) return std::nullopt;
-  const nlohmann::json json = readJsonFile(file);
-  if (!json.is_object() || !json.contains("town") || !json["town"].is_object()) return std::nullopt;
-  const nlohmann::json& town = json["town"];
-  if (!town.contains("name") || !town["name"].is_string())
-    throw InputError(file, "\"town\" has no \"name\" string");
-  const std::string name = town["name"].get<std::string>();
-  const std::optional<std::uint64_t> seed =
-      town.contains("layout_seed") && town["layout_seed"].is_number_unsigned()
-          ? std::optional<std::uint64_t>(town["layout_seed"].get<std::uint64_t>())
-          : std::nullopt;
-  const std::string recorded_hash = town.value("file_fnv1a64", std::string());
+  if (!gt.from_recording) return std::nullopt;
+  const std::optional<sim::RecordedTown> recorded = sim::readRecordedTown(gt.trajectory.source);
+  if (!recorded) return std::nullopt;
+  const std::string name = recorded->name;
+  const std::optional<std::uint64_t> seed = recorded->layout_seed;
+  const std::string recorded_hash = recorded->source_hash;
   const std::string subtitle = recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
   return FigureJob{
       "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
       [name, seed, recorded_hash, subtitle, reference] {
         const sim::Town t = sim::loadTown(name, seed);
-        char hash[24];
-        std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(t.sourceHash()));
+        const std::string hash = sim::townSourceHash(t);
         ColoredMesh mesh;
         mesh.vertices = t.mesh().vertices;
         for (const auto& tri : t.mesh().triangles)

@@ -274,6 +274,22 @@ TEST(SimulationCli, WritesARecordingThatInfoReads) {
   EXPECT_NE(json.find("\"lidarloc_version\""), std::string::npos);
 }
 
+// recording.json names the town it was made in, so that figures can build it again.
+TEST(SimulationRecording, RecordingJsonNamesItsTown) {
+  const fs::path dir = test::scratchDir();
+  SimulationConfig config = quickConfig();
+  config.frames = 2;
+  simulate(config, dir / "rec", {"simulate"});
+  const std::optional<RecordedTown> town = readRecordedTown(dir / "rec");
+  ASSERT_TRUE(town);
+  EXPECT_EQ(town->name, tinyTown()->name());
+  EXPECT_EQ(town->layout_seed, tinyTown()->layoutSeed());
+  EXPECT_EQ(town->source_hash, townSourceHash(*tinyTown()));
+  EXPECT_FALSE(readRecordedTown(dir));  // no recording.json
+  std::ofstream(dir / "recording.json") << R"({"town": {"layout_seed": 3}})";
+  EXPECT_THROW(readRecordedTown(dir), InputError);
+}
+
 // The recording read back through the CARLA reader reproduces the simulator's own
 // sensor poses and points.
 TEST(SimulationRecording, RoundTripThroughCarlaReader) {

@@ -292,12 +292,6 @@ std::string frameName(std::size_t frame, const char* extension) {
   return name;
 }
 
-std::string hex64(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
 nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary) {
   const SimulationConfig& c = sim.config();
   const LidarConfig& l = c.lidar;
@@ -318,7 +312,7 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
       {"town", {{"name", town.name()},
                 {"file", town.sourceFile().filename().string()},
                 {"layout_seed", town.layoutSeed()},
-                {"file_fnv1a64", hex64(town.sourceHash())},
+                {"file_fnv1a64", townSourceHash(town)},
                 {"triangles", town.mesh().triangleCount()}}},
       {"seed", c.seed},
       {"traffic_cars", sim.traffic(0).size()},
@@ -356,6 +350,28 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
 }
 
 }  // namespace
+
+std::string townSourceHash(const Town& town) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(town.sourceHash()));
+  return buf;
+}
+
+std::optional<RecordedTown> readRecordedTown(const fs::path& recording_dir) {
+  const fs::path file = recording_dir / "recording.json";
+  if (!fs::exists(file)) return std::nullopt;
+  const nlohmann::json json = readJsonFile(file);
+  if (!json.is_object() || !json.contains("town") || !json["town"].is_object()) return std::nullopt;
+  const nlohmann::json& town = json["town"];
+  if (!town.contains("name") || !town["name"].is_string()) throw InputError(file, "\"town\" has no \"name\" string");
+  RecordedTown recorded;
+  recorded.name = town["name"].get<std::string>();
+  if (town.contains("layout_seed") && town["layout_seed"].is_number_unsigned())
+    recorded.layout_seed = town["layout_seed"].get<std::uint64_t>();
+  if (town.contains("file_fnv1a64") && town["file_fnv1a64"].is_string())
+    recorded.source_hash = town["file_fnv1a64"].get<std::string>();
+  return recorded;
+}
 
 SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir, const OutputPolicy& policy) {
   validate(config.lidar);  // before the town takes its time to generate

@@ -116,4 +116,17 @@ struct SimulationSummary {
 SimulationSummary simulate(const SimulationConfig& config, const std::filesystem::path& out_dir,
                            const OutputPolicy& policy);
 
+// The town a simulated recording was made in, as its recording.json names it (this
+// module writes that file and is the one that reads it).
+struct RecordedTown {
+  std::string name;
+  std::optional<std::uint64_t> layout_seed;
+  std::string source_hash;  // townSourceHash() of the town file then; empty when not recorded
+};
+// nullopt for a folder without recording.json, or one that names no town (not made by
+// the simulator); InputError for a recording.json that is not valid.
+std::optional<RecordedTown> readRecordedTown(const std::filesystem::path& recording_dir);
+// The town file's hash as recording.json records it.
+std::string townSourceHash(const Town& town);
+
 }  // namespace lidarloc::sim
