@@ -393,6 +393,17 @@ TEST_F(ViewerWindow, CurrentScanStandsOutInItsMethodsColour) {
   EXPECT_GT(own_share, 3 * share(like_map, all, bytes(viewer::methodColor(0)), 12));
 }
 
+// A saved pair view (before above after) shows the target and the source scan, each in
+// its colour, in both panels.
+void expectBothScansInBothPanels(const Png& pair) {
+  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
+  for (int panel = 0; panel < 2; ++panel) {
+    const Rect rect = {0, panel * pair.height / 2, pair.width, pair.height / 2};
+    EXPECT_GT(share(pair, rect, target, 40), 0.002) << "panel " << panel;
+    EXPECT_GT(share(pair, rect, source, 40), 0.002) << "panel " << panel;
+  }
+}
+
 // X (or --swap-views) puts the pair view in the large place: it is saved at the 3D
 // view's size and still shows both scans in both panels.
 TEST_F(ViewerWindow, PairViewCanBeEnlarged) {
@@ -404,12 +415,7 @@ TEST_F(ViewerWindow, PairViewCanBeEnlarged) {
   const Layout layout = viewer::layoutFor(1200, 760);
   EXPECT_EQ(pair.width, layout.view.width);
   EXPECT_GT(pair.height, layout.view.height / 2);
-  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
-  for (int panel = 0; panel < 2; ++panel) {
-    const Rect rect = {0, panel * pair.height / 2, pair.width, pair.height / 2};
-    EXPECT_GT(share(pair, rect, target, 40), 0.002) << "panel " << panel;
-    EXPECT_GT(share(pair, rect, source, 40), 0.002) << "panel " << panel;
-  }
+  expectBothScansInBothPanels(pair);
 }
 
 // Played from the first frame (which has no pair) to the end, the pair view shows the
@@ -420,12 +426,7 @@ TEST_F(ViewerWindow, PairViewHasContentAfterPlayback) {
   ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
   const Png pair = readPng(dir_ / "pair.png");
   ASSERT_GT(pair.width, 0);
-  const auto target = bytes(viewer::scanColor(0)), source = bytes(viewer::scanColor(1));
-  for (int panel = 0; panel < 2; ++panel) {
-    const Rect rect = {0, panel * pair.height / 2, pair.width, pair.height / 2};
-    EXPECT_GT(share(pair, rect, target, 40), 0.002) << "panel " << panel;
-    EXPECT_GT(share(pair, rect, source, 40), 0.002) << "panel " << panel;
-  }
+  expectBothScansInBothPanels(pair);
 }
 
 TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
