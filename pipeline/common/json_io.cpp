@@ -2,7 +2,6 @@
 
 #include <fstream>
 #include <sstream>
-#include <vector>
 
 #include "pipeline/common/error.h"
 
@@ -38,28 +37,6 @@ nlohmann::json readJsonFile(const fs::path& file) {
   std::stringstream text;
   text << in.rdbuf();
   return parseJsonText(text.str(), file);
-}
-
-void checkJsonDepth(const nlohmann::json& value, const fs::path& file) {
-  struct Item {
-    const json* value;
-    std::size_t depth;
-    std::string where;
-  };
-  std::vector<Item> stack{{&value, 0, ""}};
-  while (!stack.empty()) {
-    const Item item = stack.back();
-    stack.pop_back();
-    if (!item.value->is_structured()) continue;
-    if (item.depth >= kMaxJsonDepth)
-      throw InputError(file, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels (at " +
-                                 item.where.substr(0, 200) + ")");
-    if (item.value->is_object())
-      for (const auto& [key, child] : item.value->items()) stack.push_back({&child, item.depth + 1, item.where + "." + key});
-    else
-      for (std::size_t i = 0; i < item.value->size(); ++i)
-        stack.push_back({&(*item.value)[i], item.depth + 1, item.where + "[" + std::to_string(i) + "]"});
-  }
 }
 
 std::string jsonForMessage(const nlohmann::json& value) {

@@ -18,9 +18,6 @@ inline constexpr std::size_t kMaxJsonDepth = 64;
 nlohmann::json readJsonFile(const std::filesystem::path& file);
 // The same for JSON text read from `file` (for the error messages).
 nlohmann::json parseJsonText(const std::string& text, const std::filesystem::path& file);
-// Throws InputError naming the file and the deepest key path when `value` is nested
-// deeper than kMaxJsonDepth.
-void checkJsonDepth(const nlohmann::json& value, const std::filesystem::path& file);
 
 // Indented text with a final newline; invalid UTF-8 is replaced by U+FFFD.
 std::string dumpJson(const nlohmann::json& value);
