@@ -121,7 +121,12 @@ void interruptRun(int signals) {
   while (!staged(results) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   ASSERT_TRUE(staged(results)) << test::readText(dir / "cli.err");
-  for (int i = 0; i < signals; ++i) kill(child, SIGINT);
+  // Signals sent together are merged by the kernel: the later ones come once the first
+  // was handled, while the run is stopping (thesis-icp finishes the frame it is in).
+  for (int i = 0; i < signals; ++i) {
+    if (i > 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    kill(child, SIGINT);
+  }
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFEXITED(status));
