@@ -259,16 +259,21 @@ TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
   for (const auto& entry : fs::directory_iterator(dir))
     EXPECT_EQ(entry.path().filename().string().find(".partial-"), std::string::npos) << entry.path();
 }
-// PCL's NDT asked for a billion tiny steps runs for hours inside one align(); Ctrl-C
-// still ends it at once.
+// PCL's NDT and ICP asked for a billion tiny steps run for hours inside one align();
+// Ctrl-C still ends them at once.
 TEST(CliRun, InterruptStopsALongPclRegistration) {
   const fs::path dir = test::scratchDir();
   test::writeScanFolder(dir / "drive", StreetScene(), 4, test::drivingMotion(0.5));
+  const std::string run = "run " + (dir / "drive").string() + " --out " + (dir / "results").string();
   interruptCliAfter(3,
-                    "run " + (dir / "drive").string() + " --method pcl-ndt --out " + (dir / "results").string() +
-                        " --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
+                    run + " --method pcl-ndt --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
                         " --set pcl-ndt.transformation_epsilon=1e-300",
-                    dir / "cli");
+                    dir / "ndt");
+  EXPECT_FALSE(fs::exists(dir / "results"));
+  interruptCliAfter(3,
+                    run + " --method pcl-icp --set pcl-icp.max_iterations=1000000000" +
+                        " --set pcl-icp.transformation_epsilon=1e-300 --set pcl-icp.euclidean_fitness_epsilon=1e-300",
+                    dir / "icp");
   EXPECT_FALSE(fs::exists(dir / "results"));
 }
 }  // namespace

@@ -4,7 +4,6 @@
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/ndt.h>
 
-#include "pipeline/common/atomic_output.h"
 #include "pipeline/registration/parameters.h"
 #include "pipeline/registration/pcl_methods.h"
 #include "pipeline/registration/pcl_support.h"
@@ -19,25 +18,14 @@ bool motionGuess(const ParameterReader& p) {
   return p.choice("initial_guess", {"identity", "previous-motion"}) == "previous-motion";
 }
 
-// PCL calls its "visualizer" once per iteration: the one place inside a long
-// align() (a user may ask for millions of iterations) where Ctrl-C can be noticed.
-template <typename PclRegistration>
-void stopOnInterrupt(PclRegistration& registration) {
-  registration.update_visualizer_ = [](const Cloud&, const pcl::Indices&, const Cloud&, const pcl::Indices&) {
-    throwIfInterrupted();
-  };
-}
-
 // ---------------------------------------------------------------- GICP
 // PCL's GICP with what it keeps protected: the iteration count, and the covariance
 // computation (so that each scan's covariances are computed once).
 class InstrumentedGicp : public pcl::GeneralizedIterativeClosestPoint<Point, Point> {
  public:
-  InstrumentedGicp() { stopOnInterrupt(*this); }
+  InstrumentedGicp() { update_visualizer_ = interruptCheck<Point>(); }
   using pcl::GeneralizedIterativeClosestPoint<Point, Point>::computeCovariances;
   int iterations() const { return nr_iterations_; }
-  template <typename R>
-  friend void stopOnInterrupt(R&);
 };
 
 struct GicpScan {
@@ -109,9 +97,7 @@ class GicpMethod final : public ScanToScanRegistration<GicpScan> {
 // (PCL sets converged_ when it merely hits max_iterations as well).
 class InstrumentedNdt : public pcl::NormalDistributionsTransform<Point, Point> {
  public:
-  InstrumentedNdt() { stopOnInterrupt(*this); }
-  template <typename R>
-  friend void stopOnInterrupt(R&);
+  InstrumentedNdt() { update_visualizer_ = interruptCheck<Point>(); }
   bool lastStepMetCriteria() const {
     const double cos_angle = 0.5 * (transformation_.block<3, 3>(0, 0).trace() - 1);
     const double translation_sq = transformation_.block<3, 1>(0, 3).squaredNorm();

@@ -47,10 +47,12 @@ void readCropAndVoxels(const ParameterReader& p, IcpSettings& s) {
   s.inlier_distance = p.positive("inlier_distance");
 }
 
-// PCL's ICP with its iteration count exposed (nr_iterations_ is protected).
+// PCL's ICP with its iteration count exposed (nr_iterations_ is protected), stopping
+// on Ctrl-C between iterations.
 template <class PointT>
 class CountingIcp : public pcl::IterativeClosestPoint<PointT, PointT> {
  public:
+  CountingIcp() { this->update_visualizer_ = interruptCheck<PointT>(); }
   int iterations() const { return this->nr_iterations_; }
 };
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/pose.h"
 #include "pipeline/registration/registration.h"
@@ -18,6 +19,15 @@
 namespace lidarloc::pcl_support {
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+// PCL calls its registrations' "visualizer" once per iteration: the one place inside
+// a long align() (a user may ask for millions of iterations) where Ctrl-C can be
+// noticed. Set it as update_visualizer_.
+template <typename PointT>
+auto interruptCheck() {
+  return [](const pcl::PointCloud<PointT>&, const pcl::Indices&, const pcl::PointCloud<PointT>&,
+            const pcl::Indices&) { throwIfInterrupted(); };
+}
 
 // The points of scan whose range lies in [min_range, max_range]; max_range 0 means
 // no upper limit.
