@@ -15,7 +15,7 @@ namespace {
 
 struct SimulateOptions {
   std::string out, town = "downtown", preset = "hdl64", format = "ascii", intensity_model;
-  std::uint64_t seed = 1, town_seed = 0;
+  std::uint64_t seed = 1, town_seed = 0, traffic_seed = 0;
   std::size_t frames = 0;
   double route_length = 0;
   int traffic = 0;
@@ -23,7 +23,8 @@ struct SimulateOptions {
   bool list = false, no_sweep_motion = false, force = false;
   std::vector<double> parameter_values;
   std::vector<CLI::Option*> parameter_options;
-  CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr;
+  CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr,
+             *traffic_seed_opt = nullptr;
 };
 
 void printLists() {
@@ -44,6 +45,7 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
   config.town = o.town;
   if (o.town_seed_opt->count()) config.town_seed = o.town_seed;
   config.seed = o.seed;
+  if (o.traffic_seed_opt->count()) config.traffic_seed = o.traffic_seed;
   config.sweep_motion = !o.no_sweep_motion;
   if (o.frames_opt->count()) config.frames = o.frames;
   if (o.route_opt->count()) config.route_length = o.route_length;
@@ -74,6 +76,9 @@ void registerSimulateCommand(CLI::App& app) {
   cmd->add_option("--town", o->town, "Town name in assets/towns/ or path to a scene .json")->capture_default_str();
   o->town_seed_opt = cmd->add_option("--town-seed", o->town_seed, "Override the town file's layout_seed");
   cmd->add_option("--seed", o->seed, "Seed of route, traffic and sensor noise")->capture_default_str();
+  o->traffic_seed_opt = cmd->add_option(
+      "--traffic-seed", o->traffic_seed,
+      "Seed of traffic and sensor noise only: the route of --seed driven again among other traffic");
   o->frames_opt = cmd->add_option("--frames", o->frames,
                                   "Frames to write (default 100, or until the end of --route-length)")
                       ->check(CLI::Range(std::size_t{1}, std::size_t{100000}));

@@ -63,7 +63,7 @@ struct Simulation::Impl {
 
   bool rayActive(std::size_t frame, std::size_t ray) const {
     const double rate = config.lidar.dropoff_general_rate;
-    return !(rate > 0 && unitFromBits(hashKey(config.seed ^ kSensor, frame, ray, kGeneralDrop)) < rate);
+    return !(rate > 0 && unitFromBits(hashKey(config.trafficSeed() ^ kSensor, frame, ray, kGeneralDrop)) < rate);
   }
 };
 
@@ -105,7 +105,7 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   ego.route = planRoute(*m.town, randomStart(*m.town, ego_rng), request, ego_rng);
   m.drivers.push_back(ego);
 
-  Rng traffic_rng(config.seed, kTraffic);
+  Rng traffic_rng(config.trafficSeed(), kTraffic);
   const int cars = config.traffic_cars.value_or(rules.traffic_cars);
   std::vector<Eigen::Vector2d> occupied = {ego.route.path.at(0).position};
   for (int c = 0; c < cars; ++c) {
@@ -217,7 +217,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
   const float range = static_cast<float>(lidar.range);
   const double noise = lidar.noise_stddev;
   const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
-  const std::uint64_t sensor_seed = m.config.seed ^ kSensor;
+  const std::uint64_t sensor_seed = m.config.trafficSeed() ^ kSensor;
   const bool sweep_motion = m.config.sweep_motion;
 
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
@@ -315,6 +315,7 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
                 {"file_fnv1a64", townSourceHash(town)},
                 {"triangles", town.mesh().triangleCount()}}},
       {"seed", c.seed},
+      {"traffic_seed", c.trafficSeed()},
       {"traffic_cars", sim.traffic(0).size()},
       {"sweep_motion", c.sweep_motion},
       {"frames", summary.frames},

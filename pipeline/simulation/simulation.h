@@ -40,6 +40,10 @@ struct SimulationConfig {
   std::string town = "downtown";               // name in assets/towns/ or path to a .json
   std::optional<std::uint64_t> town_seed;      // overrides the town file's layout_seed
   std::uint64_t seed = 1;                      // route, traffic and sensor noise
+  // Traffic and sensor noise only, when given: the same route as `seed` driven again
+  // among other traffic (to localize one drive in a map made from another).
+  std::optional<std::uint64_t> traffic_seed;
+  std::uint64_t trafficSeed() const { return traffic_seed.value_or(seed); }
   // Frames to simulate. Without it: until the ego has stopped at the end of
   // route_length, or 100 frames when that is not given either.
   std::optional<std::size_t> frames;
