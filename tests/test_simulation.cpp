@@ -12,6 +12,7 @@
 #include "pipeline/recording/recording.h"
 #include "pipeline/simulation/raycaster.h"
 #include "pipeline/simulation/simulation.h"
+#include "tests/mesh_distance.h"
 #include "tests/test_support.h"
 
 using namespace lidarloc;
@@ -38,76 +39,11 @@ std::shared_ptr<const Town> tinyTown() {
   return town;
 }
 
-// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                  const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  const double denom = 1 / (va + vb + vc);
-  return a + ab * vb * denom + ac * vc * denom;
-}
-
-// Distance from points to a mesh, through a grid of triangle bounding boxes (xy).
-class SurfaceDistance {
- public:
-  explicit SurfaceDistance(const TriangleMesh& mesh) : mesh_(mesh) {
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-      Eigen::AlignedBox3f box;
-      for (auto v : mesh.triangles[t]) box.extend(mesh.vertices[v]);
-      for (int x = cell(box.min().x()); x <= cell(box.max().x()); ++x)
-        for (int y = cell(box.min().y()); y <= cell(box.max().y()); ++y) cells_[{x, y}].push_back(t);
-    }
-  }
-  double operator()(const Eigen::Vector3d& p) const {
-    double best = 1e9;
-    for (int x = cell(p.x()) - 1; x <= cell(p.x()) + 1; ++x)
-      for (int y = cell(p.y()) - 1; y <= cell(p.y()) + 1; ++y) {
-        const auto it = cells_.find({x, y});
-        if (it == cells_.end()) continue;
-        for (std::size_t t : it->second) {
-          const auto& tri = mesh_.triangles[t];
-          const Eigen::Vector3d q = closestOnTriangle(p, mesh_.vertices[tri[0]].cast<double>(),
-                                                      mesh_.vertices[tri[1]].cast<double>(),
-                                                      mesh_.vertices[tri[2]].cast<double>());
-          best = std::min(best, (q - p).norm());
-        }
-      }
-    return best;
-  }
-
- private:
-  static int cell(double v) { return static_cast<int>(std::floor(v / 4.0)); }
-  const TriangleMesh& mesh_;
-  std::map<std::pair<int, int>, std::vector<std::size_t>> cells_;
-};
-
 std::map<std::string, std::string> filesUnder(const fs::path& root) {
   std::map<std::string, std::string> files;
   for (const auto& e : fs::recursive_directory_iterator(root))
     if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = test::readText(e.path());
   return files;
-}
-
-std::string errorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace
@@ -136,19 +72,19 @@ TEST(SimulationTown, ErrorsNameTheFileAndKey) {
     return (dir / name).string();
   };
   const std::string syntax = write("syntax.json", "{\n  \"grid\": {\n    \"columns\": 3,,\n  }\n}\n");
-  std::string e = errorOf([&] { loadTown(syntax); });
+  std::string e = test::errorOf([&] { loadTown(syntax); });
   EXPECT_NE(e.find("syntax.json:3"), std::string::npos) << e;
-  e = errorOf([&] { loadTown(write("typo.json", R"({"grid": {"colums": 3}})")); });
+  e = test::errorOf([&] { loadTown(write("typo.json", R"({"grid": {"colums": 3}})")); });
   EXPECT_NE(e.find("typo.json"), std::string::npos) << e;
   EXPECT_NE(e.find("grid.colums: unknown key"), std::string::npos) << e;
-  e = errorOf([&] { loadTown(write("range.json", R"({"roads": {"lane_width": 9}})")); });
+  e = test::errorOf([&] { loadTown(write("range.json", R"({"roads": {"lane_width": 9}})")); });
   EXPECT_NE(e.find("roads.lane_width: 9 is outside [2.5, 5]"), std::string::npos) << e;
-  e = errorOf([&] { loadTown(write("type.json", R"({"hills": [{"centre": "middle"}]})")); });
+  e = test::errorOf([&] { loadTown(write("type.json", R"({"hills": [{"centre": "middle"}]})")); });
   EXPECT_NE(e.find("hills[0].centre: expected [x, y]"), std::string::npos) << e;
-  e = errorOf([&] { loadTown("atlantis"); });
+  e = test::errorOf([&] { loadTown("atlantis"); });
   EXPECT_NE(e.find("unknown town 'atlantis'"), std::string::npos) << e;
   EXPECT_NE(e.find("downtown"), std::string::npos) << e;
-  e = errorOf([&] { loadTown((dir / "missing.json").string()); });
+  e = test::errorOf([&] { loadTown((dir / "missing.json").string()); });
   EXPECT_NE(e.find("missing.json: town scene file not found"), std::string::npos) << e;
 }
 
@@ -220,14 +156,14 @@ TEST(SimulationLidar, PresetsParse) {
   const std::vector<double> e = thesis.channelElevations();
   EXPECT_DOUBLE_EQ(e.front(), 45);
   EXPECT_DOUBLE_EQ(e.back(), -60);
-  EXPECT_NE(errorOf([] { lidarPreset("hdl32"); }).find("known: carla-default, thesis"), std::string::npos);
+  EXPECT_NE(test::errorOf([] { lidarPreset("hdl32"); }).find("known: carla-default, thesis"), std::string::npos);
 }
 
 TEST(SimulationLidar, BadParametersAreExplained) {
   auto failure = [](auto change) {
     LidarConfig c = lidarPreset("hdl64");
     change(c);
-    return errorOf([&] { validate(c); });
+    return test::errorOf([&] { validate(c); });
   };
   EXPECT_NE(failure([](LidarConfig& c) { c.range = -1; }).find("range = -1 is invalid"), std::string::npos);
   EXPECT_NE(failure([](LidarConfig& c) { c.lower_fov = 5; }).find("lower_fov"), std::string::npos);
@@ -237,7 +173,7 @@ TEST(SimulationLidar, BadParametersAreExplained) {
   LidarConfig c;
   const auto& channels = lidarParameters().front();
   ASSERT_STREQ(channels.name, "channels");
-  EXPECT_NE(errorOf([&] { channels.set(c, 2.5); }).find("whole number"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { channels.set(c, 2.5); }).find("whole number"), std::string::npos);
 }
 
 TEST(SimulationCli, BadOptionsFailCleanly) {
@@ -345,7 +281,7 @@ TEST(SimulationScan, PointsLieOnTheTownGeometry) {
   const PointCloud cloud = sim.scan(frame);
   ASSERT_GT(cloud.size(), 3000u);
   const double stamp = sim.frameTimestamp(frame), period = config.lidar.stepSeconds();
-  const SurfaceDistance distance(sim.town().mesh());
+  const test::SurfaceDistance distance(sim.town().mesh());
   double worst = 0, worst_at_stamp = 0;
   std::size_t above_ground = 0;
   for (std::size_t i = 0; i < cloud.size(); i += 7) {
@@ -375,7 +311,7 @@ TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
   ASSERT_GT(sim.egoSpeed(sim.frameTimestamp(frame)), 2.0);
   const PointCloud cloud = sim.scan(frame);
   ASSERT_FALSE(cloud.hasTime());
-  const SurfaceDistance distance(sim.town().mesh());
+  const test::SurfaceDistance distance(sim.town().mesh());
   const Pose pose = sim.sensorPose(sim.frameTimestamp(frame));
   double worst = 0;
   for (std::size_t i = 0; i < cloud.size(); i += 11) worst = std::max(worst, distance(pose * cloud.points[i].cast<double>()));

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/recording/scan_parsing.h"
 
@@ -319,3 +320,27 @@ PointCloud readPcd(const fs::path& path, std::size_t& dropped) {
 }
 
 }  // namespace lidarloc::scan_parsing
+
+namespace lidarloc {
+
+void writePcd(const std::filesystem::path& path, const PointCloud& cloud) {
+  const bool with_time = cloud.hasTime();
+  const std::size_t fields = with_time ? 5 : 4;
+  const std::string n = std::to_string(cloud.size());
+  std::string out = "# .PCD v0.7 - Point Cloud Data file format (written by lidarloc)\nVERSION 0.7\n";
+  out += with_time ? "FIELDS x y z intensity time\nSIZE 4 4 4 4 4\nTYPE F F F F F\nCOUNT 1 1 1 1 1\n"
+                   : "FIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n";
+  out += "WIDTH " + n + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + n + "\nDATA binary\n";
+  const std::size_t header = out.size();
+  out.resize(header + cloud.size() * fields * sizeof(float));
+  char* p = out.data() + header;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const float values[5] = {cloud.points[i].x(), cloud.points[i].y(), cloud.points[i].z(), cloud.intensity[i],
+                             with_time ? cloud.time[i] : 0.0f};
+    std::memcpy(p, values, fields * sizeof(float));
+    p += fields * sizeof(float);
+  }
+  writeFileAtomically(path, out);
+}
+
+}  // namespace lidarloc

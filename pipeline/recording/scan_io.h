@@ -32,5 +32,8 @@ enum class PlyFormat { Ascii, BinaryLittleEndian };
 // CARLA-style PLY: x y z I (float), plus "time" when the cloud has per-point times.
 // Coordinates are written as given (the caller converts frames).
 void writePly(const std::filesystem::path& path, const PointCloud& cloud, PlyFormat format);
+// Binary PCD v0.7, x y z intensity (float32), plus "time" when the cloud has per-point
+// times; opens in PCL and CloudCompare. Written atomically.
+void writePcd(const std::filesystem::path& path, const PointCloud& cloud);
 
 }  // namespace lidarloc

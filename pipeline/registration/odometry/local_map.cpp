@@ -39,6 +39,12 @@ std::size_t LocalMap::pointCount() const {
   return std::accumulate(counts_.begin(), counts_.end(), std::size_t{0});
 }
 
+std::size_t LocalMap::memoryBytes() const {
+  return index_.memoryBytes() + keys_.capacity() * sizeof(VoxelKey) + counts_.capacity() +
+         points_.capacity() * sizeof(Eigen::Vector3f) + planes_.capacity() * sizeof(Eigen::Vector4f) +
+         changed_.capacity() + (changed_list_.capacity() + refit_mark_.capacity() + refit_list_.capacity()) * 4;
+}
+
 void LocalMap::add(const std::vector<Eigen::Vector3f>& points) {
   for (const Eigen::Vector3f& p : points) {
     const VoxelKey key = keyOf(p, inverse_voxel_size_);

@@ -24,6 +24,8 @@ class LocalMap {
   std::size_t voxelCount() const { return keys_.size(); }
   std::size_t pointCount() const;
   float voxelSize() const { return voxel_size_; }
+  // Bytes held by the map's arrays.
+  std::size_t memoryBytes() const;
 
   // Adds points given in the map frame, then refits the planes of changed voxels.
   void add(const std::vector<Eigen::Vector3f>& points);

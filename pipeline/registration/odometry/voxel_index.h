@@ -47,6 +47,7 @@ class VoxelIndex {
   // Empties the table, keeping (or growing to) room for `expected` entries.
   void clear(std::size_t expected = 0);
   std::size_t size() const { return size_; }
+  std::size_t memoryBytes() const { return slots_.capacity() * sizeof(Slot); }
 
   std::uint32_t find(VoxelKey key) const {
     for (std::size_t i = home(key);; i = (i + 1) & mask_) {
