@@ -5,6 +5,8 @@ add_executable(lidarloc
   cmd_eval.cpp
   cmd_simulate.cpp
   cmd_run.cpp
+  cmd_map.cpp
+  cmd_localize.cpp
   cmd_bench.cpp
   cmd_demo.cpp
   cmd_render.cpp

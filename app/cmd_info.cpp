@@ -1,5 +1,6 @@
 // lidarloc info PATH: what a recording (or trajectory file) holds.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -8,7 +9,9 @@
 #include "app/commands.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
 #include "pipeline/common/progress.h"
+#include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/recording/scan_io.h"
@@ -69,6 +72,31 @@ void describeScans(const Recording& rec, ScanDetail detail) {
   if (dropped) std::printf("warning:      %zu NaN/Inf points dropped\n", dropped);
 }
 
+// A map folder from its map.json and the PCD header; with --points, read whole (time
+// and memory).
+void describeMap(const fs::path& dir, bool load) {
+  const nlohmann::json info = readPriorMapInfo(dir);
+  const ScanHeader header = readScanHeader(dir / "map.pcd");
+  std::printf("map:          %s\n", dir.string().c_str());
+  std::printf("frame:        %s\n", info["frame"].get<std::string>().c_str());
+  std::printf("resolution:   %.3f m\n", info["resolution_m"].get<double>());
+  std::printf("points:       %llu (map.pcd: %zu, %.1f MB)\n",
+              static_cast<unsigned long long>(info["points"].get<std::uint64_t>()), header.points,
+              static_cast<double>(fs::file_size(dir / "map.pcd")) / 1e6);
+  const nlohmann::json& bounds = info["bounds"];
+  if (bounds.is_object() && bounds.contains("min") && bounds.contains("max"))
+    std::printf("bounds:       %s .. %s m\n", jsonForMessage(bounds["min"]).c_str(),
+                jsonForMessage(bounds["max"]).c_str());
+  std::printf("source:       %s\n", jsonForMessage(info.value("source", nlohmann::json::object())).c_str());
+  if (!load) return;
+  const auto start = std::chrono::steady_clock::now();
+  const PriorMap map = readPriorMap(dir);
+  const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("loading:      read in %.2f s, %.0f MB in memory (localize loads the part around the vehicle into "
+              "its search structures)\n",
+              read_s, static_cast<double>(map.cloud.size() * (sizeof(Eigen::Vector3f) + sizeof(float))) / 1e6);
+}
+
 void describeRecording(const Recording& rec, ScanDetail detail) {
   std::printf("recording:    %s\n", rec.root().string().c_str());
   std::printf("layout:       %s\n", layoutName(rec.layout()));
@@ -98,17 +126,19 @@ void describeRecording(const Recording& rec, ScanDetail detail) {
 }  // namespace
 
 void registerInfoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "Describe a recording (any layout) or a trajectory file");
+  auto* cmd = app.add_subcommand("info", "Describe a recording (any layout), a map folder or a trajectory file");
   static std::string path;
   static bool no_scans = false, points = false;
-  cmd->add_option("PATH", path, "Recording folder, or a KITTI/TUM trajectory file")->required();
+  cmd->add_option("PATH", path, "Recording folder, map folder (from `map`), or a KITTI/TUM trajectory file")->required();
   cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");
   cmd->add_flag("--points", points,
-                "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only")
+                "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only; of a "
+                "map: load it as `localize` does (time, memory)")
       ->excludes("--no-scans");
   cmd->callback([] {
     const fs::path p(path);
     if (fs::is_regular_file(p)) return describeTrajectory(p);
+    if (isPriorMapFolder(p)) return describeMap(p, points);
     try {
       describeRecording(Recording::open(p), no_scans ? ScanDetail::None
                                             : points ? ScanDetail::Points

@@ -16,6 +16,8 @@ void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);
 void registerRunCommand(CLI::App& app);
+void registerMapCommand(CLI::App& app);
+void registerLocalizeCommand(CLI::App& app);
 void registerBenchCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);

@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
   lidarloc::app::registerSimulateCommand(app);
   lidarloc::app::registerInfoCommand(app);
   lidarloc::app::registerRunCommand(app);
+  lidarloc::app::registerMapCommand(app);
+  lidarloc::app::registerLocalizeCommand(app);
   lidarloc::app::registerEvalCommand(app);
   lidarloc::app::registerRenderCommand(app);
   lidarloc::app::registerReportCommand(app);

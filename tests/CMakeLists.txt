@@ -52,6 +52,9 @@ vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
 lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)
 lidarloc_add_test(test_report SOURCES test_report.cpp LIBS lidarloc_plots lidarloc_viz_scenes)
 add_dependencies(test_report lidarloc)  # runs the CLI
+lidarloc_add_test(test_localization PIPELINE SOURCES test_localization.cpp LIBS lidarloc_localization)
+target_compile_definitions(test_localization PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+lidarloc_test_runs_cli(test_localization)
 lidarloc_add_test(test_odometry PIPELINE SOURCES test_odometry.cpp LIBS lidarloc_odometry lidarloc_recording)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).

@@ -176,11 +176,13 @@ RegistrationSetup setUpRegistration(const std::vector<std::string>& methods, con
       throw Error(origin + ": " + e.what());
     }
   };
-  // Every override is checked, also those of methods not selected this time.
+  // Every override is checked, also those of methods not selected this time (and the
+  // localizer's, so that one file can configure run and localize).
   for (const std::string& section : overrides.sections()) {
-    if (section != kPlausibility && std::find(known.begin(), known.end(), section) == known.end())
+    if (section != kPlausibility && section != kLocalizeSection &&
+        std::find(known.begin(), known.end(), section) == known.end())
       throw Error(overrides.origin(section) + ": unknown section '" + section +
-                  "' (expected a method name or 'plausibility')");
+                  "' (expected a method name, 'plausibility' or 'localize')");
     if (defaults.has(section)) withOrigin(section, [&] { return defaults.merged(section, overrides.section(section)); });
   }
   RegistrationSetup setup;

@@ -71,6 +71,9 @@ struct RegistrationTask {
 // names separated by commas. Unknown or repeated names throw Error.
 std::vector<std::string> parseMethodList(const std::string& list);
 
+// The section of the parameter files that configures `lidarloc localize`.
+inline constexpr const char* kLocalizeSection = "localize";
+
 // The methods, created with the user's overrides, and the runner's limits. Every
 // overridden section must be a method or "plausibility"; errors name the origin.
 struct RegistrationSetup {

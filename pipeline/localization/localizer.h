@@ -1,0 +1,106 @@
+#pragma once
+// Localization in a prior map (prior_map.h): where is the vehicle now, in the map's
+// frame, with an error that does not grow with the distance driven.
+//
+// Per scan: lidarloc's odometry (registration/odometry) predicts the motion since the
+// last scan; the scan, deskewed with that motion, is aligned to the map from the
+// predicted pose (robust point-to-plane Gauss-Newton, coarse then fine). The alignment
+// is accepted when it converged, enough of the scan lies on the map, and it corrects
+// the prediction by a plausible amount. Otherwise the odometry's prediction bridges
+// the frame (flagged "bridged"); after `lost_after` bridged frames in a row the track
+// counts as lost (flagged "lost") and every frame tries to reacquire the map around
+// the predicted pose with the wide search of the start.
+//
+// The start: the first ground-truth pose, or a guess (metres and degrees off) refined
+// by a coarse-to-fine search over the map around it.
+#include <cstddef>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "pipeline/geometry/pose.h"
+#include "pipeline/localization/prior_map.h"
+#include "pipeline/recording/point_cloud.h"
+#include "pipeline/recording/recording.h"
+#include "pipeline/registration/registration.h"
+#include "pipeline/registration/runner.h"
+
+namespace lidarloc {
+
+// The "localize" section of assets/config/registration.json, where each is documented.
+struct LocalizationParams {
+  double min_range = 0;
+  double max_range = 100;
+  double map_voxel = 1.0;
+  int map_points_per_voxel = 12;
+  double source_voxel = 1.5;
+  double tracking_distance = 1.0;
+  double fine_distance = 0.5;
+  int max_iterations = 50;
+  double convergence = 1e-4;
+  double inlier_distance = 0.2;
+  double min_inlier_ratio = 0.3;
+  double min_constraint = 0.12;
+  double max_correction_m = 0.25;
+  double max_correction_deg = 1.0;
+  int lost_after = 10;
+  double acquire_voxel = 2.0;
+  double acquire_distance = 4.0;
+  double acquire_yaw_deg = 15.0;
+
+  // From the merged parameters; errors name the key.
+  static LocalizationParams fromParameters(const nlohmann::json& params);
+  nlohmann::json toJson() const;
+};
+
+struct LocalizationStart {
+  enum class Kind { GroundTruth, Guess } kind = Kind::GroundTruth;
+  Pose guess = Pose::Identity();  // Kind::Guess: sensor pose in the map frame
+};
+// "gt" or "X,Y,Z,YAW_DEG" (sensor position in the map frame, heading in degrees
+// counter-clockwise from x); Error naming the value otherwise.
+LocalizationStart parseLocalizationStart(const std::string& text);
+
+struct LocalizedFrame {
+  Pose pose = Pose::Identity();  // sensor pose in the map frame
+  // The alignment to the map (fitness, inliers, iterations), the motion from the
+  // previous frame's pose and the frame's time.
+  FrameRegistration map_match;
+  std::string flag;  // "", "bridged", "lost"
+};
+
+class MapLocalizer {
+ public:
+  // odometry_params: the "lidarloc" section (the odometry that predicts and bridges).
+  MapLocalizer(const PriorMap& map, const LocalizationParams& params, const nlohmann::json& odometry_params,
+               const PlausibilityLimits& odometry_limits);
+  ~MapLocalizer();
+  MapLocalizer(const MapLocalizer&) = delete;
+  MapLocalizer& operator=(const MapLocalizer&) = delete;
+
+  // The first scan needs a start pose (a guess or the truth); later ones predict it.
+  LocalizedFrame localize(const PointCloud& scan, double timestamp, const std::optional<Pose>& start = std::nullopt);
+  nlohmann::json parameters() const;
+  // Memory of the map's search structures [bytes].
+  std::size_t mapMemory() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct LocalizeOptions {
+  LocalizationParams params;
+  nlohmann::json odometry_params;
+  PlausibilityLimits odometry_limits;
+  LocalizationStart start;
+  std::size_t max_frames = 0;  // 0: all
+};
+
+// Localizes every frame of the recording (progress on stderr); the result is a run
+// named "localize" in the format of `lidarloc run` (poses in the map frame), for
+// ResultFolders. Throws Error when the start needs ground truth the recording lacks.
+MethodRun localizeRecording(const Recording& recording, const PriorMap& map, const LocalizeOptions& options);
+
+}  // namespace lidarloc

@@ -1,0 +1,538 @@
+// Prior maps and localization in them: map files, survey and recording maps, tracking,
+// starts from a guess, bridging and reacquiring, a map of one drive used by another,
+// the shared MulRan keyframes, and the CLI.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <numeric>
+#include <optional>
+#include <unordered_map>
+
+#include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
+#include "pipeline/localization/localizer.h"
+#include "pipeline/localization/map_building.h"
+#include "pipeline/localization/prior_map.h"
+#include "pipeline/recording/recording.h"
+#include "pipeline/registration/parameters.h"
+#include "pipeline/simulation/simulation.h"
+#include "tests/mesh_distance.h"
+#include "tests/test_support.h"
+
+using namespace lidarloc;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kTinyTown = std::string(LIDARLOC_TEST_DATA_DIR) + "/towns/tiny.json";
+constexpr double kDegree = M_PI / 180.0;
+constexpr double kHoleRadius = 35;
+
+std::shared_ptr<const sim::Town> tinyTown() {
+  static const auto town = std::make_shared<const sim::Town>(sim::loadTown(kTinyTown));
+  return town;
+}
+
+sim::SimulationConfig driveConfig(std::uint64_t traffic_seed) {
+  sim::SimulationConfig c;
+  c.town = kTinyTown;
+  c.seed = 7;
+  c.traffic_seed = traffic_seed;
+  c.frames = 60;
+  c.traffic_cars = 6;
+  c.lidar = sim::lidarPreset("hdl64");
+  return c;
+}
+
+const PriorMap& tinySurvey() {
+  static const PriorMap map = surveyMap(*tinyTown(), {});
+  return map;
+}
+
+const ParameterDefaults& defaults() { return ParameterDefaults::builtin(); }
+LocalizationParams defaultParams() { return LocalizationParams::fromParameters(defaults().values("localize")); }
+
+std::unique_ptr<MapLocalizer> makeLocalizer(const PriorMap& map, const LocalizationParams& params = defaultParams()) {
+  return std::make_unique<MapLocalizer>(map, params, defaults().values("lidarloc"),
+                                        PlausibilityLimits::fromParameters(defaults().values("plausibility")));
+}
+
+struct Track {
+  std::vector<double> errors;  // position error per frame [m]
+  std::vector<double> yaw_errors;  // [deg]
+  std::vector<std::string> flags;
+  double rmse() const {
+    double sum = 0;
+    for (double e : errors) sum += e * e;
+    return std::sqrt(sum / static_cast<double>(errors.size()));
+  }
+  double max() const { return *std::max_element(errors.begin(), errors.end()); }
+  std::size_t flagged() const {
+    return static_cast<std::size_t>(std::count_if(flags.begin(), flags.end(), [](auto& f) { return !f.empty(); }));
+  }
+};
+
+double yawError(const Pose& a, const Pose& b) { return rotationAngle(a.linear().transpose() * b.linear()) / kDegree; }
+
+// Localizes a simulated drive; `scan_of` may replace a frame's scan.
+Track trackDrive(const sim::Simulation& drive, MapLocalizer& localizer, const Pose& start,
+                 const std::function<PointCloud(std::size_t, PointCloud)>& scan_of = {}) {
+  Track track;
+  for (std::size_t k = 0; k < drive.frameCount(); ++k) {
+    const double stamp = drive.frameTimestamp(k);
+    PointCloud scan = drive.scan(k);
+    if (scan_of) scan = scan_of(k, std::move(scan));
+    const LocalizedFrame f = localizer.localize(scan, stamp, k == 0 ? std::optional<Pose>(start) : std::nullopt);
+    const Pose truth = drive.sensorPose(stamp);
+    track.errors.push_back((f.pose.translation() - truth.translation()).norm());
+    track.yaw_errors.push_back(yawError(f.pose, truth));
+    track.flags.push_back(f.flag);
+  }
+  return track;
+}
+
+const sim::Simulation& tinyDrive() {
+  static const sim::Simulation drive(tinyTown(), driveConfig(1));
+  return drive;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- map files
+TEST(PriorMapFiles, RoundTripKeepsPointsAndDescription) {
+  const fs::path dir = test::scratchDir() / "map";
+  PriorMap map;
+  map.cloud.points = {{1, 2, 3}, {-4.5f, 5.25f, 0.125f}};
+  map.cloud.intensity = {0.5f, 0.25f};
+  map.resolution = 0.5;
+  map.frame = "test frame";
+  map.source = {{"kind", "test"}};
+  writePriorMap(map, dir, {"map", {}, false});
+  EXPECT_TRUE(isPriorMapFolder(dir));
+  const PriorMap back = readPriorMap(dir);
+  EXPECT_EQ(back.cloud.points, map.cloud.points);
+  EXPECT_EQ(back.cloud.intensity, map.cloud.intensity);
+  EXPECT_EQ(back.resolution, 0.5);
+  EXPECT_EQ(back.frame, "test frame");
+  EXPECT_EQ(back.source["kind"], "test");
+  const nlohmann::json info = readPriorMapInfo(dir);
+  EXPECT_EQ(info["points"], 2);
+  EXPECT_FLOAT_EQ(info["bounds"]["min"][0].get<float>(), -4.5f);
+  EXPECT_FLOAT_EQ(info["bounds"]["max"][2].get<float>(), 3.0f);
+}
+
+TEST(PriorMapFiles, BrokenMapsNameTheFileAndTheProblem) {
+  const fs::path dir = test::scratchDir() / "map";
+  PriorMap map;
+  map.cloud.points = {{1, 2, 3}};
+  map.cloud.intensity = {0};
+  map.resolution = 0.5;
+  map.frame = "f";
+  writePriorMap(map, dir, {"map", {}, false});
+  const std::string json_text = test::readText(dir / "map.json");
+  auto rewrite = [&](const std::string& from, const std::string& to) {
+    std::string text = json_text;
+    text.replace(text.find(from), from.size(), to);
+    std::ofstream(dir / "map.json") << text;
+  };
+  rewrite("\"points\": 1", "\"points\": 2");
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("holds 1 points but"), std::string::npos);
+  rewrite("\"format_version\": 1", "\"format_version\": 9");
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("format_version 9 is not supported"), std::string::npos);
+  rewrite("\"resolution_m\": 0.5", "\"resolution_m\": -1");
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("resolution_m must be a positive number"), std::string::npos);
+  fs::remove(dir / "map.json");
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("map.json: missing"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir / "nowhere"); }).find("is not a map folder"), std::string::npos);
+}
+
+TEST(PriorMapFiles, EmptyMapIsNotWritten) {
+  const fs::path dir = test::scratchDir() / "map";
+  EXPECT_NE(test::errorOf([&] { writePriorMap(PriorMap{}, dir, {"map", {}, false}); }).find("no points"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir));
+}
+
+// ---------------------------------------------------------------- survey maps
+// The survey lies on the town's surfaces, holds what the drive's scans see, and leaves
+// out what no street sees.
+TEST(SurveyMap, LiesOnTheTownAndCoversWhatTheDriveSees) {
+  const PriorMap& map = tinySurvey();
+  ASSERT_GT(map.cloud.size(), 10000u);
+  const test::SurfaceDistance distance(tinyTown()->mesh());
+  for (std::size_t i = 0; i < map.cloud.size(); i += 97)
+    ASSERT_LT(distance(map.cloud.points[i].cast<double>()), map.resolution / 2) << "map point " << i << " is off the surfaces";
+
+  // Scan points of a drive without traffic, in the world frame, find the map near them.
+  sim::SimulationConfig config = driveConfig(1);
+  config.traffic_cars = 0;
+  config.frames = 12;
+  const sim::Simulation drive(tinyTown(), config);
+  std::unordered_map<std::uint64_t, int> cells;
+  auto cell = [](const Eigen::Vector3f& p) {
+    const auto c = [](float v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v)) + 100000); };
+    return c(p.x()) << 42 | c(p.y()) << 21 | c(p.z());
+  };
+  for (const Eigen::Vector3f& p : map.cloud.points) cells[cell(p)] = 1;
+  std::size_t near = 0, total = 0;
+  for (std::size_t k : {0u, 11u}) {
+    const PointCloud scan = drive.scan(k);
+    const Pose pose = drive.sensorPose(drive.frameTimestamp(k));
+    for (std::size_t i = 0; i < scan.size(); i += 11, ++total)
+      near += cells.count(cell((pose.cast<float>() * scan.points[i]).eval()));
+  }
+  EXPECT_GT(static_cast<double>(near) / total, 0.97) << near << " of " << total << " scan points have map points in their 1 m cell";
+
+  EXPECT_EQ(map.source["kind"], "survey");
+}
+
+TEST(SurveyMap, LeavesOutSurfacesAboveTheHeightLimit) {
+  SurveyMapOptions options;
+  options.max_height = 6;
+  const PriorMap low = surveyMap(*tinyTown(), options);
+  std::size_t near_limit = 0;
+  for (const Eigen::Vector3f& p : low.cloud.points) {
+    const double height = p.z() - tinyTown()->groundHeight(p.x(), p.y());
+    ASSERT_LT(height, options.max_height + options.resolution) << p.transpose();
+    near_limit += height > options.max_height - 1 ? 1 : 0;
+  }
+  EXPECT_GT(near_limit, 100u) << "walls should reach the limit";
+  EXPECT_LT(low.cloud.size(), tinySurvey().cloud.size());
+}
+
+// ---------------------------------------------------------------- tracking
+TEST(Localize, TracksADriveInTheSurveyMapToCentimetres) {
+  const sim::Simulation& drive = tinyDrive();
+  auto localizer = makeLocalizer(tinySurvey());
+  const Track track = trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)));
+  EXPECT_EQ(track.flagged(), 0u);
+  EXPECT_LT(track.rmse(), 0.05);
+  EXPECT_LT(track.max(), 0.15);
+  EXPECT_LT(*std::max_element(track.yaw_errors.begin(), track.yaw_errors.end()), 0.3);
+  EXPECT_GT(drive.egoDistance(drive.frameTimestamp(drive.frameCount() - 1)), 20.0) << "the drive should move";
+}
+
+TEST(Localize, StartsFromAGuessMetresAndDegreesOff) {
+  const sim::Simulation& drive = tinyDrive();
+  const Pose truth = drive.sensorPose(drive.frameTimestamp(0));
+  const Pose guess = makePose(truth.translation() + Eigen::Vector3d(1.5, -1.0, 0.3),
+                              RollPitchYaw{0, 0, rpyFromRotation(truth.linear()).yaw + 8 * kDegree});
+  auto localizer = makeLocalizer(tinySurvey());
+  const LocalizedFrame first = localizer->localize(drive.scan(0), drive.frameTimestamp(0), guess);
+  EXPECT_LT((first.pose.translation() - truth.translation()).norm(), 0.1);
+  EXPECT_LT(yawError(first.pose, truth), 0.5);
+  EXPECT_TRUE(first.flag.empty());
+}
+
+TEST(Localize, StartFarFromTheMapFailsWithAClearMessage) {
+  const sim::Simulation& drive = tinyDrive();
+  auto localizer = makeLocalizer(tinySurvey());
+  const Pose nowhere = makePose({5000, 5000, 0}, RollPitchYaw{0, 0, 0});
+  const std::string message = test::errorOf([&] { localizer->localize(drive.scan(0), drive.frameTimestamp(0), nowhere); });
+  EXPECT_NE(message.find("does not match the map around the start pose"), std::string::npos) << message;
+}
+
+// Road-only scans (made so from the truth: the points on the road surface) fit the
+// map under any horizontal shift: they are not accepted but bridged.
+TEST(Localize, DoesNotAcceptScansOfTheRoadAlone) {
+  const sim::Simulation& drive = tinyDrive();
+  auto localizer = makeLocalizer(tinySurvey());
+  const std::size_t first_road_only = 20, road_only = 5;
+  const sim::Town& town = *tinyTown();
+  const Track track = trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)),
+                                 [&](std::size_t k, PointCloud scan) {
+                                   if (k < first_road_only || k >= first_road_only + road_only) return scan;
+                                   const Eigen::Isometry3f pose = drive.sensorPose(drive.frameTimestamp(k)).cast<float>();
+                                   PointCloud road;
+                                   for (std::size_t i = 0; i < scan.size(); ++i) {
+                                     const Eigen::Vector3f w = pose * scan.points[i];
+                                     if (std::abs(w.z() - town.groundHeight(w.x(), w.y())) > 0.08) continue;
+                                     road.points.push_back(scan.points[i]);
+                                     road.intensity.push_back(scan.intensity[i]);
+                                     road.time.push_back(scan.time[i]);
+                                   }
+                                   return road;
+                                 });
+  for (std::size_t k = 0; k < first_road_only; ++k) EXPECT_EQ(track.flags[k], "") << k;
+  for (std::size_t k = first_road_only; k < first_road_only + road_only; ++k) EXPECT_EQ(track.flags[k], "bridged") << k;
+  // The odometry drifts on the road alone too; the map takes over again within a second.
+  const std::size_t back = first_road_only + road_only + 10;
+  for (std::size_t k = back; k < track.flags.size(); ++k) {
+    EXPECT_EQ(track.flags[k], "") << k;
+    EXPECT_LT(track.errors[k], 0.1) << k;
+  }
+}
+
+// A drive that leaves the map (here: the map lacks everything within kHoleRadius of
+// the second half of the route) is bridged by the odometry, then lost, and its error
+// stays that of the odometry.
+TEST(Localize, BridgesWhereTheMapEnds) {
+  sim::SimulationConfig config = driveConfig(1);
+  config.frames = 150;
+  const sim::Simulation drive(tinyTown(), config);
+  std::vector<Eigen::Vector2d> stretch;
+  for (std::size_t k = 80; k < 150; ++k) stretch.push_back(drive.sensorPose(drive.frameTimestamp(k)).translation().head<2>());
+  PriorMap map;
+  map.resolution = tinySurvey().resolution;
+  for (std::size_t i = 0; i < tinySurvey().cloud.size(); ++i) {
+    const Eigen::Vector2d p = tinySurvey().cloud.points[i].head<2>().cast<double>();
+    if (std::all_of(stretch.begin(), stretch.end(), [&](const auto& s) { return (p - s).norm() > kHoleRadius; })) {
+      map.cloud.points.push_back(tinySurvey().cloud.points[i]);
+      map.cloud.intensity.push_back(0);
+    }
+  }
+  auto localizer = makeLocalizer(map);
+  const Track track = trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)));
+  for (std::size_t k = 0; k < 30; ++k) EXPECT_EQ(track.flags[k], "") << k;
+  const auto first_lost =
+      static_cast<std::size_t>(std::find(track.flags.begin(), track.flags.end(), "lost") - track.flags.begin());
+  ASSERT_LT(first_lost + 40, track.flags.size()) << "the drive should leave the map";
+  const auto lost_after = static_cast<std::size_t>(defaultParams().lost_after);
+  for (std::size_t k = first_lost - lost_after; k < first_lost; ++k) EXPECT_EQ(track.flags[k], "bridged") << k;
+  // Where there is no map, the search for it must not invent a match.
+  for (std::size_t k = first_lost; k < track.flags.size(); ++k) EXPECT_EQ(track.flags[k], "lost") << k;
+  EXPECT_LT(track.max(), 0.3);
+}
+
+// ---------------------------------------------------------------- recording maps
+class RecordingMap : public ::testing::Test {
+ protected:
+  // One drive on disk, shared by the tests of this suite.
+  static const fs::path& recording() {
+    static const fs::path dir = [] {
+      const fs::path d = fs::path(LIDARLOC_TEST_BINARY_DIR) / "scratch" / "RecordingMap.drive";
+      fs::remove_all(d);
+      sim::SimulationConfig config = driveConfig(1);
+      config.traffic_cars = 10;
+      config.format = PlyFormat::BinaryLittleEndian;
+      sim::simulate(config, d, {"simulate", {}, false});
+      return d;
+    }();
+    return dir;
+  }
+  static std::vector<std::optional<Pose>> truth(const Recording& r) {
+    std::vector<std::optional<Pose>> poses;
+    for (const FrameInfo& f : r.frames()) poses.push_back(f.ground_truth);
+    return poses;
+  }
+};
+
+// Map voxels inside the traffic's boxes (at any frame time) are mostly removed; the
+// static world keeps nearly all of its voxels.
+TEST_F(RecordingMap, RemovesWhatMovedAndKeepsTheStaticWorld) {
+  const Recording rec = Recording::open(recording());
+  RecordingMapOptions options;
+  options.remove_moving = false;
+  const PriorMap all = mapFromRecording(rec, truth(rec), options);
+  options.remove_moving = true;
+  RecordingMapStats stats;
+  const PriorMap kept = mapFromRecording(rec, truth(rec), options, &stats);
+  EXPECT_EQ(stats.frames, rec.size());
+  EXPECT_EQ(all.cloud.size(), kept.cloud.size() + stats.removed_voxels);
+
+  const sim::Simulation drive(tinyTown(), [] {
+    sim::SimulationConfig c = driveConfig(1);
+    c.traffic_cars = 10;
+    return c;
+  }());
+  std::vector<std::vector<sim::TrafficCar>> traffic;
+  for (std::size_t k = 0; k < drive.frameCount(); ++k) traffic.push_back(drive.traffic(drive.frameTimestamp(k)));
+  auto inTraffic = [&](const Eigen::Vector3f& p) {
+    for (const auto& cars : traffic)
+      for (const sim::TrafficCar& car : cars) {
+        const Eigen::Vector3d q = car.pose.inverse() * p.cast<double>();
+        if (std::abs(q.x()) < car.size.x() / 2 + 0.3 && std::abs(q.y()) < car.size.y() / 2 + 0.3 && q.z() > 0.3 &&
+            q.z() < car.size.z() + 0.3)
+          return true;
+      }
+    return false;
+  };
+  auto count = [&](const PriorMap& map) {
+    std::pair<std::size_t, std::size_t> moving_static{0, 0};
+    for (const Eigen::Vector3f& p : map.cloud.points) (inTraffic(p) ? moving_static.first : moving_static.second)++;
+    return moving_static;
+  };
+  const auto [moving_all, static_all] = count(all);
+  const auto [moving_kept, static_kept] = count(kept);
+  ASSERT_GT(moving_all, 200u) << "the drive should see moving cars";
+  EXPECT_LT(static_cast<double>(moving_kept), 0.5 * moving_all) << moving_kept << " of " << moving_all;
+  EXPECT_GT(static_cast<double>(static_kept), 0.97 * static_all) << static_kept << " of " << static_all;
+}
+
+// A map made from one drive localizes the same route driven again among other traffic
+// with another LIDAR.
+TEST_F(RecordingMap, MapOfOneDriveLocalizesAnotherWithOtherTrafficAndLidar) {
+  const Recording rec = Recording::open(recording());
+  const PriorMap map = mapFromRecording(rec, truth(rec), {});
+  sim::SimulationConfig config = driveConfig(2);
+  config.traffic_cars = 10;
+  config.lidar = sim::lidarPreset("os1-64");
+  config.frames = 50;
+  const sim::Simulation second(tinyTown(), config);
+  auto localizer = makeLocalizer(map);
+  const Track track = trackDrive(second, *localizer, second.sensorPose(second.frameTimestamp(0)));
+  EXPECT_EQ(track.flagged(), 0u);
+  EXPECT_LT(track.rmse(), 0.05);
+  EXPECT_LT(track.max(), 0.15);
+}
+
+TEST_F(RecordingMap, NeedsAPoseForSomeFrame) {
+  const Recording rec = Recording::open(recording());
+  const std::vector<std::optional<Pose>> none(rec.size());
+  EXPECT_NE(test::errorOf([&] { mapFromRecording(rec, none, {}); }).find("no frame has a pose"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { mapFromRecording(rec, {}, {}); }).find("expected a pose per frame"), std::string::npos);
+}
+
+// ---------------------------------------------------------------- parameters and start
+TEST(LocalizeParameters, BuiltInDefaultsAreTheDocumentedOnes) {
+  const nlohmann::json& documented = defaults().documented("localize");
+  const nlohmann::json used = defaultParams().toJson();
+  for (const auto& [key, value] : used.items()) {
+    ASSERT_TRUE(documented.contains(key)) << key << " is used but not documented";
+    EXPECT_EQ(value, documented[key]["value"]) << key;
+  }
+  for (const auto& [key, doc] : documented.items()) EXPECT_TRUE(used.contains(key)) << key << " is documented, not used";
+  const LocalizationParams compiled;
+  EXPECT_EQ(compiled.toJson(), used) << "the struct's initial values differ from the documented defaults";
+}
+
+TEST(LocalizeParameters, BadValuesNameTheKey) {
+  nlohmann::json params = defaults().values("localize");
+  params["min_inlier_ratio"] = 1.5;
+  EXPECT_NE(test::errorOf([&] { LocalizationParams::fromParameters(params); }).find("min_inlier_ratio"), std::string::npos);
+  params = defaults().values("localize");
+  params["min_range"] = 200.0;
+  EXPECT_NE(test::errorOf([&] { LocalizationParams::fromParameters(params); }).find("min_range"), std::string::npos);
+}
+
+TEST(LocalizeStart, ParsesGroundTruthAndGuesses) {
+  EXPECT_EQ(parseLocalizationStart("gt").kind, LocalizationStart::Kind::GroundTruth);
+  const LocalizationStart guess = parseLocalizationStart("10,-2.5,1.8,90");
+  EXPECT_EQ(guess.kind, LocalizationStart::Kind::Guess);
+  EXPECT_TRUE(guess.guess.translation().isApprox(Eigen::Vector3d(10, -2.5, 1.8)));
+  EXPECT_NEAR(rpyFromRotation(guess.guess.linear()).yaw, M_PI / 2, 1e-12);
+  EXPECT_NE(test::errorOf([] { parseLocalizationStart("1,2,3"); }).find("four numbers"), std::string::npos);
+  EXPECT_NE(test::errorOf([] { parseLocalizationStart("1,2,x,4"); }).find("'x' is not a number"), std::string::npos);
+  EXPECT_NE(test::errorOf([] { parseLocalizationStart("1e10,0,0,0"); }).find("beyond 1e9"), std::string::npos);
+}
+
+// ---------------------------------------------------------------- real data
+// The shared MulRan keyframes: the odd ones make the map, the even ones are localized
+// in it from a start a metre and 5 degrees off.
+TEST(LocalizeShared, MulranKeyframesInAMapOfTheOtherKeyframes) {
+  LIDARLOC_REQUIRE_SHARED(data, "mulran-kaist03");
+  const fs::path dir = test::scratchDir();
+  const std::vector<std::string> poses = [&] {
+    std::vector<std::string> lines;
+    std::ifstream in(data / "poses.txt");
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    return lines;
+  }();
+  const std::vector<std::string> times = [&] {
+    std::vector<std::string> lines;
+    std::ifstream in(data / "times.txt");
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    return lines;
+  }();
+  ASSERT_EQ(poses.size(), 21u);
+  for (const char* part : {"odd", "even"}) {
+    fs::create_directories(dir / part / "scans");
+    std::ofstream p(dir / part / "poses.txt"), t(dir / part / "times.txt");
+    for (std::size_t i = std::string(part) == "odd" ? 1 : 0; i < poses.size(); i += 2) {
+      char name[16];
+      std::snprintf(name, sizeof name, "%06zu.pcd", i);
+      fs::create_symlink(data / "scans" / name, dir / part / "scans" / name);
+      p << poses[i] << "\n";
+      t << times[i] << "\n";
+    }
+  }
+  const Recording odd = Recording::open(dir / "odd"), even = Recording::open(dir / "even");
+  std::vector<std::optional<Pose>> odd_poses;
+  for (const FrameInfo& f : odd.frames()) odd_poses.push_back(f.ground_truth);
+  const PriorMap map = mapFromRecording(odd, odd_poses, {});
+
+  LocalizeOptions options;
+  options.params = defaultParams();
+  options.odometry_params = defaults().values("lidarloc");
+  options.odometry_limits = PlausibilityLimits::fromParameters(defaults().values("plausibility"));
+  options.start.kind = LocalizationStart::Kind::Guess;
+  const Pose truth0 = *even.info(0).ground_truth;
+  options.start.guess = truth0;
+  options.start.guess.translation() += Eigen::Vector3d(0.8, -0.6, 0.0);
+  options.start.guess.linear() = Eigen::AngleAxisd(5 * kDegree, Eigen::Vector3d::UnitZ()) * truth0.linear();
+  const MethodRun run = localizeRecording(even, map, options);
+  ASSERT_EQ(run.poses.size(), even.size());
+  double sum = 0, worst = 0;
+  for (std::size_t i = 0; i < even.size(); ++i) {
+    EXPECT_FALSE(run.frames[i].flagged) << i << " " << run.frames[i].reason;
+    const double e = (run.poses[i].translation() - even.info(i).ground_truth->translation()).norm();
+    sum += e * e;
+    worst = std::max(worst, e);
+  }
+  // The reference is SLAM-optimized, good to a few centimetres.
+  EXPECT_LT(std::sqrt(sum / even.size()), 0.06);
+  EXPECT_LT(worst, 0.15);
+}
+
+// ---------------------------------------------------------------- CLI
+TEST(LocalizeCli, MapLocalizeAndEvaluateASimulatedDrive) {
+  const fs::path dir = test::scratchDir();
+  const std::string town = " --town " + kTinyTown;
+  ASSERT_EQ(test::runCli("-q simulate" + town + " --seed 7 --frames 30 --lidar vlp16 --format binary --out " +
+                             (dir / "drive").string(),
+                         dir / "simulate"),
+            0);
+  ASSERT_EQ(test::runCli("-q map" + town + " --out " + (dir / "map").string(), dir / "map"), 0)
+      << test::readText(dir / "map.err");
+  EXPECT_NE(test::readText(dir / "map.out").find("points at 0.50 m"), std::string::npos);
+  ASSERT_EQ(test::runCli("info " + (dir / "map").string(), dir / "info"), 0);
+  EXPECT_NE(test::readText(dir / "info.out").find("world frame of the simulated town tiny"), std::string::npos);
+  ASSERT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "map").string() + " --out " +
+                             (dir / "results").string(),
+                         dir / "localize"),
+            0)
+      << test::readText(dir / "localize.err");
+  for (const char* file : {"poses_kitti.txt", "poses_tum.txt", "frames.csv", "run.json"})
+    EXPECT_TRUE(fs::exists(dir / "results" / "localize" / file)) << file;
+  EXPECT_NE(test::readText(dir / "localize.out").find(" 0 lost"), std::string::npos)
+      << test::readText(dir / "localize.out");
+  ASSERT_EQ(test::runCli("-q eval " + (dir / "results").string() + " --gt " + (dir / "drive").string() +
+                             " --align none --out " + (dir / "eval").string(),
+                         dir / "eval"),
+            0)
+      << test::readText(dir / "eval.err");
+  const nlohmann::json metrics = readJsonFile(dir / "eval" / "metrics.json");
+  const std::string text = metrics.dump();
+  ASSERT_NE(text.find("localize"), std::string::npos);
+  // A map of the drive itself (its ground truth) localizes it as well.
+  ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "drive-map").string(), dir / "map2"), 0)
+      << test::readText(dir / "map2.err");
+  EXPECT_NE(test::readText(dir / "map2.out").find("removed as moving objects"), std::string::npos);
+}
+
+TEST(LocalizeCli, BadStartsAndForeignOutputsAreRefused) {
+  const fs::path dir = test::scratchDir();
+  ASSERT_EQ(test::runCli("-q simulate --town " + kTinyTown + " --frames 3 --lidar vlp16 --format binary --out " +
+                             (dir / "drive").string(),
+                         dir / "simulate"),
+            0);
+  ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "map").string(), dir / "map"), 0);
+  const std::string localize = "-q localize " + (dir / "drive").string() + " --map " + (dir / "map").string();
+  EXPECT_EQ(test::runCli(localize + " --out " + (dir / "r").string() + " --init 1,2", dir / "bad"), 1);
+  EXPECT_NE(test::readText(dir / "bad.err").find("--init 1,2: expected gt or four numbers"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "r"));
+  fs::create_directories(dir / "mine" / "localize");
+  std::ofstream(dir / "mine" / "localize" / "notes.txt") << "mine";
+  EXPECT_EQ(test::runCli(localize + " --out " + (dir / "mine").string(), dir / "foreign"), 1);
+  EXPECT_EQ(test::readText(dir / "mine" / "localize" / "notes.txt"), "mine");
+  EXPECT_EQ(test::runCli("-q map --out " + (dir / "m2").string(), dir / "neither"), 1);
+  EXPECT_NE(test::readText(dir / "neither.err").find("give either a RECORDING or --town"), std::string::npos);
+  EXPECT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "drive").string() +
+                             " --out " + (dir / "r").string(),
+                         dir / "notmap"),
+            1);
+  EXPECT_NE(test::readText(dir / "notmap.err").find("not a map folder"), std::string::npos);
+}
