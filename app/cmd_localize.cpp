@@ -76,8 +76,9 @@ void registerLocalizeCommand(CLI::App& app) {
       ->required();
   cmd->add_flag("--force", o.force, kForceHelp);
   cmd->add_option("--init", o.init,
-                  "Start: 'gt' (the first ground-truth pose) or a guess X,Y,Z,YAW_DEG of the sensor in the map frame "
-                  "(metres and degrees off), refined by a search around it")
+                  "Start: 'gt' (the first ground-truth pose), a guess X,Y,Z,YAW_DEG of the sensor in the map frame "
+                  "(metres and degrees off), refined by a search around it, or 'global' (no prior: a place search over "
+                  "the whole map, verified by registration)")
       ->capture_default_str();
   cmd->add_option("-c,--config", o.configs,
                   "Parameter file, JSON or YAML: {localize: {...}, lidarloc: {...}, plausibility: {...}} (may repeat)");

@@ -10,10 +10,12 @@
 #include <memory>
 #include <numeric>
 #include <optional>
+#include <sstream>
 #include <unordered_map>
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/localization/global_search.h"
 #include "pipeline/localization/localizer.h"
 #include "pipeline/localization/map_building.h"
 #include "pipeline/localization/prior_map.h"
@@ -227,6 +229,26 @@ TEST(Localize, StartsFromAGuessMetresAndDegreesOff) {
   EXPECT_TRUE(first.flag.empty());
 }
 
+// No prior at all: the place search over the whole map finds the start, and the
+// registration of its candidates picks the right one by a clear margin.
+TEST(Localize, GlobalStartFindsTheDriveWithoutAPrior) {
+  const sim::Simulation& drive = tinyDrive();
+  const GlobalSearch search(tinySurvey());
+  ASSERT_GT(search.places(), 500u);
+  const PointCloud scan = drive.scan(0);
+  std::vector<Pose> hypotheses;
+  for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates)) hypotheses.push_back(c.pose);
+  ASSERT_EQ(hypotheses.size(), kGlobalStartCandidates);
+  auto localizer = makeLocalizer(tinySurvey());
+  const LocalizedFrame first = localizer->start(scan, drive.frameTimestamp(0), hypotheses, kGlobalStartYawRangeDeg);
+  const Pose truth = drive.sensorPose(drive.frameTimestamp(0));
+  EXPECT_LT((first.pose.translation() - truth.translation()).norm(), 0.1);
+  EXPECT_LT(yawError(first.pose, truth), 0.5);
+  const MapLocalizer::StartReport& report = localizer->startReport();
+  EXPECT_EQ(report.hypotheses, kGlobalStartCandidates);
+  EXPECT_GT(report.inlier_ratio - report.runner_up_inlier_ratio, 0.15);
+}
+
 TEST(Localize, StartFarFromTheMapFailsWithAClearMessage) {
   const sim::Simulation& drive = tinyDrive();
   auto localizer = makeLocalizer(tinySurvey());
@@ -410,6 +432,7 @@ TEST(LocalizeParameters, BadValuesNameTheKey) {
 
 TEST(LocalizeStart, ParsesGroundTruthAndGuesses) {
   EXPECT_EQ(parseLocalizationStart("gt").kind, LocalizationStart::Kind::GroundTruth);
+  EXPECT_EQ(parseLocalizationStart("global").kind, LocalizationStart::Kind::Global);
   const LocalizationStart guess = parseLocalizationStart("10,-2.5,1.8,90");
   EXPECT_EQ(guess.kind, LocalizationStart::Kind::Guess);
   EXPECT_TRUE(guess.guess.translation().isApprox(Eigen::Vector3d(10, -2.5, 1.8)));
@@ -507,6 +530,24 @@ TEST(LocalizeCli, MapLocalizeAndEvaluateASimulatedDrive) {
   const nlohmann::json metrics = readJsonFile(dir / "eval" / "metrics.json");
   const std::string text = metrics.dump();
   ASSERT_NE(text.find("localize"), std::string::npos);
+  // The same without any prior: a global start.
+  ASSERT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "map").string() +
+                             " --init global --max-frames 3 --out " + (dir / "global").string(),
+                         dir / "global"),
+            0)
+      << test::readText(dir / "global.err");
+  const nlohmann::json run = readJsonFile(dir / "global" / "localize" / "run.json");
+  EXPECT_EQ(run["parameters"]["start"]["kind"], "global");
+  EXPECT_GT(run["parameters"]["start"]["places"].get<int>(), 100);
+  const std::string global_first = test::readText(dir / "global" / "localize" / "poses_kitti.txt");
+  const std::string gt_first = test::readText(dir / "results" / "localize" / "poses_kitti.txt");
+  const auto position = [](const std::string& kitti) {
+    std::istringstream in(kitti.substr(0, kitti.find('\n')));
+    std::vector<double> v(12);
+    for (double& x : v) in >> x;
+    return Eigen::Vector3d(v[3], v[7], v[11]);
+  };
+  EXPECT_LT((position(global_first) - position(gt_first)).norm(), 0.1);
   // A map of the drive itself (its ground truth) localizes it as well.
   ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "drive-map").string(), dir / "map2"), 0)
       << test::readText(dir / "map2.err");
@@ -522,7 +563,7 @@ TEST(LocalizeCli, BadStartsAndForeignOutputsAreRefused) {
   ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "map").string(), dir / "map"), 0);
   const std::string localize = "-q localize " + (dir / "drive").string() + " --map " + (dir / "map").string();
   EXPECT_EQ(test::runCli(localize + " --out " + (dir / "r").string() + " --init 1,2", dir / "bad"), 1);
-  EXPECT_NE(test::readText(dir / "bad.err").find("--init 1,2: expected gt or four numbers"), std::string::npos);
+  EXPECT_NE(test::readText(dir / "bad.err").find("--init 1,2: expected gt, global or four numbers"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "r"));
   fs::create_directories(dir / "mine" / "localize");
   std::ofstream(dir / "mine" / "localize" / "notes.txt") << "mine";

@@ -12,6 +12,7 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
+#include "pipeline/localization/global_search.h"
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "pipeline/registration/odometry/local_map.h"
@@ -33,6 +34,11 @@ constexpr double kFineKernelPerDistance = 0.2;
 // Where the map is not planar its points are up to a resolution apart: a scan point
 // on it may lie this many inlier distances from the nearest one.
 constexpr float kOffPlaneInlierFactor = 2.5f;
+// A start is taken only when its inlier ratio beats that of any other place by this
+// much (right global starts win by 0.3 or more; wrong ones by a few hundredths).
+constexpr double kMinStartMargin = 0.15;
+// [m] start hypotheses that end farther apart than this are different places.
+constexpr double kDistinctPlaces = 2.0;
 // [m] edge of the square tiles in which the map is loaded around the vehicle.
 constexpr double kTileSize = 25.0;
 
@@ -47,7 +53,7 @@ double parseNumber(const std::string& text, const std::string& whole) {
   const char* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, value);
   if (ec != std::errc() || ptr != end || !std::isfinite(value))
-    throw Error("--init " + whole + ": '" + text + "' is not a number (expected gt or X,Y,Z,YAW_DEG)");
+    throw Error("--init " + whole + ": '" + text + "' is not a number (expected gt, global or X,Y,Z,YAW_DEG)");
   return value;
 }
 
@@ -102,9 +108,22 @@ json LocalizationParams::toJson() const {
           {"acquire_yaw_deg", acquire_yaw_deg}};
 }
 
+const char* startKindName(LocalizationStart::Kind kind) {
+  switch (kind) {
+    case LocalizationStart::Kind::GroundTruth: return "gt";
+    case LocalizationStart::Kind::Guess: return "guess";
+    case LocalizationStart::Kind::Global: return "global";
+  }
+  return "";
+}
+
 LocalizationStart parseLocalizationStart(const std::string& text) {
   LocalizationStart start;
   if (text == "gt") return start;
+  if (text == "global") {
+    start.kind = LocalizationStart::Kind::Global;
+    return start;
+  }
   std::vector<double> values;
   std::size_t begin = 0;
   while (begin <= text.size()) {
@@ -113,7 +132,7 @@ LocalizationStart parseLocalizationStart(const std::string& text) {
     begin = comma + 1;
   }
   if (values.size() != 4)
-    throw Error("--init " + text + ": expected gt or four numbers X,Y,Z,YAW_DEG, got " +
+    throw Error("--init " + text + ": expected gt, global or four numbers X,Y,Z,YAW_DEG, got " +
                 std::to_string(values.size()));
   for (int i = 0; i < 3; ++i)
     if (std::abs(values[i]) > 1e9) throw Error("--init " + text + ": a position beyond 1e9 m");
@@ -194,6 +213,7 @@ struct MapLocalizer::Impl {
   odometry::SweepDeskewer deskewer;
   std::vector<Eigen::Vector3f> deskewed;
 
+  StartReport start_report;
   bool has_pose = false;
   Pose pose = Pose::Identity();
   double last_timestamp = 0;
@@ -292,13 +312,13 @@ struct MapLocalizer::Impl {
 
   // The start search: heading hypotheses around the guess, each aligned from far to
   // near; the one with the most of the scan on the map wins.
-  Match acquire(const std::vector<Eigen::Vector3f>& source, const Pose& guess) {
+  Match acquire(const std::vector<Eigen::Vector3f>& source, const Pose& guess, double yaw_range_deg) {
     moveWindow(guess.translation().cast<float>());
     odometry::LocalMap acquire_map(static_cast<float>(params.acquire_voxel), params.map_points_per_voxel);
     MapTiles::Loaded acquire_tiles;
     tiles.update(guess.translation().cast<float>(), windowRadius(), acquire_map, acquire_tiles);
     std::vector<double> yaws = {0};
-    for (double y = kAcquireYawStepDeg; y <= params.acquire_yaw_deg + 1e-9; y += kAcquireYawStepDeg) {
+    for (double y = kAcquireYawStepDeg; y <= yaw_range_deg + 1e-9; y += kAcquireYawStepDeg) {
       yaws.push_back(y);
       yaws.push_back(-y);
     }
@@ -356,31 +376,54 @@ struct MapLocalizer::Impl {
     return deskewed;
   }
 
-  LocalizedFrame localize(const PointCloud& cloud, double timestamp, const std::optional<Pose>& start) {
+  // starts: the first scan's hypotheses (searched within yaw_range_deg of each; the
+  // best match wins); empty for every later scan.
+  LocalizedFrame localize(const PointCloud& cloud, double timestamp, const std::vector<Pose>& starts,
+                          double yaw_range_deg) {
     const auto begin = std::chrono::steady_clock::now();
-    if (!has_pose && !start) throw Error("localize: the first scan needs a start pose");
+    if (!has_pose && starts.empty()) throw Error("localize: the first scan needs a start pose");
     const double dt = has_pose ? timestamp - last_timestamp : 0.0;
     const Pose motion = odometryMotion(cloud, timestamp);
     const std::vector<Eigen::Vector3f>& source = sourcePoints(cloud, motion, dt);
-    const Pose predicted = has_pose ? Pose(pose * motion) : *start;
+    Pose predicted = has_pose ? Pose(pose * motion) : starts.front();
 
     LocalizedFrame out;
     Match match;
     bool accepted = false;
     if (!has_pose) {
-      match = acquire(source, predicted);
+      start_report = StartReport{};
+      start_report.hypotheses = starts.size();
+      std::vector<Match> matches;
+      for (const Pose& start : starts) matches.push_back(acquire(source, start, yaw_range_deg));
+      std::size_t best = 0;
+      for (std::size_t i = 1; i < matches.size(); ++i)
+        if (matches[i].aligned.converged && matches[i].inlier_ratio > matches[best].inlier_ratio) best = i;
+      match = matches[best];
+      predicted = starts[best];
       accepted = acceptable(match, predicted, false);
+      start_report.inlier_ratio = match.inlier_ratio;
+      // The runner-up elsewhere: a start is only as certain as it is unlike the others.
+      for (const Match& m : matches)
+        if (m.aligned.converged &&
+            (m.aligned.motion.translation() - match.aligned.motion.translation()).norm() > kDistinctPlaces)
+          start_report.runner_up_inlier_ratio = std::max(start_report.runner_up_inlier_ratio, m.inlier_ratio);
       if (!accepted)
         throw Error("localize: the first scan does not match the map around the start pose (best: " +
                     std::to_string(static_cast<int>(100 * match.inlier_ratio)) + " % of its points on the map, " +
                     std::to_string(static_cast<int>(100 * params.min_inlier_ratio)) +
                     " % needed); is the start in the map's frame?");
+      if (match.inlier_ratio - start_report.runner_up_inlier_ratio < kMinStartMargin)
+        throw Error("localize: the start is ambiguous: " + std::to_string(static_cast<int>(100 * match.inlier_ratio)) +
+                    " % of the first scan's points on the map at the best place, " +
+                    std::to_string(static_cast<int>(100 * start_report.runner_up_inlier_ratio)) +
+                    " % at another; give a guess (--init X,Y,Z,YAW_DEG)");
+      moveWindow(match.aligned.motion.translation().cast<float>());
     } else {
       moveWindow(predicted.translation().cast<float>());
       match = track(source, predicted);
       accepted = acceptable(match, predicted, true);
       if (!accepted && bridged_in_a_row >= params.lost_after) {
-        match = acquire(source, predicted);
+        match = acquire(source, predicted, params.acquire_yaw_deg);
         accepted = acceptable(match, predicted, false);
       }
     }
@@ -419,8 +462,17 @@ MapLocalizer::MapLocalizer(const PriorMap& map, const LocalizationParams& params
 MapLocalizer::~MapLocalizer() = default;
 
 LocalizedFrame MapLocalizer::localize(const PointCloud& scan, double timestamp, const std::optional<Pose>& start) {
-  return impl_->localize(scan, timestamp, start);
+  return impl_->localize(scan, timestamp, start ? std::vector<Pose>{*start} : std::vector<Pose>{},
+                         impl_->params.acquire_yaw_deg);
 }
+
+LocalizedFrame MapLocalizer::start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses,
+                                   double yaw_range_deg) {
+  if (hypotheses.empty()) throw Error("localize: no start hypothesis for the first scan");
+  return impl_->localize(scan, timestamp, hypotheses, yaw_range_deg);
+}
+
+const MapLocalizer::StartReport& MapLocalizer::startReport() const { return impl_->start_report; }
 
 json MapLocalizer::parameters() const {
   return {{"localize", impl_->params.toJson()}, {"lidarloc", impl_->odometry->parameters()}};
@@ -439,7 +491,7 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
   if (options.start.kind == LocalizationStart::Kind::GroundTruth) {
     if (!recording.info(0).ground_truth)
       throw InputError(recording.root(), "--init gt needs a ground-truth pose of the first frame, and it has none "
-                                         "(give a guess: --init X,Y,Z,YAW_DEG)");
+                                         "(give a guess: --init X,Y,Z,YAW_DEG, or --init global)");
     start = *recording.info(0).ground_truth;
   }
   MapLocalizer localizer(map, options.params, options.odometry_params, options.odometry_limits);
@@ -447,12 +499,29 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
 
   MethodRun run;
   run.method = "localize";
+  double global_ms = 0;
+  std::size_t places = 0;
   Progress progress("localizing", frames);
   for (std::size_t i = 0; i < frames; ++i) {
     throwIfInterrupted();
     const Frame frame = recording.load(i);
-    const LocalizedFrame localized =
-        localizer.localize(frame.cloud, frame.info.timestamp, i == 0 ? std::optional<Pose>(start) : std::nullopt);
+    LocalizedFrame localized;
+    if (i > 0) {
+      localized = localizer.localize(frame.cloud, frame.info.timestamp);
+    } else if (options.start.kind == LocalizationStart::Kind::Global) {
+      const auto search_begin = std::chrono::steady_clock::now();
+      const GlobalSearch search(map);
+      std::vector<Pose> hypotheses;
+      for (const GlobalSearch::Candidate& c : search.candidates(frame.cloud, kGlobalStartCandidates))
+        hypotheses.push_back(c.pose);
+      if (hypotheses.empty())
+        throw InputError(frame.info.scan_path, "--init global: the scan shows no walls to search the map with");
+      localized = localizer.start(frame.cloud, frame.info.timestamp, hypotheses, kGlobalStartYawRangeDeg);
+      global_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - search_begin).count();
+      places = search.places();
+    } else {
+      localized = localizer.localize(frame.cloud, frame.info.timestamp, start);
+    }
     FrameRecord record;
     record.index = i;
     record.id = frame.info.id;
@@ -468,6 +537,14 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
   progress.finish();
   run.parameters = localizer.parameters();
   run.parameters["map_memory_bytes"] = localizer.mapMemory();
+  const MapLocalizer::StartReport& report = localizer.startReport();
+  json start_json = {{"kind", startKindName(options.start.kind)},
+                     {"hypotheses", report.hypotheses},
+                     {"inlier_ratio", report.inlier_ratio},
+                     {"runner_up_inlier_ratio", report.runner_up_inlier_ratio}};
+  if (options.start.kind == LocalizationStart::Kind::Global)
+    start_json.update({{"method", "range-profile place search + registration"}, {"places", places}, {"ms", global_ms}});
+  run.parameters["start"] = start_json;
   return run;
 }
 

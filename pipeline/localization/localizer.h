@@ -11,13 +11,16 @@
 // counts as lost (flagged "lost") and every frame tries to reacquire the map around
 // the predicted pose with the wide search of the start.
 //
-// The start: the first ground-truth pose, or a guess (metres and degrees off) refined
-// by a coarse-to-fine search over the map around it.
+// The start: the first ground-truth pose, a guess (metres and degrees off) refined by
+// a coarse-to-fine search over the map around it, or no prior at all: candidates of a
+// place search over the whole map (global_search.h), each refined the same way; the
+// winner must match clearly better than any other place.
 #include <cstddef>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "pipeline/geometry/pose.h"
 #include "pipeline/localization/prior_map.h"
@@ -54,13 +57,21 @@ struct LocalizationParams {
   nlohmann::json toJson() const;
 };
 
+// The global start verifies this many candidates of the place search by
+// registration, each within this many degrees of its heading (good to a sector).
+inline constexpr std::size_t kGlobalStartCandidates = 16;
+inline constexpr double kGlobalStartYawRangeDeg = 5.0;
+
 struct LocalizationStart {
-  enum class Kind { GroundTruth, Guess } kind = Kind::GroundTruth;
+  // GroundTruth: the first ground-truth pose; Guess: `guess`, searched around; Global:
+  // no prior, candidates from a place search over the whole map (global_search.h).
+  enum class Kind { GroundTruth, Guess, Global } kind = Kind::GroundTruth;
   Pose guess = Pose::Identity();  // Kind::Guess: sensor pose in the map frame
 };
-// "gt" or "X,Y,Z,YAW_DEG" (sensor position in the map frame, heading in degrees
-// counter-clockwise from x); Error naming the value otherwise.
+// "gt", "global" or "X,Y,Z,YAW_DEG" (sensor position in the map frame, heading in
+// degrees counter-clockwise from x); Error naming the value otherwise.
 LocalizationStart parseLocalizationStart(const std::string& text);
+const char* startKindName(LocalizationStart::Kind kind);
 
 struct LocalizedFrame {
   Pose pose = Pose::Identity();  // sensor pose in the map frame
@@ -81,6 +92,18 @@ class MapLocalizer {
 
   // The first scan needs a start pose (a guess or the truth); later ones predict it.
   LocalizedFrame localize(const PointCloud& scan, double timestamp, const std::optional<Pose>& start = std::nullopt);
+  // The first scan from several hypotheses, each searched within yaw_range_deg; the
+  // one that matches best wins.
+  LocalizedFrame start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses,
+                       double yaw_range_deg);
+  // How certain the start was: the winner's inlier ratio against the best one of a
+  // hypothesis that ended elsewhere (0 when none did).
+  struct StartReport {
+    std::size_t hypotheses = 0;
+    double inlier_ratio = 0;
+    double runner_up_inlier_ratio = 0;
+  };
+  const StartReport& startReport() const;
   nlohmann::json parameters() const;
   // Memory of the map's search structures [bytes].
   std::size_t mapMemory() const;

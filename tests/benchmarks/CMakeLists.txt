@@ -16,3 +16,6 @@ target_compile_definitions(bench_odometry PRIVATE LIDARLOC_SHARED_DATA_DIR="${LI
 add_executable(bench_readers bench_readers.cpp)
 target_include_directories(bench_readers PRIVATE "${PROJECT_SOURCE_DIR}" ${PCL_INCLUDE_DIRS})
 target_link_libraries(bench_readers PRIVATE lidarloc_recording pcl_io benchmark::benchmark)
+add_executable(bench_global_start bench_global_start.cpp)
+target_include_directories(bench_global_start PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_global_start PRIVATE lidarloc_localization)

@@ -1,0 +1,190 @@
+#include "pipeline/localization/global_search.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace lidarloc {
+namespace {
+
+constexpr float kCell = 1.0f;             // [m] grid cell
+constexpr int kPlaceStride = 2;           // places every this many cells
+constexpr int kSectors = 120;             // 3 degrees each
+constexpr float kProfileRange = 40.0f;    // [m]
+constexpr float kBandLow = 2.0f;          // [m] above the ground: above most cars
+constexpr float kBandHigh = 3.5f;         // [m] what a roof LIDAR sees of walls at some distance
+constexpr int kHistogramBins = 8;
+constexpr float kMismatchCap = 10.0f;     // [m] per sector: traffic may hide a wall
+constexpr std::size_t kShortlist = 3000;  // places compared under every shift
+// The scan's ground: this quantile of the heights of its points within this ring.
+constexpr double kGroundQuantile = 0.1;
+constexpr float kGroundRingMin = 3.0f, kGroundRingMax = 15.0f;
+
+constexpr double kTwoPi = 2.0 * M_PI;
+
+int sectorOf(float x, float y) {
+  double a = std::atan2(y, x);
+  if (a < 0) a += kTwoPi;
+  return std::min(kSectors - 1, static_cast<int>(a / kTwoPi * kSectors));
+}
+
+std::vector<float> histogramOf(const std::vector<float>& profile) {
+  std::vector<float> h(kHistogramBins, 0.0f);
+  for (float r : profile) h[std::min(kHistogramBins - 1, static_cast<int>(r / kProfileRange * kHistogramBins))] += 1.0f;
+  for (float& v : h) v /= static_cast<float>(profile.size());
+  return h;
+}
+
+float histogramDistance(const std::vector<float>& a, const std::vector<float>& b) {
+  float d = 0;
+  for (int i = 0; i < kHistogramBins; ++i) d += std::abs(a[i] - b[i]);
+  return d;
+}
+
+// The mismatch of two profiles with b turned by `shift` sectors, and the best shift.
+std::pair<float, int> bestShift(const std::vector<float>& query, const std::vector<float>& place) {
+  float best = std::numeric_limits<float>::infinity();
+  int best_shift = 0;
+  for (int shift = 0; shift < kSectors; ++shift) {
+    float sum = 0;
+    for (int i = 0; i < kSectors && sum < best * kSectors; ++i)
+      sum += std::min(kMismatchCap, std::abs(query[i] - place[(i + shift) % kSectors]));
+    const float mean = sum / kSectors;
+    if (mean < best) best = mean, best_shift = shift;
+  }
+  return {best, best_shift};
+}
+
+}  // namespace
+
+GlobalSearch::GlobalSearch(const PriorMap& map) {
+  const Eigen::AlignedBox3f box = map.bounds();
+  if (box.isEmpty()) return;
+  origin_x_ = box.min().x();
+  origin_y_ = box.min().y();
+  width_ = static_cast<int>(std::ceil(box.sizes().x() / kCell)) + 1;
+  height_ = static_cast<int>(std::ceil(box.sizes().y() / kCell)) + 1;
+  const auto cells = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
+  ground_.assign(cells, std::numeric_limits<float>::infinity());
+  structure_.assign(cells, 0);
+  auto cellOf = [&](const Eigen::Vector3f& p) {
+    const int cx = std::clamp(static_cast<int>((p.x() - origin_x_) / kCell), 0, width_ - 1);
+    const int cy = std::clamp(static_cast<int>((p.y() - origin_y_) / kCell), 0, height_ - 1);
+    return static_cast<std::size_t>(cy) * width_ + cx;
+  };
+  for (const Eigen::Vector3f& p : map.cloud.points) ground_[cellOf(p)] = std::min(ground_[cellOf(p)], p.z());
+  // A cell's ground is the lowest ground around it: a wall's cell may hold no road.
+  std::vector<float> local = ground_;
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      float low = ground_[static_cast<std::size_t>(y) * width_ + x];
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if (nx >= 0 && ny >= 0 && nx < width_ && ny < height_)
+            low = std::min(low, ground_[static_cast<std::size_t>(ny) * width_ + nx]);
+        }
+      local[static_cast<std::size_t>(y) * width_ + x] = low;
+    }
+  for (const Eigen::Vector3f& p : map.cloud.points) {
+    const std::size_t c = cellOf(p);
+    const float above = p.z() - local[c];
+    if (above >= kBandLow && above <= kBandHigh) structure_[c] = 1;
+  }
+
+  auto free = [&](int x, int y) {
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= width_ || ny >= height_) return false;
+        if (structure_[static_cast<std::size_t>(ny) * width_ + nx]) return false;
+      }
+    const float g = ground_[static_cast<std::size_t>(y) * width_ + x];
+    // On the ground, not on a roof: as low as the ground around it.
+    return std::isfinite(g) && g <= local[static_cast<std::size_t>(y) * width_ + x] + 0.5f;
+  };
+  for (int y = 1; y < height_ - 1; y += kPlaceStride)
+    for (int x = 1; x < width_ - 1; x += kPlaceStride)
+      if (free(x, y))
+        places_.push_back({origin_x_ + (x + 0.5f) * kCell, origin_y_ + (y + 0.5f) * kCell,
+                           ground_[static_cast<std::size_t>(y) * width_ + x], {}, {}});
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, places_.size(), 256), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      places_[i].profile = profileAt(places_[i].x, places_[i].y);
+      places_[i].histogram = histogramOf(places_[i].profile);
+    }
+  });
+}
+
+std::vector<float> GlobalSearch::profileAt(float x, float y) const {
+  std::vector<float> profile(kSectors, kProfileRange);
+  for (int s = 0; s < kSectors; ++s) {
+    const double angle = (s + 0.5) * kTwoPi / kSectors;
+    const auto dx = static_cast<float>(std::cos(angle)), dy = static_cast<float>(std::sin(angle));
+    for (float r = kCell; r < kProfileRange; r += kCell) {
+      const int cx = static_cast<int>((x + r * dx - origin_x_) / kCell);
+      const int cy = static_cast<int>((y + r * dy - origin_y_) / kCell);
+      if (cx < 0 || cy < 0 || cx >= width_ || cy >= height_) break;
+      if (structure_[static_cast<std::size_t>(cy) * width_ + cx]) {
+        profile[s] = r;
+        break;
+      }
+    }
+  }
+  return profile;
+}
+
+std::vector<GlobalSearch::Candidate> GlobalSearch::candidates(const PointCloud& scan, std::size_t count) const {
+  // The scan's ground below the sensor, from the points around the car.
+  std::vector<float> heights;
+  for (const Eigen::Vector3f& p : scan.points) {
+    const float r = p.head<2>().norm();
+    if (r >= kGroundRingMin && r <= kGroundRingMax) heights.push_back(p.z());
+  }
+  if (heights.size() < 100 || places_.empty()) return {};
+  const auto quantile = static_cast<std::size_t>(kGroundQuantile * static_cast<double>(heights.size()));
+  std::nth_element(heights.begin(), heights.begin() + static_cast<std::ptrdiff_t>(quantile), heights.end());
+  const float ground = heights[quantile];
+
+  std::vector<float> query(kSectors, kProfileRange);
+  bool any = false;
+  for (const Eigen::Vector3f& p : scan.points) {
+    const float above = p.z() - ground;
+    const float r = p.head<2>().norm();
+    if (above < kBandLow || above > kBandHigh || r < kCell || r >= kProfileRange) continue;
+    float& slot = query[sectorOf(p.x(), p.y())];
+    slot = std::min(slot, r);
+    any = true;
+  }
+  if (!any) return {};
+  const std::vector<float> histogram = histogramOf(query);
+
+  std::vector<std::pair<float, std::size_t>> ranked(places_.size());
+  for (std::size_t i = 0; i < places_.size(); ++i) ranked[i] = {histogramDistance(histogram, places_[i].histogram), i};
+  const std::size_t shortlist = std::min(kShortlist, ranked.size());
+  std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(shortlist), ranked.end());
+
+  std::vector<std::pair<std::pair<float, int>, std::size_t>> matched(shortlist);
+  tbb::parallel_for(std::size_t{0}, shortlist, [&](std::size_t k) {
+    matched[k] = {bestShift(query, places_[ranked[k].second].profile), ranked[k].second};
+  });
+  std::sort(matched.begin(), matched.end(), [](const auto& a, const auto& b) { return a.first.first < b.first.first; });
+
+  std::vector<Candidate> out;
+  for (std::size_t k = 0; k < std::min(count, matched.size()); ++k) {
+    const Place& place = places_[matched[k].second];
+    const double yaw = (matched[k].first.second + 0.0) * kTwoPi / kSectors;
+    Candidate c;
+    c.pose = Pose::Identity();
+    c.pose.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    c.pose.translation() = Eigen::Vector3d(place.x, place.y, place.ground - ground);
+    c.distance = matched[k].first.first;
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace lidarloc
