@@ -14,8 +14,11 @@ constexpr float kCell = 1.0f;             // [m] grid cell
 constexpr int kPlaceStride = 2;           // places every this many cells
 constexpr int kSectors = 120;             // 3 degrees each
 constexpr float kProfileRange = 40.0f;    // [m]
-constexpr float kBandLow = 2.0f;          // [m] above the ground: above most cars
-constexpr float kBandHigh = 3.5f;         // [m] what a roof LIDAR sees of walls at some distance
+// [m] above the ground: the band just above a roof LIDAR (above most cars), where
+// every preset sees a wall from a few metres on (the HDL-64's +2 degrees reach 2.4 m
+// at about 14 m; higher bands are seen only far away, so near structure differs).
+constexpr float kBandLow = 1.9f;
+constexpr float kBandHigh = 2.4f;
 constexpr int kHistogramBins = 8;
 constexpr float kMismatchCap = 10.0f;     // [m] per sector: traffic may hide a wall
 constexpr std::size_t kShortlist = 3000;  // places compared under every shift

@@ -2,8 +2,8 @@
 // A global start: where in the map could this scan have been taken, with no prior?
 //
 // The map is reduced to a 2D grid: the ground height of each cell and whether it holds
-// structure at a wall's height above the ground (kStructureBand: above cars, within
-// what a roof-mounted LIDAR sees nearby). Every free cell on the ground, on a grid of
+// structure just above a roof LIDAR's height (1.9-2.4 m above the ground: above most
+// cars, and seen by every LIDAR preset from a few metres on). Every free cell on the ground, on a grid of
 // kPlaceSpacing, is a place the vehicle could be; each place gets a range profile: per
 // azimuth sector, the distance to the first structure cell (a 2D ray march through the
 // grid, so what walls hide stays hidden). The scan gets the same profile from its

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     t = Clock::now();
     std::vector<Pose> hypotheses;
     for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates)) hypotheses.push_back(c.pose);
+    const double search_s = secondsSince(t);
     bool ok = false;
     double error = -1;
     try {
@@ -77,8 +78,9 @@ int main(int argc, char** argv) {
     seconds.push_back(secondsSince(t));
     right += ok ? 1 : 0;
     const char* verdict = ok ? "right" : error < 0 ? "refused" : "wrong";
-    std::fprintf(stderr, "start %d/%d: %s in %.2f s (inlier ratio %.2f, runner-up %.2f)\n", seed, starts, verdict,
-                 seconds.back(), localizer.startReport().inlier_ratio, localizer.startReport().runner_up_inlier_ratio);
+    std::fprintf(stderr, "start %d/%d: %s in %.2f s (place search %.2f s; inlier ratio %.2f, runner-up %.2f)\n", seed,
+                 starts, verdict, seconds.back(), search_s, localizer.startReport().inlier_ratio,
+                 localizer.startReport().runner_up_inlier_ratio);
   }
   std::printf("## Global start in %s (%d random starts, %zu places)\n\n", town_name.c_str(), starts, search.places());
   std::printf("| right (<= 0.5 m, 2 deg) | refused | wrong | median s | p95 s | max s | survey map s | place index s |\n");
