@@ -37,6 +37,9 @@ constexpr float kOffPlaneInlierFactor = 2.5f;
 // A start is taken only when its inlier ratio beats that of any other place by this
 // much (right global starts win by 0.3 or more; wrong ones by a few hundredths).
 constexpr double kMinStartMargin = 0.15;
+// A lost track searches the map around its prediction every this many frames (the
+// search costs several times a tracked frame).
+constexpr int kLostSearchEvery = 5;
 // [m] start hypotheses that end farther apart than this are different places.
 constexpr double kDistinctPlaces = 2.0;
 // [m] edge of the square tiles in which the map is loaded around the vehicle.
@@ -422,7 +425,8 @@ struct MapLocalizer::Impl {
       moveWindow(predicted.translation().cast<float>());
       match = track(source, predicted);
       accepted = acceptable(match, predicted, true);
-      if (!accepted && bridged_in_a_row >= params.lost_after) {
+      if (!accepted && bridged_in_a_row >= params.lost_after &&
+          (bridged_in_a_row - params.lost_after) % kLostSearchEvery == 0) {
         match = acquire(source, predicted, params.acquire_yaw_deg);
         accepted = acceptable(match, predicted, false);
       }

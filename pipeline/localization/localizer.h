@@ -8,8 +8,8 @@
 // is accepted when it converged, enough of the scan lies on the map, and it corrects
 // the prediction by a plausible amount. Otherwise the odometry's prediction bridges
 // the frame (flagged "bridged"); after `lost_after` bridged frames in a row the track
-// counts as lost (flagged "lost") and every frame tries to reacquire the map around
-// the predicted pose with the wide search of the start.
+// counts as lost (flagged "lost") and every 5th frame tries to reacquire the map
+// around the predicted pose with the wide search of the start.
 //
 // The start: the first ground-truth pose, a guess (metres and degrees off) refined by
 // a coarse-to-fine search over the map around it, or no prior at all: candidates of a
