@@ -64,6 +64,11 @@ MethodErrors errorsOf(const evaluation::MethodEvaluation& m) {
   }
   e.ate = m.ate.translation_errors;
   for (const Pose& p : m.aligned_estimate) e.positions.push_back(p.translation());
+  for (std::size_t i = 0; i < m.aligned_estimate.size() && i < m.matched.ground_truth.size(); ++i) {
+    const Pose& truth = m.matched.ground_truth[i];
+    e.vehicle_translation.push_back(truth.linear().transpose() *
+                                    (m.aligned_estimate[i].translation() - truth.translation()));
+  }
   return e;
 }
 
@@ -227,6 +232,15 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                     std::vector<MethodErrors> errors;
                     for (const auto& m : e.methods) errors.push_back(errorsOf(m));
                     return axisErrorFigure(errors, colors, subtitle);
+                  }});
+  jobs.push_back({"12_vehicle_error.png",
+                  "Translation error, its longitudinal and lateral parts in the reference sensor frame, and yaw "
+                  "error over time." +
+                      aligned,
+                  [&e, colors, subtitle] {
+                    std::vector<MethodErrors> errors;
+                    for (const auto& m : e.methods) errors.push_back(errorsOf(m));
+                    return vehicleErrorFigure(errors, colors, subtitle);
                   }});
   jobs.push_back({"06_ate.png", "Each estimated path coloured by its absolute translation error (ATE)." + aligned,
                   [&e, reference, colors, subtitle] {

@@ -289,6 +289,38 @@ viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const Metho
   return figure;
 }
 
+viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                               const std::string& subtitle) {
+  if (errors.empty()) throw Error("no method errors to plot");
+  double t0 = std::numeric_limits<double>::infinity();
+  for (const MethodErrors& e : errors)
+    if (!e.times.empty()) t0 = std::min(t0, e.times.front());
+  if (!std::isfinite(t0)) throw Error("the methods' error series are empty");
+  viz::Figure figure;
+  figure.title = "Error in the vehicle frame over time";
+  figure.subtitle = subtitle;
+  for (const MethodErrors& e : errors) figure.legend.push_back(legendLine(e.method, colors.color(e.method)));
+  figure.columns = 2;
+  const char* titles[4] = {"translation error", "yaw error", "longitudinal error (forward +)", "lateral error (left +)"};
+  for (int panel = 0; panel < 4; ++panel) {
+    viz::ChartPanel chart;
+    chart.title = titles[panel];
+    chart.x_axis.label = errors.front().time_label;
+    chart.y_axis.label = panel == 1 ? "error [deg]" : "error [m]";
+    for (const MethodErrors& e : errors) {
+      std::vector<double> t, v;
+      for (std::size_t i = 0; i < e.times.size() && i < e.vehicle_translation.size() && i < e.rotation.size(); ++i) {
+        t.push_back(e.times[i] - t0);
+        const Eigen::Vector3d& d = e.vehicle_translation[i];
+        v.push_back(panel == 0 ? d.norm() : panel == 1 ? e.rotation[i].z() * kDeg : d[panel - 2]);
+      }
+      chart.series.push_back(line(std::move(t), std::move(v), colors.color(e.method), kEstimateWidth));
+    }
+    figure.panels.push_back(std::move(chart));
+  }
+  return figure;
+}
+
 viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
                       const MethodColors& colors, const std::string& subtitle) {
   checkTrajectory(reference);

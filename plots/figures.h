@@ -44,6 +44,9 @@ struct MethodErrors {
   std::vector<Eigen::Vector3d> rotation;     // roll, pitch, yaw differences, wrapped [rad]
   std::vector<double> ate;                   // translation error after alignment [m]
   std::vector<Eigen::Vector3d> positions;    // aligned estimated positions [m]
+  // The aligned translation error in the reference sensor frame: longitudinal (x,
+  // forward), lateral (y, left), vertical (z) [m].
+  std::vector<Eigen::Vector3d> vehicle_translation;
 };
 
 // KITTI-style drift of one method per segment length.
@@ -91,6 +94,11 @@ viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColor
 // 8. ATE RMSE and processing rate per method.
 viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const MethodColors& colors,
                              const std::string& subtitle);
+
+// 12. The error as the vehicle feels it: translation error, longitudinal and lateral
+// error (in the reference sensor frame) and yaw error over time.
+viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                               const std::string& subtitle);
 
 // 9. Two consecutive scans before and after alignment, coloured by scan: target (the
 // later scan) in its own frame, source moved by the identity (before) and by

@@ -244,6 +244,36 @@ TEST_F(Figures, AxisErrorsOverTime) {
   }
 }
 
+TEST_F(Figures, VehicleFrameErrorsOverTime) {
+  std::vector<plots::MethodErrors> errors(2);
+  for (int m = 0; m < 2; ++m) {
+    errors[m].method = m == 0 ? "icp" : "gicp";
+    for (std::size_t i = 0; i < reference.times.size(); ++i) {
+      const double t = 0.1 * i, sign = m == 0 ? 1 : -0.5;  // different norms too
+      errors[m].times.push_back(reference.times[i]);
+      errors[m].vehicle_translation.push_back(sign * Eigen::Vector3d(0.4 + 0.1 * t, 0.2 * std::sin(t), 0.05));
+      errors[m].rotation.push_back(sign * Eigen::Vector3d(0.01, 0.02, 0.002 * t));
+    }
+  }
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::vehicleErrorFigure(errors, colors, "synthetic"), "12_vehicle_error", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 4u);
+  for (std::size_t panel = 0; panel < 4; ++panel) {
+    const viz::PlotArea& area = *layout.panels[panel].plot;
+    std::vector<std::vector<Eigen::Vector2d>> curves;
+    for (const auto& e : errors) {
+      curves.emplace_back();
+      for (std::size_t i = 0; i < e.times.size(); ++i) {
+        const Eigen::Vector3d& d = e.vehicle_translation[i];
+        const double v = panel == 0 ? d.norm() : panel == 1 ? e.rotation[i].z() * 180 / M_PI : d[panel - 2];
+        curves.back().push_back(area.toPixel(e.times[i] - e.times[0], v));
+      }
+    }
+    expectCurveColors(image, curves, {icp_color, gicp_color}, 15, "panel " + std::to_string(panel));
+  }
+}
+
 TEST_F(Figures, PathColouredByError) {
   // icp's error grows along the drive; its path is drawn in the colour of its error.
   plots::MethodErrors e;

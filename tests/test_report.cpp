@@ -123,14 +123,14 @@ TEST(Report, WholeReportOfTwoMethods) {
                          dir / "cli"),
             0)
       << test::readText(dir / "cli.err");
-  // Figures 1-8, and 9 and 10 for each method.
+  // Figures 1-8 and 12, and 9 and 10 for each method.
   std::vector<std::string> figures;
   for (const auto& entry : fs::directory_iterator(out / "figures")) figures.push_back(entry.path().filename().string());
   std::sort(figures.begin(), figures.end());
   const std::vector<std::string> expected = {
       "01_path.png",       "02_position.png", "03_orientation.png", "04_quaternion.png",
       "05_axis_error.png", "06_ate.png",      "07_drift.png",       "08_comparison.png",
-      "09_alignment_gicp.png", "09_alignment_icp.png", "10_map_gicp.png", "10_map_icp.png"};
+      "09_alignment_gicp.png", "09_alignment_icp.png", "10_map_gicp.png", "10_map_icp.png", "12_vehicle_error.png"};
   EXPECT_EQ(figures, expected);
 
   // The HTML carries every figure inside it, and the table of both methods.
