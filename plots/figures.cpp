@@ -254,71 +254,76 @@ viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Traj
                     2);
 }
 
-viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
-                            const std::string& subtitle) {
-  if (errors.empty()) throw Error("no method errors to plot");
-  double t0 = std::numeric_limits<double>::infinity();
-  for (const MethodErrors& e : errors)
-    if (!e.times.empty()) t0 = std::min(t0, e.times.front());
-  if (!std::isfinite(t0)) throw Error("the methods' error series are empty");
-  viz::Figure figure;
-  figure.title = "Per-axis error over time (estimate - reference)";
-  figure.subtitle = subtitle;
-  for (const MethodErrors& e : errors) figure.legend.push_back(legendLine(e.method, colors.color(e.method)));
-  figure.columns = 2;
-  // Row by row: x | roll, y | pitch, z | yaw.
-  const char* axes[3] = {"x", "y", "z"};
-  const char* angles[3] = {"roll", "pitch", "yaw"};
-  for (int row = 0; row < 3; ++row)
-    for (int rotation = 0; rotation < 2; ++rotation) {
-      viz::ChartPanel chart;
-      chart.title = std::string(rotation ? angles[row] : axes[row]) + " error";
-      chart.x_axis.label = errors.front().time_label;
-      chart.y_axis.label = rotation ? std::string("error [deg]") : std::string("error [m]");
-      for (const MethodErrors& e : errors) {
-        std::vector<double> t, v;
-        const auto& source = rotation ? e.rotation : e.translation;
-        for (std::size_t i = 0; i < e.times.size() && i < source.size(); ++i) {
-          t.push_back(e.times[i] - t0);
-          v.push_back(source[i][row] * (rotation ? kDeg : 1.0));
-        }
-        chart.series.push_back(line(std::move(t), std::move(v), colors.color(e.method), kEstimateWidth));
-      }
-      figure.panels.push_back(std::move(chart));
-    }
-  return figure;
-}
+namespace {
 
-viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
-                               const std::string& subtitle) {
+// Per-frame error series, one line per method in each panel, over time from the
+// earliest frame of any method. value(e, i) is panel's value at frame i of e, for the
+// first frames(e) frames.
+struct ErrorPanel {
+  std::string title;
+  std::string unit;
+  std::function<double(const MethodErrors&, std::size_t)> value;
+};
+
+viz::Figure errorSeriesFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors, std::string title,
+                              const std::string& subtitle, const std::vector<ErrorPanel>& panels,
+                              const std::function<std::size_t(const MethodErrors&)>& frames) {
   if (errors.empty()) throw Error("no method errors to plot");
   double t0 = std::numeric_limits<double>::infinity();
   for (const MethodErrors& e : errors)
     if (!e.times.empty()) t0 = std::min(t0, e.times.front());
   if (!std::isfinite(t0)) throw Error("the methods' error series are empty");
   viz::Figure figure;
-  figure.title = "Error in the vehicle frame over time";
+  figure.title = std::move(title);
   figure.subtitle = subtitle;
   for (const MethodErrors& e : errors) figure.legend.push_back(legendLine(e.method, colors.color(e.method)));
   figure.columns = 2;
-  const char* titles[4] = {"translation error", "yaw error", "longitudinal error (forward +)", "lateral error (left +)"};
-  for (int panel = 0; panel < 4; ++panel) {
+  for (const ErrorPanel& panel : panels) {
     viz::ChartPanel chart;
-    chart.title = titles[panel];
+    chart.title = panel.title;
     chart.x_axis.label = errors.front().time_label;
-    chart.y_axis.label = panel == 1 ? "error [deg]" : "error [m]";
+    chart.y_axis.label = "error [" + panel.unit + "]";
     for (const MethodErrors& e : errors) {
       std::vector<double> t, v;
-      for (std::size_t i = 0; i < e.times.size() && i < e.vehicle_translation.size() && i < e.rotation.size(); ++i) {
+      for (std::size_t i = 0; i < std::min(e.times.size(), frames(e)); ++i) {
         t.push_back(e.times[i] - t0);
-        const Eigen::Vector3d& d = e.vehicle_translation[i];
-        v.push_back(panel == 0 ? d.norm() : panel == 1 ? e.rotation[i].z() * kDeg : d[panel - 2]);
+        v.push_back(panel.value(e, i));
       }
       chart.series.push_back(line(std::move(t), std::move(v), colors.color(e.method), kEstimateWidth));
     }
     figure.panels.push_back(std::move(chart));
   }
   return figure;
+}
+
+}  // namespace
+
+viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                            const std::string& subtitle) {
+  // Row by row: x | roll, y | pitch, z | yaw.
+  const char* axes[3] = {"x", "y", "z"};
+  const char* angles[3] = {"roll", "pitch", "yaw"};
+  std::vector<ErrorPanel> panels;
+  for (int row = 0; row < 3; ++row) {
+    panels.push_back({std::string(axes[row]) + " error", "m",
+                      [row](const MethodErrors& e, std::size_t i) { return e.translation[i][row]; }});
+    panels.push_back({std::string(angles[row]) + " error", "deg",
+                      [row](const MethodErrors& e, std::size_t i) { return e.rotation[i][row] * kDeg; }});
+  }
+  return errorSeriesFigure(errors, colors, "Per-axis error over time (estimate - reference)", subtitle, panels,
+                           [](const MethodErrors& e) { return std::min(e.translation.size(), e.rotation.size()); });
+}
+
+viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                               const std::string& subtitle) {
+  const std::vector<ErrorPanel> panels = {
+      {"translation error", "m", [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].norm(); }},
+      {"yaw error", "deg", [](const MethodErrors& e, std::size_t i) { return e.rotation[i].z() * kDeg; }},
+      {"longitudinal error (forward +)", "m",
+       [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].x(); }},
+      {"lateral error (left +)", "m", [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].y(); }}};
+  return errorSeriesFigure(errors, colors, "Error in the vehicle frame over time", subtitle, panels,
+                           [](const MethodErrors& e) { return std::min(e.vehicle_translation.size(), e.rotation.size()); });
 }
 
 viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,

@@ -322,17 +322,14 @@ TEST(Localize, BridgesWhereTheMapEnds) {
 // ---------------------------------------------------------------- recording maps
 class RecordingMap : public ::testing::Test {
  protected:
-  // One drive on disk, shared by the tests of this suite.
-  static const fs::path& recording() {
-    static const fs::path dir = [] {
-      const fs::path d = fs::path(LIDARLOC_TEST_BINARY_DIR) / "scratch" / "RecordingMap.drive";
-      fs::remove_all(d);
-      sim::SimulationConfig config = driveConfig(1);
-      config.traffic_cars = 10;
-      config.format = PlyFormat::BinaryLittleEndian;
-      sim::simulate(config, d, {"simulate", {}, false});
-      return d;
-    }();
+  // A drive on disk, in the test's own scratch folder (ctest runs the tests of this
+  // suite in parallel processes).
+  static fs::path recording() {
+    const fs::path dir = test::scratchDir() / "drive";
+    sim::SimulationConfig config = driveConfig(1);
+    config.traffic_cars = 10;
+    config.format = PlyFormat::BinaryLittleEndian;
+    sim::simulate(config, dir, {"simulate", {}, false});
     return dir;
   }
   static std::vector<std::optional<Pose>> truth(const Recording& r) {
