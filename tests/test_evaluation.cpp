@@ -642,7 +642,10 @@ TEST(EvaluationRunResults, EveryMethodOfARunFolder) {
 
   const std::string md = metricsMarkdown(e);
   EXPECT_NE(md.find("| metric | unit | icp | odometry |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| Hz | Hz | 47.6 | 24.4 |"), std::string::npos) << md;
+  // The best value per row in bold: the highest rate, the lowest error.
+  EXPECT_NE(md.find("| Hz | Hz | **47.6** | 24.4 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| ATE max (origin) | m | **"), std::string::npos) << md;
+  EXPECT_NE(md.find("The best value of each row is in bold."), std::string::npos) << md;
   EXPECT_NE(md.find("2 flagged of 20 (fitness 2); 2 not converged"), std::string::npos) << md;
   EXPECT_NE(md.find("wrapped to (-pi, pi]"), std::string::npos);
 

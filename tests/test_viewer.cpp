@@ -6,6 +6,7 @@
 
 #include "app/viewer/layout.h"
 #include "app/viewer/metrics_table.h"
+#include "app/viewer/plot_range.h"
 #include "app/viewer/palette.h"
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
@@ -152,6 +153,7 @@ TEST(ViewerData, EvaluatesAgainstTheRecordingForTheMetricsTable) {
   ASSERT_LT(static_cast<std::size_t>(row), table.rows.size());
   EXPECT_GT(std::stod(table.cells[row][0]), 1.0);
   EXPECT_EQ(table.cells[row][1], "0.000");
+  EXPECT_EQ(table.best[row], (std::vector<std::size_t>{1}));  // the exact method's, marked best
   EXPECT_NE(table.source.find("computed here"), std::string::npos) << table.source;
 
   // A metrics.json of `lidarloc eval` beside the results is shown instead.
@@ -160,6 +162,7 @@ TEST(ViewerData, EvaluatesAgainstTheRecordingForTheMetricsTable) {
   const viewer::MetricsTable from_file = viewer::metricsTable(viewer::loadViewerData(dir / "results", dir / "rec"));
   EXPECT_EQ(from_file.cells[row][1], "0.250");
   EXPECT_EQ(from_file.cells[row][0], "-");
+  EXPECT_TRUE(from_file.best[row].empty());  // one value has nothing to be best against
   EXPECT_EQ(from_file.source, "from " + (dir / "results/metrics.json").string());
 }
 
@@ -438,6 +441,31 @@ TEST(ViewerWithoutDisplay, ExitsPointingToRender) {
   EXPECT_NE(WEXITSTATUS(status), 0);
   EXPECT_NE(test::readText(dir / "err.txt").find("lidarloc render"), std::string::npos)
       << test::readText(dir / "err.txt");
+}
+
+TEST(ViewerPlots, ErrorPlotsGoLogWhenOneMethodDiverged) {
+  const std::vector<double> centimetres = {0.01, 0.02, 0.03, std::nan("")};
+  const std::vector<double> similar = {0.02, 0.05, 0.04, 0.03};
+  const std::vector<double> diverged = {0.1, 2.0, 40.0, 80.0};
+  const auto linear = viewer::plotRange({&centimetres, &similar}, true);
+  ASSERT_TRUE(linear);
+  EXPECT_FALSE(linear->log);
+  EXPECT_LT(linear->lo, 0.01);
+  EXPECT_GT(linear->hi, 0.05);
+  EXPECT_NEAR(linear->fraction(0.03), (0.03 - linear->lo) / (linear->hi - linear->lo), 1e-12);
+
+  const auto spread = viewer::plotRange({&centimetres, &diverged}, true);
+  ASSERT_TRUE(spread);
+  ASSERT_TRUE(spread->log);
+  EXPECT_GT(spread->hi, 80.0);
+  EXPECT_LT(spread->lo, 0.01);
+  // The centimetre method keeps a visible share of the height (linear: under 0.04 %).
+  EXPECT_GT(spread->fraction(0.03) - spread->fraction(0.01), 0.1);
+  EXPECT_DOUBLE_EQ(spread->fraction(0.0), 0.0);
+
+  EXPECT_FALSE(viewer::plotRange({&centimetres, &diverged}, false)->log);  // other plots stay linear
+  const std::vector<double> none = {std::nan("")};
+  EXPECT_FALSE(viewer::plotRange({&none}, true));
 }
 
 }  // namespace

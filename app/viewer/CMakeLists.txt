@@ -14,12 +14,14 @@ add_library(lidarloc_viewer_data STATIC
   run_data.cpp
   scan_store.cpp
   metrics_table.cpp
+  plot_range.cpp
   palette.cpp)
 target_link_libraries(lidarloc_viewer_data PUBLIC lidarloc::pipeline lidarloc_viz_figures Threads::Threads)
 
 add_executable(lidarloc-view
   main.cpp
   viewer_ui.cpp
+  method_tables.cpp
   vtk_view.cpp
   scene_layers.cpp
   time_plot.cpp)

@@ -19,10 +19,12 @@ nlohmann::json at(const nlohmann::json& j, const char* pointer) {
   return j.contains(p) ? j[p] : nlohmann::json();
 }
 
+enum class Best { Lowest, Highest, None };
 struct Row {
   const char* label;
   const char* pointer;  // into one method's entry of metrics.json
   const char* format;
+  Best best = Best::Lowest;
 };
 
 // The evaluation's headline numbers, as in the thesis' table and `lidarloc eval`.
@@ -38,19 +40,39 @@ constexpr Row kEvaluationRows[] = {
     {"AM y [m]", "/thesis/y/am_m", "%.3f"},
     {"AM z [m]", "/thesis/z/am_m", "%.3f"},
     {"AM yaw [rad]", "/thesis/yaw/am_rad", "%.4f"},
-    {"Hz", "/run/hz", "%.1f"},
+    {"Hz", "/run/hz", "%.1f", Best::Highest},
     {"median time [ms]", "/run/median_ms", "%.1f"},
     {"flagged frames", "/run/flagged_frames", "%.0f"},
 };
 
 // What a run alone says (no ground truth to evaluate against).
 constexpr Row kRunRows[] = {
-    {"frames", "/totals/frames", "%.0f"},
-    {"Hz", "/totals/hz", "%.1f"},
+    {"frames", "/totals/frames", "%.0f", Best::None},
+    {"Hz", "/totals/hz", "%.1f", Best::Highest},
     {"median time [ms]", "/totals/median_ms", "%.1f"},
     {"mean time [ms]", "/totals/mean_ms", "%.1f"},
     {"failures", "/totals/failures", "%.0f"},
 };
+
+// The columns whose printed value is the row's best (equal printed values all count).
+std::vector<std::size_t> bestColumns(const std::vector<std::string>& cells, Best best) {
+  std::vector<std::pair<double, std::size_t>> values;
+  for (std::size_t c = 0; c < cells.size(); ++c)
+    if (cells[c] != "-") values.emplace_back(std::stod(cells[c]), c);
+  std::vector<std::size_t> columns;
+  if (best == Best::None || values.size() < 2) return columns;
+  const auto winner = best == Best::Lowest ? std::min_element(values.begin(), values.end())
+                                           : std::max_element(values.begin(), values.end());
+  for (const auto& [value, column] : values)
+    if (cells[column] == cells[winner->second]) columns.push_back(column);
+  return columns;
+}
+
+void addRow(MetricsTable& table, const std::string& label, std::vector<std::string> cells, Best best) {
+  table.rows.push_back(label);
+  table.best.push_back(bestColumns(cells, best));
+  table.cells.push_back(std::move(cells));
+}
 
 }  // namespace
 
@@ -61,7 +83,6 @@ MetricsTable metricsTable(const ViewerData& data) {
   if (evaluated) {
     table.source = data.metrics_source;
     for (const Row& row : kEvaluationRows) {
-      table.rows.push_back(row.label);
       std::vector<std::string> cells;
       for (const MethodRun& run : data.methods) {
         const auto& entries = data.metrics["methods"];
@@ -70,7 +91,7 @@ MetricsTable metricsTable(const ViewerData& data) {
         });
         cells.push_back(entry == entries.end() ? "-" : number(at(*entry, row.pointer), row.format));
       }
-      table.cells.push_back(std::move(cells));
+      addRow(table, row.label, std::move(cells), row.best);
     }
     return table;
   }
@@ -78,19 +99,17 @@ MetricsTable metricsTable(const ViewerData& data) {
                      ? "from run.json and frames.csv (no ground truth to evaluate against)"
                      : "from run.json and frames.csv (evaluation failed: " + data.evaluation_error + ")";
   for (const Row& row : kRunRows) {
-    table.rows.push_back(row.label);
     std::vector<std::string> cells;
     for (const MethodRun& run : data.methods)
       cells.push_back(run.run_info.is_object() ? number(at(run.run_info, row.pointer), row.format) : "-");
-    table.cells.push_back(std::move(cells));
+    addRow(table, row.label, std::move(cells), row.best);
   }
-  table.rows.push_back("flagged frames");
   std::vector<std::string> flagged;
   for (const MethodRun& run : data.methods)
     flagged.push_back(run.reports.empty() ? "-"
                                           : std::to_string(std::count_if(run.reports.begin(), run.reports.end(),
                                                                          [](const FrameReport& r) { return r.flagged; })));
-  table.cells.push_back(std::move(flagged));
+  addRow(table, "flagged frames", std::move(flagged), Best::Lowest);
   return table;
 }
 

@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <limits>
+
+#include "app/viewer/plot_range.h"
 
 namespace lidarloc::viewer {
 
 std::optional<double> timePlot(const char* id, const std::string& title, const std::vector<double>& times,
-                               const std::vector<PlotSeries>& series, double cursor_time, float width, float height) {
+                               const std::vector<PlotSeries>& series, double cursor_time, float width, float height,
+                               bool log_when_spread) {
   ImGui::PushID(id);
   const ImVec2 origin = ImGui::GetCursorScreenPos();
   ImGui::InvisibleButton("plot", ImVec2(width, height));
@@ -27,28 +29,28 @@ std::optional<double> timePlot(const char* id, const std::string& title, const s
   const ImVec2 plot_max(origin.x + width - 4, origin.y + height - 4);
   draw->AddText(ImVec2(origin.x + 4, origin.y + 2), text_color, title.c_str());
 
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const PlotSeries& s : series)
-    for (double v : *s.values)
-      if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+  std::vector<const std::vector<double>*> values;
+  for (const PlotSeries& s : series) values.push_back(s.values);
+  const std::optional<PlotRange> range = plotRange(values, log_when_spread);
   std::optional<double> picked;
-  if (times.size() < 2 || !std::isfinite(lo)) {
+  if (times.size() < 2 || !range) {
     draw->AddText(plot_min, dim_color, "no data");
     ImGui::PopID();
     return picked;
   }
-  if (hi - lo < 1e-9) lo -= 0.5, hi += 0.5;
-  const double pad = 0.05 * (hi - lo);
-  lo -= pad, hi += pad;
+  if (range->log) {
+    const float title_width = ImGui::CalcTextSize(title.c_str()).x;
+    draw->AddText(ImVec2(origin.x + 10 + title_width, origin.y + 2), dim_color, "(log)");
+  }
   const double t0 = times.front(), t1 = std::max(times.back(), times.front() + 1e-9);
   auto toX = [&](double t) { return static_cast<float>(plot_min.x + (t - t0) / (t1 - t0) * (plot_max.x - plot_min.x)); };
-  auto toY = [&](double v) { return static_cast<float>(plot_max.y - (v - lo) / (hi - lo) * (plot_max.y - plot_min.y)); };
+  auto toY = [&](double v) { return static_cast<float>(plot_max.y - range->fraction(v) * (plot_max.y - plot_min.y)); };
 
-  char range[64];
-  std::snprintf(range, sizeof range, "%.3g", hi);
-  draw->AddText(ImVec2(plot_max.x - ImGui::CalcTextSize(range).x, origin.y + 2), dim_color, range);
-  std::snprintf(range, sizeof range, "%.3g", lo);
-  draw->AddText(ImVec2(plot_max.x - ImGui::CalcTextSize(range).x, plot_max.y - line_h), dim_color, range);
+  char label[64];
+  std::snprintf(label, sizeof label, "%.3g", range->hi);
+  draw->AddText(ImVec2(plot_max.x - ImGui::CalcTextSize(label).x, origin.y + 2), dim_color, label);
+  std::snprintf(label, sizeof label, "%.3g", range->lo);
+  draw->AddText(ImVec2(plot_max.x - ImGui::CalcTextSize(label).x, plot_max.y - line_h), dim_color, label);
 
   draw->PushClipRect(plot_min, plot_max, true);
   // At most about two vertices per horizontal pixel: long recordings stay cheap.

@@ -13,7 +13,9 @@ struct PlotSeries {
 };
 
 // Returns the time picked with the mouse, if any. width/height in pixels.
+// log_when_spread: a log scale when the series lie decades apart (plot_range.h).
 std::optional<double> timePlot(const char* id, const std::string& title, const std::vector<double>& times,
-                               const std::vector<PlotSeries>& series, double cursor_time, float width, float height);
+                               const std::vector<PlotSeries>& series, double cursor_time, float width, float height,
+                               bool log_when_spread = false);
 
 }  // namespace lidarloc::viewer

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "app/viewer/layout.h"
+#include "app/viewer/method_tables.h"
 #include "app/viewer/metrics_table.h"
 #include "app/viewer/palette.h"
 #include "app/viewer/scene_layers.h"
@@ -697,56 +698,9 @@ void ViewerUi::frame(int window_width, int window_height) {
     if (ImGui::Button("save PNG (P)")) s.requestSave(s.defaultSavePath());
     if (!s.status.empty()) ImGui::TextWrapped("%s", s.status.c_str());
   }
-  if (s.hasMethods() && ImGui::CollapsingHeader("Registration of this frame", ImGuiTreeNodeFlags_DefaultOpen)) {
-    if (ImGui::BeginTable("report", 1 + static_cast<int>(s.data.methods.size()),
-                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
-      ImGui::TableSetupColumn("");
-      for (const MethodRun& m : s.data.methods) ImGui::TableSetupColumn(m.name.c_str());
-      ImGui::TableHeadersRow();
-      auto row = [&](const char* label, auto&& cell) {
-        ImGui::TableNextRow();
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(label);
-        for (const MethodRun& m : s.data.methods) {
-          ImGui::TableNextColumn();
-          if (m.reports.empty()) ImGui::TextDisabled("-");
-          else cell(m.reports[s.current]);
-        }
-      };
-      row("fitness [m^2]", [](const FrameReport& r) { ImGui::Text("%.4g", r.fitness); });
-      row("inliers", [](const FrameReport& r) { ImGui::Text("%.1f %%", 100 * r.inlier_ratio); });
-      row("iterations", [](const FrameReport& r) { ImGui::Text("%d%s", r.iterations, r.converged ? "" : " (not conv.)"); });
-      row("points", [](const FrameReport& r) { ImGui::Text("%zu/%zu", r.points_used, r.points_in); });
-      row("time", [](const FrameReport& r) { ImGui::Text("%.1f ms", r.time_ms); });
-      row("flagged", [](const FrameReport& r) {
-        if (r.flagged) ImGui::TextColored(ImVec4(1, 0.35f, 0.35f, 1), "yes %s", r.reason.c_str());
-        else ImGui::TextUnformatted("no");
-      });
-      ImGui::EndTable();
-    }
-  }
-  if (s.hasMethods() && ImGui::CollapsingHeader("Metrics", ImGuiTreeNodeFlags_DefaultOpen)) {
-    const MetricsTable& table = s.metrics;
-    ImGui::PushTextWrapPos(0);
-    ImGui::TextDisabled("%s", table.source.c_str());
-    ImGui::PopTextWrapPos();
-    if (ImGui::BeginTable("metrics", 1 + static_cast<int>(table.methods.size()),
-                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
-      ImGui::TableSetupColumn("");
-      for (const std::string& m : table.methods) ImGui::TableSetupColumn(m.c_str());
-      ImGui::TableHeadersRow();
-      for (std::size_t r = 0; r < table.rows.size(); ++r) {
-        ImGui::TableNextRow();
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(table.rows[r].c_str());
-        for (const std::string& cell : table.cells[r]) {
-          ImGui::TableNextColumn();
-          ImGui::TextUnformatted(cell.c_str());
-        }
-      }
-      ImGui::EndTable();
-    }
-  }
+  if (s.hasMethods() && ImGui::CollapsingHeader("Registration of this frame", ImGuiTreeNodeFlags_DefaultOpen))
+    frameReportTable(s.data.methods, s.current);
+  if (s.hasMethods() && ImGui::CollapsingHeader("Metrics", ImGuiTreeNodeFlags_DefaultOpen)) metricsTableView(s.metrics);
   if (ImGui::CollapsingHeader("Keyboard shortcuts (H)")) ImGui::TextUnformatted(kShortcuts);
   ImGui::End();
 
@@ -866,7 +820,8 @@ void ViewerUi::frame(int window_width, int window_height) {
         series.push_back({&(s.method_series[m].*plot.member), c.r, c.g, c.b});
       }
     if (index % columns) ImGui::SameLine();
-    if (auto picked = timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h)) {
+    if (auto picked = timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h,
+                               is_error)) {
       const auto it = std::lower_bound(s.plot_times.begin(), s.plot_times.end(), *picked);
       s.playing = false;
       s.setFrame(static_cast<std::size_t>(std::min<std::ptrdiff_t>(it - s.plot_times.begin(), s.frames() - 1)));

@@ -47,9 +47,12 @@ struct Cell {
   std::optional<double> value;
   std::string text;
 };
+// Which value of a row is best: the smallest error, the highest rate; counts have none.
+enum class Best { Lowest, Highest, None };
 struct Row {
   std::string label, unit;
   std::function<Cell(const MethodEvaluation&)> cell;
+  Best best = Best::Lowest;
 };
 
 std::string failureText(const MethodEvaluation& m) {
@@ -108,15 +111,32 @@ std::vector<Row> tableRows(const Evaluation& e) {
   rows.push_back({"Hz", "Hz", [](const MethodEvaluation& m) {
                     if (m.run && m.run->hz) return Cell{*m.run->hz, ""};
                     return Cell{std::nullopt, "n/a (no run.json)"};
-                  }});
+                  },
+                  Best::Highest});
   rows.push_back({"poses evaluated", "", [](const MethodEvaluation& m) {
                     return Cell{std::nullopt,
                                 std::to_string(m.association.size()) + " of " + std::to_string(m.association.estimate_poses)};
-                  }});
+                  },
+                  Best::None});
   rows.push_back({"failed/flagged frames", "", [](const MethodEvaluation& m) {
                     return Cell{std::nullopt, failureText(m)};
-                  }});
+                  },
+                  Best::None});
   return rows;
+}
+
+// The best value of a row as printed (so that equal printed values are all marked), when
+// at least two methods have a value to compare.
+std::optional<std::string> bestOf(const std::vector<Cell>& cells, Best best) {
+  std::optional<double> winner;
+  int values = 0;
+  for (const Cell& c : cells) {
+    if (!c.value || !std::isfinite(*c.value)) continue;
+    ++values;
+    if (!winner || (best == Best::Lowest ? *c.value < *winner : *c.value > *winner)) winner = c.value;
+  }
+  if (best == Best::None || values < 2) return std::nullopt;
+  return brief(*winner);
 }
 
 nlohmann::json statisticsJson(const Statistics& s, double scale) {
@@ -316,12 +336,16 @@ std::string metricsMarkdown(const Evaluation& e) {
   md += "\n" + rule + "\n";
   for (const Row& row : tableRows(e)) {
     md += "| " + row.label + " | " + row.unit + " |";
-    for (const MethodEvaluation& m : e.methods) {
-      const Cell c = row.cell(m);
-      md += " " + (c.value ? brief(*c.value) : c.text) + " |";
+    std::vector<Cell> cells;
+    for (const MethodEvaluation& m : e.methods) cells.push_back(row.cell(m));
+    const std::optional<std::string> best = bestOf(cells, row.best);
+    for (const Cell& c : cells) {
+      const std::string text = c.value ? brief(*c.value) : c.text;
+      md += " " + (best && c.value && text == *best ? "**" + text + "**" : text) + " |";
     }
     md += "\n";
   }
+  if (e.methods.size() > 1) md += "\nThe best value of each row is in bold.\n";
   const GroundTruth& gt = e.ground_truth;
   md += "\nGround truth: " + gt.trajectory.source.string() + " (" + gt.trajectory.description + ", " +
         std::to_string(gt.trajectory.size()) + " poses, path " + format("%.2f", pathLength(gt.trajectory.poses)) +
