@@ -48,7 +48,11 @@ void run(const LocalizeCommandOptions& o) {
   const PriorMap map = readPriorMap(o.map);
   const double load_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
-  const MethodRun run = localizeRecording(recording, map, options);
+  MethodRun run = localizeRecording(recording, map, options);
+  // Figures and the viewer show the localized path in this map.
+  run.parameters["map"] = {{"path", fs::absolute(o.map).lexically_normal().string()},
+                           {"points", map.cloud.size()},
+                           {"resolution_m", map.resolution}};
   folders.writeAndCommit(recording, {run}, setup.limits);
 
   const RunTotals t = run.totals();

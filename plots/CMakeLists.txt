@@ -6,4 +6,4 @@ add_library(lidarloc_plots STATIC
   figure_set.cpp
   report.cpp)
 target_link_libraries(lidarloc_plots PUBLIC lidarloc_viz_figures lidarloc_recording lidarloc_evaluation
-  PRIVATE lidarloc_simulation nlohmann_json::nlohmann_json)
+  PRIVATE lidarloc_simulation lidarloc_prior_map nlohmann_json::nlohmann_json)

@@ -6,9 +6,11 @@
 #include <cstdio>
 #include <map>
 #include <fstream>
+#include <limits>
 #include <memory>
 
 #include "pipeline/common/error.h"
+#include "pipeline/localization/prior_map.h"
 #include "pipeline/simulation/simulation.h"
 #include "pipeline/simulation/town.h"
 #include "plots/figures.h"
@@ -145,15 +147,16 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
 std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<Trajectory> reference) {
   if (!gt.from_recording) return std::nullopt;
   const std::optional<sim::RecordedTown> recorded = sim::readRecordedTown(gt.trajectory.source);
-  if (!recorded) return std::nullopt;
-  const std::string name = recorded->name;
+  // A recording of a town whose scene file is gone has no town to draw.
+  if (!recorded || !fs::exists(sim::townSceneFile(recorded->town))) return std::nullopt;
+  const std::string name = recorded->name, town = recorded->town;
   const std::optional<std::uint64_t> seed = recorded->layout_seed;
   const std::string recorded_hash = recorded->source_hash;
   const std::string subtitle = recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
   return FigureJob{
       "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
-      [name, seed, recorded_hash, subtitle, reference] {
-        const sim::Town t = sim::loadTown(name, seed);
+      [name, town, seed, recorded_hash, subtitle, reference] {
+        const sim::Town t = sim::loadTown(town, seed);
         const std::string hash = sim::townSourceHash(t);
         ColoredMesh mesh;
         mesh.vertices = t.mesh().vertices;
@@ -167,6 +170,43 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
                                      ? " \u00b7 warning: the town file changed since this recording was made"
                                      : "";
         return townFigure(mesh, route, name, subtitle + note);
+      }};
+}
+
+// Figure 13 for a `lidarloc localize` run whose map folder is still where run.json says.
+std::optional<FigureJob> priorMapFigureJob(const evaluation::MethodEvaluation& m, const MethodColors& colors,
+                                           const std::string& subtitle) {
+  if (!m.run || !m.run->prior_map || !isPriorMapFolder(*m.run->prior_map) || m.matched.size() < 2)
+    return std::nullopt;
+  const fs::path map_folder = *m.run->prior_map;
+  return FigureJob{
+      "13_prior_map_" + fileSafe(m.method) + ".png",
+      "The prior map " + map_folder.filename().string() + " from above (highest point per cell, coloured by height) "
+          "with " + m.method + "'s path as estimated in the map frame (not aligned), the reference beneath it, and "
+          "the frames it flagged.",
+      [&m, map_folder, colors, subtitle] {
+        const PriorMap map = readPriorMap(map_folder);
+        Trajectory reference, estimate;
+        reference.name = "reference";
+        reference.poses = m.matched.ground_truth;
+        estimate.name = m.method;
+        estimate.poses = m.matched.estimate;
+        setTimes(estimate, m.matched.timestamps, m.matched.ids, estimate.poses.size());
+        std::vector<Eigen::Vector3d> flagged;
+        const auto& flagged_ids = m.run->flagged_ids;
+        for (std::size_t i = 0; i < m.matched.size(); ++i)
+          if (std::find(flagged_ids.begin(), flagged_ids.end(), m.matched.ids[i]) != flagged_ids.end())
+            flagged.push_back(m.matched.estimate[i].translation());
+        Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+        for (const Pose& p : m.matched.estimate) {
+          lo = lo.cwiseMin(p.translation().head<2>());
+          hi = hi.cwiseMax(p.translation().head<2>());
+        }
+        lo.array() -= kPriorMapMargin, hi.array() += kPriorMapMargin;
+        // Cells no finer than the map, and few enough for any region.
+        const double cell = std::max(map.resolution, std::sqrt((hi - lo).prod() / kTopSurfaceMaxCells));
+        return priorMapFigure(topSurface(map.cloud, cell, lo, hi), cell, reference, estimate, flagged, colors,
+                              subtitle);
       }};
 }
 
@@ -242,7 +282,7 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                     for (const auto& m : e.methods) errors.push_back(errorsOf(m));
                     return vehicleErrorFigure(errors, colors, subtitle);
                   }});
-  jobs.push_back({"06_ate.png", "Each estimated path coloured by its absolute translation error (ATE)." + aligned,
+  jobs.push_back({"06_ate.png", "Each estimated path coloured by its absolute translation error (ATE), each on its own scale." + aligned,
                   [&e, reference, colors, subtitle] {
                     std::vector<MethodErrors> errors;
                     for (const auto& m : e.methods) errors.push_back(errorsOf(m));
@@ -273,6 +313,9 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                   "ATE RMSE and processing rate (frames per second, from run.json; n/a where unknown) per method." +
                       aligned,
                   [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
+
+  for (const auto& m : e.methods)
+    if (auto job = priorMapFigureJob(m, colors, subtitle)) jobs.push_back(std::move(*job));
 
   const bool has_scans = recording && recording->size() > 0 && !recording->info(0).scan_path.empty();
   if (!has_scans) {

@@ -189,6 +189,17 @@ float maxZ(const std::vector<Eigen::Vector3f>& points) {
   return std::isfinite(z) ? z : 0.f;
 }
 
+// The 2nd..98th percentile of the points' heights: a colour scale that a few points on
+// roofs or below the ground do not stretch.
+std::pair<double, double> heightRange(const std::vector<Eigen::Vector3f>& points) {
+  std::vector<float> heights;
+  for (const auto& p : points) heights.push_back(p.z());
+  std::nth_element(heights.begin(), heights.begin() + heights.size() / 50, heights.end());
+  const double lo = heights[heights.size() / 50];
+  std::nth_element(heights.begin(), heights.begin() + heights.size() * 49 / 50, heights.end());
+  return {lo, std::max(lo + 0.5, static_cast<double>(heights[heights.size() * 49 / 50]))};
+}
+
 }  // namespace
 
 viz::Color MethodColors::color(const std::string& method) const {
@@ -330,10 +341,6 @@ viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodError
                       const MethodColors& colors, const std::string& subtitle) {
   checkTrajectory(reference);
   if (errors.empty()) throw Error("no method errors to plot");
-  double max_error = 0;
-  for (const MethodErrors& e : errors)
-    for (double a : e.ate)
-      if (std::isfinite(a)) max_error = std::max(max_error, a);
   viz::Figure figure;
   figure.title = "Path coloured by absolute trajectory error";
   figure.subtitle = subtitle;
@@ -345,6 +352,10 @@ viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodError
     chart.x_axis.label = "x [m]";
     chart.y_axis.label = "y [m]";
     chart.equal_aspect = true;
+    // Each method on its own scale: one that diverged would flatten the others' colours.
+    double max_error = 0;
+    for (double a : e.ate)
+      if (std::isfinite(a)) max_error = std::max(max_error, a);
     chart.color_scale = viz::ColorScale{"translation error [m]", std::make_pair(0.0, std::max(max_error, 1e-3)),
                                         viz::ColorMap::Plasma};
     chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, 1),
@@ -497,12 +508,7 @@ viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
   for (const auto& p : positionsOf(estimate)) extent.push_back(p);
   auto [lo, hi] = boundsOf(extent, 25.0);
   const double top = std::max(maxZ(reference_map), maxZ(estimated_map)) + 1.0;
-  std::vector<float> heights;
-  for (const auto& p : reference_map) heights.push_back(p.z());
-  std::nth_element(heights.begin(), heights.begin() + heights.size() / 50, heights.end());
-  const double z_lo = heights[heights.size() / 50];
-  std::nth_element(heights.begin(), heights.begin() + heights.size() * 49 / 50, heights.end());
-  const double z_hi = std::max(z_lo + 0.5, static_cast<double>(heights[heights.size() * 49 / 50]));
+  const auto [z_lo, z_hi] = heightRange(reference_map);
 
   viz::Figure figure;
   figure.title = "Map accumulated from poses: reference vs " + estimate.name;
@@ -549,6 +555,77 @@ viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3
   panel.markers.push_back({{Eigen::Vector3d(route.front().x(), route.front().y(), top + 40)}, viz::methodColor(2), 20.f});
   panel.markers.push_back({{Eigen::Vector3d(route.back().x(), route.back().y(), top + 40)}, viz::methodColor(1), 20.f});
   panel.camera.kind = viz::Camera::Kind::BirdsEye;
+  figure.panels.push_back(std::move(panel));
+  return figure;
+}
+
+}  // namespace lidarloc::plots
+
+namespace lidarloc::plots {
+
+std::vector<Eigen::Vector3f> topSurface(const PointCloud& map, double cell_size, const Eigen::Vector2d& lo,
+                                        const Eigen::Vector2d& hi) {
+  if (!(cell_size > 0)) throw Error("top surface: the cell size must be positive");
+  const Eigen::Vector2d extent = (hi - lo).cwiseMax(0.0);
+  const auto columns = static_cast<std::size_t>(std::ceil(extent.x() / cell_size)) + 1;
+  const auto rows = static_cast<std::size_t>(std::ceil(extent.y() / cell_size)) + 1;
+  if (columns * rows > kTopSurfaceMaxCells) throw Error("top surface: the region is too large for its cell size");
+  if (map.points.size() >= std::numeric_limits<std::uint32_t>::max()) throw Error("top surface: too many points");
+  constexpr std::uint32_t kEmpty = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> highest(columns * rows, kEmpty);
+  for (std::size_t i = 0; i < map.points.size(); ++i) {
+    const Eigen::Vector3f& p = map.points[i];
+    if (!(p.x() >= lo.x() && p.y() >= lo.y() && p.x() <= hi.x() && p.y() <= hi.y())) continue;
+    const auto c = static_cast<std::size_t>((p.x() - lo.x()) / cell_size);
+    const auto r = static_cast<std::size_t>((p.y() - lo.y()) / cell_size);
+    std::uint32_t& h = highest[r * columns + c];
+    if (h == kEmpty || map.points[h].z() < p.z()) h = static_cast<std::uint32_t>(i);
+  }
+  std::vector<Eigen::Vector3f> top;
+  for (std::uint32_t h : highest)
+    if (h != kEmpty) top.push_back(map.points[h]);
+  return top;
+}
+
+viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, double cell_size,
+                           const Trajectory& reference, const Trajectory& estimate,
+                           const std::vector<Eigen::Vector3d>& flagged, const MethodColors& colors,
+                           const std::string& subtitle) {
+  if (map_points.empty()) throw Error("prior map figure: no map points in the region of the path");
+  checkTrajectory(estimate);
+  std::vector<Eigen::Vector3d> extent = positionsOf(estimate);
+  for (const auto& p : positionsOf(reference)) extent.push_back(p);
+  const auto [lo, hi] = boundsOf(extent, kPriorMapMargin);
+  const double top = maxZ(map_points) + 1.0;
+  const auto [z_lo, z_hi] = heightRange(map_points);
+
+  viz::Figure figure;
+  figure.title = "Localization in the prior map: " + estimate.name;
+  figure.subtitle = subtitle;
+  figure.legend = {legendLine(reference.name + " trajectory", kReferenceOnMap),
+                   legendLine(estimate.name + " trajectory (map frame)", colors.color(estimate.name))};
+  const Color flag_color{0.9f, 0.1f, 0.1f};
+  if (!flagged.empty())
+    figure.legend.push_back({"flagged frames (bridged or lost)", flag_color, viz::LineStyle::None,
+                             viz::MarkerStyle::Circle});
+  viz::ScenePanel panel;
+  panel.title = "prior map from above (highest point per cell)";
+  viz::CloudLayer cloud;
+  cloud.points = map_points;
+  cloud.coloring = viz::CloudColoring::Height;
+  // Points about a cell wide, so that the ground reads as a surface: the panel spans
+  // roughly 1500x850 of the 1600x1000 pixels that point sizes refer to.
+  const double metres_per_pixel = std::max((hi.x() - lo.x()) / 1500, (hi.y() - lo.y()) / 850);
+  cloud.point_size = static_cast<float>(std::clamp(1.2 * cell_size / metres_per_pixel, 1.5, 10.0));
+  panel.clouds.push_back(std::move(cloud));
+  panel.color_scale = viz::ColorScale{"height [m]", std::make_pair(z_lo, z_hi), viz::ColorMap::Viridis};
+  // The estimate over a wider reference: where they part, the black shows.
+  panel.polylines.push_back({atHeight(positionsOf(reference), top), {1.f, 1.f, 1.f}, 12.f});
+  panel.polylines.push_back({atHeight(positionsOf(reference), top + 5), kReferenceOnMap, 8.f});
+  panel.polylines.push_back({atHeight(positionsOf(estimate), top + 10), colors.color(estimate.name), 4.f});
+  if (!flagged.empty()) panel.markers.push_back({atHeight(flagged, top + 15), flag_color, 9.f});
+  panel.camera.kind = viz::Camera::Kind::BirdsEye;
+  panel.camera.bounds = std::make_pair(Eigen::Vector3d(lo.x(), lo.y(), z_lo), Eigen::Vector3d(hi.x(), hi.y(), top));
   figure.panels.push_back(std::move(panel));
   return figure;
 }

@@ -85,7 +85,8 @@ viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Traj
 // 5. Per-axis translation and rotation errors over time.
 viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
                             const std::string& subtitle);
-// 6. Each method's aligned path coloured by its translation error, over the reference.
+// 6. Each method's aligned path coloured by its translation error, over the reference;
+// each panel with its own colour scale, zero to that method's largest error.
 viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
                       const MethodColors& colors, const std::string& subtitle);
 // 7. KITTI-style drift against segment length, translation and rotation.
@@ -123,5 +124,22 @@ viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
 // 11. A bird's-eye view of a whole town with the route driven.
 viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route,
                        const std::string& town_name, const std::string& subtitle);
+
+// What figure 13 shows of a prior map around a path [m].
+inline constexpr double kPriorMapMargin = 40.0;
+
+// The highest point of each cell_size cell within [lo, hi] in x and y: what a view from
+// above shows of a map, at a fraction of its points. At most kTopSurfaceMaxCells cells.
+inline constexpr std::size_t kTopSurfaceMaxCells = 16'000'000;
+std::vector<Eigen::Vector3f> topSurface(const PointCloud& map, double cell_size, const Eigen::Vector2d& lo,
+                                        const Eigen::Vector2d& hi);
+
+// 13. A prior map from above (topSurface's points of cell_size cells), coloured by
+// height, with the path a localization tracked in it (map frame, not aligned), the
+// reference path and the frames it flagged.
+viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, double cell_size,
+                           const Trajectory& reference, const Trajectory& estimate,
+                           const std::vector<Eigen::Vector3d>& flagged, const MethodColors& colors,
+                           const std::string& subtitle);
 
 }  // namespace lidarloc::plots

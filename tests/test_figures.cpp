@@ -274,6 +274,27 @@ TEST_F(Figures, VehicleFrameErrorsOverTime) {
   }
 }
 
+TEST_F(Figures, PathColouredByErrorOnEachMethodsOwnScale) {
+  // A method that diverged (metres off) next to one a few centimetres off: each keeps
+  // the full colour range of its own errors.
+  std::vector<plots::MethodErrors> errors(2);
+  errors[0].method = "icp";
+  errors[1].method = "gicp";
+  for (std::size_t i = 0; i < reference.poses.size(); ++i)
+    for (std::size_t m = 0; m < 2; ++m) {
+      errors[m].times.push_back(reference.times[i]);
+      errors[m].positions.push_back(reference.poses[i].translation());
+      errors[m].ate.push_back((m == 0 ? 1.0 : 0.0004) * i);
+    }
+  const viz::Figure figure = plots::ateFigure(reference, errors, colors, "synthetic");
+  ASSERT_EQ(figure.panels.size(), 2u);
+  for (std::size_t m = 0; m < 2; ++m) {
+    const auto& chart = std::get<viz::ChartPanel>(figure.panels[m]);
+    ASSERT_TRUE(chart.color_scale && chart.color_scale->range);
+    EXPECT_DOUBLE_EQ(chart.color_scale->range->second, errors[m].ate.back()) << errors[m].method;
+  }
+}
+
 TEST_F(Figures, PathColouredByError) {
   // icp's error grows along the drive; its path is drawn in the colour of its error.
   plots::MethodErrors e;
@@ -507,6 +528,54 @@ TEST_F(Figures, TownFromAbove) {
   EXPECT_NEAR(open_ground.r, open_ground.g, 0.05f);
   EXPECT_TRUE(colorNear(image, area.toPixel(route.front().x(), route.front().y()), viz::methodColor(2), 4)) << "start";
   EXPECT_TRUE(colorNear(image, area.toPixel(route.back().x(), route.back().y()), viz::methodColor(1), 4)) << "end";
+}
+
+TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
+  // Flat ground with a 10 m high roof over part of it; the ground under the roof is in
+  // the map too, but a view from above sees only the roof.
+  PointCloud map;
+  for (double x = -45; x <= 145; x += 0.5)
+    for (double y = -45; y <= 45; y += 0.5) {
+      map.points.emplace_back(x, y, 0.f);
+      if (x >= 20 && x < 40 && y >= 10 && y < 30) map.points.emplace_back(x, y, 10.f);
+    }
+  map.intensity.assign(map.points.size(), 0.f);
+  const Eigen::Vector2d lo(-40, -40), hi(140, 44);
+  const std::vector<Eigen::Vector3f> top = plots::topSurface(map, 0.5, lo, hi);
+  std::size_t roof = 0;
+  for (const auto& p : top) {
+    EXPECT_TRUE(p.x() >= lo.x() && p.x() <= hi.x() && p.y() >= lo.y() && p.y() <= hi.y());
+    roof += p.z() > 5 ? 1 : 0;
+    if (p.x() >= 20 && p.x() < 40 && p.y() >= 10 && p.y() < 30) EXPECT_GT(p.z(), 5) << "ground under the roof";
+  }
+  EXPECT_EQ(roof, 40u * 40u);
+
+  // The estimate leaves the reference 4 m to the left halfway; one frame was flagged.
+  Trajectory truth, localized;
+  truth.name = "reference";
+  localized.name = "icp";
+  for (int i = 0; i <= 100; ++i) {
+    truth.poses.push_back(Pose(Eigen::Translation3d(i, 0, 0)));
+    localized.poses.push_back(Pose(Eigen::Translation3d(i, i >= 50 ? 4 : 0, 0)));
+    truth.times.push_back(i), localized.times.push_back(i);
+  }
+  const Eigen::Vector3d flagged = localized.poses[75].translation();
+  FigureLayout layout;
+  const Image image =
+      renderAndRead(plots::priorMapFigure(top, 0.5, truth, localized, {flagged}, colors, "synthetic"), "13_prior_map",
+                    layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 1u);
+  const viz::PlotArea& area = *layout.panels[0].plot;
+  for (int i = 5; i < 100; i += 10) {
+    if (i == 75) continue;
+    EXPECT_TRUE(colorNear(image, area.toPixel(i, i >= 50 ? 4 : 0), icp_color, 2)) << "estimate at " << i;
+    if (i >= 55) EXPECT_TRUE(colorNear(image, area.toPixel(i, 0), ref_color, 2)) << "reference at " << i;
+  }
+  EXPECT_TRUE(colorNear(image, area.toPixel(flagged.x(), flagged.y()), Color{0.9f, 0.1f, 0.1f}, 3)) << "flagged frame";
+  // Ground and roof at the two ends of the height scale.
+  EXPECT_GT(countColor(image, layout.panels[0].viewport, viz::mapColor(viz::ColorMap::Viridis, 1.0), 0.08f), 1000u);
+  EXPECT_GT(countColor(image, layout.panels[0].viewport, viz::mapColor(viz::ColorMap::Viridis, 0.0), 0.08f), 1000u);
 }
 
 TEST(RealData, MapOfMulranKeyframes) {

@@ -527,6 +527,15 @@ TEST(LocalizeCli, MapLocalizeAndEvaluateASimulatedDrive) {
   const nlohmann::json metrics = readJsonFile(dir / "eval" / "metrics.json");
   const std::string text = metrics.dump();
   ASSERT_NE(text.find("localize"), std::string::npos);
+  // run.json names the map, and render draws the localized path in it (figure 13).
+  const nlohmann::json tracked = readJsonFile(dir / "results" / "localize" / "run.json");
+  EXPECT_EQ(tracked["parameters"]["map"]["path"], fs::absolute(dir / "map").lexically_normal().string());
+  ASSERT_EQ(test::runCli("-q render " + (dir / "results").string() + " --gt " + (dir / "drive").string() +
+                             " --align none --out " + (dir / "figures").string(),
+                         dir / "render"),
+            0)
+      << test::readText(dir / "render.err");
+  EXPECT_GT(fs::file_size(dir / "figures" / "13_prior_map_localize.png"), 10000u);
   // The same without any prior: a global start.
   ASSERT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "map").string() +
                              " --init global --max-frames 3 --out " + (dir / "global").string(),

@@ -221,6 +221,8 @@ TEST(SimulationRecording, RecordingJsonNamesItsTown) {
   EXPECT_EQ(town->name, tinyTown()->name());
   EXPECT_EQ(town->layout_seed, tinyTown()->layoutSeed());
   EXPECT_EQ(town->source_hash, townSourceHash(*tinyTown()));
+  // A scene file of the user's own (not a built-in town) is found again by its path.
+  EXPECT_EQ(fs::path(town->town), fs::absolute(tinyTown()->sourceFile()).lexically_normal());
   EXPECT_FALSE(readRecordedTown(dir));  // no recording.json
   std::ofstream(dir / "recording.json") << R"({"town": {"layout_seed": 3}})";
   EXPECT_THROW(readRecordedTown(dir), InputError);

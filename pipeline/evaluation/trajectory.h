@@ -53,6 +53,8 @@ struct RunSummary {
   std::optional<double> median_ms;  // totals.median_ms
   std::optional<double> mean_ms;    // totals.mean_ms
   std::optional<long long> failures;  // totals.failures
+  // The prior map a `lidarloc localize` run tracked in (parameters.map.path).
+  std::optional<std::filesystem::path> prior_map;
   bool has_frames_csv = false;
   std::size_t frames = 0;         // rows of frames.csv
   std::size_t flagged = 0;        // rows with flagged = 1

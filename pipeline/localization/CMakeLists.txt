@@ -1,10 +1,14 @@
+# The prior map's folder format alone: what figures and the viewer need to show a map.
+add_library(lidarloc_prior_map STATIC prior_map.cpp)
+target_link_libraries(lidarloc_prior_map PUBLIC lidarloc_recording nlohmann_json::nlohmann_json)
+
 # Prior maps (`lidarloc map`) and localization in them (`lidarloc localize`): built
 # on the odometry's voxel map and alignment; no PCL.
 add_library(lidarloc_localization STATIC
-  prior_map.cpp
   map_building.cpp
   global_search.cpp
   localizer.cpp)
 target_link_libraries(lidarloc_localization
-  PUBLIC lidarloc_registration lidarloc_recording lidarloc_simulation lidarloc_odometry nlohmann_json::nlohmann_json
+  PUBLIC lidarloc_prior_map lidarloc_registration lidarloc_recording lidarloc_simulation lidarloc_odometry
+         nlohmann_json::nlohmann_json
   PRIVATE lidarloc_parameters TBB::tbb)

@@ -311,6 +311,7 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
       {"layout", "carla"},
       {"town", {{"name", town.name()},
                 {"file", town.sourceFile().filename().string()},
+                {"path", fs::absolute(town.sourceFile()).lexically_normal().string()},
                 {"layout_seed", town.layoutSeed()},
                 {"file_fnv1a64", townSourceHash(town)},
                 {"triangles", town.mesh().triangleCount()}}},
@@ -367,6 +368,11 @@ std::optional<RecordedTown> readRecordedTown(const fs::path& recording_dir) {
   if (!town.contains("name") || !town["name"].is_string()) throw InputError(file, "\"town\" has no \"name\" string");
   RecordedTown recorded;
   recorded.name = town["name"].get<std::string>();
+  // The scene file where it was when it is still there (a town of the user's own), else
+  // the built-in town of that name (a recording made on another machine).
+  const bool file_there = town.contains("path") && town["path"].is_string() &&
+                          fs::is_regular_file(fs::path(town["path"].get<std::string>()));
+  recorded.town = file_there ? town["path"].get<std::string>() : recorded.name;
   if (town.contains("layout_seed") && town["layout_seed"].is_number_unsigned())
     recorded.layout_seed = town["layout_seed"].get<std::uint64_t>();
   if (town.contains("file_fnv1a64") && town["file_fnv1a64"].is_string())

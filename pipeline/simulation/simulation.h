@@ -124,6 +124,7 @@ SimulationSummary simulate(const SimulationConfig& config, const std::filesystem
 // module writes that file and is the one that reads it).
 struct RecordedTown {
   std::string name;
+  std::string town;  // what loadTown takes to build it again: the scene file's path, or a built-in name
   std::optional<std::uint64_t> layout_seed;
   std::string source_hash;  // townSourceHash() of the town file then; empty when not recorded
 };

@@ -820,19 +820,23 @@ std::vector<std::string> availableTowns() {
   return names;
 }
 
+fs::path townSceneFile(const std::string& name_or_path) {
+  const fs::path file(name_or_path);
+  if (file.extension() == ".json" || name_or_path.find('/') != std::string::npos) return file;
+  return assetsDir() / "towns" / (name_or_path + ".json");
+}
+
 Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed) {
-  fs::path file(name_or_path);
-  const bool is_path = file.extension() == ".json" || name_or_path.find('/') != std::string::npos;
-  if (!is_path) {
-    file = assetsDir() / "towns" / (name_or_path + ".json");
-    if (!fs::exists(file)) {
+  const fs::path file = townSceneFile(name_or_path);
+  if (!fs::exists(file)) {
+    if (file.string() != name_or_path) {
       std::string known;
       for (const auto& n : availableTowns()) known += std::string(known.empty() ? "" : ", ") + n;
       throw Error("unknown town '" + name_or_path + "' (known: " + (known.empty() ? "none found" : known) +
                   "; or give a path to a .json scene file)");
     }
+    throw InputError(file, "town scene file not found");
   }
-  if (!fs::exists(file)) throw InputError(file, "town scene file not found");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file, "cannot open town scene file");
   std::ostringstream text;

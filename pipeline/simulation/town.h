@@ -98,6 +98,8 @@ class Town {
 // A town by name (assets/towns/<name>.json) or by path to a .json file. Errors name
 // the file and the offending key. layout_seed overrides the file's "layout_seed".
 Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed = std::nullopt);
+// The scene file loadTown reads for a name or path (which may not exist).
+std::filesystem::path townSceneFile(const std::string& name_or_path);
 // Names of the towns in assets/towns/.
 std::vector<std::string> availableTowns();
 
