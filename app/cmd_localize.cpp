@@ -50,9 +50,7 @@ void run(const LocalizeCommandOptions& o) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
   MethodRun run = localizeRecording(recording, map, options);
   // Figures and the viewer show the localized path in this map.
-  run.parameters["map"] = {{"path", fs::absolute(o.map).lexically_normal().string()},
-                           {"points", map.cloud.size()},
-                           {"resolution_m", map.resolution}};
+  run.parameters["map"] = priorMapRunEntry(o.map, map);
   folders.writeAndCommit(recording, {run}, setup.limits);
 
   const RunTotals t = run.totals();

@@ -11,6 +11,8 @@
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/json_io.h"
+#include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/scan_io.h"
 #include "test_support.h"
@@ -242,6 +244,40 @@ TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {
                               std::abs(p.y() - 5) < 1e-3;
     ASSERT_TRUE(on_structure) << p.transpose();
   }
+}
+
+TEST(ViewerMap, ShowsThePriorMapALocalizeRunNamesAroundThePath) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  // A map with a wall beside the path (x 0..21 m) and one 500 m away.
+  PriorMap prior;
+  prior.resolution = 0.5;
+  prior.frame = "test world";
+  prior.source = {{"kind", "test"}};
+  for (float z = 0; z < 5; z += 0.5f)
+    for (float x = -10; x < 30; x += 0.5f) prior.cloud.points.emplace_back(x, 12.f, z), prior.cloud.points.emplace_back(x, 500.f, z);
+  prior.cloud.intensity.assign(prior.cloud.points.size(), 1.f);
+  writePriorMap(prior, dir / "map", {"test"});
+  // run.json of a localize run names it; the viewer finds it there.
+  nlohmann::json run = readJsonFile(dir / "results/exact/run.json");
+  run["parameters"]["map"] = priorMapRunEntry(dir / "map", prior);
+  std::ofstream(dir / "results/exact/run.json") << run.dump();
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  EXPECT_EQ(data.prior_map, fs::absolute(dir / "map").lexically_normal());
+  // --prior-map must name a map.
+  EXPECT_THROW(viewer::loadViewerData(dir / "results", dir / "rec", {}, dir / "rec"), InputError);
+
+  viewer::MapBuilder builder(data.prior_map, data.reference, viewer::MapOptions{});
+  builder.wait();
+  EXPECT_TRUE(builder.error().empty()) << builder.error();
+  const auto map = builder.snapshot(nullptr);
+  std::size_t near = 0;
+  for (const Eigen::Vector3f& p : map->points) {
+    EXPECT_FLOAT_EQ(p.y(), 12.f) << "only the part near the path";
+    near += 1;
+  }
+  EXPECT_EQ(near, 80u * 10u);
 }
 
 class ViewerWindow : public ::testing::Test {

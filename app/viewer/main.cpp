@@ -87,7 +87,7 @@ int runViewer(viewer::ViewerOptions options) {
     throw Error(std::string("no display (DISPLAY is not set): the viewer needs a desktop session; ") + kHeadlessHint);
 
   // Reading everything before opening the window: bad input fails fast and clearly.
-  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording, options.metrics);
+  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording, options.metrics, options.prior_map);
 
   glfwSetErrorCallback(onGlfwError);
   if (!glfwInit())
@@ -205,6 +205,8 @@ int main(int argc, char** argv) {
   app.add_option("--metrics", options.metrics,
                  "metrics.json of `lidarloc eval` (or its folder); default: RESULTS/metrics.json or RESULTS/eval/, "
                  "else the viewer evaluates against the recording itself");
+  app.add_option("--prior-map", options.prior_map,
+                 "Show this map folder of `lidarloc map` (default: the one a `lidarloc localize` run names)");
   auto* frame_option = app.add_option("--frame", frame, "Start at this frame index");
   app.add_option("--method", options.method, "Method whose poses place the scan (default: the first)");
   app.add_option("--color", options.coloring, "Point colouring: height, intensity or scan")->capture_default_str();

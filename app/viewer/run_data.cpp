@@ -6,6 +6,7 @@
 #include "pipeline/common/json_io.h"
 #include "pipeline/evaluation/evaluation.h"
 #include "pipeline/evaluation/report.h"
+#include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 
 namespace lidarloc::viewer {
@@ -97,7 +98,8 @@ bool ViewerData::hasScans() const {
   return recording && recording->size() > 0 && !recording->frames().front().scan_path.empty();
 }
 
-ViewerData loadViewerData(const fs::path& results, const fs::path& recording, const fs::path& metrics) {
+ViewerData loadViewerData(const fs::path& results, const fs::path& recording, const fs::path& metrics,
+                          const fs::path& prior_map) {
   ViewerData data;
   fs::path recording_path = recording;
   if (!results.empty()) {
@@ -149,6 +151,16 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
                            std::to_string(data.frameCount()) + " frames");
   if (data.frameCount() == 0)
     throw InputError(results.empty() ? recording_path : results, "nothing to show: no frames");
+
+  if (!prior_map.empty()) {
+    readPriorMapInfo(prior_map);  // InputError naming the file when it is no map
+    data.prior_map = prior_map;
+  } else {
+    for (const MethodRun& m : data.methods) {
+      const std::optional<fs::path> named = priorMapOfRun(m.run_info);
+      if (data.prior_map.empty() && named && isPriorMapFolder(*named)) data.prior_map = *named;
+    }
+  }
 
   const fs::path metrics_file = findMetrics(data.methods.empty() ? fs::path() : results, metrics);
   if (!metrics_file.empty()) {

@@ -37,6 +37,9 @@ struct ViewerData {
   std::vector<MethodRun> methods;
   std::vector<Pose> reference;    // ground truth sensor poses, empty when there is none
   std::vector<double> timestamps; // one per frame
+  // A prior map folder to show (`view --prior-map`, else the one a `lidarloc localize`
+  // run's run.json names, when it is there); empty when none.
+  std::filesystem::path prior_map;
   // The evaluation as metrics.json holds it ({"methods": [...]}): the file of
   // `lidarloc eval` when there is one, else computed here against the reference.
   nlohmann::json metrics;
@@ -55,9 +58,10 @@ struct ViewerData {
 // recording: a recording folder, or empty (then run.json's recording path is used
 // when it exists). Either may be a recording alone. metrics: metrics.json of
 // `lidarloc eval` (or its folder), or empty to look for RESULTS/metrics.json and
-// RESULTS/eval/metrics.json. Throws InputError naming the file when something is
-// missing, malformed or inconsistent (frame counts differ).
+// RESULTS/eval/metrics.json. prior_map: a map folder of `lidarloc map`, or empty.
+// Throws InputError naming the file when something is missing, malformed or
+// inconsistent (frame counts differ, a prior map that is not one).
 ViewerData loadViewerData(const std::filesystem::path& results, const std::filesystem::path& recording,
-                          const std::filesystem::path& metrics = {});
+                          const std::filesystem::path& metrics = {}, const std::filesystem::path& prior_map = {});
 
 }  // namespace lidarloc::viewer

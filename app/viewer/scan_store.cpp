@@ -6,8 +6,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <unordered_set>
 
 #include "pipeline/common/error.h"
+#include "pipeline/localization/prior_map.h"
 
 namespace lidarloc::viewer {
 
@@ -90,11 +92,18 @@ std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, Map
 }
 
 MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options)
-    : recording_(recording), poses_(std::move(poses)), options_(options) {
+    : recording_(&recording), poses_(std::move(poses)), options_(options) {
   const std::size_t n = std::min(poses_.size(), recording.size());
   const std::size_t used = std::min(n, std::max<std::size_t>(options_.max_frames, 1));
   for (std::size_t k = 0; k < used; ++k)
     frame_indices_.push_back(used > 1 ? k * (n - 1) / (used - 1) : 0);
+  published_ = std::make_shared<const MapCloud>();
+  thread_ = std::thread([this] { run(); });
+}
+
+MapBuilder::MapBuilder(std::filesystem::path prior_map, const std::vector<Pose>& path, MapOptions options)
+    : poses_(path), prior_map_(std::move(prior_map)), options_(options) {
+  frame_indices_ = {0};
   published_ = std::make_shared<const MapCloud>();
   thread_ = std::thread([this] { run(); });
 }
@@ -135,17 +144,24 @@ void MapBuilder::run() {
     published_ = std::move(copy);
     ++version_;
   };
+  try {
+    if (prior_map_.empty()) accumulateScans(grid, map, publish);
+    else loadPriorMap(grid, map);
+  } catch (const Error& e) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = e.what();
+  }
+  publish();
+  build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  finished_ = true;
+}
+
+void MapBuilder::accumulateScans(VoxelDownsampler& grid, MapCloud& map, const std::function<void()>& publish) {
   auto last_publish = std::chrono::steady_clock::now();
   for (std::size_t index : frame_indices_) {
     if (stop_) break;
-    try {
-      const Frame frame = recording_.load(index);
-      grid.add(frame.cloud, poses_[index], map, options_.max_points);
-    } catch (const Error& e) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      error_ = e.what();
-      break;
-    }
+    const Frame frame = recording_->load(index);
+    grid.add(frame.cloud, poses_[index], map, options_.max_points);
     if (map.points.size() >= options_.max_points) capped_ = true;
     ++frames_done_;
     // Each update is copied, recoloured and uploaded by the UI: every 1.5 s is enough
@@ -156,9 +172,34 @@ void MapBuilder::run() {
     }
     if (capped_) break;
   }
-  publish();
-  build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-  finished_ = true;
+}
+
+void MapBuilder::loadPriorMap(VoxelDownsampler& grid, MapCloud& map) {
+  const PriorMap prior = readPriorMap(prior_map_);
+  // Cells of the ground plane within the radius of a pose of the path.
+  constexpr double kCell = 10.0;
+  const int reach = static_cast<int>(std::ceil(kPriorMapViewRadius / kCell));
+  auto key = [](std::int64_t i, std::int64_t j) { return static_cast<std::uint64_t>(i) << 32 ^ static_cast<std::uint32_t>(j); };
+  std::unordered_set<std::uint64_t> near;
+  for (const Pose& pose : poses_) {
+    const auto ci = static_cast<std::int64_t>(std::floor(pose.translation().x() / kCell));
+    const auto cj = static_cast<std::int64_t>(std::floor(pose.translation().y() / kCell));
+    for (int di = -reach; di <= reach; ++di)
+      for (int dj = -reach; dj <= reach; ++dj)
+        if (di * di + dj * dj <= reach * reach) near.insert(key(ci + di, cj + dj));
+  }
+  PointCloud kept;
+  for (std::size_t i = 0; i < prior.cloud.size(); ++i) {
+    const Eigen::Vector3f& p = prior.cloud.points[i];
+    if (!near.count(key(static_cast<std::int64_t>(std::floor(p.x() / kCell)),
+                        static_cast<std::int64_t>(std::floor(p.y() / kCell)))))
+      continue;
+    kept.points.push_back(p);
+    kept.intensity.push_back(prior.cloud.intensity[i]);
+  }
+  grid.add(kept, Pose::Identity(), map, options_.max_points);
+  if (map.points.size() >= options_.max_points) capped_ = true;
+  ++frames_done_;
 }
 
 }  // namespace lidarloc::viewer

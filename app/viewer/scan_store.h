@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <future>
 #include <list>
 #include <memory>
@@ -67,10 +69,17 @@ class VoxelDownsampler {
   bool insert(std::uint64_t key);
 };
 
+// What of a prior map the viewer shows: the part within this distance of the path [m].
+inline constexpr double kPriorMapViewRadius = 80.0;
+
 // Accumulates the map on its own thread; the UI polls snapshot().
 class MapBuilder {
  public:
+  // The scans of recording placed by poses (one per frame).
   MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options);
+  // A prior map folder (`lidarloc map`), the part within kPriorMapViewRadius of the
+  // positions of path, on the same voxel grid and point cap; one "frame" to build.
+  MapBuilder(std::filesystem::path prior_map, const std::vector<Pose>& path, MapOptions options);
   ~MapBuilder();
   MapBuilder(const MapBuilder&) = delete;
   MapBuilder& operator=(const MapBuilder&) = delete;
@@ -90,9 +99,12 @@ class MapBuilder {
 
  private:
   void run();
+  void accumulateScans(VoxelDownsampler& grid, MapCloud& map, const std::function<void()>& publish);
+  void loadPriorMap(VoxelDownsampler& grid, MapCloud& map);
 
-  const Recording& recording_;
+  const Recording* recording_ = nullptr;
   std::vector<Pose> poses_;
+  std::filesystem::path prior_map_;
   MapOptions options_;
   std::vector<std::size_t> frame_indices_;
   std::atomic<std::size_t> frames_done_{0};

@@ -137,7 +137,15 @@ struct ViewerUi::State {
   std::function<void()> make_current;
   std::unique_ptr<ScanCache> scans;
   std::unique_ptr<MapBuilder> map;
-  int map_source = -1;  // -1: reference poses, else a method index
+  // What the map can be made of: the prior map, or the scans placed by the reference
+  // or by a method. map_source indexes map_sources.
+  struct MapSource {
+    std::string label;
+    bool prior = false;
+    int method = -1;  // scans placed by this method's poses; -1: by the reference
+  };
+  std::vector<MapSource> map_sources;
+  std::size_t map_source = 0;
   std::uint64_t map_version = ~0ull;
   std::shared_ptr<const MapCloud> map_cloud;
   std::pair<float, float> height_range{0.f, 1.f}, intensity_range{0.f, 1.f};
@@ -215,12 +223,31 @@ struct ViewerUi::State {
     current = index;
   }
 
+  // The prior map first (what a localization ran in), then the reference's scans.
+  void listMapSources() {
+    if (!data.prior_map.empty())
+      map_sources.push_back({"prior map (" + data.prior_map.filename().string() + ")", true, -1});
+    if (!data.hasScans()) return;
+    if (data.hasReference()) map_sources.push_back({"reference", false, -1});
+    for (std::size_t m = 0; m < data.methods.size(); ++m)
+      map_sources.push_back({data.methods[m].name, false, static_cast<int>(m)});
+  }
+
+  bool showsPriorMap() const { return map_source < map_sources.size() && map_sources[map_source].prior; }
+
   void startMap() {
     map.reset();
     map_cloud.reset();
     map_version = ~0ull;
-    if (!data.hasScans() || map_source >= static_cast<int>(data.methods.size())) return;
-    const std::vector<Pose>& poses = map_source < 0 ? data.reference : data.methods[map_source].poses;
+    if (map_source >= map_sources.size()) return;
+    const MapSource& source = map_sources[map_source];
+    if (source.prior) {
+      // Around the path driven: the reference, else the first method's.
+      map = std::make_unique<MapBuilder>(data.prior_map, data.hasReference() ? data.reference : data.methods[0].poses,
+                                         options.map);
+      return;
+    }
+    const std::vector<Pose>& poses = source.method < 0 ? data.reference : data.methods[source.method].poses;
     map = std::make_unique<MapBuilder>(*data.recording, poses, options.map);
   }
 
@@ -515,8 +542,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
     s.current = *options.frame;
   }
   s.play_time = s.data.timestamps[s.current];
-  // The map from the reference, else from the first method; none without poses.
-  s.map_source = s.data.hasReference() ? -1 : 0;
+  s.listMapSources();
   if (s.data.hasScans()) s.scans = std::make_unique<ScanCache>(*s.data.recording, 24);
   s.startMap();
 }
@@ -534,10 +560,15 @@ bool ViewerUi::animating() const { return s_->playing || (s_->map && !s_->map->f
 
 std::string ViewerUi::mapSummary() const {
   if (!s_->map) return "no map";
+  const std::size_t points = s_->map_cloud ? s_->map_cloud->points.size() : std::size_t{0};
   char text[160];
-  std::snprintf(text, sizeof text, "map of %zu/%zu scans, %zu points, built in %.2f s%s", s_->map->framesDone(),
-                s_->map->framesTotal(), s_->map_cloud ? s_->map_cloud->points.size() : std::size_t{0},
-                s_->map->buildSeconds(), s_->map->capped() ? " (capped)" : "");
+  if (s_->showsPriorMap())
+    std::snprintf(text, sizeof text, "%s, %zu points near the path, loaded in %.2f s%s",
+                  s_->map_sources[s_->map_source].label.c_str(), points, s_->map->buildSeconds(),
+                  s_->map->capped() ? " (capped)" : "");
+  else
+    std::snprintf(text, sizeof text, "map of %zu/%zu scans, %zu points, built in %.2f s%s", s_->map->framesDone(),
+                  s_->map->framesTotal(), points, s_->map->buildSeconds(), s_->map->capped() ? " (capped)" : "");
   return text;
 }
 
@@ -660,29 +691,30 @@ void ViewerUi::frame(int window_width, int window_height) {
     if (ImGui::Checkbox("in its colour", &s.scan_own_color)) s.scene_dirty = true;
     if (s.map) {
       const float done = s.map->framesTotal() ? static_cast<float>(s.map->framesDone()) / s.map->framesTotal() : 1.f;
+      const std::size_t points = s.map_cloud ? s.map_cloud->points.size() : std::size_t{0};
       char overlay[96];
-      std::snprintf(overlay, sizeof overlay, "map: %zu/%zu scans, %zu points", s.map->framesDone(),
-                    s.map->framesTotal(), s.map_cloud ? s.map_cloud->points.size() : std::size_t{0});
+      if (s.showsPriorMap())
+        std::snprintf(overlay, sizeof overlay, s.map->finished() ? "prior map: %zu points" : "loading the prior map",
+                      points);
+      else
+        std::snprintf(overlay, sizeof overlay, "map: %zu/%zu scans, %zu points", s.map->framesDone(),
+                      s.map->framesTotal(), points);
       ImGui::ProgressBar(done, ImVec2(-1, 0), overlay);
       if (s.map->capped()) ImGui::TextDisabled("map capped at %zu points", s.options.map.max_points);
       if (!s.map->error().empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", s.map->error().c_str());
-      if (s.hasMethods()) {
-        std::vector<std::string> sources;
-        if (s.data.hasReference()) sources.push_back("reference");
-        for (const MethodRun& m : s.data.methods) sources.push_back(m.name);
-        const int offset = s.data.hasReference() ? 1 : 0;
-        int source = s.map_source + offset;
-        if (ImGui::BeginCombo("map from", sources[source].c_str())) {
-          for (int i = 0; i < static_cast<int>(sources.size()); ++i)
-            if (ImGui::Selectable(sources[i].c_str(), i == source) && i != source) {
-              s.map_source = i - offset;
-              s.startMap();
-            }
-          ImGui::EndCombo();
-        }
+      if (s.map_sources.size() > 1 && ImGui::BeginCombo("map from", s.map_sources[s.map_source].label.c_str())) {
+        for (std::size_t i = 0; i < s.map_sources.size(); ++i)
+          if (ImGui::Selectable(s.map_sources[i].label.c_str(), i == s.map_source) && i != s.map_source) {
+            s.map_source = i;
+            s.startMap();
+          }
+        ImGui::EndCombo();
       }
-      ImGui::TextDisabled("map voxel %.2f m, every %zu-th scan at most", s.options.map.voxel_size,
-                          std::max<std::size_t>(1, s.frames() / std::max<std::size_t>(1, s.options.map.max_frames)));
+      if (s.showsPriorMap())
+        ImGui::TextDisabled("within %.0f m of the path, voxel %.2f m", kPriorMapViewRadius, s.options.map.voxel_size);
+      else
+        ImGui::TextDisabled("map voxel %.2f m, every %zu-th scan at most", s.options.map.voxel_size,
+                            std::max<std::size_t>(1, s.frames() / std::max<std::size_t>(1, s.options.map.max_frames)));
     }
   }
   if (ImGui::CollapsingHeader("Camera", ImGuiTreeNodeFlags_DefaultOpen)) {

@@ -16,6 +16,7 @@ struct ViewerOptions {
   std::filesystem::path results;
   std::filesystem::path recording;
   std::filesystem::path metrics;         // metrics.json of `lidarloc eval`, or empty
+  std::filesystem::path prior_map;       // a map folder of `lidarloc map` to show, or empty
   std::optional<std::size_t> frame;      // start at this frame index
   std::string method;                    // method placing the scan; empty: the first
   std::string coloring = "height";       // height, intensity or scan

@@ -5,4 +5,5 @@ add_library(lidarloc_evaluation STATIC
   metrics.cpp
   evaluation.cpp
   report.cpp)
-target_link_libraries(lidarloc_evaluation PUBLIC lidarloc_recording lidarloc_results nlohmann_json::nlohmann_json)
+target_link_libraries(lidarloc_evaluation PUBLIC lidarloc_recording lidarloc_results nlohmann_json::nlohmann_json
+  PRIVATE lidarloc_prior_map)

@@ -8,6 +8,7 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/results/frames_csv.h"
@@ -189,9 +190,7 @@ RunSummary readRunSummary(const fs::path& folder) {
       run.mean_ms = jsonNumber(totals, "mean_ms");
       if (const auto failures = jsonNumber(totals, "failures")) run.failures = static_cast<long long>(*failures);
     }
-    const nlohmann::json::json_pointer map_path("/parameters/map/path");
-    if (json.is_object() && json.contains(map_path) && json[map_path].is_string())
-      run.prior_map = fs::path(json[map_path].get<std::string>());
+    run.prior_map = priorMapOfRun(json);
   }
   const fs::path csv = folder / "frames.csv";
   if (fs::exists(csv)) {

@@ -93,4 +93,16 @@ PriorMap readPriorMap(const fs::path& dir) {
   return map;
 }
 
+json priorMapRunEntry(const fs::path& dir, const PriorMap& map) {
+  return {{"path", fs::absolute(dir).lexically_normal().string()},
+          {"points", map.cloud.size()},
+          {"resolution_m", map.resolution}};
+}
+
+std::optional<fs::path> priorMapOfRun(const json& run_json) {
+  const json::json_pointer path("/parameters/map/path");
+  if (!run_json.is_object() || !run_json.contains(path) || !run_json[path].is_string()) return std::nullopt;
+  return fs::path(run_json[path].get<std::string>());
+}
+
 }  // namespace lidarloc

@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "pipeline/common/atomic_output.h"
@@ -37,5 +38,11 @@ PriorMap readPriorMap(const std::filesystem::path& dir);
 bool isPriorMapFolder(const std::filesystem::path& dir);
 // map.json of a map folder, validated, without reading the points.
 nlohmann::json readPriorMapInfo(const std::filesystem::path& dir);
+
+// run.json of a `lidarloc localize` run names its map in parameters.map: this entry
+// (absolute path, points, resolution), so that figures and the viewer find it again.
+nlohmann::json priorMapRunEntry(const std::filesystem::path& dir, const PriorMap& map);
+// The map folder a run.json names that way; nullopt when it names none.
+std::optional<std::filesystem::path> priorMapOfRun(const nlohmann::json& run_json);
 
 }  // namespace lidarloc
