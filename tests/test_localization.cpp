@@ -240,13 +240,43 @@ TEST(Localize, GlobalStartFindsTheDriveWithoutAPrior) {
   for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates)) hypotheses.push_back(c.pose);
   ASSERT_EQ(hypotheses.size(), kGlobalStartCandidates);
   auto localizer = makeLocalizer(tinySurvey());
-  const LocalizedFrame first = localizer->start(scan, drive.frameTimestamp(0), hypotheses, kGlobalStartYawRangeDeg);
+  const LocalizedFrame first = localizer->start(scan, drive.frameTimestamp(0), hypotheses);
   const Pose truth = drive.sensorPose(drive.frameTimestamp(0));
   EXPECT_LT((first.pose.translation() - truth.translation()).norm(), 0.1);
   EXPECT_LT(yawError(first.pose, truth), 0.5);
   const MapLocalizer::StartReport& report = localizer->startReport();
   EXPECT_EQ(report.hypotheses, kGlobalStartCandidates);
   EXPECT_GT(report.inlier_ratio - report.runner_up_inlier_ratio, 0.15);
+}
+
+// A start is taken only when it matches clearly better than any other place: in a map
+// of two identical towns side by side, the scan fits both, and the start is refused.
+TEST(Localize, AStartThatFitsTwoPlacesAlikeIsRefused) {
+  const sim::Simulation& drive = tinyDrive();
+  const PointCloud scan = drive.scan(0);
+  const Pose truth = drive.sensorPose(drive.frameTimestamp(0));
+  const Eigen::Vector3d twin_offset(1000, 0, 0);
+  PriorMap twins = tinySurvey();
+  const std::size_t n = twins.cloud.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    twins.cloud.points.push_back(twins.cloud.points[i] + twin_offset.cast<float>());
+    twins.cloud.intensity.push_back(twins.cloud.intensity[i]);
+  }
+  Pose near_truth = truth;
+  near_truth.translation() += Eigen::Vector3d(0.6, -0.4, 0);
+  Pose near_twin = near_truth;
+  near_twin.translation() += twin_offset;
+  const std::vector<Pose> hypotheses = {near_truth, near_twin};
+
+  auto ambiguous = makeLocalizer(twins);
+  const std::string message =
+      test::errorOf([&] { ambiguous->start(scan, drive.frameTimestamp(0), hypotheses); });
+  EXPECT_NE(message.find("the start is ambiguous"), std::string::npos) << message;
+  // In the town alone the same two hypotheses give a clear start (the other is off the map).
+  auto clear = makeLocalizer(tinySurvey());
+  const LocalizedFrame first = clear->start(scan, drive.frameTimestamp(0), hypotheses);
+  EXPECT_LT((first.pose.translation() - truth.translation()).norm(), 0.1);
+  EXPECT_GT(clear->startReport().inlier_ratio - clear->startReport().runner_up_inlier_ratio, 0.15);
 }
 
 TEST(Localize, StartFarFromTheMapFailsWithAClearMessage) {

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <numeric>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -42,6 +43,12 @@ constexpr double kMinStartMargin = 0.15;
 constexpr int kLostSearchEvery = 5;
 // [m] start hypotheses that end farther apart than this are different places.
 constexpr double kDistinctPlaces = 2.0;
+// A start from many hypotheses aligns the scan's points within this radius [m] of the
+// sensor coarsely for each, and verifies the best this many distinct places in full.
+constexpr double kCoarseStartRadius = 50.0;
+constexpr std::size_t kVerifiedStarts = 3;
+// [m] points this far above the scan's ground score the coarse pass.
+constexpr float kStructureAboveGround = 1.0f;
 // [m] edge of the square tiles in which the map is loaded around the vehicle.
 constexpr double kTileSize = 25.0;
 
@@ -268,7 +275,6 @@ struct MapLocalizer::Impl {
       if (!m.aligned.converged) break;
     }
     m.aligned.iterations = iterations;
-    assess(source, m);
     return m;
   }
 
@@ -279,19 +285,25 @@ struct MapLocalizer::Impl {
   // position down in its weakest horizontal direction, from 0 (ground alone, or walls
   // of one direction only) to 1/2 (surfaces facing every way), so that a scan of the
   // road alone is not mistaken for a match.
+  // The fine assessment, against the tracking map; the start search's first pass
+  // assesses against its coarse map with limits scaled to its voxel.
   void assess(const std::vector<Eigen::Vector3f>& source, Match& m) const {
+    assess(source, m, track_map, params.inlier_distance, params.fine_distance);
+  }
+  void assess(const std::vector<Eigen::Vector3f>& source, Match& m, const odometry::LocalMap& map,
+              double inlier_distance, double search_distance) const {
     if (source.empty()) return;
     const Eigen::Matrix3f rotation = m.aligned.motion.linear().cast<float>();
     const Eigen::Vector3f translation = m.aligned.motion.translation().cast<float>();
-    const auto plane_limit = static_cast<float>(params.inlier_distance);
+    const auto plane_limit = static_cast<float>(inlier_distance);
     const float point_limit = kOffPlaneInlierFactor * plane_limit;
     std::size_t on_map = 0;
     Eigen::Matrix2d directions = Eigen::Matrix2d::Zero();
     odometry::LocalMap::Neighbor neighbor;
     for (const Eigen::Vector3f& p : source) {
       const Eigen::Vector3f q = rotation * p + translation;
-      if (!track_map.nearest(q, static_cast<float>(params.fine_distance), neighbor)) continue;
-      const Eigen::Vector4f& plane = track_map.plane(neighbor.voxel);
+      if (!map.nearest(q, static_cast<float>(search_distance), neighbor)) continue;
+      const Eigen::Vector4f& plane = map.plane(neighbor.voxel);
       if (plane.head<3>().squaredNorm() > 0) {
         if (!(std::abs(plane.head<3>().dot(q) + plane.w()) < plane_limit)) continue;
         const Eigen::Vector2d n = plane.head<2>().cast<double>();
@@ -309,38 +321,134 @@ struct MapLocalizer::Impl {
   }
 
   Match track(const std::vector<Eigen::Vector3f>& source, const Pose& predicted) const {
-    return align(source, predicted, {{&track_map, params.tracking_distance}, {&track_map, params.fine_distance}},
-                 kFineKernelPerDistance * params.fine_distance);
+    Match m = align(source, predicted, {{&track_map, params.tracking_distance}, {&track_map, params.fine_distance}},
+                    kFineKernelPerDistance * params.fine_distance);
+    assess(source, m);
+    return m;
+  }
+
+  static std::vector<double> headingOffsets(double yaw_range_deg) {
+    std::vector<double> yaws = {0};
+    for (double y = kAcquireYawStepDeg; y <= yaw_range_deg + 1e-9; y += kAcquireYawStepDeg) {
+      yaws.push_back(y);
+      yaws.push_back(-y);
+    }
+    return yaws;
+  }
+
+  // The first pass of a start from many hypotheses: the scan's near part aligned in the
+  // coarse stages only, against a coarse map of the hypothesis' surroundings, and
+  // assessed there. Cheap enough for every hypothesis; the best few are verified in full.
+  // near_source: the scan's points within kCoarseStartRadius; structure: those of them
+  // above the ground, which score the match (the ground matches anywhere).
+  // The hypothesis' heading is taken as it is: the place search's is good to a sector.
+  Match coarseAcquire(const std::vector<Eigen::Vector3f>& near_source, const std::vector<Eigen::Vector3f>& structure,
+                      const Pose& guess) const {
+    throwIfInterrupted();
+    odometry::LocalMap coarse_map(static_cast<float>(params.acquire_voxel), params.map_points_per_voxel);
+    MapTiles::Loaded coarse_tiles;
+    tiles.update(guess.translation().cast<float>(), static_cast<float>(kCoarseStartRadius + kTileSize), coarse_map,
+                 coarse_tiles);
+    Match m = align(near_source, guess,
+                    {{&coarse_map, params.acquire_distance}, {&coarse_map, params.acquire_distance / 2}},
+                    kKernelPerDistance * params.acquire_distance / 2);
+    if (m.aligned.converged) assess(structure, m, coarse_map, params.inlier_distance, params.acquire_distance / 2);
+    return m;
   }
 
   // The start search: heading hypotheses around the guess, each aligned from far to
   // near; the one with the most of the scan on the map wins.
   Match acquire(const std::vector<Eigen::Vector3f>& source, const Pose& guess, double yaw_range_deg) {
     moveWindow(guess.translation().cast<float>());
+    return acquireIn(source, source, guess, yaw_range_deg, track_map, windowRadius());
+  }
+
+  // A start hypothesis verified in full on the scan's near part and scored on its
+  // structure, in a map of its own surroundings (the tracking window stays put).
+  Match verifyStart(const std::vector<Eigen::Vector3f>& near_source, const std::vector<Eigen::Vector3f>& structure,
+                    const Pose& guess) const {
+    const auto radius = static_cast<float>(kCoarseStartRadius + kTileSize);
+    odometry::LocalMap fine_map(static_cast<float>(params.map_voxel), params.map_points_per_voxel);
+    MapTiles::Loaded fine_tiles;
+    tiles.update(guess.translation().cast<float>(), radius, fine_map, fine_tiles);
+    return acquireIn(near_source, structure, guess, 0, fine_map, radius);
+  }
+
+  // The start search around a guess: source aligned, scored assessed, against
+  // fine_map, which holds the map within radius of the guess.
+  Match acquireIn(const std::vector<Eigen::Vector3f>& source, const std::vector<Eigen::Vector3f>& scored,
+                  const Pose& guess, double yaw_range_deg, const odometry::LocalMap& fine_map, float radius) const {
     odometry::LocalMap acquire_map(static_cast<float>(params.acquire_voxel), params.map_points_per_voxel);
     MapTiles::Loaded acquire_tiles;
-    tiles.update(guess.translation().cast<float>(), windowRadius(), acquire_map, acquire_tiles);
-    std::vector<double> yaws = {0};
-    for (double y = kAcquireYawStepDeg; y <= yaw_range_deg + 1e-9; y += kAcquireYawStepDeg) {
-      yaws.push_back(y);
-      yaws.push_back(-y);
-    }
+    tiles.update(guess.translation().cast<float>(), radius, acquire_map, acquire_tiles);
+    // The best converged heading; where none converged, the best of the others, so that
+    // a place that does not settle still counts against a start elsewhere.
     Match best;
     bool found = false;
-    for (double yaw : yaws) {
+    for (double yaw : headingOffsets(yaw_range_deg)) {
       throwIfInterrupted();
       Match m = align(source, yawedAboutOrigin(guess, yaw * kDegree),
                       {{&acquire_map, params.acquire_distance},
                        {&acquire_map, params.acquire_distance / 2},
-                       {&track_map, params.tracking_distance},
-                       {&track_map, params.fine_distance}},
+                       {&fine_map, params.tracking_distance},
+                       {&fine_map, params.fine_distance}},
                       kFineKernelPerDistance * params.fine_distance);
-      if (m.aligned.converged && (!found || m.inlier_ratio > best.inlier_ratio)) {
-        best = m;
-        found = true;
+      assess(scored, m, fine_map, params.inlier_distance, params.fine_distance);
+      const bool better = m.aligned.converged ? !best.aligned.converged || m.inlier_ratio > best.inlier_ratio
+                                              : !best.aligned.converged && (!found || m.inlier_ratio > best.inlier_ratio);
+      if (better) best = m;
+      found = true;
+    }
+    return best;
+  }
+
+  // The start from one hypothesis: searched within yaw_range_deg of it. From several:
+  // all of them in a coarse first pass, then the best kVerifiedStarts distinct places
+  // in full from where the first pass left them.
+  std::vector<Match> acquireAmong(const std::vector<Eigen::Vector3f>& source, const std::vector<Pose>& starts,
+                                  double yaw_range_deg) {
+    if (starts.size() == 1) return {acquire(source, starts.front(), yaw_range_deg)};
+    std::vector<Eigen::Vector3f> near_source, structure;
+    std::vector<float> heights;
+    for (const Eigen::Vector3f& p : source)
+      if (p.head<2>().norm() <= kCoarseStartRadius) near_source.push_back(p), heights.push_back(p.z());
+    if (near_source.empty()) return {Match{}};
+    // The ground: the lowest tenth of the points, give or take a metre.
+    std::nth_element(heights.begin(), heights.begin() + heights.size() / 10, heights.end());
+    const float ground = heights[heights.size() / 10];
+    for (const Eigen::Vector3f& p : near_source)
+      if (p.z() > ground + kStructureAboveGround) structure.push_back(p);
+    std::vector<Match> coarse;
+    for (const Pose& start : starts) coarse.push_back(coarseAcquire(near_source, structure, start));
+    std::vector<std::size_t> order(coarse.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return coarse[a].inlier_ratio > coarse[b].inlier_ratio; });
+    std::vector<Match> verified;
+    std::vector<Eigen::Vector3d> places;
+    for (std::size_t i : order) {
+      if (verified.size() == kVerifiedStarts || !coarse[i].aligned.converged) break;
+      const Eigen::Vector3d place = coarse[i].aligned.motion.translation();
+      if (std::any_of(places.begin(), places.end(),
+                      [&](const Eigen::Vector3d& q) { return (q - place).norm() <= kDistinctPlaces; }))
+        continue;
+      places.push_back(place);
+      verified.push_back(verifyStart(near_source, structure, coarse[i].aligned.motion));
+    }
+    // A start is only as certain as it is unlike the other places: when every
+    // hypothesis was pulled into one place, hypotheses that began elsewhere are
+    // verified from where they began until one ends at another place.
+    std::size_t tried = 0;
+    for (std::size_t i = 0; i < starts.size() && places.size() == 1 && tried < kVerifiedStarts; ++i) {
+      if ((starts[i].translation() - places.front()).norm() <= kDistinctPlaces) continue;
+      ++tried;
+      Match m = verifyStart(near_source, structure, starts[i]);
+      if ((m.aligned.motion.translation() - places.front()).norm() > kDistinctPlaces) {
+        places.push_back(m.aligned.motion.translation());
+        verified.push_back(m);
       }
     }
-    return found ? best : Match{};
+    return verified.empty() ? std::vector<Match>{Match{}} : verified;
   }
 
   bool acceptable(const Match& m, const Pose& predicted, bool check_correction) const {
@@ -379,8 +487,8 @@ struct MapLocalizer::Impl {
     return deskewed;
   }
 
-  // starts: the first scan's hypotheses (searched within yaw_range_deg of each; the
-  // best match wins); empty for every later scan.
+  // starts: the first scan's hypotheses (see acquireAmong; the best match wins); empty
+  // for every later scan.
   LocalizedFrame localize(const PointCloud& cloud, double timestamp, const std::vector<Pose>& starts,
                           double yaw_range_deg) {
     const auto begin = std::chrono::steady_clock::now();
@@ -396,19 +504,18 @@ struct MapLocalizer::Impl {
     if (!has_pose) {
       start_report = StartReport{};
       start_report.hypotheses = starts.size();
-      std::vector<Match> matches;
-      for (const Pose& start : starts) matches.push_back(acquire(source, start, yaw_range_deg));
+      const std::vector<Match> matches = acquireAmong(source, starts, yaw_range_deg);
       std::size_t best = 0;
       for (std::size_t i = 1; i < matches.size(); ++i)
         if (matches[i].aligned.converged && matches[i].inlier_ratio > matches[best].inlier_ratio) best = i;
       match = matches[best];
-      predicted = starts[best];
+      // Many hypotheses: the first frame's motion is measured from the place found.
+      if (starts.size() > 1 && match.aligned.converged) predicted = match.aligned.motion;
       accepted = acceptable(match, predicted, false);
       start_report.inlier_ratio = match.inlier_ratio;
       // The runner-up elsewhere: a start is only as certain as it is unlike the others.
       for (const Match& m : matches)
-        if (m.aligned.converged &&
-            (m.aligned.motion.translation() - match.aligned.motion.translation()).norm() > kDistinctPlaces)
+        if ((m.aligned.motion.translation() - match.aligned.motion.translation()).norm() > kDistinctPlaces)
           start_report.runner_up_inlier_ratio = std::max(start_report.runner_up_inlier_ratio, m.inlier_ratio);
       if (!accepted)
         throw Error("localize: the first scan does not match the map around the start pose (best: " +
@@ -470,10 +577,9 @@ LocalizedFrame MapLocalizer::localize(const PointCloud& scan, double timestamp, 
                          impl_->params.acquire_yaw_deg);
 }
 
-LocalizedFrame MapLocalizer::start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses,
-                                   double yaw_range_deg) {
+LocalizedFrame MapLocalizer::start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses) {
   if (hypotheses.empty()) throw Error("localize: no start hypothesis for the first scan");
-  return impl_->localize(scan, timestamp, hypotheses, yaw_range_deg);
+  return impl_->localize(scan, timestamp, hypotheses, impl_->params.acquire_yaw_deg);
 }
 
 const MapLocalizer::StartReport& MapLocalizer::startReport() const { return impl_->start_report; }
@@ -520,7 +626,7 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
         hypotheses.push_back(c.pose);
       if (hypotheses.empty())
         throw InputError(frame.info.scan_path, "--init global: the scan shows no walls to search the map with");
-      localized = localizer.start(frame.cloud, frame.info.timestamp, hypotheses, kGlobalStartYawRangeDeg);
+      localized = localizer.start(frame.cloud, frame.info.timestamp, hypotheses);
       global_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - search_begin).count();
       places = search.places();
     } else {

@@ -57,10 +57,8 @@ struct LocalizationParams {
   nlohmann::json toJson() const;
 };
 
-// The global start verifies this many candidates of the place search by
-// registration, each within this many degrees of its heading (good to a sector).
-inline constexpr std::size_t kGlobalStartCandidates = 16;
-inline constexpr double kGlobalStartYawRangeDeg = 5.0;
+// The global start takes this many candidates of the place search (see start()).
+inline constexpr std::size_t kGlobalStartCandidates = 32;
 
 struct LocalizationStart {
   // GroundTruth: the first ground-truth pose; Guess: `guess`, searched around; Global:
@@ -92,10 +90,11 @@ class MapLocalizer {
 
   // The first scan needs a start pose (a guess or the truth); later ones predict it.
   LocalizedFrame localize(const PointCloud& scan, double timestamp, const std::optional<Pose>& start = std::nullopt);
-  // The first scan from several hypotheses, each searched within yaw_range_deg; the
-  // one that matches best wins.
-  LocalizedFrame start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses,
-                       double yaw_range_deg);
+  // The first scan from several hypotheses: each aligned coarsely (the scan's part
+  // within 50 m, scored on what stands above the ground), the best three distinct
+  // places verified in full; the one that matches best wins. One hypothesis is
+  // searched like a guess.
+  LocalizedFrame start(const PointCloud& scan, double timestamp, const std::vector<Pose>& hypotheses);
   // How certain the start was: the winner's inlier ratio against the best one of a
   // hypothesis that ended elsewhere (0 when none did).
   struct StartReport {

@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
     double error = -1;
     try {
       if (!hypotheses.empty()) {
-        const LocalizedFrame f = localizer.start(scan, drive.frameTimestamp(0), hypotheses, kGlobalStartYawRangeDeg);
+        const LocalizedFrame f = localizer.start(scan, drive.frameTimestamp(0), hypotheses);
         error = (f.pose.translation() - truth.translation()).norm();
         const double angle = rotationAngle(f.pose.linear().transpose() * truth.linear()) * 180.0 / M_PI;
         ok = error <= 0.5 && angle <= 2.0;
