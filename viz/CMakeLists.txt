@@ -26,6 +26,9 @@ target_link_libraries(lidarloc_viz_figures PUBLIC lidarloc_common Eigen3::Eigen)
 
 add_library(lidarloc_viz_scenes STATIC
   image.cpp
+  overlay.cpp
+  chart_builder.cpp
+  scene_builder.cpp
   scenes.cpp)
 target_link_libraries(lidarloc_viz_scenes
   PUBLIC lidarloc_viz_figures VTK::CommonCore VTK::RenderingCore

@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   const LocalizationParams params = LocalizationParams::fromParameters(defaults.values(kLocalizeSection));
   const PlausibilityLimits limits = PlausibilityLimits::fromParameters(defaults.values("plausibility"));
   std::vector<double> seconds;
-  int right = 0, refused = 0;
+  int right = 0, refused = 0, places_found = 0;
   for (int seed = 1; seed <= starts; ++seed) {
     sim::SimulationConfig config;
     config.town = town_name;
@@ -63,6 +63,12 @@ int main(int argc, char** argv) {
     std::vector<Pose> hypotheses;
     for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates)) hypotheses.push_back(c.pose);
     const double search_s = secondsSince(t);
+    // The place search found the start when a candidate lies within 2 m and 10 degrees.
+    const bool found = std::any_of(hypotheses.begin(), hypotheses.end(), [&](const Pose& h) {
+      return (h.translation() - truth.translation()).head<2>().norm() <= 2.0 &&
+             rotationAngle(h.linear().transpose() * truth.linear()) * 180.0 / M_PI <= 10.0;
+    });
+    places_found += found ? 1 : 0;
     bool ok = false;
     double error = -1;
     try {
@@ -78,15 +84,19 @@ int main(int argc, char** argv) {
     seconds.push_back(secondsSince(t));
     right += ok ? 1 : 0;
     const char* verdict = ok ? "right" : error < 0 ? "refused" : "wrong";
-    std::fprintf(stderr, "start %d/%d: %s in %.2f s (place search %.2f s; inlier ratio %.2f, runner-up %.2f)\n", seed,
-                 starts, verdict, seconds.back(), search_s, localizer.startReport().inlier_ratio,
-                 localizer.startReport().runner_up_inlier_ratio);
+    std::fprintf(stderr,
+                 "start %d/%d: %s in %.2f s (place search %.2f s, %s among the candidates; inlier ratio %.2f, "
+                 "runner-up %.2f)\n",
+                 seed, starts, verdict, seconds.back(), search_s, found ? "truth" : "truth not",
+                 localizer.startReport().inlier_ratio, localizer.startReport().runner_up_inlier_ratio);
   }
   std::printf("## Global start in %s (%d random starts, %zu places)\n\n", town_name.c_str(), starts, search.places());
-  std::printf("| right (<= 0.5 m, 2 deg) | refused | wrong | median s | p95 s | max s | survey map s | place index s |\n");
-  std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-  std::printf("| %.1f %% | %d | %d | %.2f | %.2f | %.2f | %.1f | %.1f |\n", 100.0 * right / starts, refused,
-              starts - right - refused, quantile(seconds, 0.5), quantile(seconds, 0.95), quantile(seconds, 1.0),
-              survey_s, index_s);
+  std::printf("| right (<= 0.5 m, 2 deg) | refused | wrong | truth among the %zu candidates | median s | p95 s | max s | "
+              "survey map s | place index s |\n",
+              kGlobalStartCandidates);
+  std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| %.1f %% | %d | %d | %.1f %% | %.2f | %.2f | %.2f | %.1f | %.1f |\n", 100.0 * right / starts, refused,
+              starts - right - refused, 100.0 * places_found / starts, quantile(seconds, 0.5), quantile(seconds, 0.95),
+              quantile(seconds, 1.0), survey_s, index_s);
   return 0;
 }
