@@ -177,6 +177,13 @@ std::vector<Eigen::Vector3d> positionsOf(const Trajectory& t) {
   return out;
 }
 
+// Bounds of both paths' positions with a margin, for bird's-eye cameras.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> boundsOfPaths(const Trajectory& a, const Trajectory& b, double margin) {
+  std::vector<Eigen::Vector3d> extent = positionsOf(a);
+  for (const auto& p : positionsOf(b)) extent.push_back(p);
+  return boundsOf(extent, margin);
+}
+
 // Positions moved to height z: drawn above everything in a view from straight above.
 std::vector<Eigen::Vector3d> atHeight(std::vector<Eigen::Vector3d> points, double z) {
   for (auto& p : points) p.z() = z;
@@ -504,9 +511,7 @@ viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
                       const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle) {
   if (reference_map.empty() || estimated_map.empty()) throw Error("map figure: a map is empty");
   // Both panels share the region and the height scale, so that they compare at a glance.
-  std::vector<Eigen::Vector3d> extent = positionsOf(reference);
-  for (const auto& p : positionsOf(estimate)) extent.push_back(p);
-  auto [lo, hi] = boundsOf(extent, 25.0);
+  const auto [lo, hi] = boundsOfPaths(reference, estimate, 25.0);
   const double top = std::max(maxZ(reference_map), maxZ(estimated_map)) + 1.0;
   const auto [z_lo, z_hi] = heightRange(reference_map);
 
@@ -593,9 +598,7 @@ viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, doubl
                            const std::string& subtitle) {
   if (map_points.empty()) throw Error("prior map figure: no map points in the region of the path");
   checkTrajectory(estimate);
-  std::vector<Eigen::Vector3d> extent = positionsOf(estimate);
-  for (const auto& p : positionsOf(reference)) extent.push_back(p);
-  const auto [lo, hi] = boundsOf(extent, kPriorMapMargin);
+  const auto [lo, hi] = boundsOfPaths(reference, estimate, kPriorMapMargin);
   const double top = maxZ(map_points) + 1.0;
   const auto [z_lo, z_hi] = heightRange(map_points);
 
