@@ -92,7 +92,7 @@ inline std::vector<Pose> driftedCopy(const std::vector<Pose>& reference, double 
   return out;
 }
 
-// RESULTS/<method>/ as `lidarloc run` writes it (shared formats in the brief).
+// RESULTS/<method>/ as `lidarloc run` writes it (pipeline/results/frames_csv.h).
 inline void writeRunFolder(const std::filesystem::path& results, const std::string& method,
                            const std::vector<Pose>& poses, double t0, double time_ms) {
   const std::filesystem::path dir = results / method;

@@ -575,7 +575,7 @@ TEST(EvaluationKitti, KittiFileAgainstKittiFileByIndex) {
 
 // ---------------------------------------------------------------- lidarloc run results
 namespace {
-// Two methods as `lidarloc run` writes them (see the brief's shared formats) for the
+// Two methods as `lidarloc run` writes them (pipeline/results/frames_csv.h) for the
 // recording made by makeCarlaRecording(n = 20, first id 500).
 fs::path makeRunResults(const fs::path& dir, const std::vector<Pose>& sensor) {
   const fs::path results = dir / "results";

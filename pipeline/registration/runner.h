@@ -2,7 +2,7 @@
 // Runs registration methods over a recording: one pass that reads each scan once and
 // feeds it to every method, plausibility checks with a constant-velocity fallback,
 // trajectories chained from the first ground-truth pose, and the per-method result
-// folders of `lidarloc run` (RESULTS/<method>/, see the brief's shared formats).
+// folders of `lidarloc run` (RESULTS/<method>/, README "Registration methods").
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>

@@ -2,6 +2,7 @@
 add_library(lidarloc_simulation STATIC
   mesh.cpp
   town.cpp
+  town_spec.cpp
   vehicles.cpp
   route.cpp
   motion.cpp
