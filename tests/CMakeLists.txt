@@ -56,6 +56,7 @@ lidarloc_add_test(test_localization PIPELINE SOURCES test_localization.cpp LIBS 
 target_compile_definitions(test_localization PRIVATE LIDARLOC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 lidarloc_test_runs_cli(test_localization)
 lidarloc_add_test(test_odometry PIPELINE SOURCES test_odometry.cpp LIBS lidarloc_odometry lidarloc_recording)
+lidarloc_add_test(test_odometry_internals PIPELINE SOURCES test_odometry_internals.cpp LIBS lidarloc_odometry)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)
