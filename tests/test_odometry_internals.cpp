@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "pipeline/registration/odometry/local_map.h"
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/voxel_index.h"
 
 namespace lidarloc::odometry {

@@ -17,7 +17,7 @@
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "pipeline/registration/odometry/local_map.h"
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/scan_to_map.h"
 #include "pipeline/registration/parameters.h"
 
@@ -478,12 +478,12 @@ struct MapLocalizer::Impl {
   }
 
   const std::vector<Eigen::Vector3f>& sourcePoints(const PointCloud& cloud, const Pose& motion, double dt) {
-    downsampler.run(cloud, downsampling, scan);
+    downsampler.downsample(cloud, downsampling, scan);
     if (scan.coarse.empty())
       throw Error("localize: none of the scan's " + std::to_string(cloud.size()) + " points lies within [" +
                   std::to_string(params.min_range) + ", " + std::to_string(params.max_range) + "] m");
     if (scan.coarse_time.empty() || !(dt > 0)) return scan.coarse;
-    deskewer.run(scan.coarse, scan.coarse_time, odometry::se3Log(motion) / dt, deskewed);
+    deskewer.deskew(scan.coarse, scan.coarse_time, odometry::se3Log(motion) / dt, deskewed);
     return deskewed;
   }
 

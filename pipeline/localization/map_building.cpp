@@ -11,7 +11,7 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/voxel_index.h"
 #include "pipeline/simulation/raycaster.h"
 
@@ -231,7 +231,7 @@ std::vector<Eigen::Vector3f> framePoints(const Recording& recording, const std::
   if (frame.cloud.hasTime())
     if (const auto velocity = velocityAt(recording, poses, i)) {
       std::vector<Eigen::Vector3f> deskewed;
-      deskewer.run(points, times, *velocity, deskewed);
+      deskewer.deskew(points, times, *velocity, deskewed);
       return deskewed;
     }
   return points;

@@ -2,7 +2,7 @@
 add_library(lidarloc_odometry STATIC
   voxel_index.cpp
   downsampling.cpp
-  motion.cpp
+  rigid_motion.cpp
   local_map.cpp
   scan_to_map.cpp
   lidarloc_odometry.cpp)

@@ -2,7 +2,7 @@
 
 namespace lidarloc::odometry {
 
-void ScanDownsampler::run(const PointCloud& scan, const Settings& settings, DownsampledScan& out) {
+void ScanDownsampler::downsample(const PointCloud& scan, const Settings& settings, DownsampledScan& out) {
   const bool with_time = scan.hasTime();
   out.fine.clear();
   out.coarse.clear();

@@ -28,7 +28,7 @@ class ScanDownsampler {
   // Keeps the first point of every occupied voxel, at both resolutions; the coarse set
   // is the coarse voxelization of the fine one. Non-finite points fail the range test
   // and are dropped. Reuses its buffers from call to call.
-  void run(const PointCloud& scan, const Settings& settings, DownsampledScan& out);
+  void downsample(const PointCloud& scan, const Settings& settings, DownsampledScan& out);
 
  private:
   VoxelIndex fine_index_, coarse_index_;

@@ -14,7 +14,7 @@
 #include "pipeline/common/json_io.h"
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/local_map.h"
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/scan_to_map.h"
 
 namespace lidarloc {
@@ -124,7 +124,7 @@ class LidarlocOdometry final : public Registration {
 
     FrameRegistration out;
     arena_.execute([&] {
-      downsampler_.run(scan, downsampling_, pending_.scan);
+      downsampler_.downsample(scan, downsampling_, pending_.scan);
       if (pending_.scan.coarse.empty())
         throw Error("lidarloc odometry: none of the scan's " + std::to_string(scan.size()) +
                     " points lies within the range limits [" + std::to_string(params_.min_range) + ", " +
@@ -224,7 +224,7 @@ class LidarlocOdometry final : public Registration {
     const std::vector<float>& times = pending_.scan.coarse_time;
     const std::vector<Eigen::Vector3f>* source = &points;
     if (deskew && velocity) {
-      deskewer_.run(points, times, *velocity, deskewed_);
+      deskewer_.deskew(points, times, *velocity, deskewed_);
       source = &deskewed_;
     }
     const double sigma = threshold_.sigma();
@@ -240,7 +240,7 @@ class LidarlocOdometry final : public Registration {
     const double fine_kernel = kFineKernelPerVoxel * voxel;
     if (!coarse.converged || (!redeskew && settings.kernel_scale <= fine_kernel)) return coarse;
     if (redeskew) {
-      deskewer_.run(points, times, odometry::se3Log(coarse.motion) / dt, deskewed_);
+      deskewer_.deskew(points, times, odometry::se3Log(coarse.motion) / dt, deskewed_);
       source = &deskewed_;
     }
     settings.max_correspondence_distance = static_cast<float>(std::min(3.0 * sigma, voxel));
@@ -272,7 +272,7 @@ class LidarlocOdometry final : public Registration {
                                                 const std::optional<Vector6d>& velocity) {
     const std::vector<Eigen::Vector3f>* points = &scan.fine;
     if (!scan.fine_time.empty() && params_.deskew && velocity) {
-      deskewer_.run(scan.fine, scan.fine_time, *velocity, deskewed_);
+      deskewer_.deskew(scan.fine, scan.fine_time, *velocity, deskewed_);
       points = &deskewed_;
     }
     const Eigen::Matrix3f rotation = pose.linear().cast<float>();

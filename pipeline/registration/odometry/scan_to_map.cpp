@@ -6,7 +6,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 
 namespace lidarloc::odometry {
 namespace {

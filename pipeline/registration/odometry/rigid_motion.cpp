@@ -1,4 +1,4 @@
-#include "pipeline/registration/odometry/motion.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -56,8 +56,8 @@ Vector6d se3Log(const Pose& pose) {
   return twist;
 }
 
-void SweepDeskewer::run(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& times,
-                        const Vector6d& velocity, std::vector<Eigen::Vector3f>& out) {
+void SweepDeskewer::deskew(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& times,
+                           const Vector6d& velocity, std::vector<Eigen::Vector3f>& out) {
   out.resize(points.size());
   if (points.empty()) return;
   const auto [min_it, max_it] = std::minmax_element(times.begin(), times.end());
