@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "pipeline/common/error.h"
+#include "pipeline/geometry/voxel_key.h"
 #include "viz/palette.h"
 
 namespace lidarloc::plots {
@@ -487,20 +488,16 @@ std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>&
   if (!(voxel_size > 0)) throw Error("map: the voxel size must be positive");
   // One point per voxel (the first to land there): cheap, and keeps the map's detail
   // at the voxel size.
-  std::unordered_set<std::uint64_t> occupied;
+  std::unordered_set<VoxelKey> occupied;
   std::vector<Eigen::Vector3f> map;
-  const double inv = 1.0 / voxel_size;
+  const auto inv = static_cast<float>(1.0 / voxel_size);
   const float range2 = static_cast<float>(max_range * max_range);
   for (std::size_t i = 0; i < scans.size(); ++i) {
     const Eigen::Affine3f pose = poses[i].cast<float>();
     for (const Eigen::Vector3f& p : scans[i]->points) {
       if (p.squaredNorm() > range2) continue;
       const Eigen::Vector3f q = pose * p;
-      const auto cell = [&](float v) {
-        return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) & 0x1fffff;
-      };
-      const std::uint64_t key = cell(q.x()) | cell(q.y()) << 21 | cell(q.z()) << 42;
-      if (occupied.insert(key).second) map.push_back(q);
+      if (occupied.insert(keyOf(q, inv)).second) map.push_back(q);
     }
   }
   return map;

@@ -52,38 +52,13 @@ std::shared_ptr<const PointCloud> ScanCache::get(std::size_t index) {
   return cloud;
 }
 
-bool VoxelDownsampler::insert(std::uint64_t key) {
-  if ((used_ + 1) * 2 > keys_.size()) {
-    std::vector<std::uint64_t> old = std::move(keys_);
-    keys_.assign(std::max<std::size_t>(1024, old.size() * 2), 0);
-    used_ = 0;
-    for (std::uint64_t k : old)
-      if (k) insert(k);
-  }
-  const std::size_t mask = keys_.size() - 1;
-  std::size_t slot = (key * 0x9E3779B97F4A7C15ull) >> 20 & mask;
-  while (keys_[slot]) {
-    if (keys_[slot] == key) return false;
-    slot = (slot + 1) & mask;
-  }
-  keys_[slot] = key;
-  ++used_;
-  return true;
-}
-
 std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points) {
   const Eigen::Matrix3f rotation = pose.rotation().cast<float>();
   const Eigen::Vector3f translation = pose.translation().cast<float>();
   std::size_t added = 0;
   for (std::size_t i = 0; i < cloud.size() && out.points.size() < max_points; ++i) {
     const Eigen::Vector3f p = rotation * cloud.points[i] + translation;
-    // 21 bits per axis, offset so that keys are never 0: +-100 km at 0.1 m voxels.
-    auto cell = [&](float v) {
-      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inverse_size_)) + (1 << 20)) &
-             0x1FFFFF;
-    };
-    const std::uint64_t key = (cell(p.x()) << 42 | cell(p.y()) << 21 | cell(p.z())) + 1;
-    if (!insert(key)) continue;
+    if (occupied_.findOrInsert(keyOf(p, inverse_size_), 0) != odometry::VoxelIndex::kAbsent) continue;
     out.points.push_back(p);
     out.intensity.push_back(cloud.intensity[i]);
     ++added;

@@ -20,6 +20,7 @@
 #include "pipeline/geometry/pose.h"
 #include "pipeline/recording/point_cloud.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/registration/odometry/voxel_index.h"
 
 namespace lidarloc::viewer {
 
@@ -58,15 +59,13 @@ struct MapCloud {
 // Keeps the first point of every voxel of a grid, across calls.
 class VoxelDownsampler {
  public:
-  explicit VoxelDownsampler(double voxel_size) : inverse_size_(1.0 / voxel_size) {}
+  explicit VoxelDownsampler(double voxel_size) : inverse_size_(static_cast<float>(1.0 / voxel_size)) {}
   // Adds the points of cloud placed by pose; returns how many were new voxels.
   std::size_t add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points);
 
  private:
-  double inverse_size_;
-  std::vector<std::uint64_t> keys_;  // open-addressing hash set of voxel keys (0 = empty)
-  std::size_t used_ = 0;
-  bool insert(std::uint64_t key);
+  float inverse_size_;
+  odometry::VoxelIndex occupied_;  // the voxels that hold a point (values unused)
 };
 
 // What of a prior map the viewer shows: the part within this distance of the path [m].

@@ -29,7 +29,7 @@ class VoxelAccumulator {
 
   std::uint32_t add(const Eigen::Vector3f& p, float intensity) {
     const auto next = static_cast<std::uint32_t>(sums_.size());
-    std::uint32_t v = index_.findOrInsert(odometry::keyOf(p, inverse_size_), next);
+    std::uint32_t v = index_.findOrInsert(keyOf(p, inverse_size_), next);
     if (v == VoxelIndex::kAbsent) {
       v = next;
       sums_.emplace_back(Eigen::Vector4d::Zero());
@@ -48,7 +48,7 @@ class VoxelAccumulator {
     }
     return v;
   }
-  std::uint32_t find(const Eigen::Vector3f& p) const { return index_.find(odometry::keyOf(p, inverse_size_)); }
+  std::uint32_t find(const Eigen::Vector3f& p) const { return index_.find(keyOf(p, inverse_size_)); }
   std::size_t size() const { return sums_.size(); }
 
   Eigen::Vector3f centroid(std::uint32_t v) const { return (sums_[v].head<3>() / counts_[v]).cast<float>(); }
@@ -332,7 +332,7 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
         const Eigen::Vector3f w = pose * p;
         const std::uint32_t v = voxels.find(w);
         if (v != VoxelIndex::kAbsent) last_hit[v] = i + 1;
-        if (ray_cells.findOrInsert(odometry::keyOf(p, ray_voxel_inverse), 0) == VoxelIndex::kAbsent)
+        if (ray_cells.findOrInsert(keyOf(p, ray_voxel_inverse), 0) == VoxelIndex::kAbsent)
           ends.push_back(w);
       }
       const Eigen::Vector3f origin = pose.translation();
