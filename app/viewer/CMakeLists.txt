@@ -21,6 +21,7 @@ target_link_libraries(lidarloc_viewer_data PUBLIC lidarloc::pipeline lidarloc_vi
 add_executable(lidarloc-view
   main.cpp
   viewer_ui.cpp
+  viewer_state.cpp
   method_tables.cpp
   vtk_view.cpp
   scene_layers.cpp

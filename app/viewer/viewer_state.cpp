@@ -1,0 +1,285 @@
+#include "app/viewer/viewer_state.h"
+
+#include <vtkRenderer.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "app/viewer/layout.h"
+#include "plots/figures.h"
+#include "viz/scenes.h"
+
+namespace lidarloc::viewer {
+namespace {
+
+std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& pose) {
+  const Eigen::Matrix3f r = pose.rotation().cast<float>();
+  const Eigen::Vector3f t = pose.translation().cast<float>();
+  std::vector<Eigen::Vector3f> out(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) out[i] = r * cloud.points[i] + t;
+  return out;
+}
+
+// How often the pair view follows playback [Hz]: each rebuild uploads two scans.
+constexpr double kPairRateHz = 4.0;
+
+// The pair view shows the scans within this radius of the later one's sensor, as the
+// alignment figure of `lidarloc render` does.
+constexpr double kPairRadius = 40.0;
+// Fonts, lines and points of the viz panels relative to a 1600x1000 figure: readable
+// in a side panel of a screen.
+constexpr double kPairStyle = 0.6;
+
+std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
+  std::vector<float> z(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) z[i] = points[i].z();
+  return z;
+}
+
+}  // namespace
+
+void ViewerUi::State::listMapSources() {
+  if (!data.prior_map.empty())
+    map_sources.push_back({"prior map (" + data.prior_map.filename().string() + ")", true, -1});
+  if (!data.hasScans()) return;
+  if (data.hasReference()) map_sources.push_back({"reference", false, -1});
+  for (std::size_t m = 0; m < data.methods.size(); ++m)
+    map_sources.push_back({data.methods[m].name, false, static_cast<int>(m)});
+}
+
+void ViewerUi::State::startMap() {
+  map.reset();
+  map_cloud.reset();
+  map_version = ~0ull;
+  if (map_source >= map_sources.size()) return;
+  const MapSource& source = map_sources[map_source];
+  if (source.prior) {
+    // Around the path driven: the reference, else the first method's.
+    map = std::make_unique<MapBuilder>(data.prior_map, data.hasReference() ? data.reference : data.methods[0].poses,
+                                       options.map);
+    return;
+  }
+  const std::vector<Pose>& poses = source.method < 0 ? data.reference : data.methods[source.method].poses;
+  map = std::make_unique<MapBuilder>(*data.recording, poses, options.map);
+}
+
+void ViewerUi::State::pollMap() {
+  if (!map) return;
+  std::uint64_t version = 0;
+  auto cloud = map->snapshot(&version);
+  if (version == map_version) return;
+  map_version = version;
+  map_cloud = cloud;
+  if (!cloud->points.empty()) {
+    height_range = robustRange(heights(cloud->points));
+    intensity_range = robustRange(cloud->intensity);
+  }
+  map_colors_dirty = true;
+  scene_dirty = true;  // the scan's colours follow the map's ranges
+}
+
+viz::ScenePanel ViewerUi::State::cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity,
+                                            Rgb scan_color, float size, PointColoring mode) const {
+  viz::ScenePanel panel;
+  viz::CloudLayer cloud;
+  cloud.points = std::move(points);
+  cloud.intensity = std::move(intensity);
+  cloud.point_size = size;
+  switch (mode) {
+    case PointColoring::Height:
+      cloud.coloring = viz::CloudColoring::Height;
+      panel.color_scale = viz::ColorScale{"height [m]", height_range};
+      break;
+    case PointColoring::Intensity:
+      cloud.coloring = viz::CloudColoring::Intensity;
+      panel.color_scale = viz::ColorScale{"intensity", intensity_range};
+      break;
+    case PointColoring::Scan:
+      cloud.coloring = viz::CloudColoring::Fixed;
+      cloud.color = scan_color;
+      break;
+  }
+  panel.clouds.push_back(std::move(cloud));
+  return panel;
+}
+
+void ViewerUi::State::updateMapLayer() {
+  if (!map_colors_dirty) return;
+  map_colors_dirty = false;
+  map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring)
+                           : viz::ScenePanel{});
+}
+
+viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, Rgb color, float size) {
+  viz::ScenePanel panel;
+  panel.markers.push_back({{position}, color, size});
+  return panel;
+}
+
+void ViewerUi::State::updateScene() {
+  map_layer->setPointSize(point_size);
+  map_layer->setVisible(show_map);
+  scan_layer->setPointSize(point_size + 1.f);
+  scan_layer->setVisible(show_scan);
+  if (!scene_dirty) return;
+  scene_dirty = false;
+
+  const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
+  if (data.hasScans()) {
+    const auto cloud = scans->get(current);
+    const auto world = transformed(*cloud, placingPose());
+    // Before the map has points, the ranges come from the scan itself.
+    if (!map_cloud || map_cloud->points.empty()) {
+      height_range = robustRange(heights(world));
+      intensity_range = robustRange(cloud->intensity);
+    }
+    scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f,
+                               scan_own_color ? PointColoring::Scan : coloring));
+    pair_dirty = true;
+  }
+
+  const float marker = 14.f;
+  reference_path->setVisible(reference_visible && data.hasReference());
+  reference_marker->setVisible(reference_visible && data.hasReference());
+  if (data.hasReference())
+    reference_marker->set(markerPanel(data.reference[current].translation(), referenceColor(), marker));
+  for (std::size_t m = 0; m < data.methods.size(); ++m) {
+    method_paths[m]->setVisible(method_visible[m]);
+    method_markers[m]->set(markerPanel(data.methods[m].poses[current].translation(), methodColor(m),
+                                       static_cast<int>(m) == chosen ? marker + 4.f : marker));
+    method_markers[m]->setVisible(method_visible[m]);
+  }
+}
+
+void ViewerUi::State::rebuildPair() {
+  pair_dirty = false;
+  std::vector<vtkSmartPointer<vtkRenderer>> renderers;
+  const int half = std::max(1, pair_size.height / 2);
+  const bool has_pair = current > 0 && hasPairPoses() && data.hasScans();
+  if (has_pair) {
+    const auto target = scans->get(current);
+    const auto source = scans->get(current - 1);
+    const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
+    const Pose source_to_target = poses[current].inverse() * poses[current - 1];
+    const viz::Figure figure =
+        plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
+    for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
+      auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
+      renderer->SetViewport(0, panel == 0 ? 0.5 : 0.0, 1, panel == 0 ? 1.0 : 0.5);
+      renderers.push_back(renderer);
+    }
+  } else {
+    renderers.push_back(vtkSmartPointer<vtkRenderer>::New());
+  }
+  if (reset_pair_camera && has_pair) {
+    pair_camera->DeepCopy(renderers.front()->GetActiveCamera());
+    reset_pair_camera = false;
+  }
+  for (auto& r : renderers) {
+    r->SetActiveCamera(pair_camera);
+    r->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
+    r->SetBackgroundAlpha(1.0);
+  }
+  pair_view->setRenderers(renderers);
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> ViewerUi::State::trajectoryBounds() const {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  auto grow = [&](const std::vector<Pose>& poses) {
+    for (const Pose& p : poses) lo = lo.cwiseMin(p.translation()), hi = hi.cwiseMax(p.translation());
+  };
+  grow(data.reference);
+  for (const MethodRun& m : data.methods) grow(m.poses);
+  if (lo.x() > hi.x()) lo = hi = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(20.0);
+  return {lo - margin, hi + margin};
+}
+
+void ViewerUi::State::applyMainCamera(double aspect) {
+  vtkCamera* camera = main_view->renderer()->GetActiveCamera();
+  const Pose vehicle = placingPose();
+  if (reset_main_camera) {
+    reset_main_camera = false;
+    const auto [lo, hi] = trajectoryBounds();
+    const Eigen::Vector3d center = (lo + hi) / 2;
+    const Eigen::Vector3d extent = hi - lo;
+    camera->SetViewUp(0, 1, 0);
+    camera->ParallelProjectionOff();
+    if (camera_mode == CameraMode::BirdsEye) {
+      camera->ParallelProjectionOn();
+      camera->SetFocalPoint(center.x(), center.y(), center.z());
+      camera->SetPosition(center.x(), center.y(), center.z() + extent.norm() + 100.0);
+      camera->SetParallelScale(0.55 * std::max(extent.y(), extent.x() / std::max(aspect, 0.1)));
+    } else if (camera_mode == CameraMode::Follow) {
+      const Eigen::Vector3d p = vehicle.translation();
+      const double yaw = rpyFromRotation(vehicle.rotation()).yaw;
+      const Eigen::Vector3d eye = p + Eigen::Vector3d(-25 * std::cos(yaw), -25 * std::sin(yaw), 12);
+      camera->SetFocalPoint(p.x(), p.y(), p.z());
+      camera->SetPosition(eye.x(), eye.y(), eye.z());
+      camera->SetViewUp(0, 0, 1);
+      camera->SetViewAngle(50);
+    } else {
+      camera->SetFocalPoint(center.x(), center.y(), center.z());
+      camera->SetPosition(center.x(), center.y() - 1, center.z() + 1);
+      camera->SetViewUp(0, 0, 1);
+      main_view->renderer()->ResetCamera(lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z());
+      camera->Azimuth(-30);
+      camera->Elevation(-10);
+      camera->OrthogonalizeViewUp();
+    }
+    follow_last = vehicle;
+  } else if (camera_mode == CameraMode::Follow) {
+    // Keep the viewer's orbit around the vehicle: carry the camera along with the
+    // vehicle's motion in the horizontal plane (turning with its heading).
+    const double dyaw = rpyFromRotation(vehicle.rotation()).yaw - rpyFromRotation(follow_last.rotation()).yaw;
+    const Eigen::AngleAxisd turn(dyaw, Eigen::Vector3d::UnitZ());
+    double f[3], e[3];
+    camera->GetFocalPoint(f);
+    camera->GetPosition(e);
+    const Eigen::Vector3d offset = turn * (Eigen::Vector3d(e[0], e[1], e[2]) - Eigen::Vector3d(f[0], f[1], f[2]));
+    const Eigen::Vector3d p = vehicle.translation();
+    camera->SetFocalPoint(p.x(), p.y(), p.z());
+    camera->SetPosition(p.x() + offset.x(), p.y() + offset.y(), p.z() + offset.z());
+    double up[3];
+    camera->GetViewUp(up);
+    const Eigen::Vector3d turned_up = turn * Eigen::Vector3d(up[0], up[1], up[2]);
+    camera->SetViewUp(turned_up.x(), turned_up.y(), turned_up.z());
+    follow_last = vehicle;
+  }
+  main_view->renderer()->ResetCameraClippingRange();
+}
+
+void ViewerUi::State::applyPairCamera(int width, int height) {
+  if (width != pair_size.width || height != pair_size.height) {
+    pair_size = {width, height};
+    pair_dirty = true;
+  }
+  if (reset_pair_camera) pair_dirty = true;
+  const auto now = std::chrono::steady_clock::now();
+  const bool due = !playing || now - last_pair_rebuild >= std::chrono::duration<double>(1.0 / kPairRateHz);
+  if (pair_dirty && due) {
+    rebuildPair();
+    last_pair_rebuild = now;
+  }
+  for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
+}
+
+void ViewerUi::State::setCameraMode(CameraMode mode) {
+  camera_mode = mode;
+  reset_main_camera = true;
+}
+
+void ViewerUi::State::requestSave(fs::path path) {
+  save_requested = true;
+  save_path = std::move(path);
+}
+
+fs::path ViewerUi::State::defaultSavePath() const {
+  const std::int64_t id = data.recording ? data.recording->info(current).id : static_cast<std::int64_t>(current);
+  char name[64];
+  std::snprintf(name, sizeof name, "lidarloc-view-%06lld.png", static_cast<long long>(id));
+  return fs::current_path() / name;
+}
+
+}  // namespace lidarloc::viewer
