@@ -18,6 +18,17 @@ option(LIDARLOC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # libFuzzer targets of the file readers (needs clang; tests labelled 'fuzz').
 option(LIDARLOC_FUZZ "Build the libFuzzer targets (clang)" OFF)
 
+# lidarloc's own code warning-free (third-party headers come in as SYSTEM includes of
+# imported targets); CI's Release build turns it on.
+option(LIDARLOC_WERROR "Build with -Wall -Wextra -Wpedantic -Werror" OFF)
+if(LIDARLOC_WERROR)
+  # Aggregates initialised in part, the rest by their defaults (OutputPolicy{"eval"}), are
+  # meant. GCC 12's flow-based warnings misfire inside Eigen and PCL code inlined into
+  # ours at -O3: they stay warnings, not errors.
+  add_compile_options(-Wall -Wextra -Wpedantic -Werror -Wno-missing-field-initializers
+                      -Wno-error=array-bounds -Wno-error=stringop-overflow -Wno-error=maybe-uninitialized)
+endif()
+
 if(LIDARLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

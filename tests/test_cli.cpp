@@ -65,7 +65,11 @@ TEST(Cli, InfoOnEverySharedFolder) {
     EXPECT_EQ(test::runCli("-q info " + dir.string(), log), 0) << name;
     const std::string out = test::readText(log.string() + ".out");
     EXPECT_FALSE(out.empty()) << name;
-    if (std::string(name) == "thesis-carla") EXPECT_NE(out.find("frames:       100"), std::string::npos) << out;
-    if (std::string(name) == "kitti-odometry-gt") EXPECT_NE(out.find("1101 poses"), std::string::npos) << out;
+    if (std::string(name) == "thesis-carla") {
+      EXPECT_NE(out.find("frames:       100"), std::string::npos) << out;
+    }
+    if (std::string(name) == "kitti-odometry-gt") {
+      EXPECT_NE(out.find("1101 poses"), std::string::npos) << out;
+    }
   }
 }

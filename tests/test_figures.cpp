@@ -546,7 +546,9 @@ TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
   for (const auto& p : top) {
     EXPECT_TRUE(p.x() >= lo.x() && p.x() <= hi.x() && p.y() >= lo.y() && p.y() <= hi.y());
     roof += p.z() > 5 ? 1 : 0;
-    if (p.x() >= 20 && p.x() < 40 && p.y() >= 10 && p.y() < 30) EXPECT_GT(p.z(), 5) << "ground under the roof";
+    if (p.x() >= 20 && p.x() < 40 && p.y() >= 10 && p.y() < 30) {
+      EXPECT_GT(p.z(), 5) << "ground under the roof";
+    }
   }
   EXPECT_EQ(roof, 40u * 40u);
 
@@ -570,7 +572,9 @@ TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
   for (int i = 5; i < 100; i += 10) {
     if (i == 75) continue;
     EXPECT_TRUE(colorNear(image, area.toPixel(i, i >= 50 ? 4 : 0), icp_color, 2)) << "estimate at " << i;
-    if (i >= 55) EXPECT_TRUE(colorNear(image, area.toPixel(i, 0), ref_color, 2)) << "reference at " << i;
+    if (i >= 55) {
+      EXPECT_TRUE(colorNear(image, area.toPixel(i, 0), ref_color, 2)) << "reference at " << i;
+    }
   }
   EXPECT_TRUE(colorNear(image, area.toPixel(flagged.x(), flagged.y()), Color{0.9f, 0.1f, 0.1f}, 3)) << "flagged frame";
   // Ground and roof at the two ends of the height scale.

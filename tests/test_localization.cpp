@@ -492,7 +492,7 @@ TEST(LocalizeShared, MulranKeyframesInAMapOfTheOtherKeyframes) {
     fs::create_directories(dir / part / "scans");
     std::ofstream p(dir / part / "poses.txt"), t(dir / part / "times.txt");
     for (std::size_t i = std::string(part) == "odd" ? 1 : 0; i < poses.size(); i += 2) {
-      char name[16];
+      char name[32];
       std::snprintf(name, sizeof name, "%06zu.pcd", i);
       fs::create_symlink(data / "scans" / name, dir / part / "scans" / name);
       p << poses[i] << "\n";

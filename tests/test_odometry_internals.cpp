@@ -14,7 +14,7 @@ namespace lidarloc::odometry {
 namespace {
 
 TEST(VoxelKeys, PackAndUnpackEveryAxisWithItsSign) {
-  for (const Eigen::Vector3i v : {Eigen::Vector3i(0, 0, 0), Eigen::Vector3i(-1, 2, -3),
+  for (const Eigen::Vector3i& v : {Eigen::Vector3i(0, 0, 0), Eigen::Vector3i(-1, 2, -3),
                                   Eigen::Vector3i(1048575, -1048576, 12345), Eigen::Vector3i(-7, -7, 7)})
     EXPECT_EQ(unpackVoxel(packVoxel(v.x(), v.y(), v.z())), v) << v.transpose();
   // Keys of different voxels differ, and no key collides with the table's empty mark.

@@ -59,7 +59,9 @@ void expectSameCloud(const PointCloud& a, const PointCloud& b) {
   for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a.points[i], b.points[i]);
     EXPECT_EQ(a.intensity[i], b.intensity[i]);
-    if (a.hasTime()) EXPECT_EQ(a.time[i], b.time[i]);
+    if (a.hasTime()) {
+      EXPECT_EQ(a.time[i], b.time[i]);
+    }
   }
 }
 

@@ -49,7 +49,7 @@ std::map<std::string, std::string> filesUnder(const fs::path& root) {
 }  // namespace
 
 TEST(SimulationTown, ShippedTownsGenerateDeterministically) {
-  for (const std::string& name : {"downtown", "suburb"}) {
+  for (const char* name : {"downtown", "suburb"}) {
     const Town a = loadTown(name), b = loadTown(name);
     ASSERT_GT(a.mesh().triangleCount(), 100000u) << name;
     EXPECT_EQ(a.mesh().vertices, b.mesh().vertices) << name;

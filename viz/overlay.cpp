@@ -49,7 +49,7 @@ int vtkMarker(MarkerStyle m) {
 class OverlayItem : public vtkContextItem {
  public:
   static OverlayItem* New();
-  vtkTypeMacro(OverlayItem, vtkContextItem);
+  vtkTypeMacro(OverlayItem, vtkContextItem)
 
   Overlay overlay;
 

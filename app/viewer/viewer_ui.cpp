@@ -387,12 +387,10 @@ void ViewerUi::frame(int window_width, int window_height) {
   vtkPanel(
       "3D view", *s.main_view, main_rect, [&](int w, int h) { s.applyMainCamera(static_cast<double>(w) / h); },
       [&](ImVec2 origin, int, int) {
-        ImDrawList* draw = ImGui::GetWindowDrawList();
         char text[160];
         const char* modes[] = {"free", "bird's-eye", "follow"};
         std::snprintf(text, sizeof text, "frame %zu/%zu   camera: %s   scan placed by: %s", s.current, s.frames() - 1,
-                      modes[static_cast<int>(s.camera_mode)],
-                      s.placedBy());
+                      modes[static_cast<int>(s.camera_mode)], s.placedBy());
         caption(ImVec2(origin.x + 6, origin.y + 4), text);
       });
   if (s.save_requested) {
