@@ -278,6 +278,10 @@ TEST(ViewerMap, ShowsThePriorMapALocalizeRunNamesAroundThePath) {
     near += 1;
   }
   EXPECT_EQ(near, 80u * 10u);
+  // Without a path (a recording of scans alone) the whole map is shown.
+  viewer::MapBuilder whole(data.prior_map, {}, viewer::MapOptions{});
+  whole.wait();
+  EXPECT_EQ(whole.snapshot(nullptr)->points.size(), 2u * 80u * 10u);
 }
 
 class ViewerWindow : public ::testing::Test {

@@ -166,8 +166,8 @@ void MapBuilder::loadPriorMap(VoxelDownsampler& grid, MapCloud& map) {
   PointCloud kept;
   for (std::size_t i = 0; i < prior.cloud.size(); ++i) {
     const Eigen::Vector3f& p = prior.cloud.points[i];
-    if (!near.count(key(static_cast<std::int64_t>(std::floor(p.x() / kCell)),
-                        static_cast<std::int64_t>(std::floor(p.y() / kCell)))))
+    if (!poses_.empty() && !near.count(key(static_cast<std::int64_t>(std::floor(p.x() / kCell)),
+                                           static_cast<std::int64_t>(std::floor(p.y() / kCell)))))
       continue;
     kept.points.push_back(p);
     kept.intensity.push_back(prior.cloud.intensity[i]);

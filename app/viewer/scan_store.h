@@ -77,7 +77,8 @@ class MapBuilder {
   // The scans of recording placed by poses (one per frame).
   MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options);
   // A prior map folder (`lidarloc map`), the part within kPriorMapViewRadius of the
-  // positions of path, on the same voxel grid and point cap; one "frame" to build.
+  // positions of path (all of it for an empty path), on the same voxel grid and point
+  // cap; one "frame" to build.
   MapBuilder(std::filesystem::path prior_map, const std::vector<Pose>& path, MapOptions options);
   ~MapBuilder();
   MapBuilder(const MapBuilder&) = delete;

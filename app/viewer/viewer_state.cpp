@@ -55,9 +55,12 @@ void ViewerUi::State::startMap() {
   if (map_source >= map_sources.size()) return;
   const MapSource& source = map_sources[map_source];
   if (source.prior) {
-    // Around the path driven: the reference, else the first method's.
-    map = std::make_unique<MapBuilder>(data.prior_map, data.hasReference() ? data.reference : data.methods[0].poses,
-                                       options.map);
+    // Around the path driven: the reference, else the first method's; without either
+    // (a recording of scans alone), the whole map.
+    const std::vector<Pose> path = data.hasReference() ? data.reference
+                                   : hasMethods()      ? data.methods[0].poses
+                                                       : std::vector<Pose>{};
+    map = std::make_unique<MapBuilder>(data.prior_map, path, options.map);
     return;
   }
   const std::vector<Pose>& poses = source.method < 0 ? data.reference : data.methods[source.method].poses;
