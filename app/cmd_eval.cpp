@@ -18,6 +18,7 @@ void registerEvalCommand(CLI::App& app) {
       "eval", "Evaluate estimated trajectories against ground truth: the thesis' AM/MSE per axis, ATE, RPE, KITTI "
               "drift; prints the comparison table");
   static std::vector<std::string> results;
+  static RecordingOptions bag_topics;
   static std::string ground_truth, alignment = "origin", delta_unit = "frames", association = "auto", out;
   static double delta = 1, max_time_difference = 0.01;
   static bool force = false;
@@ -26,8 +27,9 @@ void registerEvalCommand(CLI::App& app) {
                   "`lidarloc run` output folders (every method in them), method folders, KITTI/TUM files, or "
                   "folders of thesis AAAAAA-BBBBBB.txt pair results")
       ->required();
-  cmd->add_option("--gt", ground_truth, "Ground truth: a recording folder (any layout) or a KITTI/TUM file")
+  cmd->add_option("--gt", ground_truth, "Ground truth: a recording (folder of any layout or ROS1 .bag) or a KITTI/TUM file")
       ->required();
+  addBagTopicOptions(cmd, bag_topics);
   cmd->add_option("--align", alignment,
                   "Alignment before AM/MSE, ATE and RPE: none, origin (first poses coincide), se3 (Umeyama), sim3 "
                   "(Umeyama with scale)")
@@ -61,6 +63,7 @@ void registerEvalCommand(CLI::App& app) {
     if (!segments.empty()) options.drift.lengths = segments;
     options.association.mode = evaluation::parseAssociationMode(association);
     options.association.max_time_difference = max_time_difference;
+    options.recording = bag_topics;
     const std::vector<fs::path> paths(results.begin(), results.end());
     OutputPolicy policy{"eval", paths, force};
     policy.inputs.push_back(ground_truth);

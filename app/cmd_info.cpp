@@ -14,6 +14,7 @@
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/recording/ros1_bag.h"
 #include "pipeline/recording/scan_io.h"
 
 namespace lidarloc::app {
@@ -57,7 +58,7 @@ void describeScans(const Recording& rec, ScanDetail detail) {
       dropped += frame.dropped_nonfinite;
       with_time = with_time || frame.cloud.hasTime();
     } else {
-      const ScanHeader header = readScanHeader(rec.info(i).scan_path);
+      const ScanHeader header = rec.scanHeader(i);
       counts.push_back(header.points);
       with_time = with_time || header.has_time;
     }
@@ -129,7 +130,11 @@ void registerInfoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("info", "Describe a recording (any layout), a map folder or a trajectory file");
   static std::string path;
   static bool no_scans = false, points = false;
-  cmd->add_option("PATH", path, "Recording folder, map folder (from `map`), or a KITTI/TUM trajectory file")->required();
+  static RecordingOptions bag_topics;
+  cmd->add_option("PATH", path,
+                  "Recording folder or ROS1 .bag, map folder (from `map`), or a KITTI/TUM trajectory file")
+      ->required();
+  addBagTopicOptions(cmd, bag_topics);
   cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");
   cmd->add_flag("--points", points,
                 "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only; of a "
@@ -137,10 +142,10 @@ void registerInfoCommand(CLI::App& app) {
       ->excludes("--no-scans");
   cmd->callback([] {
     const fs::path p(path);
-    if (fs::is_regular_file(p)) return describeTrajectory(p);
+    if (fs::is_regular_file(p) && !isBagPath(p)) return describeTrajectory(p);
     if (isPriorMapFolder(p)) return describeMap(p, points);
     try {
-      describeRecording(Recording::open(p), no_scans ? ScanDetail::None
+      describeRecording(Recording::open(p, bag_topics), no_scans ? ScanDetail::None
                                             : points ? ScanDetail::Points
                                                      : ScanDetail::Headers);
     } catch (const InputError& e) {

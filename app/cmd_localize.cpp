@@ -20,6 +20,7 @@ namespace {
 
 struct LocalizeCommandOptions {
   std::string recording, map, out, init = "gt";
+  RecordingOptions bag_topics;
   std::vector<std::string> configs, assignments;
   std::size_t max_frames = 0;
   bool force = false;
@@ -39,7 +40,7 @@ void run(const LocalizeCommandOptions& o) {
   options.odometry_limits = setup.limits;
   options.max_frames = o.max_frames;
 
-  const Recording recording = Recording::open(o.recording);
+  const Recording recording = Recording::open(o.recording, o.bag_topics);
   OutputPolicy policy{"localize", {o.recording, o.map}, o.force};
   policy.inputs.insert(policy.inputs.end(), o.configs.begin(), o.configs.end());
   ResultFolders folders(o.out, {"localize"}, policy);
@@ -72,7 +73,8 @@ void registerLocalizeCommand(CLI::App& app) {
   static LocalizeCommandOptions o;
   auto* cmd = app.add_subcommand("localize", "Localize a recording in a prior map (from `map`): tracking from a "
                                              "known or guessed start, bridged by odometry where the map does not match");
-  cmd->add_option("RECORDING", o.recording, "Recording folder (any layout `run` reads)")->required();
+  cmd->add_option("RECORDING", o.recording, "Recording (any layout `run` reads, a ROS1 .bag too)")->required();
+  addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--map", o.map, "Map folder written by `lidarloc map`")->required();
   cmd->add_option("-o,--out", o.out, "Results folder: writes RESULTS/localize/, replacing only a folder lidarloc wrote")
       ->required();

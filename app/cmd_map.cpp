@@ -23,6 +23,7 @@ namespace {
 
 struct MapOptions {
   std::string recording, town, poses, out;
+  RecordingOptions bag_topics;
   std::uint64_t town_seed = 0;
   double resolution = SurveyMapOptions{}.resolution;
   double max_height = SurveyMapOptions{}.max_height;
@@ -35,7 +36,7 @@ struct MapOptions {
 // A pose per recording frame from an estimate: by frame id where it has ids, else by
 // timestamp, else line by line when the counts agree.
 std::vector<std::optional<Pose>> posesFrom(const fs::path& source, const Recording& recording) {
-  const evaluation::GroundTruth reference = evaluation::loadGroundTruth(recording.root());
+  const evaluation::GroundTruth reference = evaluation::groundTruthOf(recording);
   const std::vector<evaluation::MethodEstimate> estimates = evaluation::loadEstimates(source, reference);
   if (estimates.size() != 1)
     throw InputError(source, "holds " + std::to_string(estimates.size()) +
@@ -91,7 +92,7 @@ void run(const MapOptions& o) {
   OutputPolicy policy{"map", {o.recording}, o.force};
   if (!o.poses.empty()) policy.inputs.push_back(o.poses);
   checkOutputTarget(o.out, policy);
-  const Recording recording = Recording::open(o.recording);
+  const Recording recording = Recording::open(o.recording, o.bag_topics);
   std::vector<std::optional<Pose>> poses;
   if (o.poses.empty()) {
     if (!recording.hasGroundTruth())
@@ -116,7 +117,8 @@ void registerMapCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "map", "Build a prior map for `localize`: a recording's scans at their poses (moving objects removed), or a "
              "survey of a built-in town");
-  cmd->add_option("RECORDING", o.recording, "Recording folder whose scans make the map");
+  cmd->add_option("RECORDING", o.recording, "Recording (folder or ROS1 .bag) whose scans make the map");
+  addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--town", o.town, "Survey a built-in town (name in assets/towns/ or a scene .json) instead");
   o.town_seed_opt = cmd->add_option("--town-seed", o.town_seed, "Override the town file's layout_seed (with --town)");
   cmd->add_option("--poses", o.poses,

@@ -31,10 +31,10 @@ void registerRenderCommand(CLI::App& app) {
     std::optional<evaluation::Evaluation> evaluated;
     std::optional<Recording> recording;
     if (options.results.empty()) {
-      jobs = plots::referenceFigureJobs(evaluation::loadGroundTruth(options.ground_truth));
+      jobs = plots::referenceFigureJobs(evaluation::loadGroundTruth(options.ground_truth, options.bag_topics));
     } else {
       evaluated = evaluateForFigures(options);
-      if (evaluated->ground_truth.from_recording) recording = Recording::open(options.ground_truth);
+      if (evaluated->ground_truth.from_recording) recording = Recording::open(options.ground_truth, options.bag_topics);
       jobs = plots::evaluationFigureJobs(*evaluated, recording ? &*recording : nullptr, options.figureSetOptions());
     }
     const auto figures = renderFigures(jobs, out.path(), size);

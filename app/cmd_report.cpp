@@ -24,6 +24,8 @@ std::string commandLine(const FigureCommandOptions& o) {
   std::string line = "lidarloc report";
   for (const std::string& r : o.results) line += " " + r;
   line += " --gt " + o.ground_truth + " --out " + o.out + " --size " + o.size + " --align " + o.alignment;
+  if (!o.bag_topics.lidar_topic.empty()) line += " --lidar-topic " + o.bag_topics.lidar_topic;
+  if (!o.bag_topics.gt_topic.empty()) line += " --gt-topic " + o.bag_topics.gt_topic;
   if (!o.segments.empty()) {
     line += " --segments ";
     for (std::size_t i = 0; i < o.segments.size(); ++i) line += (i ? "," : "") + std::to_string(o.segments[i]);
@@ -40,7 +42,7 @@ fs::path writeReport(const FigureCommandOptions& o) {
   AtomicDirectory out(o.out, policy);
   const evaluation::Evaluation evaluated = evaluateForFigures(o);
   std::optional<Recording> recording;
-  if (evaluated.ground_truth.from_recording) recording = Recording::open(o.ground_truth);
+  if (evaluated.ground_truth.from_recording) recording = Recording::open(o.ground_truth, o.bag_topics);
   const auto jobs =
       plots::evaluationFigureJobs(evaluated, recording ? &*recording : nullptr, o.figureSetOptions());
   fs::create_directories(out.path() / "figures");

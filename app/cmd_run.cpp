@@ -17,6 +17,7 @@ namespace {
 
 struct RunOptions {
   std::string recording;
+  RecordingOptions bag_topics;
   std::string methods;
   std::string out;
   std::vector<std::string> configs;
@@ -41,7 +42,7 @@ void run(const RunOptions& o) {
   for (const std::string& assignment : o.assignments) overrides.addAssignment(assignment);
   const std::vector<std::string> methods = parseMethodList(o.methods);
   RegistrationSetup setup = setUpRegistration(methods, overrides);
-  const Recording recording = Recording::open(o.recording);
+  const Recording recording = Recording::open(o.recording, o.bag_topics);
   // The result folders exist (as staging folders) before hours of work, so that an
   // unwritable RESULTS fails now.
   OutputPolicy policy{"run", {o.recording}, o.force};
@@ -60,8 +61,9 @@ void registerRunCommand(CLI::App& app) {
   for (const std::string& m : registrationMethods()) method_names += (method_names.empty() ? "" : ", ") + m;
   auto* cmd = app.add_subcommand(
       "run", "Register a recording with one or more methods; write trajectories, thesis pair files and reports");
-  cmd->add_option("RECORDING", options.recording, "Recording folder (CARLA, KITTI odometry or a folder of scans)")
+  cmd->add_option("RECORDING", options.recording, "Recording: a folder (CARLA, KITTI odometry or a folder of scans) or a ROS1 .bag")
       ->required();
+  addBagTopicOptions(cmd, options.bag_topics);
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)
       ->required();
   cmd->add_option("-o,--out", options.out,

@@ -42,8 +42,9 @@ OutputPolicy FigureCommandOptions::outputPolicy(const std::string& command) cons
 
 void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string& default_out) {
   o.out = default_out;
-  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording folder (any layout) or a KITTI/TUM file")
+  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording (folder of any layout or ROS1 .bag) or a KITTI/TUM file")
       ->required();
+  addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--out", o.out, "Output folder (replaced atomically when lidarloc wrote it)")->capture_default_str();
   cmd->add_flag("--force", o.force, kForceHelp);
   cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels, 200x150 to 4096x4096")
@@ -79,8 +80,9 @@ evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& o) {
   options.alignment = evaluation::parseAlignmentMode(o.alignment);
   options.association.mode = evaluation::parseAssociationMode(o.association);
   options.association.max_time_difference = o.max_time_difference;
+  options.recording = o.bag_topics;
   if (o.segments.empty()) {
-    const evaluation::GroundTruth gt = evaluation::loadGroundTruth(o.ground_truth);
+    const evaluation::GroundTruth gt = evaluation::loadGroundTruth(o.ground_truth, o.bag_topics);
     const std::vector<double> d = evaluation::pathDistances(gt.trajectory.poses);
     options.drift.lengths = plots::driftLengthsFor(d.empty() ? 0.0 : d.back());
   } else {

@@ -17,6 +17,7 @@ namespace lidarloc::app {
 struct FigureCommandOptions {
   std::vector<std::string> results;
   std::string ground_truth;
+  RecordingOptions bag_topics;  // of a ground truth that is a ROS bag
   std::string out;
   std::string size = "1600x1000";
   std::string alignment = "origin";
@@ -34,7 +35,7 @@ struct FigureCommandOptions {
   OutputPolicy outputPolicy(const std::string& command) const;
 };
 
-// Adds --gt, --out, --force, --size, --align, --segments, --associate, --t-max-diff, --pair,
+// Adds --gt, --lidar-topic, --gt-topic, --out, --force, --size, --align, --segments, --associate, --t-max-diff, --pair,
 // --map-scans and --map-voxel to a subcommand (RESULTS is added by the caller).
 void addFigureOptions(CLI::App* command, FigureCommandOptions& options, const std::string& default_out);
 

@@ -141,3 +141,13 @@ TEST(Carla, PoseRoundTrip) {
     EXPECT_NEAR(wrapAngle((back.yaw - c.yaw) * kDeg), 0, 1e-9);
   }
 }
+
+TEST(Pose, InterpolationIsLinearInTranslationAndSlerpInRotation) {
+  const Pose a = makePose(Eigen::Vector3d(0, 0, 0), RollPitchYaw{0, 0, 0});
+  const Pose b = makePose(Eigen::Vector3d(2, -4, 6), RollPitchYaw{0, 0, M_PI / 2});
+  const Pose quarter = interpolatePose(a, b, 0.25);
+  EXPECT_TRUE(quarter.translation().isApprox(Eigen::Vector3d(0.5, -1, 1.5)));
+  EXPECT_NEAR(rpyFromRotation(quarter.rotation()).yaw, M_PI / 8, 1e-12);
+  EXPECT_TRUE(interpolatePose(a, b, 0).isApprox(a));
+  EXPECT_TRUE(interpolatePose(a, b, 1).isApprox(b));
+}

@@ -64,7 +64,7 @@ MethodEvaluation evaluateMethod(const MethodEstimate& estimate, const GroundTrut
 Evaluation evaluate(const std::vector<fs::path>& results, const fs::path& ground_truth,
                     const EvaluationOptions& options) {
   Evaluation e;
-  e.ground_truth = loadGroundTruth(ground_truth);
+  e.ground_truth = loadGroundTruth(ground_truth, options.recording);
   e.options = options;
   std::set<std::string> names;
   for (const fs::path& path : results) {

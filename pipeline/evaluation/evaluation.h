@@ -19,6 +19,7 @@ struct EvaluationOptions {
   AlignmentMode alignment = AlignmentMode::Origin;
   RpeOptions rpe;
   DriftOptions drift;
+  RecordingOptions recording;  // the ground truth's topics when it is a ROS bag
 };
 
 struct MethodEvaluation {

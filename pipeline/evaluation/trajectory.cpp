@@ -10,6 +10,7 @@
 #include "pipeline/common/json_io.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/ros1_bag.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/results/frames_csv.h"
 
@@ -146,33 +147,38 @@ Trajectory loadTrajectoryFile(const fs::path& file) {
   return t;
 }
 
-GroundTruth loadGroundTruth(const fs::path& path) {
-  GroundTruth gt;
-  if (fs::is_regular_file(path)) {
+GroundTruth loadGroundTruth(const fs::path& path, const RecordingOptions& options) {
+  if (fs::is_regular_file(path) && !isBagPath(path)) {
+    GroundTruth gt;
     gt.trajectory = loadTrajectoryFile(path);
     gt.layout = gt.trajectory.hasTimestamps() ? "tum-file" : "kitti-file";
     gt.conventions.push_back("ground truth from a trajectory file: taken as sensor poses in a right-handed world frame");
-  } else {
-    const Recording rec = Recording::open(path);
-    if (!rec.hasGroundTruth()) {
-      const auto missing = std::count_if(rec.frames().begin(), rec.frames().end(),
-                                         [](const FrameInfo& f) { return !f.ground_truth; });
-      throw InputError(path, "recording has no ground-truth pose for " + std::to_string(missing) + " of its " +
-                                 std::to_string(rec.size()) + " frames");
-    }
-    gt.from_recording = true;
-    gt.layout = layoutName(rec.layout());
-    gt.native_frame_left_handed = rec.nativeFrameLeftHanded();
-    gt.conventions = rec.conventions();
-    Trajectory& t = gt.trajectory;
-    t.name = "ground truth";
-    t.source = path;
-    t.description = std::string("recording (") + gt.layout + "): ground-truth sensor poses";
-    for (const FrameInfo& f : rec.frames()) {
-      t.poses.push_back(*f.ground_truth);
-      t.ids.push_back(f.id);
-      t.timestamps.push_back(f.timestamp);
-    }
+    return gt;
+  }
+  return groundTruthOf(Recording::open(path, options));
+}
+
+GroundTruth groundTruthOf(const Recording& rec) {
+  GroundTruth gt;
+  const fs::path& path = rec.root();
+  if (!rec.hasGroundTruth()) {
+    const auto missing = std::count_if(rec.frames().begin(), rec.frames().end(),
+                                       [](const FrameInfo& f) { return !f.ground_truth; });
+    throw InputError(path, "recording has no ground-truth pose for " + std::to_string(missing) + " of its " +
+                               std::to_string(rec.size()) + " frames");
+  }
+  gt.from_recording = true;
+  gt.layout = layoutName(rec.layout());
+  gt.native_frame_left_handed = rec.nativeFrameLeftHanded();
+  gt.conventions = rec.conventions();
+  Trajectory& t = gt.trajectory;
+  t.name = "ground truth";
+  t.source = path;
+  t.description = std::string("recording (") + gt.layout + "): ground-truth sensor poses";
+  for (const FrameInfo& f : rec.frames()) {
+    t.poses.push_back(*f.ground_truth);
+    t.ids.push_back(f.id);
+    t.timestamps.push_back(f.timestamp);
   }
   return gt;
 }

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
+#include "pipeline/recording/recording.h"
 #include "pipeline/recording/thesis_pairs.h"
 
 namespace lidarloc::evaluation {
@@ -71,7 +72,10 @@ struct MethodEstimate {
   std::optional<RunSummary> run;  // set for `lidarloc run` method folders
 };
 
-GroundTruth loadGroundTruth(const std::filesystem::path& recording_or_trajectory);
+// options choose a ROS bag's topics.
+GroundTruth loadGroundTruth(const std::filesystem::path& recording_or_trajectory, const RecordingOptions& options = {});
+// The ground truth of an open recording; InputError when a frame has none.
+GroundTruth groundTruthOf(const Recording& recording);
 
 // A KITTI or TUM file (detected from its first data line).
 Trajectory loadTrajectoryFile(const std::filesystem::path& file);

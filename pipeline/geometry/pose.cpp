@@ -86,6 +86,11 @@ Eigen::Quaterniond quaternionOf(const Pose& pose) {
   return q;
 }
 
+Pose interpolatePose(const Pose& a, const Pose& b, double s) {
+  const Eigen::Quaterniond qa(a.rotation()), qb(b.rotation());
+  return makePose((1 - s) * a.translation() + s * b.translation(), qa.slerp(s, qb));
+}
+
 double wrapAngle(double a) {
   a = std::fmod(a, 2 * M_PI);
   if (a <= -M_PI) a += 2 * M_PI;

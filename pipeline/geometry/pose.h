@@ -24,6 +24,10 @@ RollPitchYaw rpyFromRotation(const Eigen::Matrix3d& rotation);
 // Unit quaternion with w >= 0 (one canonical sign for plots and files).
 Eigen::Quaterniond quaternionOf(const Pose& pose);
 
+// The pose a fraction s in [0, 1] of the way from a to b: translation linear,
+// rotation by slerp (for poses sampled at other times than the scans).
+Pose interpolatePose(const Pose& a, const Pose& b, double s);
+
 // Wraps an angle to (-pi, pi].
 double wrapAngle(double radians);
 // Rotation angle of R in [0, pi].

@@ -4,8 +4,28 @@ add_library(lidarloc_recording STATIC
   ply_io.cpp
   poses_io.cpp
   recording.cpp
+  pointcloud2.cpp
+  ros1_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
 # PCL only for its LZF decoder (pcd_io.cpp); the PCD reader itself is ours.
 target_include_directories(lidarloc_recording PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(lidarloc_recording PRIVATE pcl_io)
+# ROS1 bags through Debian's rosbag_storage and ROS message headers (ros1_bag.cpp and
+# pointcloud2.cpp only). Its pkg-config file names pluginlib, which Debian does not
+# ship as a .pc: the libraries are found directly.
+find_path(ROSBAG_INCLUDE_DIR rosbag/bag.h REQUIRED)
+# rosbag/bag.h includes pluginlib and what it includes, which Debian installs one folder
+# deeper (/usr/include/<package>/<package>/).
+set(ROS_INCLUDE_DIRS ${ROSBAG_INCLUDE_DIR})
+foreach(ros_header pluginlib/class_loader.hpp class_loader/class_loader.hpp rcpputils/shared_library.hpp
+                   rcutils/allocator.h ament_index_cpp/get_package_prefix.hpp)
+  get_filename_component(ros_package ${ros_header} DIRECTORY)
+  find_path(ROS_${ros_package}_INCLUDE_DIR ${ros_header} PATH_SUFFIXES ${ros_package} REQUIRED)
+  list(APPEND ROS_INCLUDE_DIRS ${ROS_${ros_package}_INCLUDE_DIR})
+endforeach()
+foreach(ros_lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge)
+  find_library(ROS_${ros_lib}_LIBRARY ${ros_lib} REQUIRED)
+  target_link_libraries(lidarloc_recording PRIVATE ${ROS_${ros_lib}_LIBRARY})
+endforeach()
+target_include_directories(lidarloc_recording SYSTEM PRIVATE ${ROS_INCLUDE_DIRS})

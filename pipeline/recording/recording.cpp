@@ -7,6 +7,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/ros1_bag.h"
 #include "pipeline/recording/scan_io.h"
 
 namespace lidarloc {
@@ -213,21 +214,26 @@ const char* layoutName(Layout layout) {
     case Layout::Carla: return "carla";
     case Layout::KittiOdometry: return "kitti-odometry";
     case Layout::ScanFolder: return "scan-folder";
+    case Layout::Ros1Bag: return "ros1-bag";
   }
   return "?";
 }
 
 Recording::Recording(Layout layout, fs::path root, std::vector<FrameInfo> frames, std::vector<std::string> conventions,
-                     bool scans_left_handed)
+                     bool scans_left_handed, std::shared_ptr<const ScanSource> scans)
     : layout_(layout),
       root_(std::move(root)),
       frames_(std::move(frames)),
       conventions_(std::move(conventions)),
-      scans_left_handed_(scans_left_handed) {}
+      scans_left_handed_(scans_left_handed),
+      scans_(std::move(scans)) {}
 
-Recording Recording::open(const fs::path& root) {
-  if (!fs::exists(root)) throw InputError(root, "recording folder not found");
-  if (!fs::is_directory(root)) throw InputError(root, "not a folder (a recording is a folder of scans and poses)");
+Recording Recording::open(const fs::path& root, const RecordingOptions& options) {
+  if (!fs::exists(root)) throw InputError(root, "recording not found");
+  if (isRos1Bag(root)) return openRos1Bag(root, options);
+  rejectRos2Bag(root);
+  if (!options.empty()) throw InputError(root, "--lidar-topic and --gt-topic apply to ROS bags only");
+  if (!fs::is_directory(root)) throw InputError(root, "neither a recording folder (scans and poses) nor a ROS1 .bag");
   if (firstExisting(root, {"pointclouds", "point_clouds", "actortransforms", "actor_transforms"}))
     return openCarla(root);
   if (fs::is_directory(root / "velodyne")) return openKitti(root);
@@ -243,13 +249,19 @@ bool Recording::hasGroundTruth() const {
                                          [](const FrameInfo& f) { return f.ground_truth.has_value(); });
 }
 
+ScanHeader Recording::scanHeader(std::size_t index) const {
+  const FrameInfo& info = frames_.at(index);
+  if (info.scan_path.empty()) throw InputError(root_, "this recording has poses only, no scans");
+  return scans_ ? scans_->header(index) : readScanHeader(info.scan_path);
+}
+
 Frame Recording::load(std::size_t index) const {
   const FrameInfo& info = frames_.at(index);
   if (info.scan_path.empty()) throw InputError(root_, "this recording has poses only, no scans");
   Frame frame;
   frame.info = info;
   ScanReadStats stats;
-  frame.cloud = readScan(info.scan_path, &stats);
+  frame.cloud = scans_ ? scans_->load(index, stats) : readScan(info.scan_path, &stats);
   frame.dropped_nonfinite = stats.dropped_nonfinite;
   if (scans_left_handed_)
     for (auto& p : frame.cloud.points) p.y() = -p.y();

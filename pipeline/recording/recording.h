@@ -5,23 +5,41 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
 #include "pipeline/recording/point_cloud.h"
+#include "pipeline/recording/scan_io.h"
 
 namespace lidarloc {
 
-enum class Layout { Carla, KittiOdometry, ScanFolder };
+enum class Layout { Carla, KittiOdometry, ScanFolder, Ros1Bag };
 const char* layoutName(Layout layout);
 
 struct FrameInfo {
   std::int64_t id = 0;     // from the file name where it has a number, else the index
   double timestamp = 0;    // seconds
   std::optional<Pose> ground_truth;  // sensor pose in the recording's world frame
-  std::filesystem::path scan_path;
+  std::filesystem::path scan_path;  // the scan file; in a bag, the bag
+};
+
+// Which topics of a ROS bag hold the scans and the ground truth; empty: chosen as
+// ros1_bag.h describes. Other layouts take none.
+struct RecordingOptions {
+  std::string lidar_topic;
+  std::string gt_topic;
+  bool empty() const { return lidar_topic.empty() && gt_topic.empty(); }
+};
+
+// Where the scans of a recording come from when they are not one file each (a bag).
+class ScanSource {
+ public:
+  virtual ~ScanSource() = default;
+  virtual PointCloud load(std::size_t index, ScanReadStats& stats) const = 0;
+  virtual ScanHeader header(std::size_t index) const = 0;
 };
 
 struct Frame {
@@ -32,9 +50,9 @@ struct Frame {
 
 class Recording {
  public:
-  // Detects the layout of a folder and reads its metadata; throws InputError on any
-  // malformed or inconsistent file.
-  static Recording open(const std::filesystem::path& root);
+  // Detects the layout of a folder (or a ROS1 .bag file) and reads its metadata;
+  // throws InputError on any malformed or inconsistent file.
+  static Recording open(const std::filesystem::path& root, const RecordingOptions& options = {});
 
   Layout layout() const { return layout_; }
   const std::filesystem::path& root() const { return root_; }
@@ -51,10 +69,14 @@ class Recording {
 
   // Loads one scan, in lidarloc's right-handed sensor frame.
   Frame load(std::size_t index) const;
+  // What one scan holds, without reading its points where the format allows.
+  ScanHeader scanHeader(std::size_t index) const;
 
-  // For readers (layouts.cpp); not for general use.
+  // For the layout readers; not for general use. Without a scan source each frame's
+  // scan_path is read as a scan file.
   Recording(Layout layout, std::filesystem::path root, std::vector<FrameInfo> frames,
-            std::vector<std::string> conventions, bool scans_left_handed);
+            std::vector<std::string> conventions, bool scans_left_handed,
+            std::shared_ptr<const ScanSource> scans = nullptr);
 
  private:
   Layout layout_;
@@ -62,6 +84,7 @@ class Recording {
   std::vector<FrameInfo> frames_;
   std::vector<std::string> conventions_;
   bool scans_left_handed_ = false;  // CARLA: mirror y on load
+  std::shared_ptr<const ScanSource> scans_;
 };
 
 }  // namespace lidarloc

@@ -38,3 +38,4 @@ lidarloc_add_fuzzer(fuzz_poses SOURCES fuzz_poses.cpp LIBS lidarloc_recording SE
 lidarloc_add_fuzzer(fuzz_thesis_pair SOURCES fuzz_thesis_pair.cpp LIBS lidarloc_recording SEEDS thesis_pair
   SHARED_SEEDS thesis-carla/icp_results)
 lidarloc_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp LIBS lidarloc_parameters SEEDS config)
+lidarloc_add_fuzzer(fuzz_pointcloud2 SOURCES fuzz_pointcloud2.cpp LIBS lidarloc_recording SEEDS pointcloud2)

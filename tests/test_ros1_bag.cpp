@@ -1,0 +1,338 @@
+// ROS1 bags as recordings: bags written at test time by ROS's own writer
+// (python3-rosbag, tests/bag_writers/ros1_bag_from_json.py), every PointCloud2 layout
+// the reader claims, ground truth interpolated and moved to the LIDAR, and bad bags.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "pipeline/common/error.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/recording.h"
+#include "tests/test_support.h"
+
+using namespace lidarloc;
+using lidarloc::test::errorOf;
+using lidarloc::test::readText;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+// sensor_msgs/PointField datatypes.
+constexpr int kUint16 = 4, kUint32 = 6, kFloat32 = 7, kFloat64 = 8, kUint8 = 2;
+
+json field(const std::string& name, int offset, int datatype) { return json::array({name, offset, datatype, 1}); }
+
+json xyzIntensityFields() {
+  return json::array({field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32),
+                      field("intensity", 16, kFloat32)});
+}
+
+json cloud(const std::string& topic, double stamp, const std::string& frame, const json& fields, int point_step,
+           const json& points) {
+  return {{"type", "cloud"}, {"topic", topic}, {"stamp", stamp},   {"frame_id", frame},
+          {"fields", fields}, {"point_step", point_step}, {"points", points}};
+}
+
+json quaternionYaw(double yaw_deg) {
+  const double h = yaw_deg * M_PI / 360;
+  return json::array({0.0, 0.0, std::sin(h), std::cos(h)});
+}
+
+json odometry(const std::string& topic, double stamp, const std::string& child, const json& position, double yaw_deg) {
+  return {{"type", "odometry"}, {"topic", topic},          {"stamp", stamp},
+          {"frame_id", "map"},  {"child_frame_id", child}, {"position", position},
+          {"orientation", quaternionYaw(yaw_deg)}};
+}
+
+json transforms(const std::string& topic, double stamp, const std::string& parent, const std::string& child,
+                const json& translation, double yaw_deg) {
+  return {{"type", "tf"},
+          {"topic", topic},
+          {"stamp", stamp},
+          {"transforms", json::array({json::array({parent, child, translation, quaternionYaw(yaw_deg)})})}};
+}
+
+// Writes the bag with python3-rosbag; fails the test (not skips) when the writer fails.
+fs::path writeBag(const fs::path& bag, const json& messages, const std::string& compression = "none") {
+  const fs::path spec = bag.string() + ".json", log = bag.string() + ".log";
+  std::ofstream(spec) << json{{"compression", compression}, {"messages", messages}}.dump();
+  const std::string command = "/usr/bin/python3 '" LIDARLOC_BAG_WRITER "' '" + spec.string() + "' '" + bag.string() +
+                              "' >'" + log.string() + "' 2>&1";
+  EXPECT_EQ(std::system(command.c_str()), 0) << "the bag writer failed (python3-rosbag installed?):\n"
+                                               << readText(log);
+  return bag;
+}
+
+Pose yawPose(double x, double y, double z, double yaw_deg) {
+  return makePose(Eigen::Vector3d(x, y, z), RollPitchYaw{0, 0, yaw_deg * M_PI / 180});
+}
+
+// genpy truncates stamps to whole nanoseconds: interpolation fractions differ by ~1e-8.
+void expectPoseNear(const Pose& actual, const Pose& expected, double tolerance = 1e-6) {
+  EXPECT_LT((actual.translation() - expected.translation()).norm(), tolerance)
+      << actual.translation().transpose() << " vs " << expected.translation().transpose();
+  EXPECT_LT(rotationAngle(actual.rotation().transpose() * expected.rotation()), tolerance);
+}
+
+void expectErrorMentions(const std::string& error, std::initializer_list<std::string> fragments) {
+  ASSERT_FALSE(error.empty()) << "expected an error";
+  for (const std::string& f : fragments) EXPECT_NE(error.find(f), std::string::npos) << error << "\nlacks: " << f;
+}
+
+}  // namespace
+
+TEST(Ros1Bag, ReadsCloudsOfEveryFieldLayout) {
+  const fs::path dir = test::scratchDir();
+  // /padded: float32 x y z, 4 bytes of padding, intensity, padding to 32 bytes; a NaN point.
+  // /wide: float64 x y z big-endian, uint16 reflectivity, Ouster's uint32 't' in ns.
+  // /organized: 2 x 2 points, rows padded by 8 bytes, absolute float64 'timestamp'.
+  const json wide_fields = json::array({field("x", 0, kFloat64), field("y", 8, kFloat64), field("z", 16, kFloat64),
+                                        field("reflectivity", 24, kUint16), field("t", 28, kUint32)});
+  const json organized_fields = json::array(
+      {field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32), field("timestamp", 16, kFloat64)});
+  constexpr double kStamp = 1.7e9;  // absolute times are seconds since 1970
+  json organized = cloud("/organized", kStamp, "lidar", organized_fields, 24,
+                         json::array({json::array({1, 2, 3, kStamp + 0.01}), json::array({4, 5, 6, kStamp + 0.02}),
+                                      json::array({7, 8, 9, kStamp + 0.03}), json::array({10, 11, 12, kStamp + 0.04})}));
+  organized["height"] = 2;
+  organized["row_step"] = 2 * 24 + 8;
+  json wide = cloud("/wide", 100.0, "lidar", wide_fields, 32,
+                    json::array({json::array({1.5, -2.25, 3.125, 100, 50000000})}));
+  wide["is_bigendian"] = true;
+  const fs::path bag = writeBag(
+      dir / "layouts.bag",
+      json::array({cloud("/padded", 100.0, "lidar", xyzIntensityFields(), 32,
+                         json::array({json::array({1, 2, 3, 0.5}), json::array({nullptr, 0, 0, 0}),
+                                      json::array({4, 5, 6, 0.25})})),
+                   wide, organized}),
+      "lz4");
+
+  const std::string several = errorOf([&] { Recording::open(bag); });
+  expectErrorMentions(several, {bag.string(), "several PointCloud2 topics", "/padded", "/wide", "--lidar-topic"});
+
+  const Recording padded = Recording::open(bag, {"/padded", ""});
+  EXPECT_EQ(padded.layout(), Layout::Ros1Bag);
+  ASSERT_EQ(padded.size(), 1u);
+  EXPECT_DOUBLE_EQ(padded.info(0).timestamp, 100.0);
+  EXPECT_FALSE(padded.hasGroundTruth());
+  EXPECT_EQ(padded.scanHeader(0).points, 3u);
+  const Frame p = padded.load(0);
+  ASSERT_EQ(p.cloud.size(), 2u);
+  EXPECT_EQ(p.dropped_nonfinite, 1u);
+  EXPECT_EQ(p.cloud.points[1], Eigen::Vector3f(4, 5, 6));
+  EXPECT_FLOAT_EQ(p.cloud.intensity[0], 0.5f);
+  EXPECT_FALSE(p.cloud.hasTime());
+
+  const Frame w = Recording::open(bag, {"/wide", ""}).load(0);
+  ASSERT_EQ(w.cloud.size(), 1u);
+  EXPECT_EQ(w.cloud.points[0], Eigen::Vector3f(1.5f, -2.25f, 3.125f));
+  EXPECT_FLOAT_EQ(w.cloud.intensity[0], 100.f);
+  ASSERT_TRUE(w.cloud.hasTime());
+  EXPECT_NEAR(w.cloud.time[0], 0.05, 1e-7);
+
+  const Recording organized_recording = Recording::open(bag, {"/organized", ""});
+  EXPECT_TRUE(organized_recording.scanHeader(0).has_time);
+  const Frame o = organized_recording.load(0);
+  ASSERT_EQ(o.cloud.size(), 4u);
+  EXPECT_EQ(o.cloud.points[2], Eigen::Vector3f(7, 8, 9));  // the second row, after the row padding
+  EXPECT_EQ(o.cloud.points[3], Eigen::Vector3f(10, 11, 12));
+  EXPECT_NEAR(o.cloud.time[3], 0.04, 1e-5);  // absolute time less the stamp
+}
+
+TEST(Ros1Bag, GroundTruthIsInterpolatedAtTheScansAndMovedToTheLidar) {
+  const fs::path dir = test::scratchDir();
+  const json points = json::array({json::array({1, 2, 3, 0})});
+  json messages = json::array({transforms("/tf_static", 10.0, "base_link", "lidar", {1, 0, 2}, 90),
+                               odometry("/odom", 10.0, "base_link", {0, 0, 0}, 0),
+                               odometry("/odom", 10.2, "base_link", {2, 0, 0}, 20)});
+  for (double stamp : {10.0, 10.1, 10.2, 10.9})
+    messages.push_back(cloud("/points", stamp, "lidar", xyzIntensityFields(), 20, points));
+  const fs::path bag = writeBag(dir / "gt.bag", messages);
+
+  const Recording rec = Recording::open(bag);
+  ASSERT_EQ(rec.size(), 4u);
+  const Pose mount = yawPose(1, 0, 2, 90);
+  ASSERT_TRUE(rec.info(0).ground_truth && rec.info(1).ground_truth && rec.info(2).ground_truth);
+  expectPoseNear(*rec.info(0).ground_truth, mount);
+  // Half way: base_link at (1, 0, 0) with yaw 10 degrees.
+  expectPoseNear(*rec.info(1).ground_truth, yawPose(1, 0, 0, 10) * mount);
+  expectPoseNear(*rec.info(2).ground_truth, yawPose(2, 0, 0, 20) * mount);
+  EXPECT_FALSE(rec.info(3).ground_truth) << "0.7 s after the last pose";
+  EXPECT_FALSE(rec.hasGroundTruth());
+  std::string conventions;
+  for (const std::string& c : rec.conventions()) conventions += c + "\n";
+  EXPECT_NE(conventions.find("3 of 4 scans"), std::string::npos) << conventions;
+  EXPECT_NE(conventions.find("'lidar' in 'base_link'"), std::string::npos) << conventions;
+}
+
+TEST(Ros1Bag, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
+  const fs::path dir = test::scratchDir();
+  const json points = json::array({json::array({1, 2, 3, 0})});
+  json messages = json::array();
+  for (int i = 0; i < 3; ++i) {
+    const double stamp = 5 + 0.1 * i;
+    messages.push_back(odometry("/carla/ego_vehicle/odometry", stamp, "ego_vehicle", {i * 1.0, 0, 0}, 0));
+    // /tf: the vehicle moves, the LIDAR's mount on it does not.
+    messages.push_back(transforms("/tf", stamp, "map", "ego_vehicle", {i * 1.0, 0, 0}, 0));
+    messages.push_back(transforms("/tf", stamp, "ego_vehicle", "ego_vehicle/lidar", {0, 0, 2.4}, 0));
+    messages.push_back(cloud("/carla/ego_vehicle/lidar", stamp, "ego_vehicle/lidar", xyzIntensityFields(), 20, points));
+    messages.push_back(
+        cloud("/carla/ego_vehicle/semantic_lidar", stamp, "ego_vehicle/lidar", xyzIntensityFields(), 20, points));
+    messages.push_back({{"type", "pose"}, {"topic", "/other_pose"}, {"stamp", stamp}, {"frame_id", "map"},
+                        {"position", {0, 0, 0}}, {"orientation", {0, 0, 0, 1}}});
+  }
+  const fs::path bag = writeBag(dir / "carla.bag", messages, "bz2");
+  const Recording rec = Recording::open(bag);
+  ASSERT_EQ(rec.size(), 3u);
+  ASSERT_TRUE(rec.hasGroundTruth());
+  expectPoseNear(*rec.info(2).ground_truth, yawPose(2, 0, 2.4, 0));
+
+  // A PoseStamped topic is the sensor's own pose.
+  const Recording other = Recording::open(bag, {"", "/other_pose"});
+  ASSERT_TRUE(other.hasGroundTruth());
+  expectPoseNear(*other.info(1).ground_truth, Pose::Identity());
+}
+
+TEST(Ros1Bag, BadBagsAreRejectedNamingTheFileAndTopic) {
+  const fs::path dir = test::scratchDir();
+  const json points = json::array({json::array({1, 2, 3, 0}), json::array({4, 5, 6, 0})});
+  json messages = json::array();
+  for (int i = 0; i < 40; ++i)
+    messages.push_back(cloud("/points", 1 + 0.1 * i, "lidar", xyzIntensityFields(), 20, points));
+  messages.push_back(odometry("/odom", 1.0, "base_link", {0, 0, 0}, 0));
+  const fs::path good = writeBag(dir / "good.bag", messages);
+
+  // No transform from the pose's frame to the scans'.
+  expectErrorMentions(errorOf([&] { Recording::open(good); }),
+                      {good.string(), "/odom", "'base_link'", "'lidar'", "/tf_static"});
+  expectErrorMentions(errorOf([&] { Recording::open(good, {"/nope", ""}); }), {good.string(), "/nope", "/points"});
+  expectErrorMentions(errorOf([&] { Recording::open(good, {"/odom", ""}); }), {"/odom", "nav_msgs/Odometry"});
+  expectErrorMentions(errorOf([&] { Recording::open(good, {"", "/points"}); }), {"/points", "not nav_msgs/Odometry"});
+
+  // Cut in half: the index at the end is gone.
+  const std::string bytes = readText(good);
+  const fs::path truncated = dir / "truncated.bag";
+  std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  expectErrorMentions(errorOf([&] { Recording::open(truncated); }), {truncated.string()});
+
+  // A chunk compressed with a method ROS1 does not have.
+  const fs::path lz4 = writeBag(dir / "lz4.bag", messages, "lz4");
+  std::string lz4_bytes = readText(lz4);
+  const std::size_t compression = lz4_bytes.find("compression=lz4");
+  ASSERT_NE(compression, std::string::npos);
+  lz4_bytes.replace(compression, 15, "compression=zzz");
+  const fs::path unknown = dir / "unknown_compression.bag";
+  std::ofstream(unknown, std::ios::binary) << lz4_bytes;
+  expectErrorMentions(errorOf([&] { Recording::open(unknown, {"", "/odom"}); }),
+                      {unknown.string(), "/points", "compression: zzz"});
+
+  const auto malformed = [&](const std::string& name, json c) {
+    return writeBag(dir / (name + ".bag"), json::array({c}));
+  };
+  json short_step = cloud("/points", 1, "lidar", xyzIntensityFields(), 16, points);  // intensity at 16..20
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("short_step", short_step)); }),
+                      {"short_step.bag", "/points, scan 0", "'intensity'", "point_step 16"});
+  json cut = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
+  cut["data_length"] = 30;
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("cut", cut)); }),
+                      {"cut.bag", "/points, scan 0", "data holds 30 bytes", "row_step 40"});
+  json long_rows = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
+  long_rows["row_step"] = 30;
+  long_rows["data_length"] = 30;
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("long_rows", long_rows)); }),
+                      {"long_rows.bag", "row_step 30 is shorter than width 2 x point_step 20"});
+  const json byte_fields = json::array({field("x", 0, kUint8), field("y", 1, kUint8), field("z", 2, kUint8)});
+  expectErrorMentions(errorOf([&] {
+                        Recording::open(malformed("bytes", cloud("/points", 1, "lidar", byte_fields, 3,
+                                                                 json::array({json::array({1, 2, 3})}))));
+                      }),
+                      {"bytes.bag", "field 'x' is uint8, expected float32 or float64"});
+  json all_nan = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({nullptr, 0, 0, 0})}));
+  const Recording nan_recording = Recording::open(malformed("nan", all_nan));
+  expectErrorMentions(errorOf([&] { nan_recording.load(0); }), {"nan.bag", "/points, scan 0", "no finite point"});
+
+  const fs::path ros2 = dir / "ros2_bag";
+  fs::create_directories(ros2);
+  std::ofstream(ros2 / "metadata.yaml") << "rosbag2_bagfile_information:\n";
+  expectErrorMentions(errorOf([&] { Recording::open(ros2); }), {ros2.string(), "ROS2"});
+  const fs::path not_a_bag = dir / "old.bag";
+  std::ofstream(not_a_bag) << "#ROSRECORD V1.2\n";
+  expectErrorMentions(errorOf([&] { Recording::open(not_a_bag); }), {not_a_bag.string(), "not a ROS1 bag"});
+}
+
+// The shared MulRan keyframes as a bag (clouds copied from the PCD files, poses as
+// nav_msgs/Odometry of a base frame with the LIDAR mounted on /tf_static) give the
+// same registration and metrics as the folder.
+TEST(Ros1BagCli, MulranBagGivesTheFolderResults) {
+  LIDARLOC_REQUIRE_SHARED(mulran, "mulran-kaist03");
+  const fs::path dir = test::scratchDir();
+  std::vector<fs::path> scans;
+  for (const auto& entry : fs::directory_iterator(mulran / "scans")) scans.push_back(entry.path());
+  std::sort(scans.begin(), scans.end());
+  const std::vector<Pose> poses = readKittiPoses(mulran / "poses.txt");
+  const std::vector<double> times = readTimes(mulran / "times.txt");
+  ASSERT_EQ(scans.size(), poses.size());
+  ASSERT_EQ(scans.size(), times.size());
+  const Pose mount = makePose(Eigen::Vector3d(0.3, -0.1, 1.9), RollPitchYaw{0.01, -0.02, M_PI});
+  const Eigen::Quaterniond q(mount.rotation());
+  json messages = json::array({{{"type", "tf"},
+                                {"topic", "/tf_static"},
+                                {"stamp", times.front()},
+                                {"transforms", json::array({json::array({"base_link", "os1_lidar",
+                                                                         json::array({0.3, -0.1, 1.9}),
+                                                                         json::array({q.x(), q.y(), q.z(), q.w()})})})}}});
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    json c = cloud("/os1_cloud_node/points", times[i], "os1_lidar", xyzIntensityFields(), 16, json::array());
+    c.erase("points");
+    c["fields"] = json::array({field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32),
+                               field("intensity", 12, kFloat32)});
+    c["pcd"] = scans[i].string();
+    messages.push_back(c);
+    const Pose base = poses[i] * mount.inverse();
+    const Eigen::Quaterniond r(base.rotation());
+    messages.push_back({{"type", "odometry"},
+                        {"topic", "/odom"},
+                        {"stamp", times[i]},
+                        {"frame_id", "map"},
+                        {"child_frame_id", "base_link"},
+                        {"position", {base.translation().x(), base.translation().y(), base.translation().z()}},
+                        {"orientation", {r.x(), r.y(), r.z(), r.w()}}});
+  }
+  const fs::path bag = writeBag(dir / "mulran.bag", messages, "lz4");
+
+  ASSERT_EQ(test::runCli("run " + mulran.string() + " -m lidarloc --out " + (dir / "folder").string(), dir / "run1"),
+            0)
+      << readText(dir / "run1.err");
+  ASSERT_EQ(test::runCli("run " + bag.string() + " -m lidarloc --out " + (dir / "bag").string(), dir / "run2"), 0)
+      << readText(dir / "run2.err");
+  const std::vector<Pose> from_folder = readKittiPoses(dir / "folder/lidarloc/poses_kitti.txt");
+  const std::vector<Pose> from_bag = readKittiPoses(dir / "bag/lidarloc/poses_kitti.txt");
+  ASSERT_EQ(from_folder.size(), from_bag.size());
+  for (std::size_t i = 0; i < from_bag.size(); ++i) expectPoseNear(from_bag[i], from_folder[i], 1e-5);
+
+  // The same metrics, each against its own ground truth.
+  const std::string eval = " --segments 20,40 --out ";
+  ASSERT_EQ(test::runCli("eval " + (dir / "folder").string() + " --gt " + mulran.string() + eval +
+                             (dir / "eval_folder").string(),
+                         dir / "eval1"),
+            0)
+      << readText(dir / "eval1.err");
+  ASSERT_EQ(test::runCli("eval " + (dir / "bag").string() + " --gt " + bag.string() + eval +
+                             (dir / "eval_bag").string(),
+                         dir / "eval2"),
+            0)
+      << readText(dir / "eval2.err");
+  // Every row but the measured rate.
+  const auto metrics = [](const fs::path& csv) {
+    std::string text = readText(csv);
+    const std::size_t hz = text.find("\nHz,");
+    if (hz != std::string::npos) text.erase(hz, text.find('\n', hz + 1) - hz);
+    return text;
+  };
+  const std::string from_bag_metrics = metrics(dir / "eval_bag/metrics.csv");
+  EXPECT_NE(from_bag_metrics.find("ATE RMSE"), std::string::npos);
+  EXPECT_EQ(from_bag_metrics, metrics(dir / "eval_folder/metrics.csv"));
+}
