@@ -27,7 +27,7 @@ void registerEvalCommand(CLI::App& app) {
                   "`lidarloc run` output folders (every method in them), method folders, KITTI/TUM files, or "
                   "folders of thesis AAAAAA-BBBBBB.txt pair results")
       ->required();
-  cmd->add_option("--gt", ground_truth, "Ground truth: a recording (folder of any layout or ROS1 .bag) or a KITTI/TUM file")
+  cmd->add_option("--gt", ground_truth, "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
       ->required();
   addBagTopicOptions(cmd, bag_topics);
   cmd->add_option("--align", alignment,

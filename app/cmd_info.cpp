@@ -14,7 +14,6 @@
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
-#include "pipeline/recording/ros1_bag.h"
 #include "pipeline/recording/scan_io.h"
 
 namespace lidarloc::app {
@@ -132,7 +131,7 @@ void registerInfoCommand(CLI::App& app) {
   static bool no_scans = false, points = false;
   static RecordingOptions bag_topics;
   cmd->add_option("PATH", path,
-                  "Recording folder or ROS1 .bag, map folder (from `map`), or a KITTI/TUM trajectory file")
+                  "Recording folder or ROS bag, map folder (from `map`), or a KITTI/TUM trajectory file")
       ->required();
   addBagTopicOptions(cmd, bag_topics);
   cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");

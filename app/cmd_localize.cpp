@@ -73,7 +73,7 @@ void registerLocalizeCommand(CLI::App& app) {
   static LocalizeCommandOptions o;
   auto* cmd = app.add_subcommand("localize", "Localize a recording in a prior map (from `map`): tracking from a "
                                              "known or guessed start, bridged by odometry where the map does not match");
-  cmd->add_option("RECORDING", o.recording, "Recording (any layout `run` reads, a ROS1 .bag too)")->required();
+  cmd->add_option("RECORDING", o.recording, "Recording (any layout `run` reads, a ROS bag too)")->required();
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--map", o.map, "Map folder written by `lidarloc map`")->required();
   cmd->add_option("-o,--out", o.out, "Results folder: writes RESULTS/localize/, replacing only a folder lidarloc wrote")

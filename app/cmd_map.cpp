@@ -117,7 +117,7 @@ void registerMapCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "map", "Build a prior map for `localize`: a recording's scans at their poses (moving objects removed), or a "
              "survey of a built-in town");
-  cmd->add_option("RECORDING", o.recording, "Recording (folder or ROS1 .bag) whose scans make the map");
+  cmd->add_option("RECORDING", o.recording, "Recording (folder or ROS bag) whose scans make the map");
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--town", o.town, "Survey a built-in town (name in assets/towns/ or a scene .json) instead");
   o.town_seed_opt = cmd->add_option("--town-seed", o.town_seed, "Override the town file's layout_seed (with --town)");

@@ -61,7 +61,9 @@ void registerRunCommand(CLI::App& app) {
   for (const std::string& m : registrationMethods()) method_names += (method_names.empty() ? "" : ", ") + m;
   auto* cmd = app.add_subcommand(
       "run", "Register a recording with one or more methods; write trajectories, thesis pair files and reports");
-  cmd->add_option("RECORDING", options.recording, "Recording: a folder (CARLA, KITTI odometry or a folder of scans) or a ROS1 .bag")
+  cmd->add_option("RECORDING", options.recording,
+                  "Recording: a folder (CARLA, KITTI odometry or a folder of scans) or a ROS bag (ROS1 .bag, ROS2 "
+                  "folder or .db3)")
       ->required();
   addBagTopicOptions(cmd, options.bag_topics);
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)

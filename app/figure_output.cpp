@@ -42,7 +42,7 @@ OutputPolicy FigureCommandOptions::outputPolicy(const std::string& command) cons
 
 void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string& default_out) {
   o.out = default_out;
-  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording (folder of any layout or ROS1 .bag) or a KITTI/TUM file")
+  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
       ->required();
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--out", o.out, "Output folder (replaced atomically when lidarloc wrote it)")->capture_default_str();

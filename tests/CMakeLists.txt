@@ -35,11 +35,13 @@ lidarloc_add_test(test_geometry PIPELINE SOURCES test_geometry.cpp LIBS lidarloc
 lidarloc_add_test(test_output PIPELINE SOURCES test_output.cpp LIBS lidarloc_common)
 lidarloc_add_test(test_results PIPELINE SOURCES test_results.cpp LIBS lidarloc_results)
 lidarloc_add_test(test_recording PIPELINE SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
-# Bags written at test time by python3-rosbag (Debian's ROS1 tools run with /usr/bin/python3).
-lidarloc_add_test(test_ros1_bag PIPELINE SOURCES test_ros1_bag.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
-target_compile_definitions(test_ros1_bag PRIVATE
-  LIDARLOC_BAG_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/bag_writers/ros1_bag_from_json.py")
-lidarloc_test_runs_cli(test_ros1_bag)
+# Bags written at test time: ROS1 by python3-rosbag (Debian's ROS1 tools run with
+# /usr/bin/python3), ROS2 by node with the packages scripts/setup installs.
+lidarloc_add_test(test_bags PIPELINE SOURCES test_bags.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
+target_compile_definitions(test_bags PRIVATE
+  LIDARLOC_ROS1_BAG_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/bag_writers/ros1_bag_from_json.py"
+  LIDARLOC_ROS2_BAG_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/bag_writers/ros2_bag_from_json.js")
+lidarloc_test_runs_cli(test_bags)
 target_include_directories(test_recording PRIVATE ${PCL_INCLUDE_DIRS})
 lidarloc_add_test(test_cli SOURCES test_cli.cpp LIBS)
 add_dependencies(test_cli lidarloc)

@@ -10,7 +10,6 @@
 #include "pipeline/common/json_io.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
-#include "pipeline/recording/ros1_bag.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/results/frames_csv.h"
 

@@ -5,7 +5,9 @@ add_library(lidarloc_recording STATIC
   poses_io.cpp
   recording.cpp
   pointcloud2.cpp
+  bag_recording.cpp
   ros1_bag.cpp
+  ros2_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
 # PCL only for its LZF decoder (pcd_io.cpp); the PCD reader itself is ours.
@@ -29,3 +31,6 @@ foreach(ros_lib rosbag_storage roscpp_serialization rostime cpp_common console_b
   target_link_libraries(lidarloc_recording PRIVATE ${ROS_${ros_lib}_LIBRARY})
 endforeach()
 target_include_directories(lidarloc_recording SYSTEM PRIVATE ${ROS_INCLUDE_DIRS})
+# ROS2 bags' .db3 files through SQLite.
+find_package(SQLite3 REQUIRED)
+target_link_libraries(lidarloc_recording PRIVATE SQLite::SQLite3)

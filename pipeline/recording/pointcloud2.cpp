@@ -9,7 +9,9 @@
 #include <limits>
 #include <optional>
 
-namespace lidarloc::ros1 {
+#include "pipeline/recording/cdr.h"
+
+namespace lidarloc::rosmsg {
 namespace {
 
 using ros::serialization::IStream;
@@ -34,26 +36,16 @@ const char* datatypeName(std::uint8_t datatype) {
   return datatype >= Int8 && datatype <= Float64 ? names[datatype - 1] : "?";
 }
 
-template <typename T>
-T readAs(const std::uint8_t* p, bool swap) {
-  std::uint8_t bytes[sizeof(T)];
-  std::memcpy(bytes, p, sizeof(T));
-  if (swap) std::reverse(bytes, bytes + sizeof(T));
-  T v;
-  std::memcpy(&v, bytes, sizeof(T));
-  return v;
-}
-
 double readValue(const std::uint8_t* p, std::uint8_t datatype, bool swap) {
   switch (datatype) {
-    case Int8: return readAs<std::int8_t>(p, swap);
-    case Uint8: return readAs<std::uint8_t>(p, swap);
-    case Int16: return readAs<std::int16_t>(p, swap);
-    case Uint16: return readAs<std::uint16_t>(p, swap);
-    case Int32: return readAs<std::int32_t>(p, swap);
-    case Uint32: return readAs<std::uint32_t>(p, swap);
-    case Float32: return readAs<float>(p, swap);
-    default: return readAs<double>(p, swap);
+    case Int8: return loadValue<std::int8_t>(p, swap);
+    case Uint8: return loadValue<std::uint8_t>(p, swap);
+    case Int16: return loadValue<std::int16_t>(p, swap);
+    case Uint16: return loadValue<std::uint16_t>(p, swap);
+    case Int32: return loadValue<std::int32_t>(p, swap);
+    case Uint32: return loadValue<std::uint32_t>(p, swap);
+    case Float32: return loadValue<float>(p, swap);
+    default: return loadValue<double>(p, swap);
   }
 }
 
@@ -104,7 +96,7 @@ void checkLayout(const PointCloud2View& c) {
 
 }  // namespace
 
-PointCloud2View parsePointCloud2(const std::uint8_t* message, std::size_t size) {
+PointCloud2View parseRos1PointCloud2(const std::uint8_t* message, std::size_t size) {
   if (size > std::numeric_limits<std::uint32_t>::max()) throw MalformedMessage("larger than 4 GiB");
   IStream s(const_cast<std::uint8_t*>(message), static_cast<std::uint32_t>(size));
   PointCloud2View c;
@@ -141,6 +133,32 @@ PointCloud2View parsePointCloud2(const std::uint8_t* message, std::size_t size) 
   } catch (const ros::serialization::StreamOverrunException&) {
     throw MalformedMessage("truncated: the message ends inside its header or data");
   }
+  checkLayout(c);
+  return c;
+}
+
+PointCloud2View parseCdrPointCloud2(const std::uint8_t* message, std::size_t size) {
+  CdrReader in(message, size);
+  PointCloud2View c;
+  const std::int32_t sec = in.read<std::int32_t>();
+  const std::uint32_t nanosec = in.read<std::uint32_t>();
+  c.stamp = sec + nanosec * 1e-9;
+  c.frame_id = in.string();
+  c.height = in.read<std::uint32_t>();
+  c.width = in.read<std::uint32_t>();
+  constexpr std::size_t kMinFieldBytes = 4 + 4 + 1 + 4;  // empty name, offset, datatype, count
+  c.fields.resize(in.sequenceLength(kMinFieldBytes));
+  for (PointField& f : c.fields) {
+    f.name = in.string();
+    f.offset = in.read<std::uint32_t>();
+    f.datatype = in.read<std::uint8_t>();
+    f.count = in.read<std::uint32_t>();
+  }
+  c.big_endian = in.read<std::uint8_t>() != 0;
+  c.point_step = in.read<std::uint32_t>();
+  c.row_step = in.read<std::uint32_t>();
+  c.data_size = in.sequenceLength(1);
+  c.data = in.bytes(c.data_size);
   checkLayout(c);
   return c;
 }
@@ -193,4 +211,4 @@ PointCloud decodePoints(const PointCloud2View& c, ScanReadStats& stats) {
   return cloud;
 }
 
-}  // namespace lidarloc::ros1
+}  // namespace lidarloc::rosmsg

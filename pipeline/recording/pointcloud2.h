@@ -1,11 +1,13 @@
 #pragma once
-// sensor_msgs/PointCloud2 as ROS1 serializes it: the message parsed and its layout
-// checked against its own length (fields inside point_step, row_step and data length
+// sensor_msgs/PointCloud2 as ROS1 or ROS2 (CDR) serializes it: the message parsed and
+// its layout checked against its own length (fields inside point_step, row_step and data length
 // consistent), then its points decoded into lidarloc's PointCloud. Any field layout:
 // x y z as float32 or float64, intensity or reflectivity of any type, per-point times
 // (t, time, timestamp, offset_time), padding and either byte order.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -13,7 +15,18 @@
 #include "pipeline/recording/point_cloud.h"
 #include "pipeline/recording/scan_io.h"
 
-namespace lidarloc::ros1 {
+namespace lidarloc::rosmsg {
+
+// A value of type T at p, its bytes reversed when swap (data of the other byte order).
+template <typename T>
+T loadValue(const std::uint8_t* p, bool swap) {
+  std::uint8_t bytes[sizeof(T)];
+  std::memcpy(bytes, p, sizeof(T));
+  if (swap) std::reverse(bytes, bytes + sizeof(T));
+  T value;
+  std::memcpy(&value, bytes, sizeof(T));
+  return value;
+}
 
 // What is wrong with a message; the caller names the bag, topic and message.
 class MalformedMessage : public std::runtime_error {
@@ -43,7 +56,8 @@ struct PointCloud2View {
 
 // Throws MalformedMessage saying what is wrong (truncated, fields outside a point,
 // point_step / row_step disagreeing with the data length, no float x y z).
-PointCloud2View parsePointCloud2(const std::uint8_t* message, std::size_t size);
+PointCloud2View parseRos1PointCloud2(const std::uint8_t* message, std::size_t size);
+PointCloud2View parseCdrPointCloud2(const std::uint8_t* message, std::size_t size);
 
 // How a cloud's fields are read, for the recording's conventions.
 std::string describeFields(const PointCloud2View& cloud);
@@ -56,4 +70,4 @@ bool hasIntensityField(const PointCloud2View& cloud);
 // beyond 1e5 s are absolute (their stamp is subtracted).
 PointCloud decodePoints(const PointCloud2View& cloud, ScanReadStats& stats);
 
-}  // namespace lidarloc::ros1
+}  // namespace lidarloc::rosmsg

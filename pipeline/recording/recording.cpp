@@ -8,6 +8,7 @@
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/ros1_bag.h"
+#include "pipeline/recording/ros2_bag.h"
 #include "pipeline/recording/scan_io.h"
 
 namespace lidarloc {
@@ -215,8 +216,13 @@ const char* layoutName(Layout layout) {
     case Layout::KittiOdometry: return "kitti-odometry";
     case Layout::ScanFolder: return "scan-folder";
     case Layout::Ros1Bag: return "ros1-bag";
+    case Layout::Ros2Bag: return "ros2-bag";
   }
   return "?";
+}
+
+bool isBagPath(const fs::path& path) {
+  return isRos1Bag(path) || isRos2Bag(path) || path.extension() == ".bag";
 }
 
 Recording::Recording(Layout layout, fs::path root, std::vector<FrameInfo> frames, std::vector<std::string> conventions,
@@ -231,7 +237,9 @@ Recording::Recording(Layout layout, fs::path root, std::vector<FrameInfo> frames
 Recording Recording::open(const fs::path& root, const RecordingOptions& options) {
   if (!fs::exists(root)) throw InputError(root, "recording not found");
   if (isRos1Bag(root)) return openRos1Bag(root, options);
-  rejectRos2Bag(root);
+  if (isRos2Bag(root)) return openRos2Bag(root, options);
+  if (root.extension() == ".bag")
+    throw InputError(root, "is not a ROS1 bag (format 2.0): it does not start with #ROSBAG V2.0");
   if (!options.empty()) throw InputError(root, "--lidar-topic and --gt-topic apply to ROS bags only");
   if (!fs::is_directory(root)) throw InputError(root, "neither a recording folder (scans and poses) nor a ROS1 .bag");
   if (firstExisting(root, {"pointclouds", "point_clouds", "actortransforms", "actor_transforms"}))

@@ -16,8 +16,12 @@
 
 namespace lidarloc {
 
-enum class Layout { Carla, KittiOdometry, ScanFolder, Ros1Bag };
+enum class Layout { Carla, KittiOdometry, ScanFolder, Ros1Bag, Ros2Bag };
 const char* layoutName(Layout layout);
+
+// A ROS bag of either version, by its content, extension or metadata.yaml; whether it
+// can be read, Recording::open says.
+bool isBagPath(const std::filesystem::path& path);
 
 struct FrameInfo {
   std::int64_t id = 0;     // from the file name where it has a number, else the index
@@ -50,7 +54,7 @@ struct Frame {
 
 class Recording {
  public:
-  // Detects the layout of a folder (or a ROS1 .bag file) and reads its metadata;
+  // Detects the layout of a folder (or a ROS bag) and reads its metadata;
   // throws InputError on any malformed or inconsistent file.
   static Recording open(const std::filesystem::path& root, const RecordingOptions& options = {});
 

@@ -6,58 +6,51 @@
 #include <rosbag/view.h>
 #include <tf2_msgs/TFMessage.h>
 
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
 #include <cstring>
-#include <deque>
 #include <fstream>
-#include <functional>
-#include <map>
 #include <mutex>
-#include <set>
 
-#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
-#include "pipeline/common/progress.h"
-#include "pipeline/recording/pointcloud2.h"
+#include "pipeline/recording/bag_recording.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr const char* kPointCloud2 = "sensor_msgs/PointCloud2";
-constexpr const char* kOdometry = "nav_msgs/Odometry";
-constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
-constexpr const char* kCarlaLidarTopic = "/carla/ego_vehicle/lidar";
-constexpr const char* kCarlaOdometryTopic = "/carla/ego_vehicle/odometry";
-// Ground truth is interpolated between poses at most this far apart [s]; a scan
-// outside the poses' time span or in a longer gap has none.
-constexpr double kMaxPoseGap = 0.5;
-// A transform on /tf counts as a rigid mount when it never moves more than this.
-constexpr double kRigidTolerance = 1e-4;  // m and rad
+using bag::Bytes;
+using bag::MessageKey;
+
 // lz4, the better ratio of ROS1's two compressions, expands at most 255 times: no
 // message of a sane bag is larger than that many times the bag.
 constexpr std::uintmax_t kMaxExpansion = 255;
 // Serialized geometry_msgs/TransformStamped with empty frame names.
 constexpr std::uint32_t kMinTransformBytes = 4 + 8 + 4 + 4 + 3 * 8 + 4 * 8;
 
-std::string frameName(const std::string& frame) {
-  return !frame.empty() && frame.front() == '/' ? frame.substr(1) : frame;
+template <typename Message>
+Message deserialize(const Bytes& bytes) {
+  Message message;
+  try {
+    ros::serialization::IStream in(const_cast<std::uint8_t*>(bytes.data()), static_cast<std::uint32_t>(bytes.size()));
+    ros::serialization::deserialize(in, message);
+  } catch (const ros::Exception&) {
+    throw rosmsg::MalformedMessage("truncated: the message ends inside its data");
+  }
+  return message;
 }
 
-std::string listTopics(const std::map<std::string, std::string>& topics, const std::string& datatype) {
-  std::string s;
-  for (const auto& [topic, type] : topics)
-    if (datatype.empty() || type == datatype) s += (s.empty() ? "" : ", ") + topic + (datatype.empty() ? " (" + type + ")" : "");
-  return s.empty() ? "none" : s;
+bag::PoseMessage poseMessage(const std_msgs::Header& header, const geometry_msgs::Pose& pose) {
+  bag::PoseMessage m;
+  m.stamp = header.stamp.toSec();
+  m.frame_id = header.frame_id;
+  m.position = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
+  m.orientation = Eigen::Quaterniond(pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z);
+  return m;
 }
 
-// An open bag with the file's size at hand; rosbag::Bag is not thread-safe, so every
-// read takes the lock.
-class BagFile {
+// A ROS1 bag through rosbag_storage, which is not thread-safe: every read takes the lock.
+class Ros1Bag final : public bag::MessageBag {
  public:
-  explicit BagFile(const fs::path& path) : path_(path), size_(fs::file_size(path)) {
+  explicit Ros1Bag(const fs::path& path) : path_(path), size_(fs::file_size(path)) {
     try {
       bag_.open(path.string(), rosbag::bagmode::Read);
     } catch (const ros::Exception& e) {
@@ -65,9 +58,10 @@ class BagFile {
     }
   }
 
-  const fs::path& path() const { return path_; }
+  const fs::path& path() const override { return path_; }
+  std::string formatName() const override { return "ROS1 bag"; }
 
-  std::map<std::string, std::string> topics() const {
+  std::map<std::string, std::string> topics() const override {
     std::lock_guard<std::mutex> lock(mutex_);
     std::map<std::string, std::string> topics;
     rosbag::View view(bag_);
@@ -75,15 +69,67 @@ class BagFile {
     return topics;
   }
 
-  // Calls fn with each message of topic (in [from, to] of record time) and its bytes;
-  // fn returns false to stop.
-  void forEach(const std::string& topic, const std::function<bool(const rosbag::MessageInstance&,
-                                                                     const std::vector<std::uint8_t>&)>& fn,
-               ros::Time from = ros::TIME_MIN, ros::Time to = ros::TIME_MAX) const {
+  void forEach(const std::string& topic, const Visitor& visit) const override {
+    MessageKey last{-1, 0};  // record time [ns], place among the messages at that time
+    visitRange(topic, ros::TIME_MIN, ros::TIME_MAX, [&](const rosbag::MessageInstance& m, const Bytes& bytes) {
+      const auto time = static_cast<std::int64_t>(m.getTime().toNSec());
+      const MessageKey key{time, time == last.primary ? last.secondary + 1 : 0};
+      last = key;
+      return visit(key, bytes);
+    });
+  }
+
+  Bytes read(const std::string& topic, const MessageKey& key) const override {
+    ros::Time time;
+    time.fromNSec(static_cast<std::uint64_t>(key.primary));
+    std::optional<Bytes> found;
+    std::int64_t seen = 0;
+    visitRange(topic, time, time, [&](const rosbag::MessageInstance&, const Bytes& bytes) {
+      if (seen++ < key.secondary) return true;
+      found = bytes;
+      return false;
+    });
+    if (!found) throw InputError(path_, topic + ": a message is no longer in the bag's index");
+    return std::move(*found);
+  }
+
+  rosmsg::PointCloud2View cloud(const Bytes& m) const override {
+    return rosmsg::parseRos1PointCloud2(m.data(), m.size());
+  }
+  bag::PoseMessage odometry(const Bytes& m) const override {
+    const auto odometry = deserialize<nav_msgs::Odometry>(m);
+    bag::PoseMessage pose = poseMessage(odometry.header, odometry.pose.pose);
+    pose.child_frame_id = odometry.child_frame_id;
+    return pose;
+  }
+  bag::PoseMessage poseStamped(const Bytes& m) const override {
+    const auto pose = deserialize<geometry_msgs::PoseStamped>(m);
+    return poseMessage(pose.header, pose.pose);
+  }
+  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override {
+    // ROS's deserializer sizes the vector before it checks the data: check first.
+    std::uint32_t count = 0;
+    if (m.size() >= 4) std::memcpy(&count, m.data(), 4);
+    if (count > m.size() / kMinTransformBytes)
+      throw rosmsg::MalformedMessage("claims " + std::to_string(count) + " transforms, more than it holds");
+    std::vector<bag::TransformMessage> transforms;
+    for (const geometry_msgs::TransformStamped& t : deserialize<tf2_msgs::TFMessage>(m).transforms) {
+      const auto& tr = t.transform.translation;
+      const auto& r = t.transform.rotation;
+      transforms.push_back({t.header.frame_id, t.child_frame_id, Eigen::Vector3d(tr.x, tr.y, tr.z),
+                            Eigen::Quaterniond(r.w, r.x, r.y, r.z)});
+    }
+    return transforms;
+  }
+
+ private:
+  // Messages of topic recorded in [from, to], with their bytes.
+  void visitRange(const std::string& topic, ros::Time from, ros::Time to,
+                  const std::function<bool(const rosbag::MessageInstance&, const Bytes&)>& visit) const {
     std::lock_guard<std::mutex> lock(mutex_);
     try {
       rosbag::View view(bag_, rosbag::TopicQuery(topic), from, to);
-      std::vector<std::uint8_t> bytes;
+      Bytes bytes;
       for (const rosbag::MessageInstance& m : view) {
         if (m.size() > kMaxExpansion * size_)
           throw InputError(path_, topic + ": a message claims " + std::to_string(m.size()) +
@@ -91,276 +137,18 @@ class BagFile {
         bytes.resize(m.size());
         ros::serialization::OStream out(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
         m.write(out);
-        if (!fn(m, bytes)) break;
+        if (!visit(m, bytes)) break;
       }
     } catch (const ros::Exception& e) {
       throw InputError(path_, topic + ": " + e.what() + " (truncated or damaged bag?)");
     }
   }
 
- private:
   fs::path path_;
   std::uintmax_t size_;
   mutable std::mutex mutex_;
   mutable rosbag::Bag bag_;
 };
-
-template <typename Message>
-Message deserialize(const std::vector<std::uint8_t>& bytes) {
-  Message message;
-  ros::serialization::IStream in(const_cast<std::uint8_t*>(bytes.data()), static_cast<std::uint32_t>(bytes.size()));
-  ros::serialization::deserialize(in, message);
-  return message;
-}
-
-// The cloud's position among the topic's messages with its record time: load() finds
-// it again through the bag's index.
-struct ScanEntry {
-  ros::Time record_time;
-  std::size_t ordinal = 0;
-  ScanHeader header;
-};
-
-class BagScans final : public ScanSource {
- public:
-  BagScans(std::shared_ptr<const BagFile> bag, std::string topic, std::vector<ScanEntry> entries)
-      : bag_(std::move(bag)), topic_(std::move(topic)), entries_(std::move(entries)) {}
-
-  ScanHeader header(std::size_t index) const override { return entries_.at(index).header; }
-
-  PointCloud load(std::size_t index, ScanReadStats& stats) const override {
-    const ScanEntry& entry = entries_.at(index);
-    const std::string where = topic_ + ", scan " + std::to_string(index);
-    std::optional<PointCloud> cloud;
-    std::size_t seen = 0;
-    bag_->forEach(
-        topic_,
-        [&](const rosbag::MessageInstance&, const std::vector<std::uint8_t>& bytes) {
-          if (seen++ < entry.ordinal) return true;
-          try {
-            cloud = ros1::decodePoints(ros1::parsePointCloud2(bytes.data(), bytes.size()), stats);
-          } catch (const ros1::MalformedMessage& e) {
-            throw InputError(bag_->path(), where + ": " + e.what());
-          }
-          return false;
-        },
-        entry.record_time, entry.record_time);
-    if (!cloud) throw InputError(bag_->path(), where + ": no longer in the bag's index");
-    if (cloud->empty()) throw InputError(bag_->path(), where + ": no finite point");
-    return std::move(*cloud);
-  }
-
- private:
-  std::shared_ptr<const BagFile> bag_;
-  std::string topic_;
-  std::vector<ScanEntry> entries_;
-};
-
-std::string chooseLidarTopic(const fs::path& path, const std::map<std::string, std::string>& topics,
-                             const std::string& given) {
-  if (!given.empty()) {
-    const auto it = topics.find(given);
-    if (it == topics.end())
-      throw InputError(path, "has no topic " + given + "; its PointCloud2 topics: " + listTopics(topics, kPointCloud2));
-    if (it->second != kPointCloud2)
-      throw InputError(path, "topic " + given + " is " + it->second + ", not " + kPointCloud2);
-    return given;
-  }
-  std::vector<std::string> clouds;
-  for (const auto& [topic, type] : topics)
-    if (type == kPointCloud2) clouds.push_back(topic);
-  if (clouds.size() == 1) return clouds.front();
-  if (topics.count(kCarlaLidarTopic) && topics.at(kCarlaLidarTopic) == kPointCloud2) return kCarlaLidarTopic;
-  if (clouds.empty()) throw InputError(path, "has no sensor_msgs/PointCloud2 topic; its topics: " + listTopics(topics, ""));
-  throw InputError(path, "has several PointCloud2 topics (" + listTopics(topics, kPointCloud2) +
-                             "): choose one with --lidar-topic");
-}
-
-bool isPoseType(const std::string& type) { return type == kOdometry || type == kPoseStamped; }
-
-std::optional<std::string> chooseGroundTruthTopic(const fs::path& path,
-                                                  const std::map<std::string, std::string>& topics,
-                                                  const std::string& given) {
-  if (!given.empty()) {
-    const auto it = topics.find(given);
-    if (it == topics.end())
-      throw InputError(path, "has no topic " + given + "; its Odometry topics: " + listTopics(topics, kOdometry) +
-                                 "; PoseStamped topics: " + listTopics(topics, kPoseStamped));
-    if (!isPoseType(it->second))
-      throw InputError(path, "topic " + given + " is " + it->second + ", not " + kOdometry + " or " + kPoseStamped);
-    return given;
-  }
-  if (topics.count(kCarlaOdometryTopic) && isPoseType(topics.at(kCarlaOdometryTopic))) return kCarlaOdometryTopic;
-  std::vector<std::string> poses;
-  for (const auto& [topic, type] : topics)
-    if (isPoseType(type)) poses.push_back(topic);
-  if (poses.size() == 1) return poses.front();
-  return std::nullopt;
-}
-
-Pose poseOf(const geometry_msgs::Pose& p, const fs::path& path, const std::string& where) {
-  const Eigen::Vector3d t(p.position.x, p.position.y, p.position.z);
-  const Eigen::Quaterniond q(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
-  if (!t.allFinite() || !q.coeffs().allFinite() || std::abs(q.norm() - 1) > 1e-3)
-    throw InputError(path, where + ": not a pose (non-finite position or orientation not a unit quaternion)");
-  return makePose(t, q.normalized());
-}
-
-Pose poseOf(const geometry_msgs::Transform& t) {
-  return makePose(Eigen::Vector3d(t.translation.x, t.translation.y, t.translation.z),
-                  Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized());
-}
-
-struct StampedFramePose {
-  double stamp = 0;
-  Pose pose;  // of child in world
-};
-
-struct GroundTruthTrack {
-  std::vector<StampedFramePose> poses;  // by stamp
-  std::string world_frame, child_frame;  // child empty: the pose is the sensor's own
-};
-
-GroundTruthTrack readGroundTruth(const BagFile& bag, const std::string& topic, const std::string& type) {
-  GroundTruthTrack track;
-  std::size_t index = 0;
-  bag.forEach(topic, [&](const rosbag::MessageInstance&, const std::vector<std::uint8_t>& bytes) {
-    const std::string where = topic + ", message " + std::to_string(index++);
-    StampedFramePose sample;
-    std::string world, child;
-    if (type == kOdometry) {
-      const auto odometry = deserialize<nav_msgs::Odometry>(bytes);
-      sample.stamp = odometry.header.stamp.toSec();
-      sample.pose = poseOf(odometry.pose.pose, bag.path(), where);
-      world = frameName(odometry.header.frame_id);
-      child = frameName(odometry.child_frame_id);
-    } else {
-      const auto pose = deserialize<geometry_msgs::PoseStamped>(bytes);
-      sample.stamp = pose.header.stamp.toSec();
-      sample.pose = poseOf(pose.pose, bag.path(), where);
-      world = frameName(pose.header.frame_id);
-    }
-    if (track.poses.empty()) {
-      track.world_frame = world;
-      track.child_frame = child;
-    } else if (world != track.world_frame || child != track.child_frame) {
-      throw InputError(bag.path(), where + ": frames '" + world + "' -> '" + child + "' differ from the first pose's '" +
-                                       track.world_frame + "' -> '" + track.child_frame + "'");
-    }
-    track.poses.push_back(sample);
-    return true;
-  });
-  std::stable_sort(track.poses.begin(), track.poses.end(),
-                   [](const StampedFramePose& a, const StampedFramePose& b) { return a.stamp < b.stamp; });
-  return track;
-}
-
-struct TransformEdge {
-  Pose transform;  // child in parent
-  bool rigid = true;
-};
-using TransformGraph = std::map<std::pair<std::string, std::string>, TransformEdge>;  // (parent, child)
-
-void readTransforms(const BagFile& bag, const std::string& topic, bool is_static, TransformGraph& graph) {
-  bag.forEach(topic, [&](const rosbag::MessageInstance&, const std::vector<std::uint8_t>& bytes) {
-    std::uint32_t count = 0;
-    if (bytes.size() >= 4) std::memcpy(&count, bytes.data(), 4);
-    if (count > bytes.size() / kMinTransformBytes)
-      throw InputError(bag.path(), topic + ": a message claims " + std::to_string(count) +
-                                       " transforms, more than it holds");
-    for (const geometry_msgs::TransformStamped& t : deserialize<tf2_msgs::TFMessage>(bytes).transforms) {
-      const auto key = std::make_pair(frameName(t.header.frame_id), frameName(t.child_frame_id));
-      const Pose pose = poseOf(t.transform);
-      const auto [it, inserted] = graph.emplace(key, TransformEdge{pose, true});
-      if (inserted) continue;
-      if (is_static) {
-        it->second = TransformEdge{pose, true};
-      } else {
-        const Pose change = it->second.transform.inverse() * pose;
-        if (change.translation().norm() > kRigidTolerance || rotationAngle(change.rotation()) > kRigidTolerance)
-          it->second.rigid = false;
-      }
-    }
-    return true;
-  });
-}
-
-// The pose of frame `to` in frame `from` through rigid transforms, if they connect.
-std::optional<Pose> chainTransforms(const TransformGraph& graph, const std::string& from, const std::string& to) {
-  std::map<std::string, Pose> reached = {{from, Pose::Identity()}};
-  std::deque<std::string> queue = {from};
-  while (!queue.empty()) {
-    const std::string frame = queue.front();
-    queue.pop_front();
-    if (frame == to) return reached.at(frame);
-    for (const auto& [key, edge] : graph) {
-      if (!edge.rigid) continue;
-      const bool down = key.first == frame, up = key.second == frame;
-      if (!down && !up) continue;
-      const std::string& next = down ? key.second : key.first;
-      if (reached.count(next)) continue;
-      reached[next] = reached.at(frame) * (down ? edge.transform : edge.transform.inverse());
-      queue.push_back(next);
-    }
-  }
-  return std::nullopt;
-}
-
-std::optional<Pose> interpolateAt(const std::vector<StampedFramePose>& poses, double stamp) {
-  constexpr double kSameTime = 1e-6;
-  const auto after = std::lower_bound(poses.begin(), poses.end(), stamp - kSameTime,
-                                      [](const StampedFramePose& p, double t) { return p.stamp < t; });
-  if (after == poses.end()) return std::nullopt;
-  if (std::abs(after->stamp - stamp) <= kSameTime) return after->pose;
-  if (after == poses.begin()) return std::nullopt;
-  const auto before = after - 1;
-  if (after->stamp - before->stamp > kMaxPoseGap) return std::nullopt;
-  return interpolatePose(before->pose, after->pose, (stamp - before->stamp) / (after->stamp - before->stamp));
-}
-
-std::string describePose(const Pose& pose) {
-  const RollPitchYaw rpy = rpyFromRotation(pose.rotation());
-  char s[160];
-  std::snprintf(s, sizeof s, "translation (%.3f, %.3f, %.3f) m, roll/pitch/yaw (%.2f, %.2f, %.2f) deg",
-                pose.translation().x(), pose.translation().y(), pose.translation().z(), rpy.roll * 180 / M_PI,
-                rpy.pitch * 180 / M_PI, rpy.yaw * 180 / M_PI);
-  return s;
-}
-
-// Ground truth of each frame: the track interpolated at the scans' stamps, times the
-// mount of the cloud's frame on the track's child frame.
-void assignGroundTruth(const BagFile& bag, const std::map<std::string, std::string>& topics, const std::string& topic,
-                       const std::string& cloud_frame, std::vector<FrameInfo>& frames,
-                       std::vector<std::string>& conventions) {
-  const std::string& type = topics.at(topic);
-  const GroundTruthTrack track = readGroundTruth(bag, topic, type);
-  if (track.poses.empty()) throw InputError(bag.path(), "ground-truth topic " + topic + " has no messages");
-  const std::string child = track.child_frame.empty() ? cloud_frame : track.child_frame;
-  Pose mount = Pose::Identity();
-  std::string mount_note;
-  if (child != cloud_frame) {
-    TransformGraph graph;
-    for (const char* tf_topic : {"/tf_static", "/tf"})
-      if (topics.count(tf_topic) && (topics.at(tf_topic) == "tf2_msgs/TFMessage" || topics.at(tf_topic) == "tf/tfMessage"))
-        readTransforms(bag, tf_topic, std::string(tf_topic) == "/tf_static", graph);
-    const std::optional<Pose> found = chainTransforms(graph, child, cloud_frame);
-    if (!found)
-      throw InputError(bag.path(), "ground truth on " + topic + " is the pose of '" + child + "' but the scans are in '" +
-                                       cloud_frame + "', and neither /tf_static nor a fixed /tf transform connects them");
-    mount = *found;
-    mount_note = "; '" + cloud_frame + "' in '" + child + "' from /tf_static or fixed /tf: " + describePose(mount);
-  }
-  std::size_t covered = 0;
-  for (FrameInfo& f : frames)
-    if (const std::optional<Pose> pose = interpolateAt(track.poses, f.timestamp)) {
-      f.ground_truth = *pose * mount;
-      ++covered;
-    }
-  conventions.push_back("ground truth: " + type + " on " + topic + ", the pose of '" + child + "' in '" +
-                        track.world_frame + "', interpolated at the scans' stamps (" + std::to_string(covered) +
-                        " of " + std::to_string(frames.size()) + " scans within " +
-                        std::to_string(kMaxPoseGap).substr(0, 3) + " s of a pose on both sides)" + mount_note);
-}
 
 }  // namespace
 
@@ -372,74 +160,8 @@ bool isRos1Bag(const fs::path& path) {
   return in.gcount() == sizeof magic && std::string(magic, sizeof magic) == "#ROSBAG V2.0\n";
 }
 
-bool isBagPath(const fs::path& path) {
-  const std::string ext = path.extension().string();
-  return isRos1Bag(path) || ext == ".bag" || ext == ".mcap" || ext == ".db3" ||
-         (fs::is_directory(path) && fs::exists(path / "metadata.yaml"));
-}
-
-void rejectRos2Bag(const fs::path& path) {
-  const std::string ext = path.extension().string();
-  if (ext == ".mcap" || ext == ".db3" || (fs::is_directory(path) && fs::exists(path / "metadata.yaml")))
-    throw InputError(path, "is a ROS2 bag, which lidarloc does not read yet (ROS1 .bag files it does)");
-  if (ext == ".bag") throw InputError(path, "is not a ROS1 bag (format 2.0): it does not start with #ROSBAG V2.0");
-}
-
 Recording openRos1Bag(const fs::path& path, const RecordingOptions& options) {
-  auto bag = std::make_shared<const BagFile>(path);
-  const std::map<std::string, std::string> topics = bag->topics();
-  const std::string lidar_topic = chooseLidarTopic(path, topics, options.lidar_topic);
-  const std::optional<std::string> gt_topic = chooseGroundTruthTopic(path, topics, options.gt_topic);
-
-  std::vector<FrameInfo> frames;
-  std::vector<ScanEntry> entries;
-  std::string cloud_frame, fields;
-  Progress progress("reading " + lidar_topic + " of " + path.filename().string(), 0, "scans");
-  bag->forEach(lidar_topic, [&](const rosbag::MessageInstance& m, const std::vector<std::uint8_t>& bytes) {
-    const std::string where = lidar_topic + ", scan " + std::to_string(frames.size());
-    ros1::PointCloud2View cloud;
-    try {
-      cloud = ros1::parsePointCloud2(bytes.data(), bytes.size());
-    } catch (const ros1::MalformedMessage& e) {
-      throw InputError(path, where + ": " + e.what());
-    }
-    const std::string frame = frameName(cloud.frame_id);
-    if (frames.empty()) {
-      cloud_frame = frame;
-      fields = ros1::describeFields(cloud);
-    } else if (frame != cloud_frame) {
-      throw InputError(path, where + ": in frame '" + frame + "', the scans before it in '" + cloud_frame + "'");
-    }
-    ScanEntry entry;
-    entry.record_time = m.getTime();
-    entry.ordinal = !entries.empty() && entries.back().record_time == entry.record_time ? entries.back().ordinal + 1 : 0;
-    entry.header.points = cloud.points();
-    entry.header.has_intensity = ros1::hasIntensityField(cloud);
-    entry.header.has_time = ros1::hasTimeField(cloud);
-    entries.push_back(entry);
-    FrameInfo info;
-    info.id = static_cast<std::int64_t>(frames.size());
-    info.timestamp = cloud.stamp;
-    info.scan_path = path;
-    frames.push_back(info);
-    progress.advance();
-    throwIfInterrupted();
-    return true;
-  });
-  progress.finish();
-  if (frames.empty()) throw InputError(path, "topic " + lidar_topic + " has no messages");
-
-  std::vector<std::string> conventions = {
-      "ROS1 bag: scans from " + std::string(kPointCloud2) + " on " + lidar_topic + " in frame '" + cloud_frame +
-          "' (" + fields + "), right-handed (REP 103); frame ids count the scans from 0; timestamps from header.stamp"};
-  if (gt_topic) {
-    assignGroundTruth(*bag, topics, *gt_topic, cloud_frame, frames, conventions);
-  } else {
-    conventions.push_back("no ground truth: the bag has no " + std::string(kOdometry) + " or " + kPoseStamped +
-                          " topic to take it from (or several: choose one with --gt-topic)");
-  }
-  return Recording(Layout::Ros1Bag, path, std::move(frames), std::move(conventions), false,
-                   std::make_shared<const BagScans>(bag, lidar_topic, std::move(entries)));
+  return bag::openBagRecording(std::make_shared<const Ros1Bag>(path), Layout::Ros1Bag, options);
 }
 
 }  // namespace lidarloc

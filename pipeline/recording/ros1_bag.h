@@ -9,6 +9,7 @@
 // /carla/ego_vehicle/odometry, else the bag's only such topic; interpolated at the
 // scans' stamps and moved from the pose's child frame to the clouds' frame through the
 // transforms on /tf_static (and rigid ones on /tf). No such topic: no ground truth.
+// (bag_recording.h holds what ROS1 and ROS2 bags share.)
 #include <filesystem>
 
 #include "pipeline/recording/recording.h"
@@ -17,12 +18,6 @@ namespace lidarloc {
 
 // A regular file that starts with ROS1's "#ROSBAG V2.0" line.
 bool isRos1Bag(const std::filesystem::path& path);
-// A ROS bag of either version by its content, extension or metadata.yaml (the
-// recording readers decide whether it can be read).
-bool isBagPath(const std::filesystem::path& path);
-// Throws InputError for a ROS2 bag (a metadata.yaml folder, .db3 or .mcap), which
-// lidarloc does not read yet.
-void rejectRos2Bag(const std::filesystem::path& path);
 Recording openRos1Bag(const std::filesystem::path& bag, const RecordingOptions& options);
 
 }  // namespace lidarloc

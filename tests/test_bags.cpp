@@ -1,6 +1,8 @@
-// ROS1 bags as recordings: bags written at test time by ROS's own writer
-// (python3-rosbag, tests/bag_writers/ros1_bag_from_json.py), every PointCloud2 layout
-// the reader claims, ground truth interpolated and moved to the LIDAR, and bad bags.
+// ROS bags as recordings, each test on both versions: ROS1 bags written at test time by
+// ROS's own writer (python3-rosbag, tests/bag_writers/ros1_bag_from_json.py), ROS2
+// bags by Foxglove's CDR serializer and the sqlite3 tool (ros2_bag_from_json.js) from
+// the same description. Every PointCloud2 layout the readers claim, ground truth
+// interpolated and moved to the LIDAR, and bad bags.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -36,6 +38,16 @@ json cloud(const std::string& topic, double stamp, const std::string& frame, con
           {"fields", fields}, {"point_step", point_step}, {"points", points}};
 }
 
+json twoPoints() { return json::array({json::array({1, 2, 3, 0}), json::array({4, 5, 6, 0})}); }
+
+// count clouds of points on /points, 10 Hz from t = 1 s.
+json scansOnPoints(int count, const json& points) {
+  json messages = json::array();
+  for (int i = 0; i < count; ++i)
+    messages.push_back(cloud("/points", 1 + 0.1 * i, "lidar", xyzIntensityFields(), 20, points));
+  return messages;
+}
+
 json quaternionYaw(double yaw_deg) {
   const double h = yaw_deg * M_PI / 360;
   return json::array({0.0, 0.0, std::sin(h), std::cos(h)});
@@ -55,16 +67,26 @@ json transforms(const std::string& topic, double stamp, const std::string& paren
           {"transforms", json::array({json::array({parent, child, translation, quaternionYaw(yaw_deg)})})}};
 }
 
-// Writes the bag with python3-rosbag; fails the test (not skips) when the writer fails.
-fs::path writeBag(const fs::path& bag, const json& messages, const std::string& compression = "none") {
-  const fs::path spec = bag.string() + ".json", log = bag.string() + ".log";
+enum class BagFormat { Ros1, Ros2 };
+
+// Writes dir/name.bag (ROS1, with the given chunk compression) or the bag folder
+// dir/name (ROS2); fails the test (not skips) when the writer fails.
+fs::path writeBag(BagFormat format, const fs::path& dir, const std::string& name, const json& messages,
+                  const std::string& compression = "none") {
+  const bool ros1 = format == BagFormat::Ros1;
+  const fs::path bag = dir / (ros1 ? name + ".bag" : name);
+  const fs::path spec = dir / (name + ".json"), log = dir / (name + ".log");
   std::ofstream(spec) << json{{"compression", compression}, {"messages", messages}}.dump();
-  const std::string command = "/usr/bin/python3 '" LIDARLOC_BAG_WRITER "' '" + spec.string() + "' '" + bag.string() +
-                              "' >'" + log.string() + "' 2>&1";
-  EXPECT_EQ(std::system(command.c_str()), 0) << "the bag writer failed (python3-rosbag installed?):\n"
-                                               << readText(log);
+  const std::string writer = ros1 ? "/usr/bin/python3 '" LIDARLOC_ROS1_BAG_WRITER "'" : "node '" LIDARLOC_ROS2_BAG_WRITER "'";
+  const std::string command = writer + " '" + spec.string() + "' '" + bag.string() + "' >'" + log.string() + "' 2>&1";
+  EXPECT_EQ(std::system(command.c_str()), 0)
+      << "the bag writer failed (python3-rosbag, node and tests/bag_writers/node_modules installed by scripts/setup?):\n"
+      << readText(log);
   return bag;
 }
+
+class Bags : public ::testing::TestWithParam<BagFormat> {};
+class BagsCli : public ::testing::TestWithParam<BagFormat> {};
 
 Pose yawPose(double x, double y, double z, double yaw_deg) {
   return makePose(Eigen::Vector3d(x, y, z), RollPitchYaw{0, 0, yaw_deg * M_PI / 180});
@@ -84,7 +106,7 @@ void expectErrorMentions(const std::string& error, std::initializer_list<std::st
 
 }  // namespace
 
-TEST(Ros1Bag, ReadsCloudsOfEveryFieldLayout) {
+TEST_P(Bags, ReadCloudsOfEveryFieldLayout) {
   const fs::path dir = test::scratchDir();
   // /padded: float32 x y z, 4 bytes of padding, intensity, padding to 32 bytes; a NaN point.
   // /wide: float64 x y z big-endian, uint16 reflectivity, Ouster's uint32 't' in ns.
@@ -103,7 +125,7 @@ TEST(Ros1Bag, ReadsCloudsOfEveryFieldLayout) {
                     json::array({json::array({1.5, -2.25, 3.125, 100, 50000000})}));
   wide["is_bigendian"] = true;
   const fs::path bag = writeBag(
-      dir / "layouts.bag",
+      GetParam(), dir, "layouts",
       json::array({cloud("/padded", 100.0, "lidar", xyzIntensityFields(), 32,
                          json::array({json::array({1, 2, 3, 0.5}), json::array({nullptr, 0, 0, 0}),
                                       json::array({4, 5, 6, 0.25})})),
@@ -114,7 +136,7 @@ TEST(Ros1Bag, ReadsCloudsOfEveryFieldLayout) {
   expectErrorMentions(several, {bag.string(), "several PointCloud2 topics", "/padded", "/wide", "--lidar-topic"});
 
   const Recording padded = Recording::open(bag, {"/padded", ""});
-  EXPECT_EQ(padded.layout(), Layout::Ros1Bag);
+  EXPECT_EQ(padded.layout(), GetParam() == BagFormat::Ros1 ? Layout::Ros1Bag : Layout::Ros2Bag);
   ASSERT_EQ(padded.size(), 1u);
   EXPECT_DOUBLE_EQ(padded.info(0).timestamp, 100.0);
   EXPECT_FALSE(padded.hasGroundTruth());
@@ -142,7 +164,7 @@ TEST(Ros1Bag, ReadsCloudsOfEveryFieldLayout) {
   EXPECT_NEAR(o.cloud.time[3], 0.04, 1e-5);  // absolute time less the stamp
 }
 
-TEST(Ros1Bag, GroundTruthIsInterpolatedAtTheScansAndMovedToTheLidar) {
+TEST_P(Bags, GroundTruthIsInterpolatedAtTheScansAndMovedToTheLidar) {
   const fs::path dir = test::scratchDir();
   const json points = json::array({json::array({1, 2, 3, 0})});
   json messages = json::array({transforms("/tf_static", 10.0, "base_link", "lidar", {1, 0, 2}, 90),
@@ -150,7 +172,7 @@ TEST(Ros1Bag, GroundTruthIsInterpolatedAtTheScansAndMovedToTheLidar) {
                                odometry("/odom", 10.2, "base_link", {2, 0, 0}, 20)});
   for (double stamp : {10.0, 10.1, 10.2, 10.9})
     messages.push_back(cloud("/points", stamp, "lidar", xyzIntensityFields(), 20, points));
-  const fs::path bag = writeBag(dir / "gt.bag", messages);
+  const fs::path bag = writeBag(GetParam(), dir, "gt", messages);
 
   const Recording rec = Recording::open(bag);
   ASSERT_EQ(rec.size(), 4u);
@@ -168,7 +190,7 @@ TEST(Ros1Bag, GroundTruthIsInterpolatedAtTheScansAndMovedToTheLidar) {
   EXPECT_NE(conventions.find("'lidar' in 'base_link'"), std::string::npos) << conventions;
 }
 
-TEST(Ros1Bag, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
+TEST_P(Bags, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
   const fs::path dir = test::scratchDir();
   const json points = json::array({json::array({1, 2, 3, 0})});
   json messages = json::array();
@@ -184,7 +206,7 @@ TEST(Ros1Bag, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
     messages.push_back({{"type", "pose"}, {"topic", "/other_pose"}, {"stamp", stamp}, {"frame_id", "map"},
                         {"position", {0, 0, 0}}, {"orientation", {0, 0, 0, 1}}});
   }
-  const fs::path bag = writeBag(dir / "carla.bag", messages, "bz2");
+  const fs::path bag = writeBag(GetParam(), dir, "carla", messages, "bz2");
   const Recording rec = Recording::open(bag);
   ASSERT_EQ(rec.size(), 3u);
   ASSERT_TRUE(rec.hasGroundTruth());
@@ -196,14 +218,12 @@ TEST(Ros1Bag, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
   expectPoseNear(*other.info(1).ground_truth, Pose::Identity());
 }
 
-TEST(Ros1Bag, BadBagsAreRejectedNamingTheFileAndTopic) {
+TEST_P(Bags, BadBagsAreRejectedNamingTheFileAndTopic) {
   const fs::path dir = test::scratchDir();
-  const json points = json::array({json::array({1, 2, 3, 0}), json::array({4, 5, 6, 0})});
-  json messages = json::array();
-  for (int i = 0; i < 40; ++i)
-    messages.push_back(cloud("/points", 1 + 0.1 * i, "lidar", xyzIntensityFields(), 20, points));
+  const json points = twoPoints();
+  json messages = scansOnPoints(40, points);
   messages.push_back(odometry("/odom", 1.0, "base_link", {0, 0, 0}, 0));
-  const fs::path good = writeBag(dir / "good.bag", messages);
+  const fs::path good = writeBag(GetParam(), dir, "good", messages);
 
   // No transform from the pose's frame to the scans'.
   expectErrorMentions(errorOf([&] { Recording::open(good); }),
@@ -212,6 +232,38 @@ TEST(Ros1Bag, BadBagsAreRejectedNamingTheFileAndTopic) {
   expectErrorMentions(errorOf([&] { Recording::open(good, {"/odom", ""}); }), {"/odom", "nav_msgs/Odometry"});
   expectErrorMentions(errorOf([&] { Recording::open(good, {"", "/points"}); }), {"/points", "not nav_msgs/Odometry"});
 
+  const auto malformed = [&](const std::string& name, json c) {
+    return writeBag(GetParam(), dir, name, json::array({c}));
+  };
+  json short_step = cloud("/points", 1, "lidar", xyzIntensityFields(), 16, points);  // intensity at 16..20
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("short_step", short_step)); }),
+                      {"short_step", "/points, scan 0", "'intensity'", "point_step 16"});
+  json cut = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
+  cut["data_length"] = 30;
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("cut", cut)); }),
+                      {"cut", "/points, scan 0", "data holds 30 bytes", "row_step 40"});
+  json long_rows = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
+  long_rows["row_step"] = 30;
+  long_rows["data_length"] = 30;
+  expectErrorMentions(errorOf([&] { Recording::open(malformed("long_rows", long_rows)); }),
+                      {"long_rows", "row_step 30 is shorter than width 2 x point_step 20"});
+  const json byte_fields = json::array({field("x", 0, kUint8), field("y", 1, kUint8), field("z", 2, kUint8)});
+  expectErrorMentions(errorOf([&] {
+                        Recording::open(malformed("bytes", cloud("/points", 1, "lidar", byte_fields, 3,
+                                                                 json::array({json::array({1, 2, 3})}))));
+                      }),
+                      {"bytes", "field 'x' is uint8, expected float32 or float64"});
+  json all_nan = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({nullptr, 0, 0, 0})}));
+  const Recording nan_recording = Recording::open(malformed("nan", all_nan));
+  expectErrorMentions(errorOf([&] { nan_recording.load(0); }), {"nan", "/points, scan 0", "no finite point"});
+}
+
+TEST(Ros1Bag, DamagedBagsAreRejectedNamingTheFile) {
+  const fs::path dir = test::scratchDir();
+  const json points = twoPoints();
+  json messages = scansOnPoints(40, points);
+  const fs::path good = writeBag(BagFormat::Ros1, dir, "good", messages);
+
   // Cut in half: the index at the end is gone.
   const std::string bytes = readText(good);
   const fs::path truncated = dir / "truncated.bag";
@@ -219,54 +271,62 @@ TEST(Ros1Bag, BadBagsAreRejectedNamingTheFileAndTopic) {
   expectErrorMentions(errorOf([&] { Recording::open(truncated); }), {truncated.string()});
 
   // A chunk compressed with a method ROS1 does not have.
-  const fs::path lz4 = writeBag(dir / "lz4.bag", messages, "lz4");
+  const fs::path lz4 = writeBag(BagFormat::Ros1, dir, "lz4", messages, "lz4");
   std::string lz4_bytes = readText(lz4);
   const std::size_t compression = lz4_bytes.find("compression=lz4");
   ASSERT_NE(compression, std::string::npos);
   lz4_bytes.replace(compression, 15, "compression=zzz");
   const fs::path unknown = dir / "unknown_compression.bag";
   std::ofstream(unknown, std::ios::binary) << lz4_bytes;
-  expectErrorMentions(errorOf([&] { Recording::open(unknown, {"", "/odom"}); }),
+  expectErrorMentions(errorOf([&] { Recording::open(unknown); }),
                       {unknown.string(), "/points", "compression: zzz"});
 
-  const auto malformed = [&](const std::string& name, json c) {
-    return writeBag(dir / (name + ".bag"), json::array({c}));
-  };
-  json short_step = cloud("/points", 1, "lidar", xyzIntensityFields(), 16, points);  // intensity at 16..20
-  expectErrorMentions(errorOf([&] { Recording::open(malformed("short_step", short_step)); }),
-                      {"short_step.bag", "/points, scan 0", "'intensity'", "point_step 16"});
-  json cut = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
-  cut["data_length"] = 30;
-  expectErrorMentions(errorOf([&] { Recording::open(malformed("cut", cut)); }),
-                      {"cut.bag", "/points, scan 0", "data holds 30 bytes", "row_step 40"});
-  json long_rows = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, points);
-  long_rows["row_step"] = 30;
-  long_rows["data_length"] = 30;
-  expectErrorMentions(errorOf([&] { Recording::open(malformed("long_rows", long_rows)); }),
-                      {"long_rows.bag", "row_step 30 is shorter than width 2 x point_step 20"});
-  const json byte_fields = json::array({field("x", 0, kUint8), field("y", 1, kUint8), field("z", 2, kUint8)});
-  expectErrorMentions(errorOf([&] {
-                        Recording::open(malformed("bytes", cloud("/points", 1, "lidar", byte_fields, 3,
-                                                                 json::array({json::array({1, 2, 3})}))));
-                      }),
-                      {"bytes.bag", "field 'x' is uint8, expected float32 or float64"});
-  json all_nan = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({nullptr, 0, 0, 0})}));
-  const Recording nan_recording = Recording::open(malformed("nan", all_nan));
-  expectErrorMentions(errorOf([&] { nan_recording.load(0); }), {"nan.bag", "/points, scan 0", "no finite point"});
-
-  const fs::path ros2 = dir / "ros2_bag";
-  fs::create_directories(ros2);
-  std::ofstream(ros2 / "metadata.yaml") << "rosbag2_bagfile_information:\n";
-  expectErrorMentions(errorOf([&] { Recording::open(ros2); }), {ros2.string(), "ROS2"});
   const fs::path not_a_bag = dir / "old.bag";
   std::ofstream(not_a_bag) << "#ROSRECORD V1.2\n";
   expectErrorMentions(errorOf([&] { Recording::open(not_a_bag); }), {not_a_bag.string(), "not a ROS1 bag"});
 }
 
+TEST(Ros2Bag, DamagedAndUnreadableBagsAreRejectedNamingTheFile) {
+  const fs::path dir = test::scratchDir();
+  const json messages = scansOnPoints(40, twoPoints());
+  const fs::path good = writeBag(BagFormat::Ros2, dir, "good", messages);
+  const fs::path db3 = good / "good_0.db3";
+  ASSERT_TRUE(fs::exists(db3));
+  EXPECT_EQ(Recording::open(db3).size(), 40u) << "a .db3 file alone is a bag too";
+
+  // Cut in half: SQLite finds the database damaged.
+  const std::string bytes = readText(db3);
+  const fs::path truncated = dir / "truncated.db3";
+  std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  expectErrorMentions(errorOf([&] {
+                        const Recording r = Recording::open(truncated);
+                        for (std::size_t i = 0; i < r.size(); ++i) r.load(i);
+                      }),
+                      {truncated.string()});
+  const fs::path not_sqlite = dir / "text.db3";
+  std::ofstream(not_sqlite) << "not a database\n";
+  expectErrorMentions(errorOf([&] { Recording::open(not_sqlite); }), {not_sqlite.string(), "not a ROS2 bag database"});
+
+  json other = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({1, 2, 3, 0})}));
+  other["serialization_format"] = "json";
+  const fs::path json_bag = writeBag(BagFormat::Ros2, dir, "json_serialized", json::array({other}));
+  expectErrorMentions(errorOf([&] { Recording::open(json_bag); }), {json_bag.string(), "/points", "'json', not cdr"});
+
+  const fs::path mcap = dir / "mcap_bag";
+  fs::create_directories(mcap);
+  std::ofstream(mcap / "metadata.yaml") << "rosbag2_bagfile_information:\n  storage_identifier: mcap\n";
+  std::ofstream(mcap / "mcap_bag_0.mcap") << "\x89MCAP0\r\n";
+  expectErrorMentions(errorOf([&] { Recording::open(mcap); }), {mcap.string(), "MCAP", "not read yet"});
+  const fs::path empty = dir / "empty_bag";
+  fs::create_directories(empty);
+  std::ofstream(empty / "metadata.yaml") << "rosbag2_bagfile_information:\n";
+  expectErrorMentions(errorOf([&] { Recording::open(empty); }), {empty.string(), "without .db3"});
+}
+
 // The shared MulRan keyframes as a bag (clouds copied from the PCD files, poses as
 // nav_msgs/Odometry of a base frame with the LIDAR mounted on /tf_static) give the
 // same registration and metrics as the folder.
-TEST(Ros1BagCli, MulranBagGivesTheFolderResults) {
+TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
   LIDARLOC_REQUIRE_SHARED(mulran, "mulran-kaist03");
   const fs::path dir = test::scratchDir();
   std::vector<fs::path> scans;
@@ -301,7 +361,7 @@ TEST(Ros1BagCli, MulranBagGivesTheFolderResults) {
                         {"position", {base.translation().x(), base.translation().y(), base.translation().z()}},
                         {"orientation", {r.x(), r.y(), r.z(), r.w()}}});
   }
-  const fs::path bag = writeBag(dir / "mulran.bag", messages, "lz4");
+  const fs::path bag = writeBag(GetParam(), dir, "mulran", messages, "lz4");
 
   ASSERT_EQ(test::runCli("run " + mulran.string() + " -m lidarloc --out " + (dir / "folder").string(), dir / "run1"),
             0)
@@ -336,3 +396,9 @@ TEST(Ros1BagCli, MulranBagGivesTheFolderResults) {
   EXPECT_NE(from_bag_metrics.find("ATE RMSE"), std::string::npos);
   EXPECT_EQ(from_bag_metrics, metrics(dir / "eval_folder/metrics.csv"));
 }
+
+std::string formatName(const ::testing::TestParamInfo<BagFormat>& info) {
+  return info.param == BagFormat::Ros1 ? "Ros1" : "Ros2";
+}
+INSTANTIATE_TEST_SUITE_P(Formats, Bags, ::testing::Values(BagFormat::Ros1, BagFormat::Ros2), formatName);
+INSTANTIATE_TEST_SUITE_P(Formats, BagsCli, ::testing::Values(BagFormat::Ros1, BagFormat::Ros2), formatName);

@@ -1,0 +1,214 @@
+#include "pipeline/recording/ros2_bag.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <memory>
+#include <mutex>
+
+#include "pipeline/common/error.h"
+#include "pipeline/recording/bag_recording.h"
+#include "pipeline/recording/cdr.h"
+
+namespace lidarloc {
+namespace fs = std::filesystem;
+namespace {
+
+using bag::Bytes;
+using bag::MessageKey;
+using rosmsg::CdrReader;
+using rosmsg::MalformedMessage;
+
+// builtin_interfaces/Time and std_msgs/Header as CDR holds them.
+double readStamp(CdrReader& in) {
+  const std::int32_t sec = in.read<std::int32_t>();
+  const std::uint32_t nanosec = in.read<std::uint32_t>();
+  return sec + nanosec * 1e-9;
+}
+
+Eigen::Vector3d readVector(CdrReader& in) {
+  const double x = in.read<double>(), y = in.read<double>(), z = in.read<double>();
+  return {x, y, z};
+}
+
+Eigen::Quaterniond readQuaternion(CdrReader& in) {
+  const double x = in.read<double>(), y = in.read<double>(), z = in.read<double>(), w = in.read<double>();
+  return {w, x, y, z};
+}
+
+bag::PoseMessage readPoseMessage(CdrReader& in, bool with_child) {
+  bag::PoseMessage m;
+  m.stamp = readStamp(in);
+  m.frame_id = in.string();
+  if (with_child) m.child_frame_id = in.string();
+  m.position = readVector(in);
+  m.orientation = readQuaternion(in);
+  return m;
+}
+
+// "sensor_msgs/msg/PointCloud2" -> "sensor_msgs/PointCloud2", as ROS1 spells types.
+std::string ros1TypeName(std::string type) {
+  const std::size_t msg = type.find("/msg/");
+  if (msg != std::string::npos) type.erase(msg, 4);
+  return type;
+}
+
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql, const fs::path& file) : file_(file) {
+    if (sqlite3_prepare_v2(db, sql, -1, &statement_, nullptr) != SQLITE_OK)
+      throw InputError(file, std::string("not a ROS2 bag database: ") + sqlite3_errmsg(db));
+  }
+  ~Statement() { sqlite3_finalize(statement_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  void bind(int index, const std::string& text) {
+    sqlite3_bind_text(statement_, index, text.c_str(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+  }
+  void bind(int index, std::int64_t value) { sqlite3_bind_int64(statement_, index, value); }
+  // Next row; false at the end. Errors (a damaged file) name the file.
+  bool step() {
+    const int rc = sqlite3_step(statement_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw InputError(file_, std::string("damaged ROS2 bag database: ") + sqlite3_errmsg(sqlite3_db_handle(statement_)));
+  }
+  std::int64_t integer(int column) const { return sqlite3_column_int64(statement_, column); }
+  std::string text(int column) const {
+    const unsigned char* t = sqlite3_column_text(statement_, column);
+    return t ? reinterpret_cast<const char*>(t) : "";
+  }
+  Bytes blob(int column) const {
+    const auto* data = static_cast<const std::uint8_t*>(sqlite3_column_blob(statement_, column));
+    return Bytes(data, data + sqlite3_column_bytes(statement_, column));
+  }
+
+ private:
+  sqlite3_stmt* statement_ = nullptr;
+  fs::path file_;
+};
+
+// A ROS2 bag of .db3 files (split bags: in the order of their first message). One
+// lock serialises the reads of all threads.
+class Db3Bag final : public bag::MessageBag {
+ public:
+  Db3Bag(fs::path path, std::vector<fs::path> files) : path_(std::move(path)) {
+    for (const fs::path& file : files) {
+      sqlite3* db = nullptr;
+      const int rc = sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+      files_.push_back({file, Database(db, sqlite3_close)});
+      if (rc != SQLITE_OK) throw InputError(file, std::string("cannot open as SQLite: ") + sqlite3_errmsg(db));
+    }
+    for (File& f : files_) {
+      Statement s(f.db.get(), "SELECT MIN(timestamp) FROM messages", f.path);
+      f.first_time = s.step() ? s.integer(0) : 0;
+      Statement topics(f.db.get(), "SELECT name, type, serialization_format FROM topics", f.path);
+      while (topics.step()) {
+        topics_[topics.text(0)] = ros1TypeName(topics.text(1));
+        if (topics.text(2) != "cdr") non_cdr_[topics.text(0)] = topics.text(2);
+      }
+    }
+    std::stable_sort(files_.begin(), files_.end(), [](const File& a, const File& b) { return a.first_time < b.first_time; });
+  }
+  const fs::path& path() const override { return path_; }
+  std::string formatName() const override { return "ROS2 bag (sqlite3)"; }
+  std::map<std::string, std::string> topics() const override { return topics_; }
+
+  void forEach(const std::string& topic, const Visitor& visit) const override {
+    checkCdr(topic);
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (std::size_t i = 0; i < files_.size(); ++i) {
+      Statement s(files_[i].db.get(),
+                  "SELECT m.id, m.data FROM messages m JOIN topics t ON m.topic_id = t.id WHERE t.name = ?1 "
+                  "ORDER BY m.timestamp, m.id",
+                  files_[i].path);
+      s.bind(1, topic);
+      while (s.step())
+        if (!visit(MessageKey{static_cast<std::int64_t>(i), s.integer(0)}, s.blob(1))) return;
+    }
+  }
+
+  Bytes read(const std::string& topic, const MessageKey& key) const override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const File& file = files_.at(static_cast<std::size_t>(key.primary));
+    Statement s(file.db.get(), "SELECT data FROM messages WHERE id = ?1", file.path);
+    s.bind(1, key.secondary);
+    if (!s.step()) throw InputError(file.path, topic + ": a message is no longer in the bag");
+    return s.blob(0);
+  }
+
+  rosmsg::PointCloud2View cloud(const Bytes& m) const override {
+    return rosmsg::parseCdrPointCloud2(m.data(), m.size());
+  }
+  bag::PoseMessage odometry(const Bytes& m) const override {
+    CdrReader in(m.data(), m.size());
+    return readPoseMessage(in, true);
+  }
+  bag::PoseMessage poseStamped(const Bytes& m) const override {
+    CdrReader in(m.data(), m.size());
+    return readPoseMessage(in, false);
+  }
+  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override {
+    CdrReader in(m.data(), m.size());
+    constexpr std::size_t kMinTransformBytes = 4 + 4 + 5 + 5 + 7 * 8;  // stamp, two 1-byte names, 7 doubles
+    std::vector<bag::TransformMessage> transforms(in.sequenceLength(kMinTransformBytes));
+    for (bag::TransformMessage& t : transforms) {
+      readStamp(in);
+      t.parent = in.string();
+      t.child = in.string();
+      t.translation = readVector(in);
+      t.rotation = readQuaternion(in);
+    }
+    return transforms;
+  }
+
+ private:
+  void checkCdr(const std::string& topic) const {
+    const auto it = non_cdr_.find(topic);
+    if (it != non_cdr_.end())
+      throw InputError(path_, "topic " + topic + " is serialized as '" + it->second + "', not cdr");
+  }
+
+  using Database = std::unique_ptr<sqlite3, int (*)(sqlite3*)>;
+  struct File {
+    fs::path path;
+    Database db;
+    std::int64_t first_time = 0;
+  };
+  fs::path path_;
+  std::vector<File> files_;
+  std::map<std::string, std::string> topics_;
+  std::map<std::string, std::string> non_cdr_;
+  mutable std::mutex mutex_;
+};
+
+std::vector<fs::path> filesWithExtension(const fs::path& dir, const std::string& extension) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.is_regular_file() && entry.path().extension() == extension) files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+bool isRos2Bag(const fs::path& path) {
+  if (fs::is_directory(path)) return fs::exists(path / "metadata.yaml");
+  const std::string ext = path.extension().string();
+  return fs::is_regular_file(path) && (ext == ".db3" || ext == ".mcap");
+}
+
+Recording openRos2Bag(const fs::path& path, const RecordingOptions& options) {
+  std::vector<fs::path> db3 = {path};
+  bool mcap = path.extension() == ".mcap";
+  if (fs::is_directory(path)) {
+    db3 = filesWithExtension(path, ".db3");
+    mcap = db3.empty() && !filesWithExtension(path, ".mcap").empty();
+    if (db3.empty() && !mcap) throw InputError(path, "ROS2 bag folder without .db3 or .mcap files");
+  }
+  if (mcap) throw InputError(path, "is a ROS2 bag in MCAP storage, which lidarloc does not read yet (sqlite3 .db3 it does)");
+  return bag::openBagRecording(std::make_shared<const Db3Bag>(path, std::move(db3)), Layout::Ros2Bag, options);
+}
+
+}  // namespace lidarloc
