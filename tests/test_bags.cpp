@@ -67,10 +67,11 @@ json transforms(const std::string& topic, double stamp, const std::string& paren
           {"transforms", json::array({json::array({parent, child, translation, quaternionYaw(yaw_deg)})})}};
 }
 
-enum class BagFormat { Ros1, Ros2 };
+enum class BagFormat { Ros1, Ros2Sqlite, Ros2Mcap };
 
 // Writes dir/name.bag (ROS1, with the given chunk compression) or the bag folder
-// dir/name (ROS2); fails the test (not skips) when the writer fails.
+// dir/name (ROS2; MCAP chunks compressed likewise, bz2 as zstd); fails the test (not
+// skips) when the writer fails.
 fs::path writeBag(BagFormat format, const fs::path& dir, const std::string& name, const json& messages,
                   const std::string& compression = "none") {
   const bool ros1 = format == BagFormat::Ros1;
@@ -78,7 +79,9 @@ fs::path writeBag(BagFormat format, const fs::path& dir, const std::string& name
   const fs::path spec = dir / (name + ".json"), log = dir / (name + ".log");
   std::ofstream(spec) << json{{"compression", compression}, {"messages", messages}}.dump();
   const std::string writer = ros1 ? "/usr/bin/python3 '" LIDARLOC_ROS1_BAG_WRITER "'" : "node '" LIDARLOC_ROS2_BAG_WRITER "'";
-  const std::string command = writer + " '" + spec.string() + "' '" + bag.string() + "' >'" + log.string() + "' 2>&1";
+  const std::string storage = format == BagFormat::Ros2Mcap ? " mcap" : "";
+  const std::string command =
+      writer + " '" + spec.string() + "' '" + bag.string() + "'" + storage + " >'" + log.string() + "' 2>&1";
   EXPECT_EQ(std::system(command.c_str()), 0)
       << "the bag writer failed (python3-rosbag, node and tests/bag_writers/node_modules installed by scripts/setup?):\n"
       << readText(log);
@@ -137,6 +140,11 @@ TEST_P(Bags, ReadCloudsOfEveryFieldLayout) {
 
   const Recording padded = Recording::open(bag, {"/padded", ""});
   EXPECT_EQ(padded.layout(), GetParam() == BagFormat::Ros1 ? Layout::Ros1Bag : Layout::Ros2Bag);
+  EXPECT_NE(padded.conventions().front().find(GetParam() == BagFormat::Ros1         ? "ROS1 bag"
+                                              : GetParam() == BagFormat::Ros2Mcap ? "(mcap)"
+                                                                                  : "(sqlite3)"),
+            std::string::npos)
+      << padded.conventions().front();
   ASSERT_EQ(padded.size(), 1u);
   EXPECT_DOUBLE_EQ(padded.info(0).timestamp, 100.0);
   EXPECT_FALSE(padded.hasGroundTruth());
@@ -286,10 +294,10 @@ TEST(Ros1Bag, DamagedBagsAreRejectedNamingTheFile) {
   expectErrorMentions(errorOf([&] { Recording::open(not_a_bag); }), {not_a_bag.string(), "not a ROS1 bag"});
 }
 
-TEST(Ros2Bag, DamagedAndUnreadableBagsAreRejectedNamingTheFile) {
+TEST(Ros2Bag, DamagedAndUnreadableBagsOfBothStoragesAreRejectedNamingTheFile) {
   const fs::path dir = test::scratchDir();
   const json messages = scansOnPoints(40, twoPoints());
-  const fs::path good = writeBag(BagFormat::Ros2, dir, "good", messages);
+  const fs::path good = writeBag(BagFormat::Ros2Sqlite, dir, "good", messages);
   const fs::path db3 = good / "good_0.db3";
   ASSERT_TRUE(fs::exists(db3));
   EXPECT_EQ(Recording::open(db3).size(), 40u) << "a .db3 file alone is a bag too";
@@ -309,14 +317,28 @@ TEST(Ros2Bag, DamagedAndUnreadableBagsAreRejectedNamingTheFile) {
 
   json other = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({1, 2, 3, 0})}));
   other["serialization_format"] = "json";
-  const fs::path json_bag = writeBag(BagFormat::Ros2, dir, "json_serialized", json::array({other}));
+  const fs::path json_bag = writeBag(BagFormat::Ros2Sqlite, dir, "json_serialized", json::array({other}));
   expectErrorMentions(errorOf([&] { Recording::open(json_bag); }), {json_bag.string(), "/points", "'json', not cdr"});
+  const fs::path json_mcap = writeBag(BagFormat::Ros2Mcap, dir, "json_mcap", json::array({other}));
+  expectErrorMentions(errorOf([&] { Recording::open(json_mcap); }), {json_mcap.string(), "/points", "'json', not cdr"});
 
-  const fs::path mcap = dir / "mcap_bag";
-  fs::create_directories(mcap);
-  std::ofstream(mcap / "metadata.yaml") << "rosbag2_bagfile_information:\n  storage_identifier: mcap\n";
-  std::ofstream(mcap / "mcap_bag_0.mcap") << "\x89MCAP0\r\n";
-  expectErrorMentions(errorOf([&] { Recording::open(mcap); }), {mcap.string(), "MCAP", "not read yet"});
+  // MCAP: an .mcap file alone, cut short, a chunk of unknown compression, no MCAP at all.
+  const fs::path lz4 = writeBag(BagFormat::Ros2Mcap, dir, "lz4", messages, "lz4");
+  const fs::path mcap = lz4 / "lz4_0.mcap";
+  EXPECT_EQ(Recording::open(mcap).size(), 40u);
+  std::string mcap_bytes = readText(mcap);
+  const fs::path cut = dir / "cut.mcap";
+  std::ofstream(cut, std::ios::binary) << mcap_bytes.substr(0, mcap_bytes.size() / 2);
+  expectErrorMentions(errorOf([&] { Recording::open(cut); }), {cut.string(), "damaged MCAP file"});
+  const std::size_t compression = mcap_bytes.find("\x03\0\0\0lz4");
+  ASSERT_NE(compression, std::string::npos);
+  mcap_bytes.replace(compression + 4, 3, "lzz");
+  const fs::path unknown = dir / "unknown_compression.mcap";
+  std::ofstream(unknown, std::ios::binary) << mcap_bytes;
+  expectErrorMentions(errorOf([&] { Recording::open(unknown); }), {unknown.string(), "unknown compression 'lzz'"});
+  const fs::path not_mcap = dir / "text.mcap";
+  std::ofstream(not_mcap) << "not an mcap file\n";
+  expectErrorMentions(errorOf([&] { Recording::open(not_mcap); }), {not_mcap.string(), "no MCAP magic"});
   const fs::path empty = dir / "empty_bag";
   fs::create_directories(empty);
   std::ofstream(empty / "metadata.yaml") << "rosbag2_bagfile_information:\n";
@@ -398,7 +420,13 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
 }
 
 std::string formatName(const ::testing::TestParamInfo<BagFormat>& info) {
-  return info.param == BagFormat::Ros1 ? "Ros1" : "Ros2";
+  switch (info.param) {
+    case BagFormat::Ros1: return "Ros1";
+    case BagFormat::Ros2Sqlite: return "Ros2Sqlite";
+    case BagFormat::Ros2Mcap: return "Ros2Mcap";
+  }
+  return "?";
 }
-INSTANTIATE_TEST_SUITE_P(Formats, Bags, ::testing::Values(BagFormat::Ros1, BagFormat::Ros2), formatName);
-INSTANTIATE_TEST_SUITE_P(Formats, BagsCli, ::testing::Values(BagFormat::Ros1, BagFormat::Ros2), formatName);
+const auto kFormats = ::testing::Values(BagFormat::Ros1, BagFormat::Ros2Sqlite, BagFormat::Ros2Mcap);
+INSTANTIATE_TEST_SUITE_P(Formats, Bags, kFormats, formatName);
+INSTANTIATE_TEST_SUITE_P(Formats, BagsCli, kFormats, formatName);

@@ -8,6 +8,8 @@ add_library(lidarloc_recording STATIC
   bag_recording.cpp
   ros1_bag.cpp
   ros2_bag.cpp
+  ros2_messages.cpp
+  mcap_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
 # PCL only for its LZF decoder (pcd_io.cpp); the PCD reader itself is ours.
@@ -34,3 +36,7 @@ target_include_directories(lidarloc_recording SYSTEM PRIVATE ${ROS_INCLUDE_DIRS}
 # ROS2 bags' .db3 files through SQLite.
 find_package(SQLite3 REQUIRED)
 target_link_libraries(lidarloc_recording PRIVATE SQLite::SQLite3)
+# ROS2 bags' .mcap files: their chunks' lz4 (frame) and zstd compression.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIDARLOC_COMPRESSION REQUIRED IMPORTED_TARGET libzstd liblz4)
+target_link_libraries(lidarloc_recording PRIVATE PkgConfig::LIDARLOC_COMPRESSION)

@@ -8,7 +8,8 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/recording/bag_recording.h"
-#include "pipeline/recording/cdr.h"
+#include "pipeline/recording/mcap_bag.h"
+#include "pipeline/recording/ros2_messages.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
@@ -16,42 +17,6 @@ namespace {
 
 using bag::Bytes;
 using bag::MessageKey;
-using rosmsg::CdrReader;
-using rosmsg::MalformedMessage;
-
-// builtin_interfaces/Time and std_msgs/Header as CDR holds them.
-double readStamp(CdrReader& in) {
-  const std::int32_t sec = in.read<std::int32_t>();
-  const std::uint32_t nanosec = in.read<std::uint32_t>();
-  return sec + nanosec * 1e-9;
-}
-
-Eigen::Vector3d readVector(CdrReader& in) {
-  const double x = in.read<double>(), y = in.read<double>(), z = in.read<double>();
-  return {x, y, z};
-}
-
-Eigen::Quaterniond readQuaternion(CdrReader& in) {
-  const double x = in.read<double>(), y = in.read<double>(), z = in.read<double>(), w = in.read<double>();
-  return {w, x, y, z};
-}
-
-bag::PoseMessage readPoseMessage(CdrReader& in, bool with_child) {
-  bag::PoseMessage m;
-  m.stamp = readStamp(in);
-  m.frame_id = in.string();
-  if (with_child) m.child_frame_id = in.string();
-  m.position = readVector(in);
-  m.orientation = readQuaternion(in);
-  return m;
-}
-
-// "sensor_msgs/msg/PointCloud2" -> "sensor_msgs/PointCloud2", as ROS1 spells types.
-std::string ros1TypeName(std::string type) {
-  const std::size_t msg = type.find("/msg/");
-  if (msg != std::string::npos) type.erase(msg, 4);
-  return type;
-}
 
 class Statement {
  public:
@@ -105,7 +70,7 @@ class Db3Bag final : public bag::MessageBag {
       f.first_time = s.step() ? s.integer(0) : 0;
       Statement topics(f.db.get(), "SELECT name, type, serialization_format FROM topics", f.path);
       while (topics.step()) {
-        topics_[topics.text(0)] = ros1TypeName(topics.text(1));
+        topics_[topics.text(0)] = ros2::ros1TypeName(topics.text(1));
         if (topics.text(2) != "cdr") non_cdr_[topics.text(0)] = topics.text(2);
       }
     }
@@ -141,27 +106,9 @@ class Db3Bag final : public bag::MessageBag {
   rosmsg::PointCloud2View cloud(const Bytes& m) const override {
     return rosmsg::parseCdrPointCloud2(m.data(), m.size());
   }
-  bag::PoseMessage odometry(const Bytes& m) const override {
-    CdrReader in(m.data(), m.size());
-    return readPoseMessage(in, true);
-  }
-  bag::PoseMessage poseStamped(const Bytes& m) const override {
-    CdrReader in(m.data(), m.size());
-    return readPoseMessage(in, false);
-  }
-  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override {
-    CdrReader in(m.data(), m.size());
-    constexpr std::size_t kMinTransformBytes = 4 + 4 + 5 + 5 + 7 * 8;  // stamp, two 1-byte names, 7 doubles
-    std::vector<bag::TransformMessage> transforms(in.sequenceLength(kMinTransformBytes));
-    for (bag::TransformMessage& t : transforms) {
-      readStamp(in);
-      t.parent = in.string();
-      t.child = in.string();
-      t.translation = readVector(in);
-      t.rotation = readQuaternion(in);
-    }
-    return transforms;
-  }
+  bag::PoseMessage odometry(const Bytes& m) const override { return ros2::odometry(m); }
+  bag::PoseMessage poseStamped(const Bytes& m) const override { return ros2::poseStamped(m); }
+  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override { return ros2::transforms(m); }
 
  private:
   void checkCdr(const std::string& topic) const {
@@ -207,7 +154,12 @@ Recording openRos2Bag(const fs::path& path, const RecordingOptions& options) {
     mcap = db3.empty() && !filesWithExtension(path, ".mcap").empty();
     if (db3.empty() && !mcap) throw InputError(path, "ROS2 bag folder without .db3 or .mcap files");
   }
-  if (mcap) throw InputError(path, "is a ROS2 bag in MCAP storage, which lidarloc does not read yet (sqlite3 .db3 it does)");
+  if (mcap) {
+    const std::vector<fs::path> files = fs::is_directory(path) ? filesWithExtension(path, ".mcap") : std::vector{path};
+    if (files.size() != 1)
+      throw InputError(path, "holds " + std::to_string(files.size()) + " .mcap files; split MCAP bags are not read yet");
+    return bag::openBagRecording(openMcapBag(files.front(), path), Layout::Ros2Bag, options);
+  }
   return bag::openBagRecording(std::make_shared<const Db3Bag>(path, std::move(db3)), Layout::Ros2Bag, options);
 }
 

@@ -1,8 +1,8 @@
 #pragma once
-// ROS2 bags as recordings: a bag folder (metadata.yaml beside its .db3 files) or one
-// .db3 file, read with SQLite, messages decoded from CDR; topics, timestamps and ground
-// truth as in ROS1 bags (ros1_bag.h). Scans are read one at a time. MCAP storage is
-// recognised and refused (not read yet).
+// ROS2 bags as recordings: a bag folder (metadata.yaml beside its .db3 files or one
+// .mcap file), one .db3 file (read with SQLite) or one .mcap file (mcap_bag.h);
+// messages decoded from CDR; topics, timestamps and ground truth as in ROS1 bags
+// (ros1_bag.h). Scans are read one at a time.
 #include <filesystem>
 
 #include "pipeline/recording/recording.h"

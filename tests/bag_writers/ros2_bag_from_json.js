@@ -1,17 +1,19 @@
 #!/usr/bin/env node
-// Writes a ROS2 bag (sqlite3 storage) from the JSON description that
-// ros1_bag_from_json.py reads, so that the tests read bags lidarloc did not write:
-// messages are serialized to CDR by Foxglove's @foxglove/rosmsg2-serialization and the
-// database is made by the sqlite3 tool.
+// Writes a ROS2 bag from the JSON description that ros1_bag_from_json.py reads, so that
+// the tests read bags lidarloc did not write: messages are serialized to CDR by
+// Foxglove's @foxglove/rosmsg2-serialization; a sqlite3 database is made by the sqlite3
+// tool, an MCAP file by @mcap/core with chunks compressed by the lz4 or zstd tool
+// (SPEC's "compression": lz4, or bz2, which MCAP lacks, as zstd).
 //
-// Usage: node ros2_bag_from_json.js SPEC.json OUT   (OUT: a .db3 file, else a bag folder
-// with metadata.yaml and OUT/<name>_0.db3)
+// Usage: node ros2_bag_from_json.js SPEC.json OUT [sqlite3|mcap]
+//   OUT: a .db3 or .mcap file, else a bag folder with metadata.yaml and OUT/<name>_0.<ext>
 "use strict";
 const fs = require("fs");
 const path = require("path");
 const { spawnSync } = require("child_process");
 const { parse } = require("@foxglove/rosmsg");
 const { MessageWriter } = require("@foxglove/rosmsg2-serialization");
+const { McapWriter, TempBuffer } = require("@mcap/core");
 
 const SEPARATOR = "\n================================================================================\nMSG: ";
 const COMMON = {
@@ -38,13 +40,14 @@ const TYPES = {
   pose: ["geometry_msgs/msg/PoseStamped", "std_msgs/Header header\ngeometry_msgs/Pose pose"],
   tf: ["tf2_msgs/msg/TFMessage", "geometry_msgs/TransformStamped[] transforms"],
 };
+function definition(kind) {
+  let text = TYPES[kind][1];
+  for (const [name, body] of Object.entries(COMMON)) text += SEPARATOR + name + "\n" + body;
+  return text;
+}
 const writers = {};
 function writerFor(kind) {
-  if (!writers[kind]) {
-    let text = TYPES[kind][1];
-    for (const [name, body] of Object.entries(COMMON)) text += SEPARATOR + name + "\n" + body;
-    writers[kind] = new MessageWriter(parse(text, { ros2: true }));
-  }
+  if (!writers[kind]) writers[kind] = new MessageWriter(parse(definition(kind), { ros2: true }));
   return writers[kind];
 }
 
@@ -120,9 +123,11 @@ function message(m) {
   }
 }
 
-function main() {
-  const [specFile, out] = process.argv.slice(2);
-  const spec = JSON.parse(fs.readFileSync(specFile, "utf8"));
+function recordTime(m) {
+  return BigInt(Math.round((m.record_time ?? m.stamp) * 1e6)) * 1000n;
+}
+
+function writeDb3(spec, file) {
   const topics = new Map();
   const sql = ["BEGIN;",
     "CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);",
@@ -138,22 +143,61 @@ function main() {
                `'${m.serialization_format ?? "cdr"}', '');`);
     }
     const bytes = writerFor(m.type).writeMessage(message(m));
-    const time = BigInt(Math.round((m.record_time ?? m.stamp) * 1e6)) * 1000n;
-    sql.push(`INSERT INTO messages (topic_id, timestamp, data) VALUES (${topics.get(m.topic)}, ${time}, ` +
+    sql.push(`INSERT INTO messages (topic_id, timestamp, data) VALUES (${topics.get(m.topic)}, ${recordTime(m)}, ` +
              `X'${Buffer.from(bytes).toString("hex")}');`);
   }
   sql.push("COMMIT;");
-  let db3 = out;
-  if (!out.endsWith(".db3")) {
-    fs.mkdirSync(out, { recursive: true });
-    db3 = path.join(out, path.basename(out) + "_0.db3");
-    fs.writeFileSync(path.join(out, "metadata.yaml"),
-      "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: sqlite3\n" +
-      `  relative_file_paths:\n    - ${path.basename(db3)}\n  message_count: ${spec.messages.length}\n`);
-  }
-  fs.rmSync(db3, { force: true });
-  const result = spawnSync("sqlite3", [db3], { input: sql.join("\n"), encoding: "utf8" });
+  fs.rmSync(file, { force: true });
+  const result = spawnSync("sqlite3", [file], { input: sql.join("\n"), encoding: "utf8" });
   if (result.status !== 0) throw new Error("sqlite3 failed: " + (result.stderr || result.error));
 }
 
-main();
+function compressor(compression) {
+  const tool = { lz4: "lz4", bz2: "zstd", zstd: "zstd" }[compression];
+  if (!tool) return undefined;
+  return (chunk) => {
+    const result = spawnSync(tool, ["-c", "-q"], { input: chunk, maxBuffer: 1 << 30 });
+    if (result.status !== 0) throw new Error(tool + " failed: " + result.stderr);
+    return { compression: tool, compressedData: new Uint8Array(result.stdout) };
+  };
+}
+
+async function writeMcap(spec, file) {
+  const buffer = new TempBuffer();
+  const writer = new McapWriter({ writable: buffer, chunkSize: 256 * 1024, compressChunk: compressor(spec.compression) });
+  await writer.start({ profile: "ros2", library: "lidarloc tests" });
+  const channels = new Map();
+  for (const m of spec.messages) {
+    if (!channels.has(m.topic)) {
+      const schemaId = await writer.registerSchema({ name: TYPES[m.type][0], encoding: "ros2msg",
+        data: new TextEncoder().encode(definition(m.type)) });
+      channels.set(m.topic, await writer.registerChannel({ topic: m.topic, schemaId,
+        messageEncoding: m.serialization_format ?? "cdr", metadata: new Map() }));
+    }
+    await writer.addMessage({ channelId: channels.get(m.topic), sequence: 0, logTime: recordTime(m),
+      publishTime: recordTime(m), data: writerFor(m.type).writeMessage(message(m)) });
+  }
+  await writer.end();
+  fs.writeFileSync(file, buffer.get());
+}
+
+async function main() {
+  const [specFile, out, storage = out.endsWith(".mcap") ? "mcap" : "sqlite3"] = process.argv.slice(2);
+  const spec = JSON.parse(fs.readFileSync(specFile, "utf8"));
+  const extension = storage === "mcap" ? ".mcap" : ".db3";
+  let file = out;
+  if (!out.endsWith(extension)) {
+    fs.mkdirSync(out, { recursive: true });
+    file = path.join(out, path.basename(out) + "_0" + extension);
+    fs.writeFileSync(path.join(out, "metadata.yaml"),
+      `rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: ${storage}\n` +
+      `  relative_file_paths:\n    - ${path.basename(file)}\n  message_count: ${spec.messages.length}\n`);
+  }
+  if (storage === "mcap") await writeMcap(spec, file);
+  else writeDb3(spec, file);
+}
+
+main().catch((error) => {
+  console.error(error);
+  process.exit(1);
+});

@@ -39,4 +39,7 @@ lidarloc_add_fuzzer(fuzz_thesis_pair SOURCES fuzz_thesis_pair.cpp LIBS lidarloc_
   SHARED_SEEDS thesis-carla/icp_results)
 lidarloc_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp LIBS lidarloc_parameters SEEDS config)
 lidarloc_add_fuzzer(fuzz_pointcloud2 SOURCES fuzz_pointcloud2.cpp LIBS lidarloc_recording SEEDS pointcloud2)
-lidarloc_add_fuzzer(fuzz_ros1_bag SOURCES fuzz_ros1_bag.cpp LIBS lidarloc_recording SEEDS ros1_bag)
+lidarloc_add_fuzzer(fuzz_ros1_bag SOURCES fuzz_bag.cpp LIBS lidarloc_recording DEFINITIONS LIDARLOC_FUZZ_EXTENSION=".bag"
+  SEEDS ros1_bag)
+lidarloc_add_fuzzer(fuzz_mcap SOURCES fuzz_bag.cpp LIBS lidarloc_recording DEFINITIONS LIDARLOC_FUZZ_EXTENSION=".mcap"
+  SEEDS mcap)

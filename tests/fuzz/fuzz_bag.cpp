@@ -1,6 +1,8 @@
-// Fuzzes whole ROS1 bags: rosbag_storage's container reading (index, chunks, bz2/lz4)
-// and lidarloc's topic choice, ground truth and cloud decoding behind Recording::open
-// and load. Any outcome but a recording or lidarloc::InputError is a bug.
+// Fuzzes whole bag files (the extension is set at build time: .bag for ROS1, through
+// rosbag_storage's index, chunks and bz2/lz4; .mcap for ROS2's MCAP, read by our own
+// code with lz4/zstd chunks) and the topic choice, ground truth and cloud decoding
+// behind Recording::open and load. Any outcome but a recording or lidarloc::InputError
+// is a bug.
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
 #include "pipeline/recording/recording.h"
@@ -9,7 +11,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const bool quiet = (lidarloc::Progress::setQuiet(true), true);
   (void)quiet;
-  const auto path = lidarloc::fuzz::inputFile(data, size, "input.bag");
+  const auto path = lidarloc::fuzz::inputFile(data, size, std::string("input") + LIDARLOC_FUZZ_EXTENSION);
   try {
     const lidarloc::Recording recording = lidarloc::Recording::open(path);
     for (std::size_t i = 0; i < recording.size() && i < 4; ++i) {
