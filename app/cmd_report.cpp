@@ -26,6 +26,7 @@ std::string commandLine(const FigureCommandOptions& o) {
   line += " --gt " + o.ground_truth + " --out " + o.out + " --size " + o.size + " --align " + o.alignment;
   if (!o.bag_topics.lidar_topic.empty()) line += " --lidar-topic " + o.bag_topics.lidar_topic;
   if (!o.bag_topics.gt_topic.empty()) line += " --gt-topic " + o.bag_topics.gt_topic;
+  if (!o.bag_topics.gt_frames.empty()) line += " --gt-frames " + o.bag_topics.gt_frames;
   if (!o.segments.empty()) {
     line += " --segments ";
     for (std::size_t i = 0; i < o.segments.size(); ++i) line += (i ? "," : "") + std::to_string(o.segments[i]);

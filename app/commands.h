@@ -22,6 +22,8 @@ inline void addBagTopicOptions(CLI::App* command, RecordingOptions& options) {
   command->add_option("--gt-topic", options.gt_topic,
                       "ROS bag: the nav_msgs/Odometry or geometry_msgs/PoseStamped topic of the ground truth (default: "
                       "/carla/ego_vehicle/odometry, else the only one)");
+  command->add_option("--gt-frames", options.gt_frames,
+                      "ROS bag: take the ground truth from /tf instead, the pose of CHILD in PARENT (PARENT,CHILD)");
 }
 
 void registerDemoCommand(CLI::App& app);

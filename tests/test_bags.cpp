@@ -220,6 +220,15 @@ TEST_P(Bags, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
   ASSERT_TRUE(rec.hasGroundTruth());
   expectPoseNear(*rec.info(2).ground_truth, yawPose(2, 0, 2.4, 0));
 
+  // The same ground truth from /tf: the vehicle in the map, the LIDAR's mount on it.
+  const Recording from_tf = Recording::open(bag, {"", "", "map,ego_vehicle"});
+  ASSERT_TRUE(from_tf.hasGroundTruth());
+  expectPoseNear(*from_tf.info(2).ground_truth, yawPose(2, 0, 2.4, 0));
+  expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "", "map,nowhere"}); }),
+                      {bag.string(), "no transform from 'map' to 'nowhere'", "'ego_vehicle' -> 'ego_vehicle/lidar'"});
+  expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "/other_pose", "map,ego_vehicle"}); }), {"not both"});
+  expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "", "map"}); }), {"PARENT,CHILD"});
+
   // A PoseStamped topic is the sensor's own pose.
   const Recording other = Recording::open(bag, {"", "/other_pose"});
   ASSERT_TRUE(other.hasGroundTruth());

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <deque>
 #include <optional>
+#include <set>
 
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
@@ -225,25 +226,60 @@ std::string describePose(const Pose& pose) {
   return s;
 }
 
+bool isTfTopic(const std::map<std::string, std::string>& topics, const std::string& topic) {
+  const auto it = topics.find(topic);
+  return it != topics.end() && (it->second == kTfMessage || it->second == "tf/tfMessage");
+}
+
+// --gt-frames PARENT,CHILD: the transforms from PARENT to CHILD on /tf.
+GroundTruthTrack readTfTrack(const MessageBag& bag, const std::map<std::string, std::string>& topics,
+                             const std::string& frames) {
+  const std::size_t comma = frames.find(',');
+  if (comma == std::string::npos || comma == 0 || comma + 1 == frames.size() || frames.find(',', comma + 1) != std::string::npos)
+    throw InputError(bag.path(), "--gt-frames wants PARENT,CHILD, not '" + frames + "'");
+  GroundTruthTrack track;
+  track.world_frame = frameName(frames.substr(0, comma));
+  track.child_frame = frameName(frames.substr(comma + 1));
+  if (!isTfTopic(topics, "/tf")) throw InputError(bag.path(), "--gt-frames: the bag has no /tf topic");
+  std::set<std::string> pairs;
+  std::size_t index = 0;
+  bag.forEach("/tf", [&](const MessageKey&, const Bytes& bytes) {
+    const std::string where = "/tf, message " + std::to_string(index++);
+    for (const TransformMessage& t : decoded(bag, where, [&] { return bag.transforms(bytes); })) {
+      const std::string parent = frameName(t.parent), child = frameName(t.child);
+      if (parent == track.world_frame && child == track.child_frame)
+        track.poses.push_back({t.stamp, checkedPose(t.translation, t.rotation, bag.path(), where)});
+      else if (pairs.size() < 20)
+        pairs.insert("'" + parent + "' -> '" + child + "'");
+    }
+    return true;
+  });
+  if (track.poses.empty()) {
+    std::string list;
+    for (const std::string& p : pairs) list += (list.empty() ? "" : ", ") + p;
+    throw InputError(bag.path(), "/tf has no transform from '" + track.world_frame + "' to '" + track.child_frame +
+                                     "'; it has " + (list.empty() ? "none" : list));
+  }
+  std::stable_sort(track.poses.begin(), track.poses.end(),
+                   [](const StampedFramePose& a, const StampedFramePose& b) { return a.stamp < b.stamp; });
+  return track;
+}
+
 // Ground truth of each frame: the track interpolated at the scans' stamps, times the
 // mount of the cloud's frame on the track's child frame.
-void assignGroundTruth(const MessageBag& bag, const std::map<std::string, std::string>& topics, const std::string& topic,
-                       const std::string& cloud_frame, std::vector<FrameInfo>& frames,
-                       std::vector<std::string>& conventions) {
-  const std::string& type = topics.at(topic);
-  const GroundTruthTrack track = readGroundTruth(bag, topic, type);
-  if (track.poses.empty()) throw InputError(bag.path(), "ground-truth topic " + topic + " has no messages");
+void assignGroundTruth(const MessageBag& bag, const std::map<std::string, std::string>& topics,
+                       const GroundTruthTrack& track, const std::string& source, const std::string& cloud_frame,
+                       std::vector<FrameInfo>& frames, std::vector<std::string>& conventions) {
   const std::string child = track.child_frame.empty() ? cloud_frame : track.child_frame;
   Pose mount = Pose::Identity();
   std::string mount_note;
   if (child != cloud_frame) {
     TransformGraph graph;
     for (const char* tf_topic : {"/tf_static", "/tf"})
-      if (topics.count(tf_topic) && (topics.at(tf_topic) == kTfMessage || topics.at(tf_topic) == "tf/tfMessage"))
-        readTransforms(bag, tf_topic, std::string(tf_topic) == "/tf_static", graph);
+      if (isTfTopic(topics, tf_topic)) readTransforms(bag, tf_topic, std::string(tf_topic) == "/tf_static", graph);
     const std::optional<Pose> found = chainTransforms(graph, child, cloud_frame);
     if (!found)
-      throw InputError(bag.path(), "ground truth on " + topic + " is the pose of '" + child + "' but the scans are in '" +
+      throw InputError(bag.path(), "ground truth (" + source + ") is the pose of '" + child + "' but the scans are in '" +
                                        cloud_frame + "', and neither /tf_static nor a fixed /tf transform connects them");
     mount = *found;
     mount_note = "; '" + cloud_frame + "' in '" + child + "' from /tf_static or fixed /tf: " + describePose(mount);
@@ -254,7 +290,7 @@ void assignGroundTruth(const MessageBag& bag, const std::map<std::string, std::s
       f.ground_truth = *pose * mount;
       ++covered;
     }
-  conventions.push_back("ground truth: " + type + " on " + topic + ", the pose of '" + child + "' in '" +
+  conventions.push_back("ground truth: " + source + ", the pose of '" + child + "' in '" +
                         track.world_frame + "', interpolated at the scans' stamps (" + std::to_string(covered) +
                         " of " + std::to_string(frames.size()) + " scans within " +
                         std::to_string(kMaxPoseGap).substr(0, 3) + " s of a pose on both sides)" + mount_note);
@@ -266,7 +302,10 @@ Recording openBagRecording(std::shared_ptr<const MessageBag> bag, Layout layout,
   const fs::path& path = bag->path();
   const std::map<std::string, std::string> topics = bag->topics();
   const std::string lidar_topic = chooseLidarTopic(path, topics, options.lidar_topic);
-  const std::optional<std::string> gt_topic = chooseGroundTruthTopic(path, topics, options.gt_topic);
+  if (!options.gt_topic.empty() && !options.gt_frames.empty())
+    throw InputError(path, "give --gt-topic or --gt-frames, not both");
+  const std::optional<std::string> gt_topic =
+      options.gt_frames.empty() ? chooseGroundTruthTopic(path, topics, options.gt_topic) : std::nullopt;
 
   std::vector<FrameInfo> frames;
   std::vector<ScanEntry> entries;
@@ -303,8 +342,13 @@ Recording openBagRecording(std::shared_ptr<const MessageBag> bag, Layout layout,
   std::vector<std::string> conventions = {
       bag->formatName() + ": scans from " + kPointCloud2 + " on " + lidar_topic + " in frame '" + cloud_frame + "' (" +
       fields + "), right-handed (REP 103); frame ids count the scans from 0; timestamps from header.stamp"};
-  if (gt_topic) {
-    assignGroundTruth(*bag, topics, *gt_topic, cloud_frame, frames, conventions);
+  if (!options.gt_frames.empty()) {
+    assignGroundTruth(*bag, topics, readTfTrack(*bag, topics, options.gt_frames), "/tf", cloud_frame, frames,
+                      conventions);
+  } else if (gt_topic) {
+    const GroundTruthTrack track = readGroundTruth(*bag, *gt_topic, topics.at(*gt_topic));
+    if (track.poses.empty()) throw InputError(path, "ground-truth topic " + *gt_topic + " has no messages");
+    assignGroundTruth(*bag, topics, track, topics.at(*gt_topic) + " on " + *gt_topic, cloud_frame, frames, conventions);
   } else {
     conventions.push_back("no ground truth: the bag has no " + std::string(kOdometry) + " or " + kPoseStamped +
                           " topic to take it from (or several: choose one with --gt-topic)");

@@ -34,6 +34,7 @@ struct PoseMessage {
 
 // One geometry_msgs/TransformStamped of a tf2_msgs/TFMessage.
 struct TransformMessage {
+  double stamp = 0;
   std::string parent, child;
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();

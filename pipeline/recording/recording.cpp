@@ -240,7 +240,7 @@ Recording Recording::open(const fs::path& root, const RecordingOptions& options)
   if (isRos2Bag(root)) return openRos2Bag(root, options);
   if (root.extension() == ".bag")
     throw InputError(root, "is not a ROS1 bag (format 2.0): it does not start with #ROSBAG V2.0");
-  if (!options.empty()) throw InputError(root, "--lidar-topic and --gt-topic apply to ROS bags only");
+  if (!options.empty()) throw InputError(root, "--lidar-topic, --gt-topic and --gt-frames apply to ROS bags only");
   if (!fs::is_directory(root)) throw InputError(root, "neither a recording folder (scans and poses) nor a ROS1 .bag");
   if (firstExisting(root, {"pointclouds", "point_clouds", "actortransforms", "actor_transforms"}))
     return openCarla(root);

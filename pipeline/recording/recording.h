@@ -31,11 +31,13 @@ struct FrameInfo {
 };
 
 // Which topics of a ROS bag hold the scans and the ground truth; empty: chosen as
-// ros1_bag.h describes. Other layouts take none.
+// ros1_bag.h describes. gt_frames "PARENT,CHILD" takes the ground truth from /tf
+// instead. Other layouts take none.
 struct RecordingOptions {
   std::string lidar_topic;
   std::string gt_topic;
-  bool empty() const { return lidar_topic.empty() && gt_topic.empty(); }
+  std::string gt_frames;
+  bool empty() const { return lidar_topic.empty() && gt_topic.empty() && gt_frames.empty(); }
 };
 
 // Where the scans of a recording come from when they are not one file each (a bag).

@@ -6,8 +6,10 @@
 #include <rosbag/view.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <mutex>
 
 #include "pipeline/common/error.h"
@@ -47,10 +49,60 @@ bag::PoseMessage poseMessage(const std_msgs::Header& header, const geometry_msgs
   return m;
 }
 
+// rosbag_storage allocates what a record's lengths claim before it reads them: the
+// bag's top-level records (header, chunks, index data, connections, chunk infos) are
+// checked against the file's size first, and each chunk's uncompressed size against
+// its compressed size. (The records inside a chunk are rosbag_storage's to check.)
+void checkRecords(const fs::path& path, std::uintmax_t size) {
+  std::ifstream in(path, std::ios::binary);
+  const auto readInt = [&](std::uint64_t at) {
+    std::uint32_t value = 0;
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(reinterpret_cast<char*>(&value), 4);
+    if (in.gcount() != 4) throw InputError(path, "truncated ROS1 bag: a record's length lies past the end");
+    return value;
+  };
+  constexpr std::uint64_t kMagicSize = 13;  // "#ROSBAG V2.0\n"
+  for (std::uint64_t offset = kMagicSize; offset < size;) {
+    const std::uint32_t header_size = readInt(offset);
+    if (header_size > size - offset - 4)
+      throw InputError(path, "damaged ROS1 bag: a record's header at byte " + std::to_string(offset) +
+                                 " claims " + std::to_string(header_size) + " bytes, more than the file holds");
+    std::string header(header_size, '\0');
+    in.read(header.data(), header_size);
+    const std::uint64_t data_at = offset + 4 + header_size;
+    const std::uint32_t data_size = readInt(data_at);
+    if (data_size > size - data_at - 4)
+      throw InputError(path, "damaged ROS1 bag: a record at byte " + std::to_string(offset) + " claims " +
+                                 std::to_string(data_size) + " bytes of data, more than the file holds");
+    // Header fields: uint32 length, then name=value.
+    std::map<std::string, std::string> fields;
+    for (std::size_t f = 0; f + 4 <= header.size();) {
+      std::uint32_t length = 0;
+      std::memcpy(&length, header.data() + f, 4);
+      if (length > header.size() - f - 4) throw InputError(path, "damaged ROS1 bag: a header field overruns its header");
+      const std::string field = header.substr(f + 4, length);
+      const std::size_t equals = field.find('=');
+      if (equals != std::string::npos) fields[field.substr(0, equals)] = field.substr(equals + 1);
+      f += 4 + length;
+    }
+    if (fields["op"] == std::string(1, '\x05') && fields["size"].size() == 4) {  // a chunk
+      std::uint32_t uncompressed = 0;
+      std::memcpy(&uncompressed, fields["size"].data(), 4);
+      const bool compressed = fields["compression"] != "none";
+      if (compressed ? uncompressed > kMaxExpansion * std::max<std::uint64_t>(data_size, 1) : uncompressed != data_size)
+        throw InputError(path, "damaged ROS1 bag: a chunk at byte " + std::to_string(offset) + " claims " +
+                                   std::to_string(uncompressed) + " bytes from " + std::to_string(data_size));
+    }
+    offset = data_at + 4 + data_size;
+  }
+}
+
 // A ROS1 bag through rosbag_storage, which is not thread-safe: every read takes the lock.
 class Ros1Bag final : public bag::MessageBag {
  public:
   explicit Ros1Bag(const fs::path& path) : path_(path), size_(fs::file_size(path)) {
+    checkRecords(path, size_);
     try {
       bag_.open(path.string(), rosbag::bagmode::Read);
     } catch (const ros::Exception& e) {
@@ -116,7 +168,7 @@ class Ros1Bag final : public bag::MessageBag {
     for (const geometry_msgs::TransformStamped& t : deserialize<tf2_msgs::TFMessage>(m).transforms) {
       const auto& tr = t.transform.translation;
       const auto& r = t.transform.rotation;
-      transforms.push_back({t.header.frame_id, t.child_frame_id, Eigen::Vector3d(tr.x, tr.y, tr.z),
+      transforms.push_back({t.header.stamp.toSec(), t.header.frame_id, t.child_frame_id, Eigen::Vector3d(tr.x, tr.y, tr.z),
                             Eigen::Quaterniond(r.w, r.x, r.y, r.z)});
     }
     return transforms;

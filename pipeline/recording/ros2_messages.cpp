@@ -57,7 +57,7 @@ std::vector<bag::TransformMessage> transforms(const bag::Bytes& m) {
   constexpr std::size_t kMinTransformBytes = 4 + 4 + 5 + 5 + 7 * 8;  // stamp, two 1-byte names, 7 doubles
   std::vector<bag::TransformMessage> transforms(in.sequenceLength(kMinTransformBytes));
   for (bag::TransformMessage& t : transforms) {
-    readStamp(in);
+    t.stamp = readStamp(in);
     t.parent = in.string();
     t.child = in.string();
     t.translation = readVector(in);
