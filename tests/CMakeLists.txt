@@ -14,6 +14,7 @@ function(lidarloc_add_test name)
   target_compile_definitions(${name} PRIVATE
     LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}"
     LIDARLOC_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+    LIDARLOC_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
   if(T_PIPELINE)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS sanitize)

@@ -187,6 +187,25 @@ TEST(ViewerData, RejectsInconsistentInput) {
   EXPECT_THROW(viewer::loadViewerData(dir / "rec", dir / "rec"), InputError);  // no method folders
 }
 
+// A ROS bag file is a recording to view alone, and the one a run names in run.json.
+TEST(ViewerData, ReadsARosBagAloneAndTheBagARunWasMadeOn) {
+  const fs::path bag = fs::path(LIDARLOC_TEST_SOURCE_DIR) / "fuzz/seeds/ros1_bag/carla_bz2.bag";
+  const viewer::ViewerData alone = viewer::loadViewerData(bag, {});
+  ASSERT_TRUE(alone.recording);
+  EXPECT_EQ(alone.recording->layout(), lidarloc::Layout::Ros1Bag);
+  EXPECT_TRUE(alone.hasScans());
+  EXPECT_EQ(alone.reference.size(), 3u);
+
+  const fs::path dir = test::scratchDir();
+  fs::create_directories(dir / "results/m");
+  writeKittiPoses(dir / "results/m/poses_kitti.txt", std::vector<Pose>(3, Pose::Identity()));
+  std::ofstream(dir / "results/m/run.json") << nlohmann::json{{"recording", {{"path", bag.string()}}}}.dump();
+  const viewer::ViewerData run = viewer::loadViewerData(dir / "results", {});
+  ASSERT_TRUE(run.recording);
+  EXPECT_EQ(run.recording->root(), bag);
+  EXPECT_THROW(viewer::loadViewerData(bag, bag), InputError);
+}
+
 TEST(ViewerData, FrameReportErrorsNameLineAndColumn) {
   const fs::path dir = test::scratchDir();
   std::ofstream(dir / "frames.csv") << kFramesHeader << "0,0,0.0,0.1,0.9,5,1,10,8,3.5,0,\n"

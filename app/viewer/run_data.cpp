@@ -44,7 +44,7 @@ fs::path recordingOfRun(const MethodRun& run) {
   if (rec == run.run_info.end() || !rec->is_object() || !rec->contains("path") || !(*rec)["path"].is_string())
     return {};
   const fs::path p = (*rec)["path"].get<std::string>();
-  return fs::is_directory(p) ? p : fs::path();
+  return fs::is_directory(p) || (fs::exists(p) && isBagPath(p)) ? p : fs::path();
 }
 
 // metrics.json of `lidarloc eval`: the one given, else beside or below the results.
@@ -102,7 +102,10 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
                           const fs::path& prior_map) {
   ViewerData data;
   fs::path recording_path = recording;
-  if (!results.empty()) {
+  if (!results.empty() && fs::exists(results) && isBagPath(results)) {
+    if (!recording_path.empty()) throw InputError(results, "is a recording (a ROS bag), not results of `lidarloc run`");
+    recording_path = results;  // a recording alone
+  } else if (!results.empty()) {
     if (!fs::is_directory(results)) throw InputError(results, "not found or not a folder");
     if (isMethodFolder(results)) {
       data.methods.push_back(readMethod(results));
