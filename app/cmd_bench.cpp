@@ -1,8 +1,10 @@
 // lidarloc bench: every method side by side on the same scans, in one process: time
 // per frame on real KITTI HDL-64 sweeps, and the accuracy of the relative motions on
-// recordings with ground truth (MulRan KAIST03 and any --gt-recording). Prints
-// Markdown tables on stdout.
+// recordings with ground truth (MulRan KAIST03 and any --gt-recording), and whole
+// passes over any --end-to-end recording, reading included. Prints Markdown tables on
+// stdout.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -29,6 +31,7 @@ struct BenchOptions {
   std::string kitti;
   std::string mulran;
   std::vector<std::string> gt_recordings;
+  std::vector<std::string> end_to_end;
   std::string methods = "all";
   std::size_t max_pairs = 0;
   std::vector<std::string> limits;
@@ -61,14 +64,21 @@ struct MethodSelection {
   ParameterOverrides overrides;
 };
 
-// One pass of every method over a recording, each limited to its number of pairs.
-std::vector<MethodRun> benchPass(const Recording& recording, const MethodSelection& selection) {
-  RegistrationSetup setup = setUpRegistration(selection.methods, selection.overrides);
+// One pass of the methods over a recording, each limited to its number of pairs.
+std::vector<MethodRun> benchPass(const Recording& recording, const MethodSelection& selection,
+                                 const std::vector<std::string>& methods, bool read_ahead = true) {
+  RegistrationSetup setup = setUpRegistration(methods, selection.overrides);
   for (RegistrationTask& task : setup.tasks) {
     const std::size_t pairs = selection.max_pairs.at(task.method->name());
     task.max_frames = pairs ? pairs + 1 : 0;
   }
-  return registerRecording(recording, setup.tasks, {setup.limits, 0});
+  PassOptions options{setup.limits, 0};
+  options.read_ahead = read_ahead;
+  return registerRecording(recording, setup.tasks, options);
+}
+
+std::vector<MethodRun> benchPass(const Recording& recording, const MethodSelection& selection) {
+  return benchPass(recording, selection, selection.methods);
 }
 
 std::size_t medianPointsUsed(const MethodRun& run) {
@@ -121,6 +131,50 @@ void accuracyTable(const fs::path& path, const MethodSelection& selection) {
   std::fflush(stdout);
 }
 
+// Bytes of scan data per frame: the scan files', or the bag's, over the frames.
+double megabytesPerFrame(const Recording& recording) {
+  std::vector<fs::path> files;
+  for (std::size_t i = 0; i < recording.size(); ++i) files.push_back(recording.info(i).scan_path);
+  std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
+  double bytes = 0;
+  for (const fs::path& file : files) bytes += static_cast<double>(fs::file_size(file));
+  return bytes / 1e6 / static_cast<double>(std::max<std::size_t>(1, recording.size()));
+}
+
+// Each method's pass timed whole, twice: scans read between registrations, then read
+// ahead on their own thread. The first gives reading and registration each alone (no
+// contention for the cores), the second what a user waits for.
+void endToEndTable(const fs::path& path, const MethodSelection& selection) {
+  const Recording recording = Recording::open(path);
+  std::printf("\n### End to end: %s\n\n%zu frames, %.2f MB of scan data per frame. A pass is timed whole: reading, "
+              "registration and bookkeeping; \"alone\" rates come from the pass that reads each scan between "
+              "registrations.\n\n",
+              path.string().c_str(), recording.size(), megabytesPerFrame(recording));
+  std::printf("| method | frames | reading alone, frames/s | registration alone, Hz | reading between, frames/s | "
+              "read ahead, frames/s | read ahead / registration |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point begin) { return std::chrono::duration<double>(Clock::now() - begin).count(); };
+  for (const std::string& method : selection.methods) {
+    auto begin = Clock::now();
+    const MethodRun between = benchPass(recording, selection, {method}, false).front();
+    const double between_s = seconds(begin);
+    begin = Clock::now();
+    const MethodRun ahead = benchPass(recording, selection, {method}, true).front();
+    const double ahead_s = seconds(begin);
+    double registration_s = 0;
+    for (const FrameRecord& frame : between.frames) registration_s += frame.registration.time_ms / 1000.0;
+    const auto frames = static_cast<double>(between.frames.size());
+    const double registration_hz = frames / registration_s;
+    std::printf("| %s | %zu | %.1f | %.1f | %.1f | %.1f | %.2f |\n", method.c_str(), between.frames.size(),
+                frames / std::max(1e-9, between_s - registration_s), registration_hz, frames / between_s,
+                static_cast<double>(ahead.frames.size()) / ahead_s,
+                static_cast<double>(ahead.frames.size()) / ahead_s / registration_hz);
+    std::fflush(stdout);
+  }
+}
+
 void bench(const BenchOptions& o, bool kitti_given, bool mulran_given) {
   MethodSelection selection;
   for (const std::string& file : o.configs) selection.overrides.addFile(file);
@@ -156,6 +210,7 @@ void bench(const BenchOptions& o, bool kitti_given, bool mulran_given) {
   else
     std::fprintf(stderr, "bench: %s not found, accuracy table skipped (--mulran DIR)\n", mulran.string().c_str());
   for (const std::string& path : o.gt_recordings) accuracyTable(path, selection);
+  for (const std::string& path : o.end_to_end) endToEndTable(path, selection);
 }
 
 }  // namespace
@@ -169,6 +224,8 @@ void registerBenchCommand(CLI::App& app) {
   auto* mulran = cmd->add_option("--mulran", options.mulran,
                                  "Recording with ground truth for the accuracy table (default: shared mulran-kaist03)");
   cmd->add_option("--gt-recording", options.gt_recordings, "Further recordings with ground truth (may repeat)");
+  cmd->add_option("--end-to-end", options.end_to_end,
+                  "Recording to time whole passes over, reading included, with and without read-ahead (may repeat)");
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all'")->capture_default_str();
   cmd->add_option("--max-pairs", options.max_pairs, "Register at most N pairs per recording with every method (0: all)");
   cmd->add_option("--limit", options.limits,

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -277,3 +278,30 @@ TEST(CliRun, InterruptStopsALongPclRegistration) {
   EXPECT_FALSE(fs::exists(dir / "results"));
 }
 }  // namespace
+
+TEST(CliBench, EndToEndTableTimesPassesWithAndWithoutReadAhead) {
+  const fs::path dir = test::scratchDir();
+  const std::string drive = (dir / "drive").string();
+  test::writeScanFolder(dir / "drive", StreetScene(), 6, test::drivingMotion(0.5));
+  ASSERT_EQ(test::runCli("bench -m lidarloc,pcl-icp --kitti " + drive + " --mulran " + drive + " --end-to-end " + drive,
+                         dir / "bench"),
+            0)
+      << test::readText(dir / "bench.err");
+  const std::string out = test::readText(dir / "bench.out");
+  const std::size_t table = out.find("### End to end: " + drive);
+  ASSERT_NE(table, std::string::npos) << out;
+  for (const char* method : {"lidarloc", "pcl-icp"}) {
+    // | method | frames | reading alone | registration alone | reading between | read ahead | ratio |
+    const std::size_t row = out.find(std::string("\n| ") + method + " | 6 |", table);
+    ASSERT_NE(row, std::string::npos) << out;
+    std::istringstream cells(out.substr(row + 1, out.find('\n', row + 1) - row - 1));
+    std::string cell;
+    std::vector<double> numbers;
+    while (std::getline(cells, cell, '|'))
+      if (cell.find_first_of("0123456789") != std::string::npos) numbers.push_back(std::stod(cell));
+    ASSERT_EQ(numbers.size(), 6u) << method;
+    for (double n : numbers) EXPECT_GT(n, 0.0) << method;
+    // read ahead / registration is the read-ahead rate over the registration rate
+    EXPECT_NEAR(numbers[5], numbers[4] / numbers[2], 0.01 + 0.01 * numbers[5]) << method;
+  }
+}

@@ -12,6 +12,7 @@
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/recording/scan_io.h"
+#include "pipeline/recording/scan_read_ahead.h"
 #include "pipeline/recording/thesis_pairs.h"
 #include "tests/test_support.h"
 
@@ -362,6 +363,63 @@ TEST(Layouts, ManyFramesOpenWithoutLoadingScans) {
   EXPECT_EQ(rec.size(), 1000u);
   EXPECT_EQ(rec.load(999).cloud.size(), 1u);
   EXPECT_EQ(rec.info(999).id, 999);
+}
+
+TEST(ScanIo, AFileReadAfterALargerOneHoldsOnlyItsOwnBytes) {
+  // Scans are read into a buffer that each thread keeps between files.
+  const fs::path dir = test::scratchDir();
+  writePly(dir / "large.ply", makeCloud(500, true), PlyFormat::Ascii);
+  writePly(dir / "small.ply", makeCloud(3, false), PlyFormat::Ascii);
+  const float pt[4] = {1, 2, 3, 0.5f};
+  writeText(dir / "small.bin", std::string(reinterpret_cast<const char*>(pt), 16));
+  EXPECT_EQ(readScan(dir / "large.ply").size(), 500u);
+  expectSameCloud(readScan(dir / "small.ply"), makeCloud(3, false));
+  EXPECT_EQ(readScan(dir / "large.ply").size(), 500u);
+  EXPECT_EQ(readScan(dir / "small.bin").size(), 1u);
+}
+
+// ------------------------------------------------------------------ read-ahead
+
+namespace {
+// A folder of `count` scans; scan i has i + 1 points.
+fs::path scanFolder(std::size_t count) {
+  const fs::path dir = test::scratchDir();
+  for (std::size_t i = 0; i < count; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06zu.ply", i);
+    fs::create_directories(dir / "scans");
+    writePly(dir / "scans" / name, makeCloud(i + 1, true), PlyFormat::BinaryLittleEndian);
+  }
+  return dir;
+}
+}  // namespace
+
+TEST(ScanReadAhead, HandsOutEveryFrameInOrderAsLoadWould) {
+  const Recording rec = Recording::open(scanFolder(9));
+  ScanReadAhead scans(rec, rec.size(), 2);
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    const Frame frame = scans.next();
+    EXPECT_EQ(frame.info.id, rec.info(i).id);
+    expectSameCloud(frame.cloud, rec.load(i).cloud);
+  }
+  EXPECT_THROW(scans.next(), Error);
+}
+
+TEST(ScanReadAhead, AnUnreadableScanFailsAfterTheFramesBeforeIt) {
+  const fs::path dir = scanFolder(6);
+  writeText(dir / "scans" / "000003.ply", "ply\nformat ascii 1.0\nelement vertex 2\n");
+  const Recording rec = Recording::open(dir);
+  ScanReadAhead scans(rec, rec.size(), 4);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(scans.next().cloud.size(), i + 1);
+  expectInputError([&] { scans.next(); }, {"000003.ply", "end_header"});
+}
+
+TEST(ScanReadAhead, StopsWhenDroppedBeforeTheEnd) {
+  const Recording rec = Recording::open(scanFolder(40));
+  for (std::size_t taken = 0; taken < 3; ++taken) {
+    ScanReadAhead scans(rec, rec.size(), 1);
+    for (std::size_t i = 0; i < taken; ++i) EXPECT_EQ(scans.next().cloud.size(), i + 1);
+  }  // each destructor returns with frames left unread
 }
 
 // ------------------------------------------------------------------ shared real data

@@ -14,6 +14,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
 #include "pipeline/localization/global_search.h"
+#include "pipeline/recording/scan_read_ahead.h"
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "pipeline/registration/odometry/local_map.h"
@@ -612,9 +613,10 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
   double global_ms = 0;
   std::size_t places = 0;
   Progress progress("localizing", frames);
+  ScanReadAhead scans(recording, frames);
   for (std::size_t i = 0; i < frames; ++i) {
     throwIfInterrupted();
-    const Frame frame = recording.load(i);
+    const Frame frame = scans.next();
     LocalizedFrame localized;
     if (i > 0) {
       localized = localizer.localize(frame.cloud, frame.info.timestamp);

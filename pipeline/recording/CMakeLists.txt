@@ -4,6 +4,7 @@ add_library(lidarloc_recording STATIC
   ply_io.cpp
   poses_io.cpp
   recording.cpp
+  scan_read_ahead.cpp
   pointcloud2.cpp
   bag_recording.cpp
   ros1_bag.cpp
@@ -12,6 +13,12 @@ add_library(lidarloc_recording STATIC
   mcap_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
+# The read-ahead thread (scan_read_ahead.cpp).
+find_package(Threads REQUIRED)
+target_link_libraries(lidarloc_recording PUBLIC Threads::Threads)
+# ASCII numbers (scan_io.cpp): header-only.
+find_package(FastFloat REQUIRED)
+target_link_libraries(lidarloc_recording PRIVATE FastFloat::fast_float)
 # PCL only for its LZF decoder (pcd_io.cpp); the PCD reader itself is ours.
 target_include_directories(lidarloc_recording PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(lidarloc_recording PRIVATE pcl_io)

@@ -312,7 +312,8 @@ ScanHeader readPcdHeader(const fs::path& path) {
 }
 
 PointCloud readPcd(const fs::path& path, std::size_t& dropped) {
-  const std::string file = readFileBytes(path);
+  const FileBytes bytes(path);
+  const std::string& file = bytes.bytes();
   const PcdHeader header = parseHeader(path, file);
   if (header.data == "binary") return readBinary(path, header, file, dropped);
   if (header.data == "binary_compressed") return readCompressed(path, header, file, dropped);

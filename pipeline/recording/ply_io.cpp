@@ -153,7 +153,8 @@ ScanHeader readPlyHeader(const fs::path& path) {
 }
 
 PointCloud readPly(const fs::path& path, std::size_t& dropped) {
-  const std::string file = readFileBytes(path);
+  const FileBytes bytes(path);
+  const std::string& file = bytes.bytes();
   const PlyHeader h = parsePlyHeader(path, file, file.size());
   const std::vector<PlyProperty>& props = h.props;
   const std::size_t vertices = h.vertices;

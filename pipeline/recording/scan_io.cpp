@@ -2,13 +2,15 @@
 #include "pipeline/recording/scan_io.h"
 
 #include <algorithm>
-#include <charconv>
+#include <system_error>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <string>
 #include <vector>
+
+#include <fast_float/fast_float.h>
 
 #include "pipeline/common/error.h"
 #include "pipeline/recording/scan_parsing.h"
@@ -37,30 +39,51 @@ std::uintmax_t fileSize(const fs::path& path) {
   return size;
 }
 
-std::string readFilePrefix(const fs::path& path, std::size_t max_bytes) {
+namespace {
+
+// The first max_bytes of the file (all of a shorter one) into `data`.
+void readPrefixInto(const fs::path& path, std::size_t max_bytes, std::string& data) {
   const std::uintmax_t size = std::min<std::uintmax_t>(fileSize(path), max_bytes);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open");
-  std::string data(static_cast<std::size_t>(size), '\0');
+  data.resize(static_cast<std::size_t>(size));
   in.read(data.data(), static_cast<std::streamsize>(data.size()));
   if (in.gcount() != static_cast<std::streamsize>(data.size())) throw InputError(path, "read failed");
+}
+
+// A scan-sized buffer kept per thread between reads: without it each scan read from a
+// read-ahead thread had the kernel map and zero a fresh buffer, a fifth of the run's
+// time. Larger files (prior maps) get their own buffer, freed after use.
+constexpr std::size_t kKeptBufferBytes = std::size_t{64} << 20;
+thread_local std::string t_spare_buffer;
+
+}  // namespace
+
+std::string readFilePrefix(const fs::path& path, std::size_t max_bytes) {
+  std::string data;
+  readPrefixInto(path, max_bytes, data);
   return data;
 }
 
-std::string readFileBytes(const fs::path& path) {
-  return readFilePrefix(path, std::numeric_limits<std::size_t>::max());
+FileBytes::FileBytes(const fs::path& path) {
+  bytes_.swap(t_spare_buffer);
+  readPrefixInto(path, std::numeric_limits<std::size_t>::max(), bytes_);
+}
+
+FileBytes::~FileBytes() {
+  if (bytes_.capacity() <= kKeptBufferBytes && bytes_.capacity() > t_spare_buffer.capacity())
+    t_spare_buffer.swap(bytes_);
 }
 
 bool parseNumberToken(const char*& p, const char* end, float& value) {
   const char* begin = p;
   if (begin < end && *begin == '+') ++begin;  // from_chars takes '-' only
+  // fast_float, not std::from_chars: libstdc++ 12's is half the ASCII readers' time.
+  // Parsed as double, then narrowed, so values beyond float's range become +-inf;
+  // fast_float gives +-inf itself for values beyond double's.
   double v = 0;
-  const auto r = std::from_chars(begin, end, v);
-  if (r.ec == std::errc::result_out_of_range) {
-    v = (*begin == '-') ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::infinity();
-  } else if (r.ec != std::errc()) {
-    return false;
-  }
+  const auto r = fast_float::from_chars(begin, end, v);
+  if (r.ec != std::errc()) return false;
   if (r.ptr < end && *r.ptr != ' ' && *r.ptr != '\t' && *r.ptr != '\r' && *r.ptr != '\n') return false;
   p = r.ptr;
   value = static_cast<float>(v);
@@ -98,7 +121,8 @@ std::size_t binPoints(const fs::path& path, std::uintmax_t size) {
 }
 
 PointCloud readBin(const fs::path& path, std::size_t& dropped) {
-  const std::string data = scan_parsing::readFileBytes(path);
+  const scan_parsing::FileBytes file(path);
+  const std::string& data = file.bytes();
   const std::size_t n = binPoints(path, data.size());
   PointCloud cloud;
   cloud.reserve(n, false);

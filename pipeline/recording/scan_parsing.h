@@ -20,8 +20,19 @@ extern const std::vector<std::string> kTimeNames;
 // Index of the first candidate found in names, or -1.
 int findName(const std::vector<std::string>& names, const std::vector<std::string>& candidates);
 
-// The whole file; InputError when it is not a regular file or cannot be read.
-std::string readFileBytes(const std::filesystem::path& path);
+// The whole file, read into a buffer that this thread reuses for the next file;
+// InputError when it is not a regular file or cannot be read.
+class FileBytes {
+ public:
+  explicit FileBytes(const std::filesystem::path& path);
+  ~FileBytes();
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  const std::string& bytes() const { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
 // The first max_bytes of it (all of a shorter file), for its header.
 std::string readFilePrefix(const std::filesystem::path& path, std::size_t max_bytes);
 std::uintmax_t fileSize(const std::filesystem::path& path);

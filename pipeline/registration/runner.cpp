@@ -5,12 +5,14 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <optional>
 
 #include "lidarloc/version.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
 #include "pipeline/common/progress.h"
 #include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/scan_read_ahead.h"
 #include "pipeline/recording/thesis_pairs.h"
 #include "pipeline/results/frames_csv.h"
 #include "pipeline/registration/parameters.h"
@@ -214,9 +216,11 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
 
   using Clock = std::chrono::steady_clock;
   Progress progress("registering", frames_to_read);
+  std::optional<ScanReadAhead> read_ahead;
+  if (options.read_ahead) read_ahead.emplace(recording, frames_to_read);
   for (std::size_t i = 0; i < frames_to_read; ++i) {
     throwIfInterrupted();
-    const Frame frame = recording.load(i);
+    const Frame frame = read_ahead ? read_ahead->next() : recording.load(i);
     const double dt = i > 0 ? frame.info.timestamp - recording.info(i - 1).timestamp : 0.0;
     for (ActiveTask& a : active) {
       if (i >= a.frames) continue;

@@ -85,6 +85,9 @@ RegistrationSetup setUpRegistration(const std::vector<std::string>& methods, con
 struct PassOptions {
   PlausibilityLimits limits;
   std::size_t max_frames = 0;  // 0: the whole recording
+  // Scans read on a thread of their own, ahead of registration; off, each scan is read
+  // between registrations (bench compares the two).
+  bool read_ahead = true;
 };
 
 // Registers the recording with every task in one pass. Throws Error when interrupted

@@ -1,0 +1,62 @@
+#include "pipeline/recording/scan_read_ahead.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include "pipeline/common/error.h"
+
+namespace lidarloc {
+
+ScanReadAhead::ScanReadAhead(const Recording& recording, std::size_t count, std::size_t depth)
+    : recording_(recording), count_(count), depth_(depth > 0 ? depth : 1), reader_([this] { readAll(); }) {}
+
+ScanReadAhead::~ScanReadAhead() {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  reader_.join();
+}
+
+void ScanReadAhead::readAll() {
+  // Below the registration's threads, so that on two cores reading fills the gaps the
+  // registration leaves instead of preempting its parallel loops (measured: ASCII PLY
+  // runs 5-10 % faster than at equal priority). Best effort: failing to lower it costs
+  // only speed.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  for (std::size_t i = 0; i < count_; ++i) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return stop_ || ready_.size() < depth_; });
+      if (stop_) return;
+    }
+    try {
+      Frame frame = recording_.load(i);
+      const std::lock_guard<std::mutex> lock(mutex_);
+      ready_.push_back(std::move(frame));
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      error_ = std::current_exception();
+    }
+    changed_.notify_all();
+    if (error_) return;  // only this thread writes error_
+  }
+}
+
+Frame ScanReadAhead::next() {
+  if (handed_out_ >= count_)
+    throw Error("read ahead: frame " + std::to_string(handed_out_) + " asked of " + std::to_string(count_));
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return !ready_.empty() || error_; });
+  if (ready_.empty()) std::rethrow_exception(error_);
+  Frame frame = std::move(ready_.front());
+  ready_.pop_front();
+  ++handed_out_;
+  lock.unlock();
+  changed_.notify_all();
+  return frame;
+}
+
+}  // namespace lidarloc
