@@ -19,9 +19,10 @@ target_link_libraries(lidarloc_recording PUBLIC Threads::Threads)
 # ASCII numbers (scan_io.cpp): header-only.
 find_package(FastFloat REQUIRED)
 target_link_libraries(lidarloc_recording PRIVATE FastFloat::fast_float)
-# PCL only for its LZF decoder (pcd_io.cpp); the PCD reader itself is ours.
-target_include_directories(lidarloc_recording PRIVATE ${PCL_INCLUDE_DIRS})
-target_link_libraries(lidarloc_recording PRIVATE pcl_io)
+# PCD binary_compressed (pcd_io.cpp): liblzf, the LZF that PCL's writer uses (PCL's own
+# copy lives in pcl_io, which loads VTK and 60 more libraries at start).
+find_package(liblzf REQUIRED)
+target_link_libraries(lidarloc_recording PRIVATE liblzf::liblzf)
 # ROS1 bags through Debian's rosbag_storage and ROS message headers (ros1_bag.cpp and
 # pointcloud2.cpp only). Its pkg-config file names pluginlib, which Debian does not
 # ship as a .pc: the libraries are found directly.

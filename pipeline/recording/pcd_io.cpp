@@ -2,7 +2,6 @@
 // the header and reads out of bounds on crafted SIZE/COUNT or compressed sizes.
 // Every header count is 64-bit, range-checked and overflow-checked, and the data
 // size it implies is compared with the file size before anything is allocated.
-#include <pcl/io/lzf.h>
 
 #include <algorithm>
 #include <charconv>
@@ -11,6 +10,8 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+#include <lzf.h>
 
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
@@ -252,7 +253,7 @@ PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::s
   if (expected == 0) return cloud;
   std::vector<char> data(expected);
   const unsigned int decoded =
-      pcl::lzfDecompress(file.data() + h.data_offset + 8, compressed, data.data(), static_cast<unsigned int>(expected));
+      lzf_decompress(file.data() + h.data_offset + 8, compressed, data.data(), static_cast<unsigned int>(expected));
   if (decoded != expected)
     throw InputError(path, "binary_compressed: corrupt LZF data (decoded " + std::to_string(decoded) + " of " +
                                std::to_string(expected) + " bytes)");
