@@ -192,6 +192,10 @@ void bench(const BenchOptions& o, bool kitti_given, bool mulran_given) {
     selection.max_pairs[method] = pairs;
   }
 
+  // Every method is created once before anything is printed: a bad parameter fails
+  // here, and the lean executable hands a PCL method to lidarloc-full before output.
+  setUpRegistration(selection.methods, selection.overrides);
+
   std::printf("## lidarloc %s bench\n\n%u hardware threads. Limits: ", kVersion, std::thread::hardware_concurrency());
   for (const std::string& method : selection.methods)
     if (selection.max_pairs[method]) std::printf("%s first %zu pairs; ", method.c_str(), selection.max_pairs[method]);

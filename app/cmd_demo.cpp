@@ -82,8 +82,7 @@ void runDemo(const DemoOptions& o) {
 
 void registerDemoCommand(CLI::App& app) {
   static DemoOptions options;
-  auto* cmd = app.add_subcommand(
-      "demo", "The main job: simulate the default town, register with the main methods, evaluate, write the report");
+  auto* cmd = app.add_subcommand("demo", kDemoDescription);
   cmd->add_option("-o,--out", options.out, "Output folder (recording/, results/, report/)")->capture_default_str();
   cmd->add_flag("--force", options.force, kForceHelp);
   cmd->add_option("--town", options.town, "Town in assets/towns/")->capture_default_str();

@@ -14,11 +14,7 @@ namespace lidarloc::app {
 namespace fs = std::filesystem;
 
 void registerRenderCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "render",
-      "Render figures to PNG without a display: path, x/y/z, roll/pitch/yaw, quaternion, per-axis error, path "
-      "coloured by ATE, drift, method comparison, scan alignment and maps. With --gt alone: the reference figures of "
-      "a recording");
+  auto* cmd = app.add_subcommand("render", kRenderDescription);
   static FigureCommandOptions options;
   cmd->add_option("RESULTS", options.results,
                   "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders (none: the "

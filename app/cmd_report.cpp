@@ -71,10 +71,7 @@ fs::path writeReport(const FigureCommandOptions& o) {
 }
 
 void registerReportCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "report",
-      "Write report/index.html (self-contained: metrics table, every figure, run parameters, versions) and its "
-      "Markdown twin report/report.md, with figures/ and metrics/ beside them");
+  auto* cmd = app.add_subcommand("report", kReportDescription);
   static FigureCommandOptions options;
   cmd->add_option("RESULTS", options.results,
                   "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders")

@@ -3,6 +3,8 @@
 // A command's callback throws lidarloc::Error (or InputError) on failure; main()
 // prints it and exits non-zero.
 #include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
 
 #include "pipeline/recording/recording.h"
 
@@ -26,6 +28,35 @@ inline void addBagTopicOptions(CLI::App* command, RecordingOptions& options) {
                       "ROS bag: take the ground truth from /tf instead, the pose of CHILD in PARENT (PARENT,CHILD)");
 }
 
+// demo, render and report need the rendering layer: they are registered for real in
+// lidarloc-full and, in the lean `lidarloc`, as names that hand their command line to
+// it (registerCommandOfFullCli). Both show these descriptions.
+inline constexpr const char* kDemoDescription =
+    "The main job: simulate the default town, register with the main methods, evaluate, write the report";
+inline constexpr const char* kRenderDescription =
+    "Render figures to PNG without a display: path, x/y/z, roll/pitch/yaw, quaternion, per-axis error, path "
+    "coloured by ATE, drift, method comparison, scan alignment and maps. With --gt alone: the reference figures of "
+    "a recording";
+inline constexpr const char* kReportDescription =
+    "Write report/index.html (self-contained: metrics table, every figure, run parameters, versions) and its "
+    "Markdown twin report/report.md, with figures/ and metrics/ beside them";
+
+struct FigureCommands {
+  void (*demo)(CLI::App&);
+  void (*render)(CLI::App&);
+  void (*report)(CLI::App&);
+};
+
+// main() of both executables: every command (the figure commands as given), signals,
+// errors and exit codes. A NotInThisExecutable runs the same command line in
+// lidarloc-full.
+int runCommandLine(int argc, char** argv, const FigureCommands& figures);
+
+// Replaces this process with the executable `name` installed beside this one
+// (lidarloc-view, lidarloc-full). args[0] is what it sees as argv[0] (empty: its path).
+// Throws Error if it cannot.
+[[noreturn]] void execSibling(const std::string& name, const std::vector<std::string>& args);
+
 void registerDemoCommand(CLI::App& app);
 void registerInfoCommand(CLI::App& app);
 void registerEvalCommand(CLI::App& app);
@@ -37,5 +68,8 @@ void registerBenchCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);
 void registerViewCommand(CLI::App& app);
+// A command of lidarloc-full, in the lean `lidarloc`: it takes any arguments (--help
+// included) and throws NotInThisExecutable.
+void registerCommandOfFullCli(CLI::App& app, const char* name, const char* description);
 
 }  // namespace lidarloc::app

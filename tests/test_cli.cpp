@@ -1,6 +1,10 @@
 // The lidarloc executable as a user runs it: exit codes and messages.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 
 #include "tests/test_support.h"
@@ -14,6 +18,39 @@ TEST(Cli, HelpAndVersion) {
   EXPECT_NE(test::readText(log.string() + ".out").find("info"), std::string::npos);
   EXPECT_EQ(test::runCli("--version", log), 0);
   EXPECT_NE(test::runCli("", log), 0);  // a subcommand is required
+}
+
+// `lidarloc` starts fast because it loads neither PCL nor the rendering layer; the
+// commands that need them run in lidarloc-full, with the same command line.
+TEST(Cli, TheLeanExecutableLoadsNoPclVtkOrOsmesa) {
+  const fs::path log = test::scratchDir() / "cli";
+  // The dynamic loader lists what it would load, as ldd does.
+  const std::string list = "LD_TRACE_LOADED_OBJECTS=1 " + std::string(LIDARLOC_CLI) + " >" + log.string() + ".out";
+  ASSERT_EQ(std::system(list.c_str()), 0);
+  const std::string loaded = test::readText(log.string() + ".out");
+  EXPECT_NE(loaded.find("libtbb"), std::string::npos) << loaded;
+  for (const char* library : {"libpcl_", "libvtk", "libOSMesa", "libLLVM", "libGL"})
+    EXPECT_EQ(loaded.find(library), std::string::npos) << library << " is loaded:\n" << loaded;
+}
+
+TEST(Cli, FigureCommandsAndPclMethodsRunInTheFullExecutable) {
+  const fs::path dir = test::scratchDir();
+  EXPECT_EQ(test::runCli("render --help", dir / "render"), 0);
+  const std::string help = test::readText(dir / "render.out");
+  EXPECT_NE(help.find("Usage: " + std::string(LIDARLOC_CLI) + " render"), std::string::npos) << help;
+  EXPECT_NE(help.find("--gt"), std::string::npos) << help;
+  // Alone, without lidarloc-full beside it, it says what is missing.
+  fs::create_directories(dir / "alone");
+  fs::copy_file(LIDARLOC_CLI, dir / "alone" / "lidarloc");
+  const std::string alone = (dir / "alone" / "lidarloc").string();
+  for (const std::string& args : {std::string("render --help"), std::string("run x -m pcl-icp --out y")}) {
+    const std::string command = alone + " " + args + " >" + (dir / "alone.out").string() + " 2>" +
+                                (dir / "alone.err").string();
+    EXPECT_EQ(WEXITSTATUS(std::system(command.c_str())), 1) << args;
+    const std::string err = test::readText(dir / "alone.err");
+    EXPECT_NE(err.find("needs lidarloc-full"), std::string::npos) << err;
+    EXPECT_NE(err.find((dir / "alone" / "lidarloc-full").string() + " is missing"), std::string::npos) << err;
+  }
 }
 
 TEST(Cli, InfoOnMissingFolderFailsWithMessage) {

@@ -19,6 +19,15 @@ class Interrupted : public Error {
   Interrupted() : Error("interrupted") {}
 };
 
+// A part this executable was built without: the lean `lidarloc` CLI links neither PCL's
+// registration methods nor the rendering layer, whose libraries take longer to load
+// than its whole `--help`. Its main() runs the same command line in lidarloc-full, which
+// has everything; thrown before a command writes anything.
+class NotInThisExecutable : public Error {
+ public:
+  using Error::Error;
+};
+
 // A problem with an input file: "path:line: message" (line 0 = whole file).
 class InputError : public Error {
  public:

@@ -6,15 +6,26 @@
 add_library(lidarloc_parameters STATIC parameters.cpp)
 target_link_libraries(lidarloc_parameters PUBLIC lidarloc_common nlohmann_json::nlohmann_json PRIVATE yaml-cpp)
 
-add_library(lidarloc_registration STATIC
-  registry.cpp
-  runner.cpp
+# The PCL methods behind the factories of pcl_methods.h.
+add_library(lidarloc_pcl_methods STATIC
   pcl_support.cpp
   pcl_icp.cpp
   pcl_gicp_ndt.cpp)
-target_link_libraries(lidarloc_registration PUBLIC lidarloc_parameters lidarloc_recording lidarloc_odometry
-  lidarloc_results nlohmann_json::nlohmann_json)
-target_include_directories(lidarloc_registration PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(lidarloc_registration PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(lidarloc_registration PRIVATE
+target_link_libraries(lidarloc_pcl_methods PUBLIC lidarloc_parameters lidarloc_recording lidarloc_geometry)
+target_include_directories(lidarloc_pcl_methods PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(lidarloc_pcl_methods PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(lidarloc_pcl_methods PRIVATE
   pcl_common pcl_kdtree pcl_search pcl_filters pcl_features pcl_registration)
+# The same factories without PCL, for an executable that sets LIDARLOC_WITHOUT_PCL
+# (the lean `lidarloc` CLI): they hand the command to lidarloc-full.
+add_library(lidarloc_pcl_methods_in_full_cli STATIC pcl_methods_in_full_cli.cpp)
+target_link_libraries(lidarloc_pcl_methods_in_full_cli PUBLIC lidarloc_recording lidarloc_geometry nlohmann_json::nlohmann_json)
+
+# The method table and the runner. Each executable gets one of the two factory
+# libraries above, chosen by its own LIDARLOC_WITHOUT_PCL property.
+add_library(lidarloc_registration STATIC
+  registry.cpp
+  runner.cpp)
+target_link_libraries(lidarloc_registration PUBLIC lidarloc_parameters lidarloc_recording lidarloc_odometry
+  lidarloc_results nlohmann_json::nlohmann_json
+  $<IF:$<BOOL:$<TARGET_PROPERTY:LIDARLOC_WITHOUT_PCL>>,lidarloc_pcl_methods_in_full_cli,lidarloc_pcl_methods>)

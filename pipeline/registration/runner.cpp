@@ -172,6 +172,8 @@ RegistrationSetup setUpRegistration(const std::vector<std::string>& methods, con
   auto withOrigin = [&](const std::string& section, auto&& create) {
     try {
       return create();
+    } catch (const NotInThisExecutable&) {
+      throw;  // not about a parameter
     } catch (const Error& e) {
       const std::string origin = overrides.origin(section);
       if (origin.empty()) throw;
