@@ -25,13 +25,12 @@ void registerRenderCommand(CLI::App& app) {
     AtomicDirectory out(options.out, options.outputPolicy("render"));
     std::vector<plots::FigureJob> jobs;
     std::optional<evaluation::Evaluation> evaluated;
-    std::optional<Recording> recording;
+    const FigureGroundTruth reference = loadFigureGroundTruth(options);
     if (options.results.empty()) {
-      jobs = plots::referenceFigureJobs(evaluation::loadGroundTruth(options.ground_truth, options.bag_topics));
+      jobs = plots::referenceFigureJobs(reference.ground_truth);
     } else {
-      evaluated = evaluateForFigures(options);
-      if (evaluated->ground_truth.from_recording) recording = Recording::open(options.ground_truth, options.bag_topics);
-      jobs = plots::evaluationFigureJobs(*evaluated, recording ? &*recording : nullptr, options.figureSetOptions());
+      evaluated = evaluateForFigures(options, reference.ground_truth);
+      jobs = plots::evaluationFigureJobs(*evaluated, reference.recordingOrNull(), options.figureSetOptions());
     }
     const auto figures = renderFigures(jobs, out.path(), size);
     out.commit();

@@ -41,11 +41,9 @@ fs::path writeReport(const FigureCommandOptions& o) {
   const viz::ImageSize size = o.imageSize();
   const OutputPolicy policy = o.outputPolicy("report");
   AtomicDirectory out(o.out, policy);
-  const evaluation::Evaluation evaluated = evaluateForFigures(o);
-  std::optional<Recording> recording;
-  if (evaluated.ground_truth.from_recording) recording = Recording::open(o.ground_truth, o.bag_topics);
-  const auto jobs =
-      plots::evaluationFigureJobs(evaluated, recording ? &*recording : nullptr, o.figureSetOptions());
+  const FigureGroundTruth reference = loadFigureGroundTruth(o);
+  const evaluation::Evaluation evaluated = evaluateForFigures(o, reference.ground_truth);
+  const auto jobs = plots::evaluationFigureJobs(evaluated, reference.recordingOrNull(), o.figureSetOptions());
   fs::create_directories(out.path() / "figures");
   std::string backend;
   const auto figures = renderFigures(jobs, out.path() / "figures", size, &backend);

@@ -75,21 +75,31 @@ void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string&
       ->capture_default_str();
 }
 
-evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& o) {
+FigureGroundTruth loadFigureGroundTruth(const FigureCommandOptions& o) {
+  FigureGroundTruth reference;
+  if (evaluation::isTrajectoryFile(o.ground_truth)) {
+    reference.ground_truth = evaluation::loadGroundTruth(o.ground_truth);
+  } else {
+    reference.recording = Recording::open(o.ground_truth, o.bag_topics);
+    reference.ground_truth = evaluation::groundTruthOf(*reference.recording);
+  }
+  return reference;
+}
+
+evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& o, const evaluation::GroundTruth& gt) {
   evaluation::EvaluationOptions options;
   options.alignment = evaluation::parseAlignmentMode(o.alignment);
   options.association.mode = evaluation::parseAssociationMode(o.association);
   options.association.max_time_difference = o.max_time_difference;
   options.recording = o.bag_topics;
   if (o.segments.empty()) {
-    const evaluation::GroundTruth gt = evaluation::loadGroundTruth(o.ground_truth, o.bag_topics);
     const std::vector<double> d = evaluation::pathDistances(gt.trajectory.poses);
     options.drift.lengths = plots::driftLengthsFor(d.empty() ? 0.0 : d.back());
   } else {
     options.drift.lengths = o.segments;
   }
   const std::vector<fs::path> paths(o.results.begin(), o.results.end());
-  return evaluation::evaluate(paths, o.ground_truth, options);
+  return evaluation::evaluate(paths, gt, options);
 }
 
 std::vector<RenderedFigure> renderFigures(const std::vector<plots::FigureJob>& jobs, const fs::path& dir,

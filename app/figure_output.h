@@ -39,9 +39,19 @@ struct FigureCommandOptions {
 // --map-scans and --map-voxel to a subcommand (RESULTS is added by the caller).
 void addFigureOptions(CLI::App* command, FigureCommandOptions& options, const std::string& default_out);
 
+// The ground truth of --gt and the recording it comes from (none for a trajectory
+// file), opened once: opening a bag reads all of it.
+struct FigureGroundTruth {
+  std::optional<Recording> recording;
+  evaluation::GroundTruth ground_truth;
+  const Recording* recordingOrNull() const { return recording ? &*recording : nullptr; }
+};
+FigureGroundTruth loadFigureGroundTruth(const FigureCommandOptions& options);
+
 // Evaluates the results against the ground truth; the KITTI drift uses the given
 // segment lengths, or ones that fit the ground-truth path.
-evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& options);
+evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& options,
+                                          const evaluation::GroundTruth& ground_truth);
 
 struct RenderedFigure {
   std::string file;     // name inside the folder

@@ -63,7 +63,8 @@ fs::path findMetrics(const fs::path& results, const fs::path& given) {
 // defaults, as `lidarloc eval` would; failures are reported in the panel, not fatal.
 void evaluateHere(ViewerData& data, const fs::path& results, bool table_from_file) {
   try {
-    const evaluation::Evaluation e = evaluation::evaluate({results}, data.recording->root(), {});
+    // The recording already open: opening a bag again would read all of it again.
+    const evaluation::Evaluation e = evaluation::evaluate({results}, evaluation::groundTruthOf(*data.recording), {});
     if (!table_from_file) {
       data.metrics = evaluation::evaluationJson(e);
       data.metrics_source = "computed here with lidarloc eval's defaults (alignment " +

@@ -63,8 +63,12 @@ MethodEvaluation evaluateMethod(const MethodEstimate& estimate, const GroundTrut
 
 Evaluation evaluate(const std::vector<fs::path>& results, const fs::path& ground_truth,
                     const EvaluationOptions& options) {
+  return evaluate(results, loadGroundTruth(ground_truth, options.recording), options);
+}
+
+Evaluation evaluate(const std::vector<fs::path>& results, GroundTruth ground_truth, const EvaluationOptions& options) {
   Evaluation e;
-  e.ground_truth = loadGroundTruth(ground_truth, options.recording);
+  e.ground_truth = std::move(ground_truth);
   e.options = options;
   std::set<std::string> names;
   for (const fs::path& path : results) {

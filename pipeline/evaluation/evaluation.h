@@ -50,5 +50,8 @@ struct Evaluation {
 // Method names are made unique ("icp", "icp-2") when several paths hold the same one.
 Evaluation evaluate(const std::vector<std::filesystem::path>& results, const std::filesystem::path& ground_truth,
                     const EvaluationOptions& options);
+// The same against ground truth already loaded.
+Evaluation evaluate(const std::vector<std::filesystem::path>& results, GroundTruth ground_truth,
+                    const EvaluationOptions& options);
 
 }  // namespace lidarloc::evaluation

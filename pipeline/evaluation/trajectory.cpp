@@ -146,8 +146,10 @@ Trajectory loadTrajectoryFile(const fs::path& file) {
   return t;
 }
 
+bool isTrajectoryFile(const fs::path& path) { return fs::is_regular_file(path) && !isBagPath(path); }
+
 GroundTruth loadGroundTruth(const fs::path& path, const RecordingOptions& options) {
-  if (fs::is_regular_file(path) && !isBagPath(path)) {
+  if (isTrajectoryFile(path)) {
     GroundTruth gt;
     gt.trajectory = loadTrajectoryFile(path);
     gt.layout = gt.trajectory.hasTimestamps() ? "tum-file" : "kitti-file";

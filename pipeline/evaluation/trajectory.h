@@ -72,6 +72,8 @@ struct MethodEstimate {
   std::optional<RunSummary> run;  // set for `lidarloc run` method folders
 };
 
+// A KITTI or TUM pose file, not a recording (a folder or a bag).
+bool isTrajectoryFile(const std::filesystem::path& path);
 // options choose a ROS bag's topics.
 GroundTruth loadGroundTruth(const std::filesystem::path& recording_or_trajectory, const RecordingOptions& options = {});
 // The ground truth of an open recording; InputError when a frame has none.
