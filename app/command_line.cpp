@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "lidarloc/version.h"
+#include "pipeline/common/allocation.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
@@ -46,6 +47,7 @@ void printInterrupted() {
 namespace lidarloc::app {
 
 int runCommandLine(int argc, char** argv, const FigureCommands& figures) {
+  lidarloc::keepScanSizedAllocations();
   CLI::App app{"lidarloc: LIDAR localization of a vehicle in a simulated or real urban environment"};
   app.set_version_flag("--version", std::string("lidarloc ") + lidarloc::kVersion);
   app.require_subcommand(1);

@@ -3,6 +3,7 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/recording/scan_io.h"
+#include "pipeline/recording/scan_parsing.h"
 #include "pipeline/recording/scan_read_ahead.h"
 #include "pipeline/recording/thesis_pairs.h"
 #include "tests/test_support.h"
@@ -79,6 +81,75 @@ TEST(ScanIo, PlyAsciiAndBinaryRoundTripExactly) {
     expectSameCloud(readScan(dir / "b.ply"), cloud);
   }
   EXPECT_NE(test::readText(dir / "a.ply").find("property float32 I\n"), std::string::npos);
+}
+
+// Bodies of several megabytes are parsed in parallel chunks: the same cloud, and an
+// error names the same line as a parse in one piece would.
+TEST(ScanIo, LargeAsciiBodiesParseInChunksWithExactErrors) {
+  const fs::path dir = test::scratchDir();
+  const std::size_t n = 150000;  // about 6 MB of ASCII PLY: several chunks
+  const PointCloud cloud = makeCloud(n, true);
+  writePly(dir / "big.ply", cloud, PlyFormat::Ascii);
+  ASSERT_GT(fs::file_size(dir / "big.ply"), std::uintmax_t{4} << 20);
+  expectSameCloud(readScan(dir / "big.ply"), cloud);
+  writePcd(dir / "big.pcd", cloud);
+  pcl::PointCloud<pcl::PointXYZI> pcl_cloud;
+  ASSERT_EQ(pcl::io::loadPCDFile(dir.string() + "/big.pcd", pcl_cloud), 0);
+  ASSERT_EQ(pcl::io::savePCDFileASCII(dir.string() + "/ascii.pcd", pcl_cloud), 0);
+  const PointCloud from_pcd = readScan(dir / "ascii.pcd");
+  ASSERT_EQ(from_pcd.size(), n);
+  for (std::size_t i : {std::size_t{0}, n / 2, n - 1})  // PCL writes 8 digits
+    EXPECT_LT((from_pcd.points[i] - cloud.points[i]).norm(), 1e-4f) << i;
+
+  const std::string ply = test::readText(dir / "big.ply");
+  const std::size_t header_lines = 9;  // ply, format, element, 5 properties, end_header
+  auto lineStart = [](const std::string& text, std::size_t line) {  // 1-based
+    std::size_t pos = 0;
+    for (std::size_t l = 1; l < line; ++l) pos = text.find('\n', pos) + 1;
+    return pos;
+  };
+  // A bad value in a late vertex, and an earlier one that must be named instead.
+  std::string bad = ply;
+  const std::size_t late = lineStart(bad, header_lines + 140001);
+  bad.replace(late, 1, "x");
+  writeText(dir / "bad.ply", bad);
+  expectInputError([&] { readScan(dir / "bad.ply"); },
+                   {"bad.ply:" + std::to_string(header_lines + 140001) + ":", "vertex 140000"});
+  bad.replace(lineStart(bad, header_lines + 70001), 1, "y");
+  writeText(dir / "bad.ply", bad);
+  expectInputError([&] { readScan(dir / "bad.ply"); },
+                   {"bad.ply:" + std::to_string(header_lines + 70001) + ":", "vertex 70000"});
+  // Fewer lines than vertices: truncated at the first missing one.
+  writeText(dir / "short.ply", ply.substr(0, lineStart(ply, header_lines + 149001)));
+  expectInputError([&] { readScan(dir / "short.ply"); }, {"short.ply", "data ends at vertex 149000"});
+  // A PCD with a row more than POINTS names that row's line.
+  std::string pcd = test::readText(dir / "ascii.pcd");
+  const std::size_t pcd_header = 11;
+  pcd.insert(lineStart(pcd, pcd_header + 100001), "1 2 3 4\n");
+  writeText(dir / "extra.pcd", pcd);
+  expectInputError([&] { readScan(dir / "extra.pcd"); },
+                   {"extra.pcd:" + std::to_string(pcd_header + n + 1) + ":", "more rows"});
+}
+
+TEST(ScanIo, LineChunksStartAtLineStartsAndCountEveryLine) {
+  std::string text;
+  for (int i = 0; i < 400000; ++i) text += std::to_string(i) + (i % 3 ? " 1.5 -2\n" : "\r\n");
+  text += "last line without a newline";
+  const auto chunks = scan_parsing::lineChunks(text.data(), text.data() + text.size());
+  ASSERT_GT(chunks.size(), 2u);
+  const char* expected_begin = text.data();
+  std::size_t lines = 0;
+  for (const auto& c : chunks) {
+    EXPECT_EQ(c.begin, expected_begin);
+    EXPECT_TRUE(c.begin == text.data() || c.begin[-1] == '\n');
+    EXPECT_EQ(c.first_line, lines);
+    EXPECT_EQ(c.lines, static_cast<std::size_t>(std::count(c.begin, c.end, '\n')));
+    lines += c.lines;
+    expected_begin = c.end;
+  }
+  EXPECT_EQ(expected_begin, text.data() + text.size());
+  EXPECT_EQ(lines, 400000u);
+  EXPECT_EQ(scan_parsing::lineChunks(text.data(), text.data() + 1000).size(), 1u);  // small: one piece
 }
 
 TEST(ScanIo, PlyTruncatedAscii) {
@@ -403,6 +474,8 @@ TEST(ScanReadAhead, HandsOutEveryFrameInOrderAsLoadWould) {
     expectSameCloud(frame.cloud, rec.load(i).cloud);
   }
   EXPECT_THROW(scans.next(), Error);
+  ScanReadAhead chosen(rec, {4, 1, 7}, 1);
+  for (std::size_t i : {4, 1, 7}) EXPECT_EQ(chosen.next().info.id, rec.info(i).id);
 }
 
 TEST(ScanReadAhead, AnUnreadableScanFailsAfterTheFramesBeforeIt) {

@@ -21,6 +21,7 @@
 #include "app/viewer/layout.h"
 #include "app/viewer/viewer_ui.h"
 #include "lidarloc/version.h"
+#include "pipeline/common/allocation.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "viz/image.h"
@@ -195,6 +196,7 @@ int runViewer(viewer::ViewerOptions options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lidarloc::keepScanSizedAllocations();
   CLI::App app{"lidarloc-view: explore a `lidarloc run` result and its recording in a window"};
   app.set_version_flag("--version", std::string("lidarloc-view ") + lidarloc::kVersion);
   viewer::ViewerOptions options;

@@ -1,5 +1,6 @@
 add_library(lidarloc_common STATIC
   error.cpp
+  allocation.cpp
   progress.cpp
   atomic_output.cpp
   json_io.cpp

@@ -11,6 +11,7 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
+#include "pipeline/recording/scan_read_ahead.h"
 #include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/voxel_index.h"
 #include "pipeline/simulation/raycaster.h"
@@ -211,11 +212,11 @@ std::optional<odometry::Vector6d> velocityAt(const Recording& recording, const s
   return between(i, i + 1);
 }
 
-// A frame's points in range, deskewed, in the sensor frame at the frame's timestamp.
-std::vector<Eigen::Vector3f> framePoints(const Recording& recording, const std::vector<std::optional<Pose>>& poses,
-                                         std::size_t i, const RecordingMapOptions& options,
-                                         odometry::SweepDeskewer& deskewer, std::vector<float>* intensity) {
-  const Frame frame = recording.load(i);
+// Frame i's points in range, deskewed, in the sensor frame at the frame's timestamp.
+std::vector<Eigen::Vector3f> framePoints(const Frame& frame, const Recording& recording,
+                                         const std::vector<std::optional<Pose>>& poses, std::size_t i,
+                                         const RecordingMapOptions& options, odometry::SweepDeskewer& deskewer,
+                                         std::vector<float>* intensity) {
   std::vector<Eigen::Vector3f> points;
   std::vector<float> times;
   const auto min2 = static_cast<float>(options.min_range * options.min_range);
@@ -294,9 +295,11 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
   std::vector<float> intensity;
   {
     Progress progress("accumulating", frames.size());
+    ScanReadAhead scans(recording, frames);
     for (std::size_t i : frames) {
       throwIfInterrupted();
-      const std::vector<Eigen::Vector3f> points = framePoints(recording, poses, i, options, deskewer, &intensity);
+      const std::vector<Eigen::Vector3f> points =
+          framePoints(scans.next(), recording, poses, i, options, deskewer, &intensity);
       const Eigen::Isometry3f pose = poses[i]->cast<float>();
       for (std::size_t k = 0; k < points.size(); ++k) {
         const std::uint32_t v = voxels.add(pose * points[k], intensity[k]);
@@ -321,9 +324,11 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
     const float ray_voxel_inverse = 1.0f / static_cast<float>(2 * options.resolution);
     tbb::enumerable_thread_specific<std::vector<std::uint32_t>> seen_through;
     Progress progress("removing moving objects", frames.size());
+    ScanReadAhead scans(recording, frames);
     for (std::size_t i : frames) {
       throwIfInterrupted();
-      const std::vector<Eigen::Vector3f> points = framePoints(recording, poses, i, options, deskewer, nullptr);
+      const std::vector<Eigen::Vector3f> points =
+          framePoints(scans.next(), recording, poses, i, options, deskewer, nullptr);
       const Eigen::Isometry3f pose = poses[i]->cast<float>();
       // One ray per voxel of twice the map resolution.
       VoxelIndex ray_cells;

@@ -13,6 +13,8 @@ add_library(lidarloc_recording STATIC
   mcap_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
+# ASCII bodies parsed in parallel (scan_io.cpp).
+target_link_libraries(lidarloc_recording PRIVATE TBB::tbb)
 # The read-ahead thread (scan_read_ahead.cpp).
 find_package(Threads REQUIRED)
 target_link_libraries(lidarloc_recording PUBLIC Threads::Threads)

@@ -4,10 +4,12 @@
 // size it implies is compared with the file size before anything is allocated.
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -261,17 +263,17 @@ PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::s
   return cloud;
 }
 
-PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
+// The rows of [p, end) into cloud (blank lines skipped); returns how many. first_line is
+// the file's line number before p; more rows than max_rows is an error.
+std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedFields& u, const char* p,
+                           const char* end, std::size_t first_line, std::size_t max_rows, PointCloud& cloud,
+                           std::size_t& dropped) {
   // Reserved for no more rows than the data can hold (a value takes at least one
-  // character and a separator); the rows are counted against POINTS below.
-  const std::size_t available = file.size() - h.data_offset;
-  const UsedFields u = usedFields(h);
-  PointCloud cloud;
-  cloud.reserve(std::min(h.points, (available + 1) / 2 / h.values_per_point), u.time != nullptr);
+  // character and a separator).
+  const auto available = static_cast<std::size_t>(end - p);
+  cloud.reserve(std::min(max_rows, (available + 1) / 2 / h.values_per_point), u.time != nullptr);
   std::vector<float> row(h.values_per_point);
-  const char* p = file.data() + h.data_offset;
-  const char* end = file.data() + file.size();
-  std::size_t rows = 0, line_no = h.header_lines;
+  std::size_t rows = 0, line_no = first_line;
   while (p < end) {
     ++line_no;
     std::size_t n = 0;
@@ -288,12 +290,34 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
     if (n == 0) continue;
     if (n != row.size())
       throw InputError(path, line_no, "expected " + std::to_string(row.size()) + " values, got " + std::to_string(n));
-    if (++rows > h.points)
+    if (++rows > max_rows)
       throw InputError(path, line_no, "more rows than the header's POINTS " + std::to_string(h.points));
     const float t = u.time ? row[u.time->value_index] : 0.0f;
     appendPoint(cloud, row[u.x->value_index], row[u.y->value_index], row[u.z->value_index],
                 u.intensity ? row[u.intensity->value_index] : 0.0f, u.time ? &t : nullptr, dropped);
   }
+  return rows;
+}
+
+PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string& file, std::size_t& dropped) {
+  const UsedFields u = usedFields(h);
+  const char* begin = file.data() + h.data_offset;
+  const char* end = file.data() + file.size();
+  const std::vector<LineChunk> chunks = lineChunks(begin, end);
+  if (chunks.size() > 1) {
+    std::size_t chunk_dropped = 0;
+    std::atomic<std::size_t> rows{0};
+    std::optional<PointCloud> parsed =
+        parseChunks(chunks, chunk_dropped, [&](const LineChunk& c, PointCloud& part, std::size_t& part_dropped) {
+          rows += parseAsciiRows(path, h, u, c.begin, c.end, h.header_lines + c.first_line, h.points, part, part_dropped);
+        });
+    if (parsed && rows == h.points) {
+      dropped += chunk_dropped;
+      return std::move(*parsed);
+    }
+  }
+  PointCloud cloud;
+  const std::size_t rows = parseAsciiRows(path, h, u, begin, end, h.header_lines, h.points, cloud, dropped);
   if (rows != h.points)
     throw InputError(path, "header says POINTS " + std::to_string(h.points) + " but the data has " +
                                std::to_string(rows) + " rows");

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -145,6 +146,39 @@ PlyHeader parsePlyHeader(const fs::path& path, const std::string& file, std::uin
   return h;
 }
 
+// Up to `count` vertices, one a line, from p into cloud; returns how many there were
+// before `end`. first_line is the file's line number before p.
+std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* p, const char* end,
+                               std::size_t first_line, std::size_t count, PointCloud& cloud, std::size_t& dropped) {
+  const std::size_t values = h.props.size();
+  const std::size_t first_vertex = first_line - h.header_lines;
+  std::vector<float> row(values);
+  cloud.reserve(count, h.time >= 0);
+  std::size_t v = 0;
+  for (; v < count && p < end; ++v) {
+    const std::size_t line_no = first_line + v + 1;
+    for (std::size_t k = 0; k < values; ++k) {
+      while (p < end && (*p == ' ' || *p == '\t')) ++p;
+      if (p >= end || *p == '\n' || *p == '\r') {
+        if (p >= end)
+          throw InputError(path, line_no, "truncated: header says " + std::to_string(h.vertices) +
+                                              " vertices, data ends at vertex " + std::to_string(first_vertex + v));
+        throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(k));
+      }
+      if (!parseNumberToken(p, end, row[k]))
+        throw InputError(path, line_no, "not a number: value " + std::to_string(k + 1) + " of vertex " +
+                                            std::to_string(first_vertex + v));
+    }
+    while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+    if (p < end && *p != '\n') throw InputError(path, line_no, "more than " + std::to_string(values) + " values");
+    if (p < end) ++p;
+    const float t = h.time >= 0 ? row[h.time] : 0.0f;
+    appendPoint(cloud, row[h.x], row[h.y], row[h.z], h.intensity >= 0 ? row[h.intensity] : 0.0f,
+                h.time >= 0 ? &t : nullptr, dropped);
+  }
+  return v;
+}
+
 }  // namespace
 
 ScanHeader readPlyHeader(const fs::path& path) {
@@ -165,35 +199,33 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
   for (std::size_t k = 0, offset = 0; k < props.size(); offset += props[k].size, ++k) offsets.push_back(offset);
   const std::size_t stride = h.stride;
   PointCloud cloud;
-  cloud.reserve(vertices, ti >= 0);
-  std::vector<float> row(props.size());
   if (ascii) {
     const char* p = file.data() + pos;
     const char* end = file.data() + file.size();
-    for (std::size_t v = 0; v < vertices; ++v) {
-      ++line_no;
-      for (std::size_t k = 0; k < props.size(); ++k) {
-        while (p < end && (*p == ' ' || *p == '\t')) ++p;
-        if (p >= end || *p == '\n' || *p == '\r') {
-          if (p >= end)
-            throw InputError(path, line_no, "truncated: header says " + std::to_string(vertices) +
-                                                " vertices, data ends at vertex " + std::to_string(v));
-          throw InputError(path, line_no, "expected " + std::to_string(props.size()) + " values, got " +
-                                              std::to_string(k));
-        }
-        if (!parseNumberToken(p, end, row[k]))
-          throw InputError(path, line_no, "not a number: value " + std::to_string(k + 1) + " of vertex " +
-                                              std::to_string(v));
+    const std::vector<LineChunk> chunks = lineChunks(p, end);
+    if (chunks.size() > 1) {
+      std::size_t chunk_dropped = 0;
+      std::optional<PointCloud> parsed =
+          parseChunks(chunks, chunk_dropped, [&](const LineChunk& c, PointCloud& part, std::size_t& part_dropped) {
+            if (c.first_line >= vertices) return;
+            const std::size_t wanted = std::min(vertices - c.first_line, &c == &chunks.back() ? vertices : c.lines);
+            if (parseAsciiVertices(path, h, c.begin, c.end, line_no + c.first_line, wanted, part, part_dropped) !=
+                wanted)
+              throw Error("chunk ends early");
+          });
+      if (parsed && parsed->size() + chunk_dropped == vertices) {
+        dropped += chunk_dropped;
+        return std::move(*parsed);
       }
-      while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
-      if (p < end && *p != '\n')
-        throw InputError(path, line_no, "more than " + std::to_string(props.size()) + " values");
-      if (p < end) ++p;
-      const float t = ti >= 0 ? row[ti] : 0.0f;
-      appendPoint(cloud, row[xi], row[yi], row[zi], ii >= 0 ? row[ii] : 0.0f, ti >= 0 ? &t : nullptr, dropped);
     }
+    const std::size_t parsed = parseAsciiVertices(path, h, p, end, line_no, vertices, cloud, dropped);
+    if (parsed < vertices)
+      throw InputError(path, line_no + parsed + 1, "truncated: header says " + std::to_string(vertices) +
+                                                     " vertices, data ends at vertex " + std::to_string(parsed));
   } else {
     const bool swap = h.format == "binary_big_endian";
+    cloud.reserve(vertices, ti >= 0);
+    std::vector<float> row(props.size());
     for (std::size_t v = 0; v < vertices; ++v) {
       const char* base = file.data() + pos + v * stride;
       for (std::size_t k = 0; k < props.size(); ++k) row[k] = plyBinaryValue(base + offsets[k], props[k], swap);

@@ -2,6 +2,7 @@
 #include "pipeline/recording/scan_io.h"
 
 #include <algorithm>
+#include <atomic>
 #include <system_error>
 #include <cmath>
 #include <cstring>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include <fast_float/fast_float.h>
+#include <tbb/parallel_for.h>
 
 #include "pipeline/common/error.h"
 #include "pipeline/recording/scan_parsing.h"
@@ -88,6 +90,71 @@ bool parseNumberToken(const char*& p, const char* end, float& value) {
   p = r.ptr;
   value = static_cast<float>(v);
   return true;
+}
+
+namespace {
+// std::count widens every byte to 64 bits (a twentieth of an ASCII run's time); blocks
+// of up to 255 bytes let the compiler count in bytes.
+std::size_t countNewlines(const char* p, const char* end) {
+  std::size_t count = 0;
+  while (p < end) {
+    const std::size_t block = std::min<std::size_t>(255, static_cast<std::size_t>(end - p));
+    unsigned char in_block = 0;
+    for (std::size_t i = 0; i < block; ++i) in_block = static_cast<unsigned char>(in_block + (p[i] == '\n'));
+    count += in_block;
+    p += block;
+  }
+  return count;
+}
+}  // namespace
+
+std::vector<LineChunk> lineChunks(const char* begin, const char* end) {
+  constexpr std::size_t kChunkBytes = std::size_t{1} << 20;
+  std::vector<LineChunk> chunks;
+  const auto size = static_cast<std::size_t>(end - begin);
+  if (size < 2 * kChunkBytes) return {{begin, end, 0, 0}};
+  for (const char* p = begin; p < end;) {
+    const char* cut = p + std::min(kChunkBytes, static_cast<std::size_t>(end - p));
+    if (cut < end) {
+      const void* newline = std::memchr(cut, '\n', static_cast<std::size_t>(end - cut));
+      cut = newline ? static_cast<const char*>(newline) + 1 : end;
+    }
+    chunks.push_back({p, cut, 0, 0});
+    p = cut;
+  }
+  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t c) {
+    chunks[c].lines = countNewlines(chunks[c].begin, chunks[c].end);
+  });
+  for (std::size_t c = 1; c < chunks.size(); ++c) chunks[c].first_line = chunks[c - 1].first_line + chunks[c - 1].lines;
+  return chunks;
+}
+
+std::optional<PointCloud> parseChunks(const std::vector<LineChunk>& chunks, std::size_t& dropped,
+                                      const ChunkParser& parse) {
+  std::vector<PointCloud> parts(chunks.size());
+  std::vector<std::size_t> part_dropped(chunks.size(), 0);
+  std::atomic<bool> failed{false};
+  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t c) {
+    if (failed) return;
+    try {
+      parse(chunks[c], parts[c], part_dropped[c]);
+    } catch (const std::exception&) {
+      failed = true;
+    }
+  });
+  if (failed) return std::nullopt;
+  PointCloud cloud;
+  std::size_t points = 0;
+  for (const PointCloud& part : parts) points += part.size();
+  const bool with_time = std::any_of(parts.begin(), parts.end(), [](const PointCloud& p) { return p.hasTime(); });
+  cloud.reserve(points, with_time);
+  for (std::size_t c = 0; c < parts.size(); ++c) {
+    cloud.points.insert(cloud.points.end(), parts[c].points.begin(), parts[c].points.end());
+    cloud.intensity.insert(cloud.intensity.end(), parts[c].intensity.begin(), parts[c].intensity.end());
+    cloud.time.insert(cloud.time.end(), parts[c].time.begin(), parts[c].time.end());
+    dropped += part_dropped[c];
+  }
+  return cloud;
 }
 
 void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, const float* time,

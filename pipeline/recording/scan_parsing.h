@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -43,6 +45,23 @@ inline constexpr std::size_t kHeaderBytes = 1 << 20;
 // whitespace or `end`, and moves p past it. False when the token is not a number.
 // Values beyond float's range become +-inf (dropped later as non-finite).
 bool parseNumberToken(const char*& p, const char* end, float& value);
+
+// ASCII bodies are parsed in parallel, in chunks that start at line starts.
+struct LineChunk {
+  const char* begin;
+  const char* end;
+  std::size_t first_line;  // lines of the body before this chunk
+  std::size_t lines;       // lines ended by '\n' in it (a last line without one not counted)
+};
+// [begin, end) in chunks of about a megabyte, their lines counted; one chunk when the
+// body is smaller than two.
+std::vector<LineChunk> lineChunks(const char* begin, const char* end);
+// The cloud of parse(chunk, part, dropped) over every chunk, run in parallel and joined
+// in order. nullopt when any chunk throws: the caller then parses the body in one
+// piece, which names the first bad line as it always did.
+using ChunkParser = std::function<void(const LineChunk& chunk, PointCloud& part, std::size_t& dropped)>;
+std::optional<PointCloud> parseChunks(const std::vector<LineChunk>& chunks, std::size_t& dropped,
+                                      const ChunkParser& parse);
 
 // Appends a point unless it is non-finite (then counts it).
 void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, const float* time,

@@ -1,5 +1,7 @@
 #include "pipeline/recording/scan_read_ahead.h"
 
+#include <numeric>
+
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -8,8 +10,19 @@
 
 namespace lidarloc {
 
+namespace {
+std::vector<std::size_t> firstFrames(std::size_t count) {
+  std::vector<std::size_t> frames(count);
+  std::iota(frames.begin(), frames.end(), std::size_t{0});
+  return frames;
+}
+}  // namespace
+
+ScanReadAhead::ScanReadAhead(const Recording& recording, std::vector<std::size_t> frames, std::size_t depth)
+    : recording_(recording), frames_(std::move(frames)), depth_(depth > 0 ? depth : 1), reader_([this] { readAll(); }) {}
+
 ScanReadAhead::ScanReadAhead(const Recording& recording, std::size_t count, std::size_t depth)
-    : recording_(recording), count_(count), depth_(depth > 0 ? depth : 1), reader_([this] { readAll(); }) {}
+    : ScanReadAhead(recording, firstFrames(count), depth) {}
 
 ScanReadAhead::~ScanReadAhead() {
   {
@@ -26,14 +39,14 @@ void ScanReadAhead::readAll() {
   // runs 5-10 % faster than at equal priority). Best effort: failing to lower it costs
   // only speed.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
-  for (std::size_t i = 0; i < count_; ++i) {
+  for (const std::size_t frame_index : frames_) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       changed_.wait(lock, [&] { return stop_ || ready_.size() < depth_; });
       if (stop_) return;
     }
     try {
-      Frame frame = recording_.load(i);
+      Frame frame = recording_.load(frame_index);
       const std::lock_guard<std::mutex> lock(mutex_);
       ready_.push_back(std::move(frame));
     } catch (...) {
@@ -46,8 +59,8 @@ void ScanReadAhead::readAll() {
 }
 
 Frame ScanReadAhead::next() {
-  if (handed_out_ >= count_)
-    throw Error("read ahead: frame " + std::to_string(handed_out_) + " asked of " + std::to_string(count_));
+  if (handed_out_ >= frames_.size())
+    throw Error("read ahead: frame " + std::to_string(handed_out_ + 1) + " asked of " + std::to_string(frames_.size()));
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return !ready_.empty() || error_; });
   if (ready_.empty()) std::rethrow_exception(error_);

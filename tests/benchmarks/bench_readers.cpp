@@ -13,6 +13,7 @@
 #include <random>
 #include <string>
 
+#include "pipeline/common/allocation.h"
 #include "pipeline/recording/scan_io.h"
 
 namespace {
@@ -94,4 +95,12 @@ BENCHMARK_CAPTURE(BM_ReadScan, kitti_bin, std::string("bin"))->Unit(benchmark::k
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// With the allocator settings of lidarloc's executables.
+int main(int argc, char** argv) {
+  lidarloc::keepScanSizedAllocations();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
