@@ -8,7 +8,7 @@
 # - lidarloc_viz_offscreen renders those scenes headless through OSMesa. Linking it
 #   makes the whole executable an OSMesa process: libOSMesa comes first so that every
 #   gl* symbol binds to it, and the executable exports fake glX* functions for GLEW
-#   (fake_glx.cpp). Only the headless `lidarloc` executable and its tests link it,
+#   (fake_glx.cpp). Only the headless `lidarloc-full` executable and its tests link it,
 #   never the viewer.
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel

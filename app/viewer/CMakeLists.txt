@@ -1,6 +1,6 @@
 # lidarloc-view: the interactive viewer, a separate executable on VTK's normal
 # (GLX) OpenGL path. It must never link the OSMesa backend (lidarloc_viz_offscreen)
-# or its faked glX* symbols: those belong to the headless `lidarloc` only.
+# or its faked glX* symbols: those belong to the headless `lidarloc-full` only.
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel RenderingCore RenderingOpenGL2 RenderingUI InteractionStyle
   RenderingContextOpenGL2 RenderingFreeType)
