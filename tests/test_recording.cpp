@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <random>
 #include <cstring>
 #include <fstream>
 
@@ -150,6 +152,30 @@ TEST(ScanIo, LineChunksStartAtLineStartsAndCountEveryLine) {
   EXPECT_EQ(expected_begin, text.data() + text.size());
   EXPECT_EQ(lines, 400000u);
   EXPECT_EQ(scan_parsing::lineChunks(text.data(), text.data() + 1000).size(), 1u);  // small: one piece
+}
+
+// Plain decimals take a fast path of our own; every token must read as the correctly
+// rounded double, strtod's, as the library's path reads it.
+TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> digit(0, 9), length(1, 18), sign(0, 3), form(0, 9);
+  for (int i = 0; i < 200000; ++i) {
+    std::string token = sign(rng) == 0 ? "-" : "";
+    const int digits = length(rng);
+    std::string number;
+    for (int d = 0; d < digits; ++d) number += static_cast<char>('0' + digit(rng));
+    const int kind = form(rng);
+    if (kind < 6) number.insert(static_cast<std::size_t>(digit(rng)) % (number.size() + 1), ".");
+    if (kind == 6) number += "e-" + std::to_string(digit(rng));
+    token += number;
+    if (token == "." || token == "-.") continue;
+    const std::string line = token + (kind == 7 ? "\t" : " ");
+    const char* p = line.data();
+    double value = 0;
+    ASSERT_TRUE(scan_parsing::parseNumberToken(p, line.data() + line.size(), value)) << token;
+    EXPECT_EQ(p, line.data() + token.size()) << token;
+    EXPECT_EQ(value, std::strtod(token.c_str(), nullptr)) << token;
+  }
 }
 
 TEST(ScanIo, PlyTruncatedAscii) {

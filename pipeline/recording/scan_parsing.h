@@ -45,6 +45,8 @@ inline constexpr std::size_t kHeaderBytes = 1 << 20;
 // whitespace or `end`, and moves p past it. False when the token is not a number.
 // Values beyond float's range become +-inf (dropped later as non-finite).
 bool parseNumberToken(const char*& p, const char* end, float& value);
+// The same as a correctly rounded double.
+bool parseNumberToken(const char*& p, const char* end, double& value);
 
 // ASCII bodies are parsed in parallel, in chunks that start at line starts.
 struct LineChunk {
