@@ -22,6 +22,7 @@ std::vector<double> desiredSpeedProfile(const Driver& d) {
   const int n = static_cast<int>(std::ceil(path.length() / kProfileSpacing)) + 1;
   std::vector<double> v(n, d.speed_limit);
   for (int i = 0; i < n; ++i) {
+    if (i % 4096 == 0) throwIfInterrupted();  // a route of hundreds of kilometres takes seconds
     double curvature = 0;
     for (double ds : {-1.0, 0.0, 1.0})
       curvature = std::max(curvature, std::abs(path.at(i * kProfileSpacing + ds).curvature));
