@@ -35,7 +35,7 @@ endfunction()
 lidarloc_add_test(test_geometry PIPELINE SOURCES test_geometry.cpp LIBS lidarloc_geometry)
 lidarloc_add_test(test_output PIPELINE SOURCES test_output.cpp LIBS lidarloc_common)
 lidarloc_add_test(test_results PIPELINE SOURCES test_results.cpp LIBS lidarloc_results)
-lidarloc_add_test(test_recording PIPELINE SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES})
+lidarloc_add_test(test_recording PIPELINE SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES} TBB::tbb)
 # Bags written at test time: ROS1 by python3-rosbag (Debian's ROS1 tools run with
 # /usr/bin/python3), ROS2 by node with the packages scripts/setup installs.
 lidarloc_add_test(test_bags PIPELINE SOURCES test_bags.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)

@@ -13,6 +13,7 @@
 
 #include <fast_float/fast_float.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "pipeline/common/error.h"
 #include "pipeline/recording/scan_parsing.h"
@@ -151,7 +152,8 @@ std::vector<LineChunk> lineChunks(const char* begin, const char* end) {
   constexpr std::size_t kChunkBytes = std::size_t{1} << 20;
   std::vector<LineChunk> chunks;
   const auto size = static_cast<std::size_t>(end - begin);
-  if (size < 2 * kChunkBytes) return {{begin, end, 0, 0}};
+  // On one core, chunks would only add their counting and joining.
+  if (size < 2 * kChunkBytes || tbb::this_task_arena::max_concurrency() < 2) return {{begin, end, 0, 0}};
   for (const char* p = begin; p < end;) {
     const char* cut = p + std::min(kChunkBytes, static_cast<std::size_t>(end - p));
     if (cut < end) {

@@ -56,7 +56,7 @@ struct LineChunk {
   std::size_t lines;       // lines ended by '\n' in it (a last line without one not counted)
 };
 // [begin, end) in chunks of about a megabyte, their lines counted; one chunk when the
-// body is smaller than two.
+// body is smaller than two or this thread's task arena has one thread.
 std::vector<LineChunk> lineChunks(const char* begin, const char* end);
 // The cloud of parse(chunk, part, dropped) over every chunk, run in parallel and joined
 // in order. nullopt when any chunk throws: the caller then parses the body in one
