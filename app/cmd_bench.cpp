@@ -93,9 +93,10 @@ void speedTable(const fs::path& path, const MethodSelection& selection) {
   const Recording recording = Recording::open(path);
   const std::vector<MethodRun> runs = benchPass(recording, selection);
   const std::size_t scan_points = recording.load(0).cloud.size();
-  std::printf("\n### Speed: %s\n\n%zu scans, %zu points in the first; time per frame is estimate() + commit() "
-              "(scan reading excluded).\n\n",
-              path.string().c_str(), recording.size(), scan_points);
+  std::printf(
+      "\n### Speed: %s\n\n%zu scans, %zu points in the first; time per frame is estimate() + commit() "
+      "(scan reading excluded).\n\n",
+      path.string().c_str(), recording.size(), scan_points);
   std::printf("| method | pairs | median ms | mean ms | Hz | points used | flagged |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
   for (const MethodRun& run : runs) {
@@ -110,9 +111,10 @@ void accuracyTable(const fs::path& path, const MethodSelection& selection) {
   const Recording recording = Recording::open(path);
   if (!recording.hasGroundTruth()) throw InputError(path, "has no ground-truth poses: no accuracy to measure");
   const std::vector<MethodRun> runs = benchPass(recording, selection);
-  std::printf("\n### Accuracy: %s\n\n%zu frames; relative-motion error between consecutive frames against the "
-              "ground truth, mean over the pairs registered.\n\n",
-              path.string().c_str(), recording.size());
+  std::printf(
+      "\n### Accuracy: %s\n\n%zu frames; relative-motion error between consecutive frames against the "
+      "ground truth, mean over the pairs registered.\n\n",
+      path.string().c_str(), recording.size());
   std::printf("| method | pairs | translation error cm | rotation error deg | flagged | median ms |\n");
   std::printf("|---|---:|---:|---:|---:|---:|\n");
   for (const MethodRun& run : runs) {
@@ -147,12 +149,14 @@ double megabytesPerFrame(const Recording& recording) {
 // contention for the cores), the second what a user waits for.
 void endToEndTable(const fs::path& path, const MethodSelection& selection) {
   const Recording recording = Recording::open(path);
-  std::printf("\n### End to end: %s\n\n%zu frames, %.2f MB of scan data per frame. A pass is timed whole: reading, "
-              "registration and bookkeeping; \"alone\" rates come from the pass that reads each scan between "
-              "registrations.\n\n",
-              path.string().c_str(), recording.size(), megabytesPerFrame(recording));
-  std::printf("| method | frames | reading alone, frames/s | registration alone, Hz | reading between, frames/s | "
-              "read ahead, frames/s | read ahead / registration |\n");
+  std::printf(
+      "\n### End to end: %s\n\n%zu frames, %.2f MB of scan data per frame. A pass is timed whole: reading, "
+      "registration and bookkeeping; \"alone\" rates come from the pass that reads each scan between "
+      "registrations.\n\n",
+      path.string().c_str(), recording.size(), megabytesPerFrame(recording));
+  std::printf(
+      "| method | frames | reading alone, frames/s | registration alone, Hz | reading between, frames/s | "
+      "read ahead, frames/s | read ahead / registration |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
   using Clock = std::chrono::steady_clock;
   auto seconds = [](Clock::time_point begin) { return std::chrono::duration<double>(Clock::now() - begin).count(); };
@@ -231,7 +235,8 @@ void registerBenchCommand(CLI::App& app) {
   cmd->add_option("--end-to-end", options.end_to_end,
                   "Recording to time whole passes over, reading included, with and without read-ahead (may repeat)");
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all'")->capture_default_str();
-  cmd->add_option("--max-pairs", options.max_pairs, "Register at most N pairs per recording with every method (0: all)");
+  cmd->add_option("--max-pairs", options.max_pairs,
+                  "Register at most N pairs per recording with every method (0: all)");
   cmd->add_option("--limit", options.limits,
                   "METHOD=PAIRS: fewer pairs for a slow method, e.g. thesis-icp=3 (may repeat; 0 = no limit)");
   cmd->add_option("-c,--config", options.configs, "Parameter file, JSON or YAML (as for run)");

@@ -15,8 +15,9 @@ namespace fs = std::filesystem;
 
 void registerEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
-      "eval", "Evaluate estimated trajectories against ground truth: the thesis' AM/MSE per axis, ATE, RPE, KITTI "
-              "drift; prints the comparison table");
+      "eval",
+      "Evaluate estimated trajectories against ground truth: the thesis' AM/MSE per axis, ATE, RPE, KITTI "
+      "drift; prints the comparison table");
   static std::vector<std::string> results;
   static RecordingOptions bag_topics;
   static std::string ground_truth, alignment = "origin", delta_unit = "frames", association = "auto", out;
@@ -27,7 +28,8 @@ void registerEvalCommand(CLI::App& app) {
                   "`lidarloc run` output folders (every method in them), method folders, KITTI/TUM files, or "
                   "folders of thesis AAAAAA-BBBBBB.txt pair results")
       ->required();
-  cmd->add_option("--gt", ground_truth, "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
+  cmd->add_option("--gt", ground_truth,
+                  "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
       ->required();
   addBagTopicOptions(cmd, bag_topics);
   cmd->add_option("--align", alignment,

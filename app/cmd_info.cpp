@@ -22,8 +22,7 @@ namespace {
 
 double pathLength(const std::vector<Pose>& poses) {
   double length = 0;
-  for (std::size_t i = 1; i < poses.size(); ++i)
-    length += (poses[i].translation() - poses[i - 1].translation()).norm();
+  for (std::size_t i = 1; i < poses.size(); ++i) length += (poses[i].translation() - poses[i - 1].translation()).norm();
   return length;
 }
 
@@ -92,17 +91,19 @@ void describeMap(const fs::path& dir, bool load) {
   const auto start = std::chrono::steady_clock::now();
   const PriorMap map = readPriorMap(dir);
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("loading:      read in %.2f s, %.0f MB in memory (localize loads the part around the vehicle into "
-              "its search structures)\n",
-              read_s, static_cast<double>(map.cloud.size() * (sizeof(Eigen::Vector3f) + sizeof(float))) / 1e6);
+  std::printf(
+      "loading:      read in %.2f s, %.0f MB in memory (localize loads the part around the vehicle into "
+      "its search structures)\n",
+      read_s, static_cast<double>(map.cloud.size() * (sizeof(Eigen::Vector3f) + sizeof(float))) / 1e6);
 }
 
 void describeRecording(const Recording& rec, ScanDetail detail) {
   std::printf("recording:    %s\n", rec.root().string().c_str());
   std::printf("layout:       %s\n", layoutName(rec.layout()));
   std::printf("frames:       %zu", rec.size());
-  if (rec.size() > 0) std::printf(" (ids %lld..%lld)", static_cast<long long>(rec.frames().front().id),
-                                  static_cast<long long>(rec.frames().back().id));
+  if (rec.size() > 0)
+    std::printf(" (ids %lld..%lld)", static_cast<long long>(rec.frames().front().id),
+                static_cast<long long>(rec.frames().back().id));
   std::printf("\n");
   const double duration = rec.size() > 1 ? rec.frames().back().timestamp - rec.frames().front().timestamp : 0.0;
   std::printf("duration:     %.3f s\n", duration);
@@ -130,14 +131,14 @@ void registerInfoCommand(CLI::App& app) {
   static std::string path;
   static bool no_scans = false, points = false;
   static RecordingOptions bag_topics;
-  cmd->add_option("PATH", path,
-                  "Recording folder or ROS bag, map folder (from `map`), or a KITTI/TUM trajectory file")
+  cmd->add_option("PATH", path, "Recording folder or ROS bag, map folder (from `map`), or a KITTI/TUM trajectory file")
       ->required();
   addBagTopicOptions(cmd, bag_topics);
   cmd->add_flag("--no-scans", no_scans, "Do not read the scans (skip the points-per-scan statistics)");
-  cmd->add_flag("--points", points,
-                "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only; of a "
-                "map: load it as `localize` does (time, memory)")
+  cmd->add_flag(
+         "--points", points,
+         "Read every point of every scan (finite points per scan, NaN/Inf counted) instead of the headers only; of a "
+         "map: load it as `localize` does (time, memory)")
       ->excludes("--no-scans");
   cmd->callback([] {
     const fs::path p(path);
@@ -145,8 +146,8 @@ void registerInfoCommand(CLI::App& app) {
     if (isPriorMapFolder(p)) return describeMap(p, points);
     try {
       describeRecording(Recording::open(p, bag_topics), no_scans ? ScanDetail::None
-                                            : points ? ScanDetail::Points
-                                                     : ScanDetail::Headers);
+                                                        : points ? ScanDetail::Points
+                                                                 : ScanDetail::Headers);
     } catch (const InputError& e) {
       // A folder of trajectory files (such as KITTI ground truth) is described file by file.
       std::vector<fs::path> trajectories;

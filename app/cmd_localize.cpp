@@ -35,7 +35,8 @@ void run(const LocalizeCommandOptions& o) {
   const ParameterDefaults& defaults = ParameterDefaults::builtin();
   LocalizeOptions options;
   options.start = parseLocalizationStart(o.init);
-  options.params = LocalizationParams::fromParameters(defaults.merged(kLocalizeSection, overrides.section(kLocalizeSection)));
+  options.params =
+      LocalizationParams::fromParameters(defaults.merged(kLocalizeSection, overrides.section(kLocalizeSection)));
   options.odometry_params = defaults.merged("lidarloc", overrides.section("lidarloc"));
   options.odometry_limits = setup.limits;
   options.max_frames = o.max_frames;
@@ -47,8 +48,7 @@ void run(const LocalizeCommandOptions& o) {
 
   const auto load_start = std::chrono::steady_clock::now();
   const PriorMap map = readPriorMap(o.map);
-  const double load_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
+  const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
   MethodRun run = localizeRecording(recording, map, options);
   // Figures and the viewer show the localized path in this map.
   run.parameters["map"] = priorMapRunEntry(o.map, map);
@@ -60,8 +60,8 @@ void run(const LocalizeCommandOptions& o) {
     bridged += f.reason == "bridged" ? 1 : 0;
     lost += f.reason == "lost" ? 1 : 0;
   }
-  std::printf("map:       %s, %zu points, read in %.2f s; search structures %.0f MB\n", o.map.c_str(),
-              map.cloud.size(), load_seconds, run.parameters["map_memory_bytes"].get<double>() / 1e6);
+  std::printf("map:       %s, %zu points, read in %.2f s; search structures %.0f MB\n", o.map.c_str(), map.cloud.size(),
+              load_seconds, run.parameters["map_memory_bytes"].get<double>() / 1e6);
   std::printf("localized: %zu frames, %zu bridged by odometry, %zu lost; median %.2f ms, %.1f Hz\n", t.frames, bridged,
               lost, t.median_ms, t.hz);
   std::printf("results:   %s\n", (fs::path(o.out) / "localize").string().c_str());
@@ -71,8 +71,9 @@ void run(const LocalizeCommandOptions& o) {
 
 void registerLocalizeCommand(CLI::App& app) {
   static LocalizeCommandOptions o;
-  auto* cmd = app.add_subcommand("localize", "Localize a recording in a prior map (from `map`): tracking from a "
-                                             "known or guessed start, bridged by odometry where the map does not match");
+  auto* cmd = app.add_subcommand("localize",
+                                 "Localize a recording in a prior map (from `map`): tracking from a "
+                                 "known or guessed start, bridged by odometry where the map does not match");
   cmd->add_option("RECORDING", o.recording, "Recording (any layout `run` reads, a ROS bag too)")->required();
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--map", o.map, "Map folder written by `lidarloc map`")->required();
@@ -89,8 +90,9 @@ void registerLocalizeCommand(CLI::App& app) {
   cmd->add_option("--set", o.assignments, "One parameter, SECTION.NAME=VALUE (may repeat; after --config)");
   cmd->add_option("--max-frames", o.max_frames, "Localize only the first N frames (0: all)")
       ->check(CLI::Range(std::size_t{0}, std::size_t{1000000000}));
-  cmd->footer("Defaults and their documentation: the 'localize' section of assets/config/registration.json. "
-              "Evaluate with `lidarloc eval RESULTS --gt RECORDING --align none`.");
+  cmd->footer(
+      "Defaults and their documentation: the 'localize' section of assets/config/registration.json. "
+      "Evaluate with `lidarloc eval RESULTS --gt RECORDING --align none`.");
   cmd->callback([] { run(o); });
 }
 

@@ -48,7 +48,8 @@ std::vector<std::optional<Pose>> posesFrom(const fs::path& source, const Recordi
     std::map<std::int64_t, std::size_t> by_id;
     for (std::size_t i = 0; i < t.size(); ++i) by_id[t.ids[i]] = i;
     for (std::size_t i = 0; i < recording.size(); ++i)
-      if (const auto it = by_id.find(recording.info(i).id); it != by_id.end()) poses[i] = t.poses[it->second], ++matched;
+      if (const auto it = by_id.find(recording.info(i).id); it != by_id.end())
+        poses[i] = t.poses[it->second], ++matched;
   } else if (t.hasTimestamps()) {
     constexpr double kSameTime = 1e-3;  // s
     std::size_t k = 0;
@@ -60,8 +61,7 @@ std::vector<std::optional<Pose>> posesFrom(const fs::path& source, const Recordi
   } else {
     if (t.size() != recording.size())
       throw InputError(source, "has " + std::to_string(t.size()) + " poses, no frame ids and no times, but " +
-                                   recording.root().string() + " has " + std::to_string(recording.size()) +
-                                   " frames");
+                                   recording.root().string() + " has " + std::to_string(recording.size()) + " frames");
     for (std::size_t i = 0; i < t.size(); ++i) poses[i] = t.poses[i];
     matched = t.size();
   }
@@ -115,8 +115,9 @@ void run(const MapOptions& o) {
 void registerMapCommand(CLI::App& app) {
   static MapOptions o;
   auto* cmd = app.add_subcommand(
-      "map", "Build a prior map for `localize`: a recording's scans at their poses (moving objects removed), or a "
-             "survey of a built-in town");
+      "map",
+      "Build a prior map for `localize`: a recording's scans at their poses (moving objects removed), or a "
+      "survey of a built-in town");
   cmd->add_option("RECORDING", o.recording, "Recording (folder or ROS bag) whose scans make the map");
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--town", o.town, "Survey a built-in town (name in assets/towns/ or a scene .json) instead");

@@ -66,8 +66,7 @@ void registerRunCommand(CLI::App& app) {
                   "folder or .db3)")
       ->required();
   addBagTopicOptions(cmd, options.bag_topics);
-  cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)
-      ->required();
+  cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)->required();
   cmd->add_option("-o,--out", options.out,
                   "Results folder: each method writes RESULTS/<method>/, replacing only a folder lidarloc wrote")
       ->required();

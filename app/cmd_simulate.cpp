@@ -24,17 +24,18 @@ struct SimulateOptions {
   std::vector<double> parameter_values;
   std::vector<CLI::Option*> parameter_options;
   CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr,
-             *traffic_seed_opt = nullptr;
+              *traffic_seed_opt = nullptr;
 };
 
 void printLists() {
   std::printf("LIDAR presets (--lidar):\n");
   for (const std::string& name : sim::lidarPresetNames()) {
     const sim::LidarConfig c = sim::lidarPreset(name);
-    std::printf("  %-14s %4d channels, %5.0f m, %8.0f points/s, %4.0f Hz, fov %+.1f/%+.1f deg, mount z %.2f m "
-                "(%zu rays/frame)\n",
-                name.c_str(), c.channels, c.range, c.points_per_second, c.rotation_frequency, c.upper_fov, c.lower_fov,
-                c.mount.z, c.raysPerFrame());
+    std::printf(
+        "  %-14s %4d channels, %5.0f m, %8.0f points/s, %4.0f Hz, fov %+.1f/%+.1f deg, mount z %.2f m "
+        "(%zu rays/frame)\n",
+        name.c_str(), c.channels, c.range, c.points_per_second, c.rotation_frequency, c.upper_fov, c.lower_fov,
+        c.mount.z, c.raysPerFrame());
   }
   std::printf("towns (--town):\n");
   for (const std::string& name : sim::availableTowns()) std::printf("  %s\n", name.c_str());
@@ -54,8 +55,7 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
   const auto& parameters = sim::lidarParameters();
   for (std::size_t i = 0; i < parameters.size(); ++i)
     if (o.parameter_options[i]->count()) parameters[i].set(config.lidar, o.parameter_values[i]);
-  if (!o.mount.empty())
-    config.lidar.mount = {o.mount[0], o.mount[1], o.mount[2], o.mount[3], o.mount[4], o.mount[5]};
+  if (!o.mount.empty()) config.lidar.mount = {o.mount[0], o.mount[1], o.mount[2], o.mount[3], o.mount[4], o.mount[5]};
   if (!o.intensity_model.empty())
     config.lidar.intensity_model =
         o.intensity_model == "carla" ? sim::IntensityModel::Carla : sim::IntensityModel::Reflectivity;
@@ -76,15 +76,15 @@ void registerSimulateCommand(CLI::App& app) {
   cmd->add_option("--town", o->town, "Town name in assets/towns/ or path to a scene .json")->capture_default_str();
   o->town_seed_opt = cmd->add_option("--town-seed", o->town_seed, "Override the town file's layout_seed");
   cmd->add_option("--seed", o->seed, "Seed of route, traffic and sensor noise")->capture_default_str();
-  o->traffic_seed_opt = cmd->add_option(
-      "--traffic-seed", o->traffic_seed,
-      "Seed of traffic and sensor noise only: the route of --seed driven again among other traffic");
-  o->frames_opt = cmd->add_option("--frames", o->frames,
-                                  "Frames to write (default 100, or until the end of --route-length)")
-                      ->check(CLI::Range(std::size_t{1}, std::size_t{100000}));
-  o->route_opt = cmd->add_option("--route-length", o->route_length,
-                                 "Ego route length in metres; the vehicle halts at its end")
-                     ->check(CLI::Range(10.0, 1e6));
+  o->traffic_seed_opt =
+      cmd->add_option("--traffic-seed", o->traffic_seed,
+                      "Seed of traffic and sensor noise only: the route of --seed driven again among other traffic");
+  o->frames_opt =
+      cmd->add_option("--frames", o->frames, "Frames to write (default 100, or until the end of --route-length)")
+          ->check(CLI::Range(std::size_t{1}, std::size_t{100000}));
+  o->route_opt =
+      cmd->add_option("--route-length", o->route_length, "Ego route length in metres; the vehicle halts at its end")
+          ->check(CLI::Range(10.0, 1e6));
   o->traffic_opt = cmd->add_option("--traffic", o->traffic, "Number of moving traffic cars (default: the town's)")
                        ->check(CLI::Range(0, 500));
   cmd->add_option("--lidar", o->preset, "LIDAR preset: carla-default, thesis, hdl64, vlp16, os1-64")
@@ -108,8 +108,9 @@ void registerSimulateCommand(CLI::App& app) {
     if (dashed != parameters[i].name) names += ",--" + dashed;
     o->parameter_options.push_back(sensor->add_option(names, o->parameter_values[i], parameters[i].help));
   }
-  sensor->add_option("--intensity_model,--intensity-model", o->intensity_model,
-                     "carla: exp(-a d); reflectivity: exp(-a d) * reflectivity * |cos incidence|")
+  sensor
+      ->add_option("--intensity_model,--intensity-model", o->intensity_model,
+                   "carla: exp(-a d); reflectivity: exp(-a d) * reflectivity * |cos incidence|")
       ->check(CLI::IsMember({"carla", "reflectivity"}));
   sensor->add_option("--mount", o->mount, "Sensor on the vehicle: x y z roll pitch yaw (CARLA convention, degrees)")
       ->expected(6);

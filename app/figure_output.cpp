@@ -42,13 +42,13 @@ OutputPolicy FigureCommandOptions::outputPolicy(const std::string& command) cons
 
 void addFigureOptions(CLI::App* cmd, FigureCommandOptions& o, const std::string& default_out) {
   o.out = default_out;
-  cmd->add_option("--gt", o.ground_truth, "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
+  cmd->add_option("--gt", o.ground_truth,
+                  "Ground truth: a recording (folder of any layout or ROS bag) or a KITTI/TUM file")
       ->required();
   addBagTopicOptions(cmd, o.bag_topics);
   cmd->add_option("--out", o.out, "Output folder (replaced atomically when lidarloc wrote it)")->capture_default_str();
   cmd->add_flag("--force", o.force, kForceHelp);
-  cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels, 200x150 to 4096x4096")
-      ->capture_default_str();
+  cmd->add_option("--size", o.size, "Figure size WIDTHxHEIGHT in pixels, 200x150 to 4096x4096")->capture_default_str();
   cmd->add_option("--align", o.alignment,
                   "Alignment of the estimates before plotting and ATE: none, origin, se3 or sim3")
       ->check(CLI::IsMember({"none", "origin", "se3", "sim3"}))

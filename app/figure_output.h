@@ -24,7 +24,7 @@ struct FigureCommandOptions {
   std::vector<double> segments;  // empty: chosen for the path length
   std::string association = "auto";
   double max_time_difference = 0.01;
-  long long pair_frame = -1;     // -1: the middle of the run
+  long long pair_frame = -1;  // -1: the middle of the run
   std::size_t map_scans = 60;
   double map_voxel = 0.2;
   bool force = false;
@@ -54,9 +54,9 @@ evaluation::Evaluation evaluateForFigures(const FigureCommandOptions& options,
                                           const evaluation::GroundTruth& ground_truth);
 
 struct RenderedFigure {
-  std::string file;     // name inside the folder
+  std::string file;  // name inside the folder
   std::string caption;
-  std::string png;      // the file's bytes
+  std::string png;  // the file's bytes
 };
 
 // Builds and renders every job into dir (which must exist), showing progress.

@@ -17,7 +17,8 @@ void execSibling(const std::string& name, const std::vector<std::string>& args) 
   if (ec) throw Error("cannot locate the lidarloc executable (/proc/self/exe): " + ec.message());
   const fs::path sibling = self.parent_path() / name;
   if (sibling == self) throw Error("is not linked into " + self.string() + " itself");
-  if (!fs::exists(sibling)) throw Error("the executable " + sibling.string() + " is missing (build the target " + name + ")");
+  if (!fs::exists(sibling))
+    throw Error("the executable " + sibling.string() + " is missing (build the target " + name + ")");
   std::vector<std::string> copy = args;
   if (copy.empty()) copy.emplace_back();
   if (copy.front().empty()) copy.front() = sibling.string();

@@ -152,7 +152,8 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
   const std::string name = recorded->name, town = recorded->town;
   const std::optional<std::uint64_t> seed = recorded->layout_seed;
   const std::string recorded_hash = recorded->source_hash;
-  const std::string subtitle = recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
+  const std::string subtitle =
+      recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
   return FigureJob{
       "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
       [name, town, seed, recorded_hash, subtitle, reference] {
@@ -162,7 +163,8 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
         mesh.vertices = t.mesh().vertices;
         for (const auto& tri : t.mesh().triangles)
           mesh.triangles.emplace_back(static_cast<int>(tri[0]), static_cast<int>(tri[1]), static_cast<int>(tri[2]));
-        for (const auto& c : t.mesh().colour) mesh.triangle_colors.push_back({c[0] / 255.f, c[1] / 255.f, c[2] / 255.f});
+        for (const auto& c : t.mesh().colour)
+          mesh.triangle_colors.push_back({c[0] / 255.f, c[1] / 255.f, c[2] / 255.f});
         std::vector<Eigen::Vector3d> route;
         for (const Pose& p : reference->poses) route.push_back(p.translation());
         // A town file edited since the recording no longer shows the recorded world.
@@ -176,38 +178,39 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
 // Figure 13 for a `lidarloc localize` run whose map folder is still where run.json says.
 std::optional<FigureJob> priorMapFigureJob(const evaluation::MethodEvaluation& m, const MethodColors& colors,
                                            const std::string& subtitle) {
-  if (!m.run || !m.run->prior_map || !isPriorMapFolder(*m.run->prior_map) || m.matched.size() < 2)
-    return std::nullopt;
+  if (!m.run || !m.run->prior_map || !isPriorMapFolder(*m.run->prior_map) || m.matched.size() < 2) return std::nullopt;
   const fs::path map_folder = *m.run->prior_map;
-  return FigureJob{
-      "13_prior_map_" + fileSafe(m.method) + ".png",
-      "The prior map " + map_folder.filename().string() + " from above (highest point per cell, coloured by height) "
-          "with " + m.method + "'s path as estimated in the map frame (not aligned), the reference beneath it, and "
-          "the frames it flagged.",
-      [&m, map_folder, colors, subtitle] {
-        const PriorMap map = readPriorMap(map_folder);
-        Trajectory reference, estimate;
-        reference.name = "reference";
-        reference.poses = m.matched.ground_truth;
-        estimate.name = m.method;
-        estimate.poses = m.matched.estimate;
-        setTimes(estimate, m.matched.timestamps, m.matched.ids, estimate.poses.size());
-        std::vector<Eigen::Vector3d> flagged;
-        const auto& flagged_ids = m.run->flagged_ids;
-        for (std::size_t i = 0; i < m.matched.size(); ++i)
-          if (std::find(flagged_ids.begin(), flagged_ids.end(), m.matched.ids[i]) != flagged_ids.end())
-            flagged.push_back(m.matched.estimate[i].translation());
-        Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-        for (const Pose& p : m.matched.estimate) {
-          lo = lo.cwiseMin(p.translation().head<2>());
-          hi = hi.cwiseMax(p.translation().head<2>());
-        }
-        lo.array() -= kPriorMapMargin, hi.array() += kPriorMapMargin;
-        // Cells no finer than the map, and few enough for any region.
-        const double cell = std::max(map.resolution, std::sqrt((hi - lo).prod() / kTopSurfaceMaxCells));
-        return priorMapFigure(topSurface(map.cloud, cell, lo, hi), cell, reference, estimate, flagged, colors,
-                              subtitle);
-      }};
+  return FigureJob{"13_prior_map_" + fileSafe(m.method) + ".png",
+                   "The prior map " + map_folder.filename().string() +
+                       " from above (highest point per cell, coloured by height) "
+                       "with " +
+                       m.method +
+                       "'s path as estimated in the map frame (not aligned), the reference beneath it, and "
+                       "the frames it flagged.",
+                   [&m, map_folder, colors, subtitle] {
+                     const PriorMap map = readPriorMap(map_folder);
+                     Trajectory reference, estimate;
+                     reference.name = "reference";
+                     reference.poses = m.matched.ground_truth;
+                     estimate.name = m.method;
+                     estimate.poses = m.matched.estimate;
+                     setTimes(estimate, m.matched.timestamps, m.matched.ids, estimate.poses.size());
+                     std::vector<Eigen::Vector3d> flagged;
+                     const auto& flagged_ids = m.run->flagged_ids;
+                     for (std::size_t i = 0; i < m.matched.size(); ++i)
+                       if (std::find(flagged_ids.begin(), flagged_ids.end(), m.matched.ids[i]) != flagged_ids.end())
+                         flagged.push_back(m.matched.estimate[i].translation());
+                     Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+                     for (const Pose& p : m.matched.estimate) {
+                       lo = lo.cwiseMin(p.translation().head<2>());
+                       hi = hi.cwiseMax(p.translation().head<2>());
+                     }
+                     lo.array() -= kPriorMapMargin, hi.array() += kPriorMapMargin;
+                     // Cells no finer than the map, and few enough for any region.
+                     const double cell = std::max(map.resolution, std::sqrt((hi - lo).prod() / kTopSurfaceMaxCells));
+                     return priorMapFigure(topSurface(map.cloud, cell, lo, hi), cell, reference, estimate, flagged,
+                                           colors, subtitle);
+                   }};
 }
 
 }  // namespace
@@ -227,8 +230,8 @@ std::vector<double> driftLengthsFor(double path_length) {
 std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& gt) {
   if (gt.trajectory.poses.size() < 2) throw Error("the ground truth has fewer than two poses to plot");
   const auto reference = std::make_shared<Trajectory>(referenceOf(gt));
-  const std::string subtitle = recordingName(gt) + " \u00b7 " + std::to_string(gt.trajectory.size()) +
-                               " frames \u00b7 reference only";
+  const std::string subtitle =
+      recordingName(gt) + " \u00b7 " + std::to_string(gt.trajectory.size()) + " frames \u00b7 reference only";
   const MethodColors colors({});
   auto job = [&](std::string file, std::string caption, auto make) {
     return FigureJob{std::move(file), std::move(caption), [reference, subtitle, colors, make] {
@@ -282,12 +285,14 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                     for (const auto& m : e.methods) errors.push_back(errorsOf(m));
                     return vehicleErrorFigure(errors, colors, subtitle);
                   }});
-  jobs.push_back({"06_ate.png", "Each estimated path coloured by its absolute translation error (ATE), each on its own scale." + aligned,
-                  [&e, reference, colors, subtitle] {
-                    std::vector<MethodErrors> errors;
-                    for (const auto& m : e.methods) errors.push_back(errorsOf(m));
-                    return ateFigure(*reference, errors, colors, subtitle);
-                  }});
+  jobs.push_back(
+      {"06_ate.png",
+       "Each estimated path coloured by its absolute translation error (ATE), each on its own scale." + aligned,
+       [&e, reference, colors, subtitle] {
+         std::vector<MethodErrors> errors;
+         for (const auto& m : e.methods) errors.push_back(errorsOf(m));
+         return ateFigure(*reference, errors, colors, subtitle);
+       }});
   std::vector<DriftCurve> drift;
   for (const auto& m : e.methods) {
     if (!m.drift.available()) continue;
@@ -309,10 +314,10 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
   std::vector<MethodSummary> summaries;
   for (const auto& m : e.methods)
     summaries.push_back({m.method, m.ate.translation.rmse, m.run ? m.run->hz : std::nullopt});
-  jobs.push_back({"08_comparison.png",
-                  "ATE RMSE and processing rate (frames per second, from run.json; n/a where unknown) per method." +
-                      aligned,
-                  [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
+  jobs.push_back(
+      {"08_comparison.png",
+       "ATE RMSE and processing rate (frames per second, from run.json; n/a where unknown) per method." + aligned,
+       [summaries, colors, subtitle] { return comparisonFigure(summaries, colors, subtitle); }});
 
   for (const auto& m : e.methods)
     if (auto job = priorMapFigureJob(m, colors, subtitle)) jobs.push_back(std::move(*job));

@@ -21,10 +21,10 @@ struct FigureJob {
 };
 
 struct FigureSetOptions {
-  std::size_t map_scans = 60;   // scans accumulated in each map, evenly spaced over the frames
-  double map_voxel = 0.2;       // [m]
-  double map_range = 50;        // points farther from their sensor are left out [m]
-  double alignment_crop = 35;   // scan alignment figure: radius shown around the sensor [m]
+  std::size_t map_scans = 60;  // scans accumulated in each map, evenly spaced over the frames
+  double map_voxel = 0.2;      // [m]
+  double map_range = 50;       // points farther from their sensor are left out [m]
+  double alignment_crop = 35;  // scan alignment figure: radius shown around the sensor [m]
   // The source frame (index in the recording) of the scan alignment figure; unset:
   // the associated frame in the middle of the run.
   std::optional<std::size_t> pair_frame;

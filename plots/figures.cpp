@@ -73,8 +73,7 @@ std::vector<double> relativeTimes(const Trajectory& t, double t0) {
 
 // Angles unwrapped along the sequence so that the curve is continuous.
 std::vector<double> unwrapped(std::vector<double> angles) {
-  for (std::size_t i = 1; i < angles.size(); ++i)
-    angles[i] = angles[i - 1] + wrapAngle(angles[i] - angles[i - 1]);
+  for (std::size_t i = 1; i < angles.size(); ++i) angles[i] = angles[i - 1] + wrapAngle(angles[i] - angles[i - 1]);
   return angles;
 }
 
@@ -114,8 +113,8 @@ viz::Figure timeFigure(const std::string& title, const Trajectory& reference, co
     chart.title = p.title;
     chart.x_axis.label = reference.time_label;
     chart.y_axis.label = p.y_label;
-    chart.series.push_back(line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(),
-                                kReferenceWidth));
+    chart.series.push_back(
+        line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(), kReferenceWidth));
     for (const Trajectory& e : estimates)
       chart.series.push_back(line(relativeTimes(e, t0), p.component(e), colors.color(e.name), kEstimateWidth));
     figure.panels.push_back(std::move(chart));
@@ -237,8 +236,8 @@ viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory
     chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, vertical),
                                 viz::referenceColor(), kReferenceWidth));
     for (const Trajectory& e : estimates)
-      chart.series.push_back(line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name),
-                                  kEstimateWidth));
+      chart.series.push_back(
+          line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name), kEstimateWidth));
     chart.series.push_back(marker(start.x(), start[vertical], viz::referenceColor(), viz::MarkerStyle::Circle));
     figure.panels.push_back(std::move(chart));
   }
@@ -340,13 +339,15 @@ viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const Me
       {"yaw error", "deg", [](const MethodErrors& e, std::size_t i) { return e.rotation[i].z() * kDeg; }},
       {"longitudinal error (forward +)", "m",
        [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].x(); }},
-      {"lateral error (left +)", "m", [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].y(); }}};
-  return errorSeriesFigure(errors, colors, "Error in the vehicle frame over time", subtitle, panels,
-                           [](const MethodErrors& e) { return std::min(e.vehicle_translation.size(), e.rotation.size()); });
+      {"lateral error (left +)", "m",
+       [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].y(); }}};
+  return errorSeriesFigure(
+      errors, colors, "Error in the vehicle frame over time", subtitle, panels,
+      [](const MethodErrors& e) { return std::min(e.vehicle_translation.size(), e.rotation.size()); });
 }
 
-viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
-                      const MethodColors& colors, const std::string& subtitle) {
+viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                      const std::string& subtitle) {
   checkTrajectory(reference);
   if (errors.empty()) throw Error("no method errors to plot");
   viz::Figure figure;
@@ -364,10 +365,10 @@ viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodError
     double max_error = 0;
     for (double a : e.ate)
       if (std::isfinite(a)) max_error = std::max(max_error, a);
-    chart.color_scale = viz::ColorScale{"translation error [m]", std::make_pair(0.0, std::max(max_error, 1e-3)),
-                                        viz::ColorMap::Plasma};
-    chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, 1),
-                                viz::referenceColor(), 2.f));
+    chart.color_scale =
+        viz::ColorScale{"translation error [m]", std::make_pair(0.0, std::max(max_error, 1e-3)), viz::ColorMap::Plasma};
+    chart.series.push_back(
+        line(coordinate(reference.poses, 0), coordinate(reference.poses, 1), viz::referenceColor(), 2.f));
     Series path;
     for (std::size_t i = 0; i < e.positions.size() && i < e.ate.size(); ++i) {
       path.x.push_back(e.positions[i].x());
@@ -474,15 +475,15 @@ viz::Figure alignmentFigure(const PointCloud& target, const PointCloud& source, 
     s.color = viz::scanColor(1);
     panel.clouds = {std::move(t), std::move(s)};
     panel.camera.kind = viz::Camera::Kind::BirdsEye;
-    panel.camera.bounds = std::make_pair(Eigen::Vector3d(-crop_radius, -crop_radius, -5),
-                                         Eigen::Vector3d(crop_radius, crop_radius, 5));
+    panel.camera.bounds =
+        std::make_pair(Eigen::Vector3d(-crop_radius, -crop_radius, -5), Eigen::Vector3d(crop_radius, crop_radius, 5));
     figure.panels.push_back(std::move(panel));
   }
   return figure;
 }
 
-std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans,
-                                           const std::vector<Pose>& poses, double voxel_size, double max_range) {
+std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans, const std::vector<Pose>& poses,
+                                           double voxel_size, double max_range) {
   if (scans.size() != poses.size())
     throw Error("map: " + std::to_string(scans.size()) + " scans but " + std::to_string(poses.size()) + " poses");
   if (!(voxel_size > 0)) throw Error("map: the voxel size must be positive");
@@ -536,8 +537,8 @@ viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
   return figure;
 }
 
-viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route,
-                       const std::string& town_name, const std::string& subtitle) {
+viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route, const std::string& town_name,
+                       const std::string& subtitle) {
   if (town.triangles.empty()) throw Error("town figure: the town mesh is empty");
   if (route.size() < 2) throw Error("town figure: the route has fewer than two points");
   const double top = maxZ(town.vertices) + 1.0;
@@ -554,7 +555,8 @@ viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3
   // drawn as tubes whose depth bulges by their width, so the route sits well above.
   panel.polylines.push_back({atHeight(route, top), {1.f, 1.f, 1.f}, 9.f});
   panel.polylines.push_back({atHeight(route, top + 20), route_color, 4.f});
-  panel.markers.push_back({{Eigen::Vector3d(route.front().x(), route.front().y(), top + 40)}, viz::methodColor(2), 20.f});
+  panel.markers.push_back(
+      {{Eigen::Vector3d(route.front().x(), route.front().y(), top + 40)}, viz::methodColor(2), 20.f});
   panel.markers.push_back({{Eigen::Vector3d(route.back().x(), route.back().y(), top + 40)}, viz::methodColor(1), 20.f});
   panel.camera.kind = viz::Camera::Kind::BirdsEye;
   figure.panels.push_back(std::move(panel));
@@ -606,8 +608,8 @@ viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, doubl
                    legendLine(estimate.name + " trajectory (map frame)", colors.color(estimate.name))};
   const Color flag_color{0.9f, 0.1f, 0.1f};
   if (!flagged.empty())
-    figure.legend.push_back({"flagged frames (bridged or lost)", flag_color, viz::LineStyle::None,
-                             viz::MarkerStyle::Circle});
+    figure.legend.push_back(
+        {"flagged frames (bridged or lost)", flag_color, viz::LineStyle::None, viz::MarkerStyle::Circle});
   viz::ScenePanel panel;
   panel.title = "prior map from above (highest point per cell)";
   viz::CloudLayer cloud;

@@ -52,9 +52,9 @@ struct MethodErrors {
 // KITTI-style drift of one method per segment length.
 struct DriftCurve {
   std::string method;
-  std::vector<double> lengths;               // [m]
-  std::vector<double> translation_percent;   // [%]
-  std::vector<double> rotation_deg_per_100m; // [deg/100 m]
+  std::vector<double> lengths;                // [m]
+  std::vector<double> translation_percent;    // [%]
+  std::vector<double> rotation_deg_per_100m;  // [deg/100 m]
 };
 
 struct MethodSummary {
@@ -87,11 +87,10 @@ viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const Metho
                             const std::string& subtitle);
 // 6. Each method's aligned path coloured by its translation error, over the reference;
 // each panel with its own colour scale, zero to that method's largest error.
-viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors,
-                      const MethodColors& colors, const std::string& subtitle);
+viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
+                      const std::string& subtitle);
 // 7. KITTI-style drift against segment length, translation and rotation.
-viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColors& colors,
-                        const std::string& subtitle);
+viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColors& colors, const std::string& subtitle);
 // 8. ATE RMSE and processing rate per method.
 viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const MethodColors& colors,
                              const std::string& subtitle);
@@ -111,9 +110,8 @@ viz::Figure alignmentFigure(const PointCloud& target, const PointCloud& source, 
 // Scans placed by poses into one cloud, voxel-downsampled so that a map of hundreds
 // of scans stays a few million points; points beyond max_range [m] of their sensor
 // are left out.
-std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans,
-                                           const std::vector<Pose>& poses, double voxel_size,
-                                           double max_range);
+std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>& scans, const std::vector<Pose>& poses,
+                                           double voxel_size, double max_range);
 
 // 10. The map accumulated from the estimated poses beside the one from the reference
 // poses, each with both trajectories drawn in, coloured by height on one scale.
@@ -122,8 +120,8 @@ viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
                       const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle);
 
 // 11. A bird's-eye view of a whole town with the route driven.
-viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route,
-                       const std::string& town_name, const std::string& subtitle);
+viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route, const std::string& town_name,
+                       const std::string& subtitle);
 
 // What figure 13 shows of a prior map around a path [m].
 inline constexpr double kPriorMapMargin = 40.0;

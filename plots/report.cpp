@@ -20,11 +20,20 @@ std::string escapeHtml(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -109,12 +118,13 @@ std::string markdownToHtmlWith(const std::string& markdown, const std::map<std::
       const std::size_t mid = line.find("](");
       const std::string alt = line.substr(2, mid - 2), src = line.substr(mid + 2, line.size() - mid - 3);
       const auto it = images.find(src);
-      html += "<img src=\"" + (it != images.end() ? it->second : escapeHtml(src)) + "\" alt=\"" + escapeHtml(alt) +
-              "\">\n";
+      html +=
+          "<img src=\"" + (it != images.end() ? it->second : escapeHtml(src)) + "\" alt=\"" + escapeHtml(alt) + "\">\n";
     } else if (line.rfind("- ", 0) == 0) {
       flush();
       html += "<ul>\n";
-      for (; i < lines.size() && lines[i].rfind("- ", 0) == 0; ++i) html += "<li>" + inlineHtml(lines[i].substr(2)) + "</li>\n";
+      for (; i < lines.size() && lines[i].rfind("- ", 0) == 0; ++i)
+        html += "<li>" + inlineHtml(lines[i].substr(2)) + "</li>\n";
       --i;
       html += "</ul>\n";
     } else if (line[0] == '|' && i + 1 < lines.size() && isTableSeparator(lines[i + 1])) {
@@ -125,12 +135,14 @@ std::string markdownToHtmlWith(const std::string& markdown, const std::map<std::
         return c < alignment.size() && !alignment[c].empty() && alignment[c].back() == ':' ? " class=\"num\"" : "";
       };
       html += "<table>\n<thead><tr>";
-      for (std::size_t c = 0; c < header.size(); ++c) html += std::string("<th") + align(c) + ">" + inlineHtml(header[c]) + "</th>";
+      for (std::size_t c = 0; c < header.size(); ++c)
+        html += std::string("<th") + align(c) + ">" + inlineHtml(header[c]) + "</th>";
       html += "</tr></thead>\n<tbody>\n";
       for (i += 2; i < lines.size() && !lines[i].empty() && lines[i][0] == '|'; ++i) {
         const auto cells = tableCells(lines[i]);
         html += "<tr>";
-        for (std::size_t c = 0; c < cells.size(); ++c) html += std::string("<td") + align(c) + ">" + inlineHtml(cells[c]) + "</td>";
+        for (std::size_t c = 0; c < cells.size(); ++c)
+          html += std::string("<td") + align(c) + ">" + inlineHtml(cells[c]) + "</td>";
         html += "</tr>\n";
       }
       --i;
@@ -189,7 +201,8 @@ std::string parametersSection(const evaluation::Evaluation& e) {
     for (const std::string& w : m.warnings) md += "- warning: " + w + "\n";
     const nlohmann::json run = runJsonOf(m);
     if (run.is_object()) {
-      if (run.contains("lidarloc_version")) md += "- lidarloc version of the run: " + jsonValue(run["lidarloc_version"]) + "\n";
+      if (run.contains("lidarloc_version"))
+        md += "- lidarloc version of the run: " + jsonValue(run["lidarloc_version"]) + "\n";
       if (run.contains("totals") && run["totals"].is_object()) {
         md += "- totals:";
         for (const auto& [key, value] : run["totals"].items()) md += " " + key + " " + jsonValue(value) + ";";
@@ -198,7 +211,8 @@ std::string parametersSection(const evaluation::Evaluation& e) {
       }
       if (run.contains("parameters") && run["parameters"].is_object() && !run["parameters"].empty()) {
         md += "\n| parameter | value |\n|---|---|\n";
-        for (const auto& [key, value] : run["parameters"].items()) md += "| " + key + " | `" + jsonValue(value) + "` |\n";
+        for (const auto& [key, value] : run["parameters"].items())
+          md += "| " + key + " | `" + jsonValue(value) + "` |\n";
       }
     } else {
       md += "- no run.json: the parameters of this estimate are not known\n";
@@ -255,7 +269,8 @@ ReportDocuments buildReport(const ReportInput& input) {
   md += "Generated " + input.generated_at;
   if (!input.command_line.empty()) md += " by `" + input.command_line + "`";
   md += ".\n\nMethods: ";
-  for (std::size_t i = 0; i < e.methods.size(); ++i) md += (i ? ", " : "") + std::string("**") + e.methods[i].method + "**";
+  for (std::size_t i = 0; i < e.methods.size(); ++i)
+    md += (i ? ", " : "") + std::string("**") + e.methods[i].method + "**";
   md += ".\n\n";
   md += recordingSection(e);
   md += "## Metrics\n\n" + evaluation::metricsMarkdown(e) + "\n";

@@ -11,9 +11,9 @@
 namespace lidarloc::plots {
 
 struct ReportFigure {
-  std::string file;     // path relative to the report, e.g. "figures/01_path.png"
+  std::string file;  // path relative to the report, e.g. "figures/01_path.png"
   std::string caption;
-  std::string png;      // the PNG's bytes, embedded in the HTML
+  std::string png;  // the PNG's bytes, embedded in the HTML
 };
 
 struct ReportInput {
@@ -21,7 +21,7 @@ struct ReportInput {
   std::vector<ReportFigure> figures;
   std::vector<std::pair<std::string, std::string>> versions;  // component, version
   std::string command_line;
-  std::string generated_at;  // e.g. "2024-05-01 12:00:00 UTC"
+  std::string generated_at;    // e.g. "2024-05-01 12:00:00 UTC"
   std::string metrics_folder;  // relative path of metrics.json etc.
 };
 

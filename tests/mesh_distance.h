@@ -53,9 +53,9 @@ class SurfaceDistance {
         if (it == cells_.end()) continue;
         for (std::size_t t : it->second) {
           const auto& tri = mesh_.triangles[t];
-          const Eigen::Vector3d q = closestOnTriangle(p, mesh_.vertices[tri[0]].cast<double>(),
-                                                      mesh_.vertices[tri[1]].cast<double>(),
-                                                      mesh_.vertices[tri[2]].cast<double>());
+          const Eigen::Vector3d q =
+              closestOnTriangle(p, mesh_.vertices[tri[0]].cast<double>(), mesh_.vertices[tri[1]].cast<double>(),
+                                mesh_.vertices[tri[2]].cast<double>());
           best = std::min(best, (q - p).norm());
         }
       }

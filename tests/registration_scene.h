@@ -112,8 +112,8 @@ inline Pose drivingMotion(double forward = 0.4) {
 
 // A folder-of-scans recording: NNNNNN.ply scans (binary) + poses.txt (KITTI), the
 // sensor moving by `motion` every frame. replace(frame index) may swap in a scan.
-inline std::vector<Pose> writeScanFolder(const std::filesystem::path& dir, const StreetScene& scene,
-                                         std::size_t frames, const Pose& motion,
+inline std::vector<Pose> writeScanFolder(const std::filesystem::path& dir, const StreetScene& scene, std::size_t frames,
+                                         const Pose& motion,
                                          const std::vector<std::pair<std::size_t, PointCloud>>& replacements = {}) {
   std::filesystem::create_directories(dir);
   std::vector<Pose> poses;

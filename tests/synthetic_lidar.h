@@ -62,7 +62,8 @@ class SyntheticStreet {
           const double length = uniform(5, 14), depth = uniform(6, 14);
           const double offset = uniform(9, 14) + depth / 2;
           street.boxes_.push_back({at + forward * (length / 2) + sign * offset * left,
-                                   {length / 2, depth / 2, uniform(3, 9)}, heading + uniform(-0.3, 0.3)});
+                                   {length / 2, depth / 2, uniform(3, 9)},
+                                   heading + uniform(-0.3, 0.3)});
           next_building[side] = travelled + length + uniform(2, 8);
         }
         if (travelled >= next_pole[side]) {
@@ -70,11 +71,13 @@ class SyntheticStreet {
           next_pole[side] = travelled + uniform(6, 12);
         }
         if (travelled >= next_car[side]) {
-          street.boxes_.push_back({at + sign * uniform(3.8, 4.5) * left, {2.2, 0.9, 0.75}, heading + uniform(-0.1, 0.1)});
+          street.boxes_.push_back(
+              {at + sign * uniform(3.8, 4.5) * left, {2.2, 0.9, 0.75}, heading + uniform(-0.1, 0.1)});
           next_car[side] = travelled + uniform(8, 25);
         }
         if (travelled >= next_kiosk[side]) {
-          street.boxes_.push_back({at + sign * uniform(6.5, 8) * left, {uniform(0.5, 1.5), uniform(0.5, 1.5), uniform(0.5, 1.5)},
+          street.boxes_.push_back({at + sign * uniform(6.5, 8) * left,
+                                   {uniform(0.5, 1.5), uniform(0.5, 1.5), uniform(0.5, 1.5)},
                                    uniform(-M_PI, M_PI)});
           next_kiosk[side] = travelled + uniform(10, 25);
         }
@@ -167,8 +170,9 @@ PointCloud sampleSweep(const SyntheticStreet& street, const LidarModel& lidar, P
     const Pose pose = sensorPoseAt(t);
     const double azimuth = 2 * M_PI * c / lidar.columns;
     for (int r = 0; r < lidar.rings; ++r) {
-      const double elevation = (lidar.lowest_elevation_deg + (lidar.highest_elevation_deg - lidar.lowest_elevation_deg) *
-                                                                 r / (lidar.rings - 1)) * kDeg;
+      const double elevation = (lidar.lowest_elevation_deg +
+                                (lidar.highest_elevation_deg - lidar.lowest_elevation_deg) * r / (lidar.rings - 1)) *
+                               kDeg;
       const Eigen::Vector3d local(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
                                   std::sin(elevation));
       const double range = local_street.cast(pose.translation(), pose.linear() * local, lidar.max_range);
@@ -201,9 +205,9 @@ struct SyntheticDrive {
     const double yaw = yaw_rate * t;
     Pose m = Pose::Identity();
     m.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    m.translation() = std::abs(yaw_rate) < 1e-12
-                          ? Eigen::Vector3d(speed * t, 0, 0)
-                          : Eigen::Vector3d(speed * std::sin(yaw) / yaw_rate, speed * (1 - std::cos(yaw)) / yaw_rate, 0);
+    m.translation() = std::abs(yaw_rate) < 1e-12 ? Eigen::Vector3d(speed * t, 0, 0)
+                                                 : Eigen::Vector3d(speed * std::sin(yaw) / yaw_rate,
+                                                                   speed * (1 - std::cos(yaw)) / yaw_rate, 0);
     return m;
   }
 

@@ -23,7 +23,8 @@ inline std::vector<Pose> syntheticDrive(std::size_t frames) {
   for (std::size_t i = 0; i < frames; ++i) {
     yaw += 0.025 * std::sin(0.04 * i);
     const double pitch = 0.05 * std::cos(0.03 * i), roll = 0.02 * std::sin(0.05 * i);
-    position += 0.9 * Eigen::Vector3d(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
+    position +=
+        0.9 * Eigen::Vector3d(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
     poses.push_back(makePose(position, RollPitchYaw{roll, pitch, yaw}));
   }
   return poses;

@@ -28,13 +28,13 @@ constexpr int kUint16 = 4, kUint32 = 6, kFloat32 = 7, kFloat64 = 8, kUint8 = 2;
 json field(const std::string& name, int offset, int datatype) { return json::array({name, offset, datatype, 1}); }
 
 json xyzIntensityFields() {
-  return json::array({field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32),
-                      field("intensity", 16, kFloat32)});
+  return json::array(
+      {field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32), field("intensity", 16, kFloat32)});
 }
 
 json cloud(const std::string& topic, double stamp, const std::string& frame, const json& fields, int point_step,
            const json& points) {
-  return {{"type", "cloud"}, {"topic", topic}, {"stamp", stamp},   {"frame_id", frame},
+  return {{"type", "cloud"},  {"topic", topic},           {"stamp", stamp},  {"frame_id", frame},
           {"fields", fields}, {"point_step", point_step}, {"points", points}};
 }
 
@@ -54,8 +54,12 @@ json quaternionYaw(double yaw_deg) {
 }
 
 json odometry(const std::string& topic, double stamp, const std::string& child, const json& position, double yaw_deg) {
-  return {{"type", "odometry"}, {"topic", topic},          {"stamp", stamp},
-          {"frame_id", "map"},  {"child_frame_id", child}, {"position", position},
+  return {{"type", "odometry"},
+          {"topic", topic},
+          {"stamp", stamp},
+          {"frame_id", "map"},
+          {"child_frame_id", child},
+          {"position", position},
           {"orientation", quaternionYaw(yaw_deg)}};
 }
 
@@ -78,13 +82,14 @@ fs::path writeBag(BagFormat format, const fs::path& dir, const std::string& name
   const fs::path bag = dir / (ros1 ? name + ".bag" : name);
   const fs::path spec = dir / (name + ".json"), log = dir / (name + ".log");
   std::ofstream(spec) << json{{"compression", compression}, {"messages", messages}}.dump();
-  const std::string writer = ros1 ? "/usr/bin/python3 '" LIDARLOC_ROS1_BAG_WRITER "'" : "node '" LIDARLOC_ROS2_BAG_WRITER "'";
+  const std::string writer =
+      ros1 ? "/usr/bin/python3 '" LIDARLOC_ROS1_BAG_WRITER "'" : "node '" LIDARLOC_ROS2_BAG_WRITER "'";
   const std::string storage = format == BagFormat::Ros2Mcap ? " mcap" : "";
   const std::string command =
       writer + " '" + spec.string() + "' '" + bag.string() + "'" + storage + " >'" + log.string() + "' 2>&1";
-  EXPECT_EQ(std::system(command.c_str()), 0)
-      << "the bag writer failed (python3-rosbag, node and tests/bag_writers/node_modules installed by scripts/setup?):\n"
-      << readText(log);
+  EXPECT_EQ(std::system(command.c_str()), 0) << "the bag writer failed (python3-rosbag, node and "
+                                                "tests/bag_writers/node_modules installed by scripts/setup?):\n"
+                                             << readText(log);
   return bag;
 }
 
@@ -119,28 +124,29 @@ TEST_P(Bags, ReadCloudsOfEveryFieldLayout) {
   const json organized_fields = json::array(
       {field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32), field("timestamp", 16, kFloat64)});
   constexpr double kStamp = 1.7e9;  // absolute times are seconds since 1970
-  json organized = cloud("/organized", kStamp, "lidar", organized_fields, 24,
-                         json::array({json::array({1, 2, 3, kStamp + 0.01}), json::array({4, 5, 6, kStamp + 0.02}),
-                                      json::array({7, 8, 9, kStamp + 0.03}), json::array({10, 11, 12, kStamp + 0.04})}));
+  json organized =
+      cloud("/organized", kStamp, "lidar", organized_fields, 24,
+            json::array({json::array({1, 2, 3, kStamp + 0.01}), json::array({4, 5, 6, kStamp + 0.02}),
+                         json::array({7, 8, 9, kStamp + 0.03}), json::array({10, 11, 12, kStamp + 0.04})}));
   organized["height"] = 2;
   organized["row_step"] = 2 * 24 + 8;
-  json wide = cloud("/wide", 100.0, "lidar", wide_fields, 32,
-                    json::array({json::array({1.5, -2.25, 3.125, 100, 50000000})}));
+  json wide =
+      cloud("/wide", 100.0, "lidar", wide_fields, 32, json::array({json::array({1.5, -2.25, 3.125, 100, 50000000})}));
   wide["is_bigendian"] = true;
-  const fs::path bag = writeBag(
-      GetParam(), dir, "layouts",
-      json::array({cloud("/padded", 100.0, "lidar", xyzIntensityFields(), 32,
-                         json::array({json::array({1, 2, 3, 0.5}), json::array({nullptr, 0, 0, 0}),
-                                      json::array({4, 5, 6, 0.25})})),
-                   wide, organized}),
-      "lz4");
+  const fs::path bag =
+      writeBag(GetParam(), dir, "layouts",
+               json::array({cloud("/padded", 100.0, "lidar", xyzIntensityFields(), 32,
+                                  json::array({json::array({1, 2, 3, 0.5}), json::array({nullptr, 0, 0, 0}),
+                                               json::array({4, 5, 6, 0.25})})),
+                            wide, organized}),
+               "lz4");
 
   const std::string several = errorOf([&] { Recording::open(bag); });
   expectErrorMentions(several, {bag.string(), "several PointCloud2 topics", "/padded", "/wide", "--lidar-topic"});
 
   const Recording padded = Recording::open(bag, {"/padded", ""});
   EXPECT_EQ(padded.layout(), GetParam() == BagFormat::Ros1 ? Layout::Ros1Bag : Layout::Ros2Bag);
-  EXPECT_NE(padded.conventions().front().find(GetParam() == BagFormat::Ros1         ? "ROS1 bag"
+  EXPECT_NE(padded.conventions().front().find(GetParam() == BagFormat::Ros1       ? "ROS1 bag"
                                               : GetParam() == BagFormat::Ros2Mcap ? "(mcap)"
                                                                                   : "(sqlite3)"),
             std::string::npos)
@@ -211,8 +217,12 @@ TEST_P(Bags, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
     messages.push_back(cloud("/carla/ego_vehicle/lidar", stamp, "ego_vehicle/lidar", xyzIntensityFields(), 20, points));
     messages.push_back(
         cloud("/carla/ego_vehicle/semantic_lidar", stamp, "ego_vehicle/lidar", xyzIntensityFields(), 20, points));
-    messages.push_back({{"type", "pose"}, {"topic", "/other_pose"}, {"stamp", stamp}, {"frame_id", "map"},
-                        {"position", {0, 0, 0}}, {"orientation", {0, 0, 0, 1}}});
+    messages.push_back({{"type", "pose"},
+                        {"topic", "/other_pose"},
+                        {"stamp", stamp},
+                        {"frame_id", "map"},
+                        {"position", {0, 0, 0}},
+                        {"orientation", {0, 0, 0, 1}}});
   }
   const fs::path bag = writeBag(GetParam(), dir, "carla", messages, "bz2");
   const Recording rec = Recording::open(bag);
@@ -224,7 +234,9 @@ TEST_P(Bags, CarlaRosBridgeTopicsByDefaultAndTheMountFromAFixedTf) {
   const Recording from_tf = Recording::open(bag, {"", "", "map,ego_vehicle"});
   ASSERT_TRUE(from_tf.hasGroundTruth());
   expectPoseNear(*from_tf.info(2).ground_truth, yawPose(2, 0, 2.4, 0));
-  expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "", "map,nowhere"}); }),
+  expectErrorMentions(errorOf([&] {
+                        Recording::open(bag, {"", "", "map,nowhere"});
+                      }),
                       {bag.string(), "no transform from 'map' to 'nowhere'", "'ego_vehicle' -> 'ego_vehicle/lidar'"});
   expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "/other_pose", "map,ego_vehicle"}); }), {"not both"});
   expectErrorMentions(errorOf([&] { Recording::open(bag, {"", "", "map"}); }), {"PARENT,CHILD"});
@@ -295,8 +307,7 @@ TEST(Ros1Bag, DamagedBagsAreRejectedNamingTheFile) {
   lz4_bytes.replace(compression, 15, "compression=zzz");
   const fs::path unknown = dir / "unknown_compression.bag";
   std::ofstream(unknown, std::ios::binary) << lz4_bytes;
-  expectErrorMentions(errorOf([&] { Recording::open(unknown); }),
-                      {unknown.string(), "/points", "compression: zzz"});
+  expectErrorMentions(errorOf([&] { Recording::open(unknown); }), {unknown.string(), "/points", "compression: zzz"});
 
   const fs::path not_a_bag = dir / "old.bag";
   std::ofstream(not_a_bag) << "#ROSRECORD V1.2\n";
@@ -369,17 +380,17 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
   ASSERT_EQ(scans.size(), times.size());
   const Pose mount = makePose(Eigen::Vector3d(0.3, -0.1, 1.9), RollPitchYaw{0.01, -0.02, M_PI});
   const Eigen::Quaterniond q(mount.rotation());
-  json messages = json::array({{{"type", "tf"},
-                                {"topic", "/tf_static"},
-                                {"stamp", times.front()},
-                                {"transforms", json::array({json::array({"base_link", "os1_lidar",
-                                                                         json::array({0.3, -0.1, 1.9}),
-                                                                         json::array({q.x(), q.y(), q.z(), q.w()})})})}}});
+  json messages =
+      json::array({{{"type", "tf"},
+                    {"topic", "/tf_static"},
+                    {"stamp", times.front()},
+                    {"transforms", json::array({json::array({"base_link", "os1_lidar", json::array({0.3, -0.1, 1.9}),
+                                                             json::array({q.x(), q.y(), q.z(), q.w()})})})}}});
   for (std::size_t i = 0; i < scans.size(); ++i) {
     json c = cloud("/os1_cloud_node/points", times[i], "os1_lidar", xyzIntensityFields(), 16, json::array());
     c.erase("points");
-    c["fields"] = json::array({field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32),
-                               field("intensity", 12, kFloat32)});
+    c["fields"] = json::array(
+        {field("x", 0, kFloat32), field("y", 4, kFloat32), field("z", 8, kFloat32), field("intensity", 12, kFloat32)});
     c["pcd"] = scans[i].string();
     messages.push_back(c);
     const Pose base = poses[i] * mount.inverse();
@@ -394,8 +405,7 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
   }
   const fs::path bag = writeBag(GetParam(), dir, "mulran", messages, "lz4");
 
-  ASSERT_EQ(test::runCli("run " + mulran.string() + " -m lidarloc --out " + (dir / "folder").string(), dir / "run1"),
-            0)
+  ASSERT_EQ(test::runCli("run " + mulran.string() + " -m lidarloc --out " + (dir / "folder").string(), dir / "run1"), 0)
       << readText(dir / "run1.err");
   ASSERT_EQ(test::runCli("run " + bag.string() + " -m lidarloc --out " + (dir / "bag").string(), dir / "run2"), 0)
       << readText(dir / "run2.err");
@@ -411,10 +421,10 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
                          dir / "eval1"),
             0)
       << readText(dir / "eval1.err");
-  ASSERT_EQ(test::runCli("eval " + (dir / "bag").string() + " --gt " + bag.string() + eval +
-                             (dir / "eval_bag").string(),
-                         dir / "eval2"),
-            0)
+  ASSERT_EQ(
+      test::runCli("eval " + (dir / "bag").string() + " --gt " + bag.string() + eval + (dir / "eval_bag").string(),
+                   dir / "eval2"),
+      0)
       << readText(dir / "eval2.err");
   // Every row but the measured rate.
   const auto metrics = [](const fs::path& csv) {
@@ -430,9 +440,12 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
 
 std::string formatName(const ::testing::TestParamInfo<BagFormat>& info) {
   switch (info.param) {
-    case BagFormat::Ros1: return "Ros1";
-    case BagFormat::Ros2Sqlite: return "Ros2Sqlite";
-    case BagFormat::Ros2Mcap: return "Ros2Mcap";
+    case BagFormat::Ros1:
+      return "Ros1";
+    case BagFormat::Ros2Sqlite:
+      return "Ros2Sqlite";
+    case BagFormat::Ros2Mcap:
+      return "Ros2Mcap";
   }
   return "?";
 }

@@ -44,8 +44,8 @@ TEST(Cli, FigureCommandsAndPclMethodsRunInTheFullExecutable) {
   fs::copy_file(LIDARLOC_CLI, dir / "alone" / "lidarloc");
   const std::string alone = (dir / "alone" / "lidarloc").string();
   for (const std::string& args : {std::string("render --help"), std::string("run x -m pcl-icp --out y")}) {
-    const std::string command = alone + " " + args + " >" + (dir / "alone.out").string() + " 2>" +
-                                (dir / "alone.err").string();
+    const std::string command =
+        alone + " " + args + " >" + (dir / "alone.out").string() + " 2>" + (dir / "alone.err").string();
     EXPECT_EQ(WEXITSTATUS(std::system(command.c_str())), 1) << args;
     const std::string err = test::readText(dir / "alone.err");
     EXPECT_NE(err.find("needs lidarloc-full"), std::string::npos) << err;
@@ -76,8 +76,9 @@ TEST(Cli, InfoOnBrokenScanNamesTheFile) {
 TEST(Cli, InfoReadsHeadersUnlessAskedForPoints) {
   const fs::path dir = test::scratchDir();
   fs::create_directories(dir / "scans");
-  const std::string header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                             "property float z\nproperty float time\nend_header\n";
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nproperty float time\nend_header\n";
   std::ofstream(dir / "scans" / "000000.ply") << header << "1 2 3 0\n4 5 6 0\nnan 0 0 0\n";
   std::ofstream(dir / "scans" / "000001.ply") << header << "1 2 3 0\n4 5 6 0\n7 8 x 0\n";
   const fs::path log = dir / "cli";

@@ -52,10 +52,10 @@ TEST(CliRun, WritesEveryOutputOfEveryMethod) {
   const fs::path dir = test::scratchDir();
   const std::vector<Pose> truth = test::writeScanFolder(dir / "drive", StreetScene(), 5, test::drivingMotion(0.5));
   std::ofstream(dir / "params.yaml") << "pcl-ndt:\n  max_iterations: 40\n";
-  const int status = test::runCli("run " + (dir / "drive").string() + " --method pcl-icp,pcl-ndt --out " +
-                                      (dir / "results").string() + " --config " + (dir / "params.yaml").string() +
-                                      " --set pcl-icp.max_iterations=40",
-                                  dir / "cli");
+  const int status =
+      test::runCli("run " + (dir / "drive").string() + " --method pcl-icp,pcl-ndt --out " + (dir / "results").string() +
+                       " --config " + (dir / "params.yaml").string() + " --set pcl-icp.max_iterations=40",
+                   dir / "cli");
   ASSERT_EQ(status, 0) << test::readText(dir / "cli.err");
   for (const char* method : {"pcl-icp", "pcl-ndt"}) {
     const fs::path out = dir / "results" / method;
@@ -70,7 +70,8 @@ TEST(CliRun, WritesEveryOutputOfEveryMethod) {
     const nlohmann::json info = nlohmann::json::parse(test::readText(out / "run.json"));
     EXPECT_EQ(info["totals"]["frames"], truth.size());
   }
-  EXPECT_EQ(nlohmann::json::parse(test::readText(dir / "results/pcl-ndt/run.json"))["parameters"]["max_iterations"], 40);
+  EXPECT_EQ(nlohmann::json::parse(test::readText(dir / "results/pcl-ndt/run.json"))["parameters"]["max_iterations"],
+            40);
   EXPECT_EQ(leftovers(dir / "results").size(), 2u);
   EXPECT_NE(test::readText(dir / "cli.out").find("pcl-ndt"), std::string::npos);
 }
@@ -83,9 +84,9 @@ TEST(CliRun, BadArgumentsFailWithAClearMessage) {
   EXPECT_NE(test::readText(dir / "a.err").find("unknown registration method 'kiss-icp'"), std::string::npos);
   EXPECT_EQ(test::runCli(base + " --method pcl-icp --set pcl-icp.iterations=3", dir / "b"), 1);
   EXPECT_NE(test::readText(dir / "b.err").find("unknown parameter 'iterations'"), std::string::npos);
-  EXPECT_EQ(test::runCli("run " + (dir / "nowhere").string() + " --method pcl-icp --out " + (dir / "r").string(),
-                         dir / "c"),
-            1);
+  EXPECT_EQ(
+      test::runCli("run " + (dir / "nowhere").string() + " --method pcl-icp --out " + (dir / "r").string(), dir / "c"),
+      1);
   EXPECT_NE(test::readText(dir / "c.err").find("nowhere"), std::string::npos);
   EXPECT_TRUE(leftovers(dir / "results").empty());
 }
@@ -160,8 +161,7 @@ TEST(CliOutput, RefusedOutputsTouchNothing) {
   const fs::path dir = test::scratchDir();
   test::writeScanFolder(dir / "data/drive", StreetScene(), 3, test::drivingMotion(0.5));
   const std::string drive = (dir / "data/drive").string();
-  ASSERT_EQ(test::runCli("run " + drive + " --method pcl-icp --out " + (dir / "data/results").string(), dir / "run"),
-            0)
+  ASSERT_EQ(test::runCli("run " + drive + " --method pcl-icp --out " + (dir / "data/results").string(), dir / "run"), 0)
       << test::readText(dir / "run.err");
   std::ofstream(dir / "data/notes.txt") << "my notes\n";
   fs::create_directories(dir / "data/thesis");

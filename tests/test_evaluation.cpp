@@ -323,8 +323,7 @@ TEST(EvaluationFiles, MissingAndEmptyInputsSayWhat) {
     loadEstimates(dir / "bad", gt);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("frames.csv: has 1 frames but poses_kitti.txt has 2 poses"),
-              std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("frames.csv: has 1 frames but poses_kitti.txt has 2 poses"), std::string::npos)
         << e.what();
   }
   EXPECT_THROW(loadGroundTruth(dir / "no-recording"), InputError);
@@ -433,15 +432,17 @@ fs::path makeRunResults(const fs::path& dir, const std::vector<Pose>& sensor) {
   writeKittiPoses(results / "icp" / "poses_kitti.txt", good);
   writeTumPoses(results / "icp" / "poses_tum.txt", stamped);
   writeText(results / "icp" / "frames.csv", frames_a);
-  writeText(results / "icp" / "run.json",
-            R"({"method":"icp","parameters":{},"recording":{"path":"rec","layout":"carla","frames":20},)"
-            R"("lidarloc_version":"0.1.0","totals":{"frames":20,"median_ms":20.0,"mean_ms":21.0,"hz":47.6,"failures":0}})");
+  writeText(
+      results / "icp" / "run.json",
+      R"({"method":"icp","parameters":{},"recording":{"path":"rec","layout":"carla","frames":20},)"
+      R"("lidarloc_version":"0.1.0","totals":{"frames":20,"median_ms":20.0,"mean_ms":21.0,"hz":47.6,"failures":0}})");
   for (std::size_t k = 0; k < sensor.size(); ++k) stamped[k].pose = drifting[k];
   writeTumPoses(results / "odometry" / "poses_tum.txt", stamped);
   writeText(results / "odometry" / "frames.csv", frames_b);
-  writeText(results / "odometry" / "run.json",
-            R"({"method":"odometry","parameters":{},"recording":{"path":"rec","layout":"carla","frames":20},)"
-            R"("lidarloc_version":"0.1.0","totals":{"frames":20,"median_ms":40.0,"mean_ms":41.0,"hz":24.4,"failures":2}})");
+  writeText(
+      results / "odometry" / "run.json",
+      R"({"method":"odometry","parameters":{},"recording":{"path":"rec","layout":"carla","frames":20},)"
+      R"("lidarloc_version":"0.1.0","totals":{"frames":20,"median_ms":40.0,"mean_ms":41.0,"hz":24.4,"failures":2}})");
   return results;
 }
 }  // namespace
@@ -498,9 +499,9 @@ TEST(EvaluationRunResults, EveryMethodOfARunFolder) {
 TEST(EvaluationCli, ThesisTableForTheThesisData) {
   LIDARLOC_REQUIRE_SHARED(data, "thesis-carla");
   const fs::path dir = test::scratchDir();
-  const int rc = test::runCli("eval " + (data / "icp_results").string() + " --gt " + data.string() + " --out " +
-                                  (dir / "out").string(),
-                              dir / "cli");
+  const int rc = test::runCli(
+      "eval " + (data / "icp_results").string() + " --gt " + data.string() + " --out " + (dir / "out").string(),
+      dir / "cli");
   ASSERT_EQ(rc, 0) << test::readText(dir / "cli.err");
   const std::string table = test::readText(dir / "cli.out");
   for (const char* row : {"| AMx | m |", "| AMyaw | rad |", "| MSEx | m^2 |", "| MSEyaw | rad^2 |", "| ATE RMSE",
@@ -517,9 +518,9 @@ TEST(EvaluationCli, ThesisTableForTheThesisData) {
 TEST(EvaluationCli, ErrorsAreClearAndWriteNothing) {
   const fs::path dir = test::scratchDir();
   makeCarlaRecording(dir / "rec", 20, 500);
-  int rc = test::runCli("eval " + (dir / "missing").string() + " --gt " + (dir / "rec").string() + " --out " +
-                            (dir / "out").string(),
-                        dir / "missing");
+  int rc = test::runCli(
+      "eval " + (dir / "missing").string() + " --gt " + (dir / "rec").string() + " --out " + (dir / "out").string(),
+      dir / "missing");
   EXPECT_NE(rc, 0);
   EXPECT_NE(test::readText(dir / "missing.err").find("missing: not found"), std::string::npos)
       << test::readText(dir / "missing.err");

@@ -123,8 +123,8 @@ TEST(EvaluationKitti, DriftIsInTheDevkitsSinglePrecision) {
   // The same segments in double precision differ by more than the 0.1 % asked for.
   double r_double = 0;
   for (const DevkitError& e : reference) {
-    const Eigen::Matrix4d err = (est[e.first_frame].inverse() * est[e.last_frame]).inverse() *
-                                (gt[e.first_frame].inverse() * gt[e.last_frame]);
+    const Eigen::Matrix4d err =
+        (est[e.first_frame].inverse() * est[e.last_frame]).inverse() * (gt[e.first_frame].inverse() * gt[e.last_frame]);
     const Eigen::AngleAxisd angle(Eigen::Matrix3d(err.topLeftCorner<3, 3>()));
     r_double += angle.angle() / e.len;
   }
@@ -136,9 +136,9 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnPerturbedSequences) {
   LIDARLOC_REQUIRE_SHARED(data, "kitti-odometry-gt");
   // A constant per-frame error D on every ground-truth motion: est_{k+1} = est_k M_k D.
   Eigen::Matrix4d d = Eigen::Matrix4d::Identity();
-  d.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(0.0005, Eigen::Vector3d::UnitX()))
-                                .toRotationMatrix();
+  d.topLeftCorner<3, 3>() =
+      (Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(0.0005, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   d.topRightCorner<3, 1>() = Eigen::Vector3d(0.01, -0.004, 0.02);
   for (const char* sequence : {"04.txt", "07.txt"}) {
     const std::vector<Eigen::Matrix4d> gt = readKittiRaw(data / sequence);

@@ -91,7 +91,8 @@ Trajectory referenceDrive() {
     const double time = 100.0 + 0.1 * i;
     yaw += 0.1 * 0.25 * std::sin(0.04 * i);
     const double pitch = 0.05 * std::cos(0.03 * i), roll = 0.02 * std::sin(0.05 * i);
-    position += 0.1 * 9.0 * Eigen::Vector3d(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
+    position +=
+        0.1 * 9.0 * Eigen::Vector3d(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
     t.times.push_back(time);
     t.poses.push_back(makePose(position, RollPitchYaw{roll, pitch, yaw}));
   }
@@ -104,7 +105,8 @@ Trajectory offsetCopy(const Trajectory& reference, const std::string& name, cons
                       const Eigen::Vector3d& rpy_deg) {
   Trajectory t = reference;
   t.name = name;
-  const Eigen::Matrix3d turn = rotationFromRPY({rpy_deg.x() * M_PI / 180, rpy_deg.y() * M_PI / 180, rpy_deg.z() * M_PI / 180});
+  const Eigen::Matrix3d turn =
+      rotationFromRPY({rpy_deg.x() * M_PI / 180, rpy_deg.y() * M_PI / 180, rpy_deg.z() * M_PI / 180});
   for (Pose& p : t.poses) {
     p.translation() += offset;
     p.linear() = turn * p.linear();
@@ -154,7 +156,8 @@ class Figures : public ::testing::Test {
 
 TEST_F(Figures, PathInThePlanes) {
   FigureLayout layout;
-  const Image image = renderAndRead(plots::pathFigure(reference, estimates, colors, "synthetic drive"), "01_path", layout);
+  const Image image =
+      renderAndRead(plots::pathFigure(reference, estimates, colors, "synthetic drive"), "01_path", layout);
   EXPECT_EQ(image.width, 1600);
   EXPECT_EQ(image.height, 1000);
   expectNotBlank(image);
@@ -166,7 +169,8 @@ TEST_F(Figures, PathInThePlanes) {
     std::vector<std::vector<Eigen::Vector2d>> curves;
     for (const Trajectory* t : {&reference, &icp, &gicp}) {
       curves.emplace_back();
-      for (const Pose& p : t->poses) curves.back().push_back(area.toPixel(p.translation().x(), p.translation()[vertical]));
+      for (const Pose& p : t->poses)
+        curves.back().push_back(area.toPixel(p.translation().x(), p.translation()[vertical]));
     }
     expectCurveColors(image, curves, {ref_color, icp_color, gicp_color}, 20, "panel " + std::to_string(panel));
   }
@@ -486,8 +490,10 @@ TEST_F(Figures, MapsFromReferenceAndEstimatedPoses) {
     }
     expectCurveColors(image, curves, {ref_color, icp_color}, 3, "panel " + std::to_string(panel));
     // The map's points, coloured by height: the low and the high end of the scale.
-    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 1.0), 0.08f), 100u);
-    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 0.0), 0.08f), 100u);
+    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 1.0), 0.08f),
+              100u);
+    EXPECT_GT(countColor(image, layout.panels[panel].viewport, viz::mapColor(viz::ColorMap::Viridis, 0.0), 0.08f),
+              100u);
   }
 }
 
@@ -524,7 +530,8 @@ TEST_F(Figures, TownFromAbove) {
   // Roofs face the camera: lit, in the building's hue (blue above red and green).
   const Color roof = image.at(static_cast<int>(area.toPixel(-40, 40).x()), static_cast<int>(area.toPixel(-40, 40).y()));
   EXPECT_GT(roof.b, roof.r + 0.1f);
-  const Color open_ground = image.at(static_cast<int>(area.toPixel(-40, -40).x()), static_cast<int>(area.toPixel(-40, -40).y()));
+  const Color open_ground =
+      image.at(static_cast<int>(area.toPixel(-40, -40).x()), static_cast<int>(area.toPixel(-40, -40).y()));
   EXPECT_NEAR(open_ground.r, open_ground.g, 0.05f);
   EXPECT_TRUE(colorNear(image, area.toPixel(route.front().x(), route.front().y()), viz::methodColor(2), 4)) << "start";
   EXPECT_TRUE(colorNear(image, area.toPixel(route.back().x(), route.back().y()), viz::methodColor(1), 4)) << "end";
@@ -563,9 +570,8 @@ TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
   }
   const Eigen::Vector3d flagged = localized.poses[75].translation();
   FigureLayout layout;
-  const Image image =
-      renderAndRead(plots::priorMapFigure(top, 0.5, truth, localized, {flagged}, colors, "synthetic"), "13_prior_map",
-                    layout);
+  const Image image = renderAndRead(plots::priorMapFigure(top, 0.5, truth, localized, {flagged}, colors, "synthetic"),
+                                    "13_prior_map", layout);
   expectNotBlank(image);
   ASSERT_EQ(layout.panels.size(), 1u);
   const viz::PlotArea& area = *layout.panels[0].plot;
@@ -603,11 +609,10 @@ TEST(RealData, MapOfMulranKeyframes) {
   for (const auto& s : scans) ptrs.push_back(&s);
   const plots::MethodColors colors({"icp"});
   FigureLayout layout;
-  const Image image = renderAndRead(
-      plots::mapFigure(plots::accumulateMap(ptrs, reference.poses, 0.25, 60),
-                       plots::accumulateMap(ptrs, drifted.poses, 0.25, 60), reference, drifted, colors,
-                       "MulRan KAIST03 keyframes"),
-      "10_map_mulran", layout);
+  const Image image = renderAndRead(plots::mapFigure(plots::accumulateMap(ptrs, reference.poses, 0.25, 60),
+                                                     plots::accumulateMap(ptrs, drifted.poses, 0.25, 60), reference,
+                                                     drifted, colors, "MulRan KAIST03 keyframes"),
+                                    "10_map_mulran", layout);
   expectNotBlank(image);
   for (int panel = 0; panel < 2; ++panel) {
     const viz::PlotArea& area = *layout.panels[panel].plot;
@@ -620,8 +625,9 @@ TEST(RealData, MapOfMulranKeyframes) {
   }
   // Two consecutive keyframes aligned by the reference, as the alignment figure.
   const Pose source_to_target = reference.poses[5].inverse() * reference.poses[4];
-  renderAndRead(plots::alignmentFigure(scans[5], scans[4], source_to_target, "reference", "MulRan KAIST03 keyframes 4-5"),
-                "09_alignment_mulran", layout);
+  renderAndRead(
+      plots::alignmentFigure(scans[5], scans[4], source_to_target, "reference", "MulRan KAIST03 keyframes 4-5"),
+      "09_alignment_mulran", layout);
 }
 
 }  // namespace

@@ -64,7 +64,7 @@ std::unique_ptr<MapLocalizer> makeLocalizer(const PriorMap& map, const Localizat
 }
 
 struct Track {
-  std::vector<double> errors;  // position error per frame [m]
+  std::vector<double> errors;      // position error per frame [m]
   std::vector<double> yaw_errors;  // [deg]
   std::vector<std::string> flags;
   double rmse() const {
@@ -146,7 +146,8 @@ TEST(PriorMapFiles, BrokenMapsNameTheFileAndTheProblem) {
   rewrite("\"format_version\": 1", "\"format_version\": 9");
   EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("format_version 9 is not supported"), std::string::npos);
   rewrite("\"resolution_m\": 0.5", "\"resolution_m\": -1");
-  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("resolution_m must be a positive number"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("resolution_m must be a positive number"),
+            std::string::npos);
   fs::remove(dir / "map.json");
   EXPECT_NE(test::errorOf([&] { readPriorMap(dir); }).find("map.json: missing"), std::string::npos);
   EXPECT_NE(test::errorOf([&] { readPriorMap(dir / "nowhere"); }).find("is not a map folder"), std::string::npos);
@@ -154,7 +155,10 @@ TEST(PriorMapFiles, BrokenMapsNameTheFileAndTheProblem) {
 
 TEST(PriorMapFiles, EmptyMapIsNotWritten) {
   const fs::path dir = test::scratchDir() / "map";
-  EXPECT_NE(test::errorOf([&] { writePriorMap(PriorMap{}, dir, {"map", {}, false}); }).find("no points"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] {
+              writePriorMap(PriorMap{}, dir, {"map", {}, false});
+            }).find("no points"),
+            std::string::npos);
   EXPECT_FALSE(fs::exists(dir));
 }
 
@@ -166,7 +170,8 @@ TEST(SurveyMap, LiesOnTheTownAndCoversWhatTheDriveSees) {
   ASSERT_GT(map.cloud.size(), 10000u);
   const test::SurfaceDistance distance(tinyTown()->mesh());
   for (std::size_t i = 0; i < map.cloud.size(); i += 97)
-    ASSERT_LT(distance(map.cloud.points[i].cast<double>()), map.resolution / 2) << "map point " << i << " is off the surfaces";
+    ASSERT_LT(distance(map.cloud.points[i].cast<double>()), map.resolution / 2)
+        << "map point " << i << " is off the surfaces";
 
   // Scan points of a drive without traffic, in the world frame, find the map near them.
   sim::SimulationConfig config = driveConfig(1);
@@ -175,7 +180,9 @@ TEST(SurveyMap, LiesOnTheTownAndCoversWhatTheDriveSees) {
   const sim::Simulation drive(tinyTown(), config);
   std::unordered_map<std::uint64_t, int> cells;
   auto cell = [](const Eigen::Vector3f& p) {
-    const auto c = [](float v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v)) + 100000); };
+    const auto c = [](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v)) + 100000);
+    };
     return c(p.x()) << 42 | c(p.y()) << 21 | c(p.z());
   };
   for (const Eigen::Vector3f& p : map.cloud.points) cells[cell(p)] = 1;
@@ -186,7 +193,8 @@ TEST(SurveyMap, LiesOnTheTownAndCoversWhatTheDriveSees) {
     for (std::size_t i = 0; i < scan.size(); i += 11, ++total)
       near += cells.count(cell((pose.cast<float>() * scan.points[i]).eval()));
   }
-  EXPECT_GT(static_cast<double>(near) / total, 0.97) << near << " of " << total << " scan points have map points in their 1 m cell";
+  EXPECT_GT(static_cast<double>(near) / total, 0.97)
+      << near << " of " << total << " scan points have map points in their 1 m cell";
 
   EXPECT_EQ(map.source["kind"], "survey");
 }
@@ -269,8 +277,7 @@ TEST(Localize, AStartThatFitsTwoPlacesAlikeIsRefused) {
   const std::vector<Pose> hypotheses = {near_truth, near_twin};
 
   auto ambiguous = makeLocalizer(twins);
-  const std::string message =
-      test::errorOf([&] { ambiguous->start(scan, drive.frameTimestamp(0), hypotheses); });
+  const std::string message = test::errorOf([&] { ambiguous->start(scan, drive.frameTimestamp(0), hypotheses); });
   EXPECT_NE(message.find("the start is ambiguous"), std::string::npos) << message;
   // In the town alone the same two hypotheses give a clear start (the other is off the map).
   auto clear = makeLocalizer(tinySurvey());
@@ -283,7 +290,8 @@ TEST(Localize, StartFarFromTheMapFailsWithAClearMessage) {
   const sim::Simulation& drive = tinyDrive();
   auto localizer = makeLocalizer(tinySurvey());
   const Pose nowhere = makePose({5000, 5000, 0}, RollPitchYaw{0, 0, 0});
-  const std::string message = test::errorOf([&] { localizer->localize(drive.scan(0), drive.frameTimestamp(0), nowhere); });
+  const std::string message =
+      test::errorOf([&] { localizer->localize(drive.scan(0), drive.frameTimestamp(0), nowhere); });
   EXPECT_NE(message.find("does not match the map around the start pose"), std::string::npos) << message;
 }
 
@@ -294,20 +302,20 @@ TEST(Localize, DoesNotAcceptScansOfTheRoadAlone) {
   auto localizer = makeLocalizer(tinySurvey());
   const std::size_t first_road_only = 20, road_only = 5;
   const sim::Town& town = *tinyTown();
-  const Track track = trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)),
-                                 [&](std::size_t k, PointCloud scan) {
-                                   if (k < first_road_only || k >= first_road_only + road_only) return scan;
-                                   const Eigen::Isometry3f pose = drive.sensorPose(drive.frameTimestamp(k)).cast<float>();
-                                   PointCloud road;
-                                   for (std::size_t i = 0; i < scan.size(); ++i) {
-                                     const Eigen::Vector3f w = pose * scan.points[i];
-                                     if (std::abs(w.z() - town.groundHeight(w.x(), w.y())) > 0.08) continue;
-                                     road.points.push_back(scan.points[i]);
-                                     road.intensity.push_back(scan.intensity[i]);
-                                     road.time.push_back(scan.time[i]);
-                                   }
-                                   return road;
-                                 });
+  const Track track =
+      trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)), [&](std::size_t k, PointCloud scan) {
+        if (k < first_road_only || k >= first_road_only + road_only) return scan;
+        const Eigen::Isometry3f pose = drive.sensorPose(drive.frameTimestamp(k)).cast<float>();
+        PointCloud road;
+        for (std::size_t i = 0; i < scan.size(); ++i) {
+          const Eigen::Vector3f w = pose * scan.points[i];
+          if (std::abs(w.z() - town.groundHeight(w.x(), w.y())) > 0.08) continue;
+          road.points.push_back(scan.points[i]);
+          road.intensity.push_back(scan.intensity[i]);
+          road.time.push_back(scan.time[i]);
+        }
+        return road;
+      });
   for (std::size_t k = 0; k < first_road_only; ++k) EXPECT_EQ(track.flags[k], "") << k;
   for (std::size_t k = first_road_only; k < first_road_only + road_only; ++k) EXPECT_EQ(track.flags[k], "bridged") << k;
   // The odometry drifts on the road alone too; the map takes over again within a second.
@@ -326,7 +334,8 @@ TEST(Localize, BridgesWhereTheMapEnds) {
   config.frames = 150;
   const sim::Simulation drive(tinyTown(), config);
   std::vector<Eigen::Vector2d> stretch;
-  for (std::size_t k = 80; k < 150; ++k) stretch.push_back(drive.sensorPose(drive.frameTimestamp(k)).translation().head<2>());
+  for (std::size_t k = 80; k < 150; ++k)
+    stretch.push_back(drive.sensorPose(drive.frameTimestamp(k)).translation().head<2>());
   PriorMap map;
   map.resolution = tinySurvey().resolution;
   for (std::size_t i = 0; i < tinySurvey().cloud.size(); ++i) {
@@ -443,7 +452,8 @@ TEST(LocalizeParameters, BuiltInDefaultsAreTheDocumentedOnes) {
     ASSERT_TRUE(documented.contains(key)) << key << " is used but not documented";
     EXPECT_EQ(value, documented[key]["value"]) << key;
   }
-  for (const auto& [key, doc] : documented.items()) EXPECT_TRUE(used.contains(key)) << key << " is documented, not used";
+  for (const auto& [key, doc] : documented.items())
+    EXPECT_TRUE(used.contains(key)) << key << " is documented, not used";
   const LocalizationParams compiled;
   EXPECT_EQ(compiled.toJson(), used) << "the struct's initial values differ from the documented defaults";
 }
@@ -451,7 +461,8 @@ TEST(LocalizeParameters, BuiltInDefaultsAreTheDocumentedOnes) {
 TEST(LocalizeParameters, BadValuesNameTheKey) {
   nlohmann::json params = defaults().values("localize");
   params["min_inlier_ratio"] = 1.5;
-  EXPECT_NE(test::errorOf([&] { LocalizationParams::fromParameters(params); }).find("min_inlier_ratio"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { LocalizationParams::fromParameters(params); }).find("min_inlier_ratio"),
+            std::string::npos);
   params = defaults().values("localize");
   params["min_range"] = 200.0;
   EXPECT_NE(test::errorOf([&] { LocalizationParams::fromParameters(params); }).find("min_range"), std::string::npos);
@@ -585,7 +596,8 @@ TEST(LocalizeCli, MapLocalizeAndEvaluateASimulatedDrive) {
   };
   EXPECT_LT((position(global_first) - position(gt_first)).norm(), 0.1);
   // A map of the drive itself (its ground truth) localizes it as well.
-  ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "drive-map").string(), dir / "map2"), 0)
+  ASSERT_EQ(test::runCli("-q map " + (dir / "drive").string() + " --out " + (dir / "drive-map").string(), dir / "map2"),
+            0)
       << test::readText(dir / "map2.err");
   EXPECT_NE(test::readText(dir / "map2.out").find("removed as moving objects"), std::string::npos);
 }
@@ -607,8 +619,8 @@ TEST(LocalizeCli, BadStartsAndForeignOutputsAreRefused) {
   EXPECT_EQ(test::readText(dir / "mine" / "localize" / "notes.txt"), "mine");
   EXPECT_EQ(test::runCli("-q map --out " + (dir / "m2").string(), dir / "neither"), 1);
   EXPECT_NE(test::readText(dir / "neither.err").find("give either a RECORDING or --town"), std::string::npos);
-  EXPECT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "drive").string() +
-                             " --out " + (dir / "r").string(),
+  EXPECT_EQ(test::runCli("-q localize " + (dir / "drive").string() + " --map " + (dir / "drive").string() + " --out " +
+                             (dir / "r").string(),
                          dir / "notmap"),
             1);
   EXPECT_NE(test::readText(dir / "notmap.err").find("not a map folder"), std::string::npos);

@@ -58,8 +58,11 @@ DriveRun runDrive(const SyntheticDrive& drive, const std::vector<PointCloud>& sw
 PointCloud sampleFrame(const SyntheticDrive& drive, const SyntheticStreet& street, std::size_t k, bool moving,
                        unsigned seed) {
   std::mt19937 rng(seed + static_cast<unsigned>(k));
-  if (moving) return sampleSweep(street, LidarModel{}, [&](double t) { return drive.poseAt(k, t); }, true, rng);
-  return sampleSweep(street, LidarModel{}, [&](double) { return drive.poses[k]; }, false, rng);
+  if (moving)
+    return sampleSweep(
+        street, LidarModel{}, [&](double t) { return drive.poseAt(k, t); }, true, rng);
+  return sampleSweep(
+      street, LidarModel{}, [&](double) { return drive.poses[k]; }, false, rng);
 }
 
 std::vector<PointCloud> sampleDrive(const SyntheticDrive& drive, const SyntheticStreet& street, bool moving,
@@ -110,8 +113,10 @@ TEST(LidarlocOdometry, RecoversKnownRigidMotion) {
   const Pose motion = makePose({0.9, 0.25, 0.05}, RollPitchYaw{0.5 / kDeg, -0.4 / kDeg, 4.0 / kDeg});
   const LidarModel lidar;
   std::mt19937 rng(5);
-  const PointCloud a = sampleSweep(d.street, lidar, [&](double) { return first; }, false, rng);
-  const PointCloud b = sampleSweep(d.street, lidar, [&](double) { return first * motion; }, false, rng);
+  const PointCloud a = sampleSweep(
+      d.street, lidar, [&](double) { return first; }, false, rng);
+  const PointCloud b = sampleSweep(
+      d.street, lidar, [&](double) { return first * motion; }, false, rng);
 
   const auto odometry = createLidarlocOdometry(nlohmann::json::object());
   odometry->commit(odometry->estimate(a, 0.0).motion);
@@ -220,7 +225,8 @@ TEST(LidarlocOdometry, CommittedFallbackDrivesThePrediction) {
   ASSERT_GT(ground.size(), 1000u);
   const FrameRegistration r = odometry->estimate(ground, 0.5);
   EXPECT_LT(r.motion.translation().x(), committed.translation().x() + 0.05);
-  EXPECT_GT(r.motion.translation().x() - estimated.motion.translation().x(), 0.25) << "the committed motion was ignored";
+  EXPECT_GT(r.motion.translation().x() - estimated.motion.translation().x(), 0.25)
+      << "the committed motion was ignored";
 }
 
 TEST(LidarlocOdometry, RejectsBadInput) {

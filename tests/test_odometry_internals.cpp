@@ -15,7 +15,7 @@ namespace {
 
 TEST(VoxelKeys, PackAndUnpackEveryAxisWithItsSign) {
   for (const Eigen::Vector3i& v : {Eigen::Vector3i(0, 0, 0), Eigen::Vector3i(-1, 2, -3),
-                                  Eigen::Vector3i(1048575, -1048576, 12345), Eigen::Vector3i(-7, -7, 7)})
+                                   Eigen::Vector3i(1048575, -1048576, 12345), Eigen::Vector3i(-7, -7, 7)})
     EXPECT_EQ(unpackVoxel(packVoxel(v.x(), v.y(), v.z())), v) << v.transpose();
   // Keys of different voxels differ, and no key collides with the table's empty mark.
   EXPECT_NE(packVoxel(1, 0, 0), packVoxel(0, 1, 0));
@@ -110,7 +110,8 @@ TEST(LocalMap, KeepsPointsApartFitsPlanesAndFindsTheNearest) {
   for (float x = -2; x < 2; x += 0.05f)
     for (float y = -2; y < 2; y += 0.05f) {
       LocalMap::Neighbor n;
-      if (map.nearest({x, y, 0.3f}, 0.01f, n)) best = std::min(best, (n.point - Eigen::Vector3f(0.51f, -0.49f, 0.4f)).squaredNorm());
+      if (map.nearest({x, y, 0.3f}, 0.01f, n))
+        best = std::min(best, (n.point - Eigen::Vector3f(0.51f, -0.49f, 0.4f)).squaredNorm());
     }
   EXPECT_NEAR(neighbor.distance2, best, 1e-6);
   EXPECT_FALSE(map.nearest({0, 0, 3.0f}, 0.5f, neighbor));  // nothing within 0.5 m

@@ -104,7 +104,7 @@ TEST(Output, OutputsInsideOutputsAreJudgedByTheirOwnMarker) {
   writeOutput(dir / "demo/report", "index.html", "report");
   writeOutput(dir / "all", "x.txt", "x");
   fs::rename(dir / "demo/report", dir / "all/report");  // an output nested in another
-  writeOutput(dir / "all", "y.txt", "y");             // replaces both: lidarloc wrote all of it
+  writeOutput(dir / "all", "y.txt", "y");               // replaces both: lidarloc wrote all of it
   EXPECT_EQ(entriesOf(dir / "all"), (std::vector<std::string>{kOutputMarker, "y.txt"}));
   writeText(dir / "all/report/mine.txt", "mine");
   fs::create_directories(dir / "all/report");
@@ -116,13 +116,17 @@ TEST(Output, OutputsInsideOutputsAreJudgedByTheirOwnMarker) {
 TEST(Output, RefusesFilesAndLinks) {
   const fs::path dir = test::scratchDir();
   writeText(dir / "notes.txt", "mine");
-  EXPECT_NE(refusal([&] { writeOutput(dir / "notes.txt", "a", "x", {"test", {}, true}); }).find("file"),
+  EXPECT_NE(refusal([&] {
+              writeOutput(dir / "notes.txt", "a", "x", {"test", {}, true});
+            }).find("file"),
             std::string::npos);
   EXPECT_EQ(test::readText(dir / "notes.txt"), "mine");
   fs::create_directories(dir / "real");
   writeText(dir / "real/data.txt", "mine");
   fs::create_directory_symlink(dir / "real", dir / "link");
-  EXPECT_NE(refusal([&] { writeOutput(dir / "link", "a", "x", {"test", {}, true}); }).find("symbolic link"),
+  EXPECT_NE(refusal([&] {
+              writeOutput(dir / "link", "a", "x", {"test", {}, true});
+            }).find("symbolic link"),
             std::string::npos);
   EXPECT_EQ(test::readText(dir / "real/data.txt"), "mine");
 }
@@ -176,8 +180,7 @@ TEST(Output, AFailedCommitPutsEveryOldOutputBack) {
   EXPECT_EQ(test::readText(dir / "a/a.txt"), "old a");
   EXPECT_FALSE(fs::exists(dir / "a/b"));
   EXPECT_TRUE(fs::exists(a.path() / "a.txt")) << "the new output is back in staging, removed by its destructor";
-  for (const std::string& name : entriesOf(dir))
-    EXPECT_EQ(name.find(".replaced-"), std::string::npos) << name;
+  for (const std::string& name : entriesOf(dir)) EXPECT_EQ(name.find(".replaced-"), std::string::npos) << name;
 }
 
 TEST(Output, ContainersAreRemovedUnlessSomethingWasWrittenIntoThem) {

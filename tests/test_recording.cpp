@@ -55,8 +55,8 @@ void expectInputError(Fn&& fn, std::initializer_list<std::string> fragments) {
 
 std::string pcdHeader(const std::string& data, std::size_t points, const std::string& extra = "") {
   return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH " +
-         std::to_string(points) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n" + extra + "POINTS " +
-         std::to_string(points) + "\nDATA " + data + "\n";
+         std::to_string(points) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n" + extra + "POINTS " + std::to_string(points) +
+         "\nDATA " + data + "\n";
 }
 
 void expectSameCloud(const PointCloud& a, const PointCloud& b) {
@@ -105,7 +105,7 @@ TEST(ScanIo, LargeAsciiBodiesParseInChunksWithExactErrors) {
     EXPECT_LT((from_pcd.points[i] - cloud.points[i]).norm(), 1e-4f) << i;
 
   const std::string ply = test::readText(dir / "big.ply");
-  const std::size_t header_lines = 9;  // ply, format, element, 5 properties, end_header
+  const std::size_t header_lines = 9;                               // ply, format, element, 5 properties, end_header
   auto lineStart = [](const std::string& text, std::size_t line) {  // 1-based
     std::size_t pos = 0;
     for (std::size_t l = 1; l < line; ++l) pos = text.find('\n', pos) + 1;
@@ -185,22 +185,25 @@ TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
 
 TEST(ScanIo, PlyTruncatedAscii) {
   const fs::path f = test::scratchDir() / "t.ply";
-  writeText(f, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-               "end_header\n1 2 3\n4 5 6\n");
+  writeText(f,
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n1 2 3\n4 5 6\n");
   expectInputError([&] { readScan(f); }, {f.string(), "truncated", "3 vertices"});
 }
 
 TEST(ScanIo, PlyMalformedValueNamesLine) {
   const fs::path f = test::scratchDir() / "m.ply";
-  writeText(f, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
-               "end_header\n1 2 3\n4 abc 6\n");
+  writeText(f,
+            "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n1 2 3\n4 abc 6\n");
   expectInputError([&] { readScan(f); }, {f.string() + ":9:"});
 }
 
 TEST(ScanIo, PlyWrongArityNamesLine) {
   const fs::path f = test::scratchDir() / "w.ply";
-  writeText(f, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
-               "end_header\n1 2 3 4\n4 5 6\n");
+  writeText(f,
+            "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n1 2 3 4\n4 5 6\n");
   expectInputError([&] { readScan(f); }, {f.string() + ":8:", "more than 3 values"});
 }
 
@@ -219,14 +222,16 @@ TEST(ScanIo, PlyHeaderErrors) {
   expectInputError([&] { readScan(dir / "a.ply"); }, {"a.ply", "not a PLY"});
   writeText(dir / "b.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n");
   expectInputError([&] { readScan(dir / "b.ply"); }, {"b.ply", "end_header"});
-  writeText(dir / "c.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+  writeText(dir / "c.ply",
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
   expectInputError([&] { readScan(dir / "c.ply"); }, {"c.ply", "x, y or z"});
 }
 
 TEST(ScanIo, PlyBigEndianAndDoubles) {
   const fs::path f = test::scratchDir() / "be.ply";
-  std::string s = "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\n"
-                  "property double z\nproperty uchar intensity\nend_header\n";
+  std::string s =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\n"
+      "property double z\nproperty uchar intensity\nend_header\n";
   for (double v : {1.5, -2.0, 3.25}) {
     char b[8];
     std::memcpy(b, &v, 8);
@@ -244,8 +249,9 @@ TEST(ScanIo, PlyBigEndianAndDoubles) {
 // ------------------------------------------------------------------ NaN, empty
 TEST(ScanIo, NonFinitePointsAreDroppedAndCounted) {
   const fs::path f = test::scratchDir() / "n.ply";
-  writeText(f, "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-               "end_header\n1 2 3\nnan 0 0\n4 inf 6\n7 8 9\n");
+  writeText(f,
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n1 2 3\nnan 0 0\n4 inf 6\n7 8 9\n");
   ScanReadStats stats;
   const PointCloud c = readScan(f, &stats);
   EXPECT_EQ(c.size(), 2u);
@@ -254,11 +260,13 @@ TEST(ScanIo, NonFinitePointsAreDroppedAndCounted) {
 
 TEST(ScanIo, EmptyScansAreErrors) {
   const fs::path dir = test::scratchDir();
-  writeText(dir / "e.ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
-                           "property float z\nend_header\n");
+  writeText(dir / "e.ply",
+            "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+            "property float z\nend_header\n");
   expectInputError([&] { readScan(dir / "e.ply"); }, {"e.ply", "empty scan"});
-  writeText(dir / "n.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-                           "property float z\nend_header\nnan nan nan\n");
+  writeText(dir / "n.ply",
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+            "property float z\nend_header\nnan nan nan\n");
   expectInputError([&] { readScan(dir / "n.ply"); }, {"n.ply", "NaN"});
   writeText(dir / "e.bin", "");
   expectInputError([&] { readScan(dir / "e.bin"); }, {"e.bin", "empty scan"});
@@ -608,8 +616,8 @@ TEST(HostileInput, PcdHeaderCountsAreRangeAndOverflowChecked) {
 
 TEST(HostileInput, PcdCompressedSizesAreCheckedBeforeDecompressing) {
   const fs::path dir = test::scratchDir();
-  const std::string header = pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 2\nPOINTS 2\n",
-                                     "binary_compressed");
+  const std::string header =
+      pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 2\nPOINTS 2\n", "binary_compressed");
   auto sizes = [](std::uint32_t compressed, std::uint32_t uncompressed) {
     std::string s(8, '\0');
     std::memcpy(s.data(), &compressed, 4);
@@ -632,9 +640,9 @@ TEST(HostileInput, PcdCompressedSizesAreCheckedBeforeDecompressing) {
   }
   // A header promising far more points than its few compressed bytes can hold.
   const fs::path ratio = dir / "ratio.pcd";
-  writeText(ratio, pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 100000000\n",
-                           "binary_compressed") +
-                       sizes(4, 1200000000u) + "abcd");
+  writeText(ratio,
+            pcdWith("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n", "WIDTH 100000000\n", "binary_compressed") +
+                sizes(4, 1200000000u) + "abcd");
   expectInputError([&] { readScan(ratio); }, {ratio.string(), "cannot hold"});
 }
 
@@ -647,8 +655,9 @@ TEST(HostileInput, TokensThatAreNotNumbersAreErrors) {
   writeText(suffix, pcdHeader("ascii", 1) + "1 2 3x 4\n");
   expectInputError([&] { readScan(suffix); }, {"suffix.pcd:12:", "not a number"});
   const fs::path ply = dir / "words.ply";
-  writeText(ply, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-                 "end_header\n1 two 3\n");
+  writeText(ply,
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+            "end_header\n1 two 3\n");
   expectInputError([&] { readScan(ply); }, {"words.ply:8:", "not a number"});
   // What other writers spell, and what must still be read.
   const fs::path spelled = dir / "spelled.pcd";

@@ -26,7 +26,7 @@ FrameRegistration registerPair(const std::string& method, const nlohmann::json& 
 
 struct Case {
   const char* method;
-  double forward;          // m per frame
+  double forward;  // m per frame
   double max_error_m;
   double max_error_deg;
 };
@@ -153,7 +153,8 @@ TEST(RegistrationMethods, EveryMethodDocumentsItsParameters) {
       if (documented[key]["value"] == 0 && doc.find("0 derives") != std::string::npos)
         EXPECT_GT(value.get<double>(), 0) << method << "." << key;
       else
-        EXPECT_EQ(value, documented[key]["value"]) << method << "." << key << ": default differs from the documentation";
+        EXPECT_EQ(value, documented[key]["value"])
+            << method << "." << key << ": default differs from the documentation";
       EXPECT_GE(doc.size(), 5u) << method << "." << key;
     }
     for (const auto& [key, doc] : documented.items())

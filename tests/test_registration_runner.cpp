@@ -49,13 +49,14 @@ TEST(Runner, CorruptedFrameFallsBackToThePrediction) {
   EXPECT_FALSE(run.frames[3].reason.empty());
   // The prediction is the previous frame's motion.
   EXPECT_TRUE(run.frames[3].motion.isApprox(run.frames[2].motion));
-  for (std::size_t i : {1, 2, 5, 6}) EXPECT_FALSE(run.frames[i].flagged) << "frame " << i << " " << run.frames[i].reason;
+  for (std::size_t i : {1, 2, 5, 6})
+    EXPECT_FALSE(run.frames[i].flagged) << "frame " << i << " " << run.frames[i].reason;
   // The motion is constant, so the prediction is right where registration failed.
   EXPECT_TRUE(run.poses.front().isApprox(truth.front()));
   for (std::size_t i = 1; i < run.frames.size(); ++i)
     EXPECT_LT(test::translationError(run.frames[i].motion, motion), 0.05) << "frame " << i;
-  EXPECT_EQ(run.totals().failures, static_cast<std::size_t>(std::count_if(
-                                       run.frames.begin(), run.frames.end(), [](const auto& f) { return f.flagged; })));
+  EXPECT_EQ(run.totals().failures, static_cast<std::size_t>(std::count_if(run.frames.begin(), run.frames.end(),
+                                                                          [](const auto& f) { return f.flagged; })));
 }
 
 TEST(Runner, PlausibilityChecks) {
@@ -68,7 +69,7 @@ TEST(Runner, PlausibilityChecks) {
   FrameRegistration fast = good;
   fast.motion.translation().x() = 6.0;  // 60 m/s at 10 Hz
   EXPECT_EQ(implausibility(fast, 0.1, limits), "motion");
-  EXPECT_EQ(implausibility(fast, 1.0, limits), "");  // 6 m in a second is fine
+  EXPECT_EQ(implausibility(fast, 1.0, limits), "");        // 6 m in a second is fine
   EXPECT_EQ(implausibility(fast, 0.0, limits), "motion");  // no time step: 10 Hz assumed
   FrameRegistration spinning = good;
   spinning.motion.linear() = rotationFromRPY({0, 0, 0.5});
@@ -177,9 +178,7 @@ TEST(Runner, UncommittedFoldersLeaveNothing) {
   std::ofstream(results / "pcl-icp" / ".lidarloc-output.json")
       << R"({"written_by": "lidarloc", "command": "run", "entries": ["frames.csv"]})";
   std::ofstream(results / "pcl-icp" / "frames.csv") << "earlier run\n";
-  {
-    ResultFolders folders(results, {"pcl-icp"}, {"run"});
-  }
+  { ResultFolders folders(results, {"pcl-icp"}, {"run"}); }
   std::vector<std::string> left;
   for (const auto& entry : fs::directory_iterator(results)) left.push_back(entry.path().filename());
   EXPECT_EQ(left, std::vector<std::string>{"pcl-icp"});
@@ -279,8 +278,7 @@ TEST(Parameters, MistakesAreReportedWithTheirOrigin) {
   type.addAssignment("plausibility.reject_unconverged=maybe");
   EXPECT_NE(message([&] { setUpRegistration({"pcl-icp"}, type); }).find("expects true or false"), std::string::npos);
   std::ofstream(dir / "broken.yaml") << "pcl-icp: [1, 2\n";
-  EXPECT_NE(message([&] { ParameterOverrides().addFile(dir / "broken.yaml"); }).find("broken.yaml"),
-            std::string::npos);
+  EXPECT_NE(message([&] { ParameterOverrides().addFile(dir / "broken.yaml"); }).find("broken.yaml"), std::string::npos);
   EXPECT_THROW(parseMethodList("pcl-icp,pcl-icp"), Error);
   EXPECT_THROW(parseMethodList("pcl-icp,,pcl-ndt"), Error);
   EXPECT_THROW(parseMethodList("kiss-icp"), Error);
@@ -301,9 +299,9 @@ TEST(Parameters, HostileConfigFilesNameTheFile) {
   };
   std::string laughs = "a: &a [x, x, x, x, x, x, x, x, x]\n";
   for (char c = 'b'; c <= 'j'; ++c)
-    laughs += std::string(1, c) + ": &" + c + " [*" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) +
-              ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" +
-              char(c - 1) + ", *" + char(c - 1) + "]\n";
+    laughs += std::string(1, c) + ": &" + c + " [*" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" +
+              char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) +
+              ", *" + char(c - 1) + "]\n";
   const std::vector<Case> cases = {
       {"deep.yaml", "pcl-icp: " + std::string(100000, '[') + std::string(100000, ']') + "\n", "deep.yaml"},
       {"deep.json", std::string(100000, '[') + std::string(100000, ']'), "nested deeper than 64"},

@@ -103,10 +103,10 @@ TEST(Render, SizesAtTheEdgesOfTheDocumentedRange) {
     EXPECT_EQ(image.height, height);
   }
   for (const char* size : {"4097x150", "200x4097", "199x150", "0x0", "800x600x2"}) {
-    EXPECT_EQ(test::runCli("-q render --gt " + run.recording.string() + " --out " + (dir / "no").string() +
-                               " --size " + size,
-                           dir / "bad"),
-              1)
+    EXPECT_EQ(
+        test::runCli("-q render --gt " + run.recording.string() + " --out " + (dir / "no").string() + " --size " + size,
+                     dir / "bad"),
+        1)
         << size;
     EXPECT_NE(test::readText(dir / "bad.err").find("from 200x150 to 4096x4096"), std::string::npos) << size;
   }
@@ -128,9 +128,9 @@ TEST(Report, WholeReportOfTwoMethods) {
   for (const auto& entry : fs::directory_iterator(out / "figures")) figures.push_back(entry.path().filename().string());
   std::sort(figures.begin(), figures.end());
   const std::vector<std::string> expected = {
-      "01_path.png",       "02_position.png", "03_orientation.png", "04_quaternion.png",
-      "05_axis_error.png", "06_ate.png",      "07_drift.png",       "08_comparison.png",
-      "09_alignment_gicp.png", "09_alignment_icp.png", "10_map_gicp.png", "10_map_icp.png", "12_vehicle_error.png"};
+      "01_path.png",     "02_position.png", "03_orientation.png",  "04_quaternion.png",     "05_axis_error.png",
+      "06_ate.png",      "07_drift.png",    "08_comparison.png",   "09_alignment_gicp.png", "09_alignment_icp.png",
+      "10_map_gicp.png", "10_map_icp.png",  "12_vehicle_error.png"};
   EXPECT_EQ(figures, expected);
 
   // The HTML carries every figure inside it, and the table of both methods.
@@ -171,10 +171,10 @@ TEST(Report, BadGroundTruthFailsCleanly) {
 TEST(Render, RejectsABadSize) {
   const fs::path dir = test::scratchDir();
   const auto& run = syntheticRun();
-  EXPECT_NE(test::runCli("-q render --gt " + run.recording.string() + " --out " +
-                             (dir / "f").string() + " --size 12xfoo",
-                         dir / "cli"),
-            0);
+  EXPECT_NE(
+      test::runCli("-q render --gt " + run.recording.string() + " --out " + (dir / "f").string() + " --size 12xfoo",
+                   dir / "cli"),
+      0);
   EXPECT_NE(test::readText(dir / "cli.err").find("--size"), std::string::npos);
 }
 
@@ -185,9 +185,9 @@ TEST(Render, TownOfASimulatedRecording) {
                          dir / "sim"),
             0)
       << test::readText(dir / "sim.err");
-  ASSERT_EQ(test::runCli("-q render --gt " + (dir / "sim").string() + " --out " + (dir / "figures").string() +
-                             " --size 800x500",
-                         dir / "cli"),
+  ASSERT_EQ(test::runCli(
+                "-q render --gt " + (dir / "sim").string() + " --out " + (dir / "figures").string() + " --size 800x500",
+                dir / "cli"),
             0)
       << test::readText(dir / "cli.err");
   // The reference figures and the town (recording.json names it).

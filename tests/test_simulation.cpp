@@ -233,7 +233,7 @@ TEST(SimulationRecording, RecordingJsonNamesItsTown) {
 TEST(SimulationRecording, RoundTripThroughCarlaReader) {
   const fs::path dir = test::scratchDir() / "rec";
   SimulationConfig config = quickConfig();
-  config.frames = 30;  // 3 s: the ego gets moving
+  config.frames = 30;                                     // 3 s: the ego gets moving
   config.lidar.mount = {0.4, -0.2, 1.9, 1.0, -2.0, 3.0};  // a mount with rotation exercises the conventions
   const SimulationSummary summary = simulate(config, dir, {"simulate"});
   EXPECT_EQ(summary.frames, 30u);
@@ -316,7 +316,8 @@ TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
   const test::SurfaceDistance distance(sim.town().mesh());
   const Pose pose = sim.sensorPose(sim.frameTimestamp(frame));
   double worst = 0;
-  for (std::size_t i = 0; i < cloud.size(); i += 11) worst = std::max(worst, distance(pose * cloud.points[i].cast<double>()));
+  for (std::size_t i = 0; i < cloud.size(); i += 11)
+    worst = std::max(worst, distance(pose * cloud.points[i].cast<double>()));
   EXPECT_LT(worst, 0.005);
 }
 

@@ -17,8 +17,8 @@ inline std::filesystem::path sharedData(const std::string& name) {
   return std::filesystem::exists(p) ? p : std::filesystem::path();
 }
 
-#define LIDARLOC_REQUIRE_SHARED(var, name)                                         \
-  const std::filesystem::path var = ::lidarloc::test::sharedData(name);            \
+#define LIDARLOC_REQUIRE_SHARED(var, name)                              \
+  const std::filesystem::path var = ::lidarloc::test::sharedData(name); \
   if (var.empty()) GTEST_SKIP() << "shared data " << name << " not present";
 
 // A fresh, empty scratch folder unique to the running test.
@@ -35,8 +35,7 @@ inline std::filesystem::path scratchDir() {
 // <scratch>/cli.out and cli.err when given.
 inline int runCli(const std::string& args, const std::filesystem::path& log_prefix = {}) {
   std::string cmd = std::string(LIDARLOC_CLI) + " " + args;
-  if (!log_prefix.empty())
-    cmd += " >" + (log_prefix.string() + ".out") + " 2>" + (log_prefix.string() + ".err");
+  if (!log_prefix.empty()) cmd += " >" + (log_prefix.string() + ".out") + " 2>" + (log_prefix.string() + ".err");
   const int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }

@@ -76,8 +76,9 @@ void writeResults(const fs::path& root) {
           << (flagged ? "fitness" : "") << "\n";
     }
     writeKittiPoses(dir / "poses_kitti.txt", poses);
-    std::ofstream(dir / "run.json") << R"({"method":")" << method
-                                    << R"(","parameters":{},"totals":{"frames":8,"median_ms":12.5,"hz":80,"failures":0}})";
+    std::ofstream(dir / "run.json")
+        << R"({"method":")" << method
+        << R"(","parameters":{},"totals":{"frames":8,"median_ms":12.5,"hz":80,"failures":0}})";
   }
 }
 
@@ -259,8 +260,8 @@ TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {
   ASSERT_GT(map->points.size(), 1000u);
   // The street is static: mapped points lie on its ground, facades or poles.
   for (const Eigen::Vector3f& p : map->points) {
-    const bool on_structure = std::abs(p.z()) < 1e-3 || std::abs(std::abs(p.y()) - 10) < 1e-3 ||
-                              std::abs(p.y() - 5) < 1e-3;
+    const bool on_structure =
+        std::abs(p.z()) < 1e-3 || std::abs(std::abs(p.y()) - 10) < 1e-3 || std::abs(p.y() - 5) < 1e-3;
     ASSERT_TRUE(on_structure) << p.transpose();
   }
 }
@@ -275,7 +276,8 @@ TEST(ViewerMap, ShowsThePriorMapALocalizeRunNamesAroundThePath) {
   prior.frame = "test world";
   prior.source = {{"kind", "test"}};
   for (float z = 0; z < 5; z += 0.5f)
-    for (float x = -10; x < 30; x += 0.5f) prior.cloud.points.emplace_back(x, 12.f, z), prior.cloud.points.emplace_back(x, 500.f, z);
+    for (float x = -10; x < 30; x += 0.5f)
+      prior.cloud.points.emplace_back(x, 12.f, z), prior.cloud.points.emplace_back(x, 500.f, z);
   prior.cloud.intensity.assign(prior.cloud.points.size(), 1.f);
   writePriorMap(prior, dir / "map", {"test"});
   // run.json of a localize run names it; the viewer finds it there.
@@ -349,7 +351,8 @@ TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
   const std::string args = "--frame 2 " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
                            " --save-view " + (dir_ / "view.png").string() + " --exit --stats";
   ASSERT_EQ(runUnderXvfb(args, dir_ / "cli", /*through_cli=*/true), 0) << test::readText(dir_ / "cli.err");
-  EXPECT_NE(test::readText(dir_ / "cli.err").find("at frame 2;"), std::string::npos) << test::readText(dir_ / "cli.err");
+  EXPECT_NE(test::readText(dir_ / "cli.err").find("at frame 2;"), std::string::npos)
+      << test::readText(dir_ / "cli.err");
   const Png png = readPng(dir_ / "view.png");
   const Layout layout = viewer::layoutFor(1600, 1000);
   EXPECT_EQ(png.width, layout.view.width);
@@ -396,11 +399,13 @@ TEST_F(ViewerWindow, MouseOrbitsAndKeysStepSaveAndQuit) {
   auto changed = [](const Png& a, const Png& b) {
     std::size_t n = 0;
     for (std::size_t i = 0; i < a.rgb.size(); i += 3)
-      if (std::abs(a.rgb[i] - b.rgb[i]) + std::abs(a.rgb[i + 1] - b.rgb[i + 1]) + std::abs(a.rgb[i + 2] - b.rgb[i + 2]) > 30)
+      if (std::abs(a.rgb[i] - b.rgb[i]) + std::abs(a.rgb[i + 1] - b.rgb[i + 1]) +
+              std::abs(a.rgb[i + 2] - b.rgb[i + 2]) >
+          30)
         ++n;
     return static_cast<double>(n) / (a.rgb.size() / 3);
   };
-  EXPECT_LT(changed(first, again), 0.001);  // nothing moves on its own
+  EXPECT_LT(changed(first, again), 0.001);   // nothing moves on its own
   EXPECT_GT(changed(first, orbited), 0.02);  // the drag turned the camera
 }
 
@@ -408,7 +413,8 @@ TEST_F(ViewerWindow, MouseOrbitsAndKeysStepSaveAndQuit) {
 // render` (OSMesa) come from the same viz scene: their content agrees.
 TEST_F(ViewerWindow, PairViewAgreesWithRenderedAlignmentFigure) {
   const std::string viewer_args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
-                                  " --frame 4 --method drifting --save-pair " + (dir_ / "pair.png").string() + " --exit";
+                                  " --frame 4 --method drifting --save-pair " + (dir_ / "pair.png").string() +
+                                  " --exit";
   ASSERT_EQ(runUnderXvfb(viewer_args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
   const std::string render_args = "-q render " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
                                   " --pair 3 --size 1200x600 --out " + (dir_ / "figures").string();
@@ -483,8 +489,8 @@ TEST_F(ViewerWindow, PairViewCanBeEnlarged) {
 // Played from the first frame (which has no pair) to the end, the pair view shows the
 // last pair: both scans in both panels.
 TEST_F(ViewerWindow, PairViewHasContentAfterPlayback) {
-  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +
-                           " --play --save-pair " + (dir_ / "pair.png").string() + " --exit";
+  const std::string args = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() + " --play --save-pair " +
+                           (dir_ / "pair.png").string() + " --exit";
   ASSERT_EQ(runUnderXvfb(args, dir_ / "viewer"), 0) << test::readText(dir_ / "viewer.err");
   const Png pair = readPng(dir_ / "pair.png");
   ASSERT_GT(pair.width, 0);

@@ -140,8 +140,7 @@ ChartGeometry chartGeometry(const ChartPanel& panel, ImageSize viewport, double 
   return g;
 }
 
-PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style,
-                    float min_left) {
+PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style, float min_left) {
   const ChartGeometry g = chartGeometry(panel, viewport, style, min_left);
   const auto [xr, yr] = std::make_pair(g.xr, g.yr);
   const float left = g.left, bottom = g.bottom, width = g.width, height = g.height;
@@ -178,11 +177,17 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
   overlay.style = style;
   const int tick_height = textExtent("0", TextStyle{kTickFont}, style).second;
   if (!panel.title.empty())
-    overlay.texts.push_back({left + width / 2, viewport.height - static_cast<float>(px(12, style)), panel.title,
+    overlay.texts.push_back({left + width / 2,
+                             viewport.height - static_cast<float>(px(12, style)),
+                             panel.title,
                              {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
-  overlay.texts.push_back({left + width / 2, bottom - px(16, style) - tick_height, panel.x_axis.label,
+  overlay.texts.push_back({left + width / 2,
+                           bottom - px(16, style) - tick_height,
+                           panel.x_axis.label,
                            {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
-  overlay.texts.push_back({left - px(16, style) - widest_y_tick, bottom + height / 2, panel.y_axis.label,
+  overlay.texts.push_back({left - px(16, style) - widest_y_tick,
+                           bottom + height / 2,
+                           panel.y_axis.label,
                            {kAxisTitleFont, kText, false, VTK_TEXT_CENTERED, VTK_TEXT_BOTTOM, 90}});
 
   const std::pair<double, double> vr = valueRange(panel);
@@ -218,13 +223,13 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
       line.xy.push_back(p.x());
       line.xy.push_back(p.y());
       if (coloured) {
-        const Color c = mapColor(map, ((i < s.values.size() ? s.values[i] : vr.first) - vr.first) / (vr.second - vr.first));
+        const Color c =
+            mapColor(map, ((i < s.values.size() ? s.values[i] : vr.first) - vr.first) / (vr.second - vr.first));
         for (float v : {c.r, c.g, c.b, 1.f}) line.rgba.push_back(static_cast<unsigned char>(v * 255 + 0.5f));
       }
     }
     data.polylines.push_back(std::move(line));
   }
-
 
   if (has_values) {
     ColorScale scale = panel.color_scale ? *panel.color_scale : ColorScale{};
@@ -238,7 +243,8 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
     if (s.kind != Series::Kind::Bars) continue;
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size() && next_label < panel.bar_labels.size(); ++i) {
       const Eigen::Vector2f top_centre = to_viewport(s.x[i], std::max(0.0, s.y[i]));
-      overlay.texts.push_back({top_centre.x(), top_centre.y() + px(6, style), panel.bar_labels[next_label++], bar_label});
+      overlay.texts.push_back(
+          {top_centre.x(), top_centre.y() + px(6, style), panel.bar_labels[next_label++], bar_label});
     }
   }
   // Painted in this order: grid, axes, data, titles and labels.

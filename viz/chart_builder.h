@@ -20,7 +20,6 @@ ChartGeometry chartGeometry(const ChartPanel& panel, ImageSize viewport, double 
 
 // The chart in renderer, filling a viewport of viewport pixels; returns its axes'
 // rectangle (pixels of the viewport, y from the top) and ranges.
-PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style,
-                    float min_left);
+PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize viewport, double style, float min_left);
 
 }  // namespace lidarloc::viz

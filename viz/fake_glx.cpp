@@ -32,8 +32,7 @@ const char* glXGetClientString(void*, int) { return ""; }
 
 LidarlocGlxProc glXGetProcAddressARB(const unsigned char* name) {
   const char* n = reinterpret_cast<const char*>(name);
-  if (std::strcmp(n, "glXGetCurrentDisplay") == 0)
-    return reinterpret_cast<LidarlocGlxProc>(&glXGetCurrentDisplay);
+  if (std::strcmp(n, "glXGetCurrentDisplay") == 0) return reinterpret_cast<LidarlocGlxProc>(&glXGetCurrentDisplay);
   return reinterpret_cast<LidarlocGlxProc>(OSMesaGetProcAddress(n));
 }
 

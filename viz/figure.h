@@ -59,7 +59,7 @@ struct Series {
 };
 
 struct Axis {
-  std::string label;  // with units, e.g. "x [m]"
+  std::string label;                               // with units, e.g. "x [m]"
   std::optional<std::pair<double, double>> range;  // else fitted to the data
   // Custom ticks (categories of a bar chart): position and text.
   std::vector<std::pair<double, std::string>> ticks;
@@ -69,7 +69,7 @@ struct ChartPanel {
   std::string title;
   Axis x_axis, y_axis;
   std::vector<Series> series;
-  bool equal_aspect = false;  // a metre is as long on both axes (paths in a plane)
+  bool equal_aspect = false;              // a metre is as long on both axes (paths in a plane)
   std::optional<ColorScale> color_scale;  // for series with values
   // Labels above the bars, e.g. their values: one per bar, the bar series in order.
   std::vector<std::string> bar_labels;
@@ -84,7 +84,7 @@ struct CloudLayer {
   std::vector<float> intensity;         // for Intensity colouring, one per point
   std::vector<float> values;            // for Values colouring, one per point
   CloudColoring coloring = CloudColoring::Height;
-  Color color;  // for Fixed colouring; the others use the panel's colour scale
+  Color color;             // for Fixed colouring; the others use the panel's colour scale
   float point_size = 2.f;  // pixels at 1600x1000
   float opacity = 1.f;
 };
@@ -116,12 +116,12 @@ struct Camera {
     Follow,       // behind and above the vehicle pose, looking along its heading
   };
   Kind kind = Kind::Perspective;
-  double azimuth_deg = -60;    // Perspective: around +z, 0 = looking along +x
-  double elevation_deg = 35;   // Perspective: above the horizon
+  double azimuth_deg = -60;                                    // Perspective: around +z, 0 = looking along +x
+  double elevation_deg = 35;                                   // Perspective: above the horizon
   Eigen::Vector3d vehicle_position = Eigen::Vector3d::Zero();  // Follow
-  double vehicle_heading = 0;  // Follow: yaw [rad]
-  double follow_distance = 25;  // Follow: metres behind
-  double follow_height = 12;    // Follow: metres above
+  double vehicle_heading = 0;                                  // Follow: yaw [rad]
+  double follow_distance = 25;                                 // Follow: metres behind
+  double follow_height = 12;                                   // Follow: metres above
   // Overrides the fitted region (BirdsEye and Perspective): min and max corners.
   std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> bounds;
 };
@@ -169,8 +169,7 @@ struct PlotArea {
   double x_min = 0, x_max = 1, y_min = 0, y_max = 1;
   // Pixel position (x right, y down) of a data point.
   Eigen::Vector2d toPixel(double x, double y) const {
-    return {rect.x + (x - x_min) / (x_max - x_min) * rect.width,
-            rect.y + (y_max - y) / (y_max - y_min) * rect.height};
+    return {rect.x + (x - x_min) / (x_max - x_min) * rect.width, rect.y + (y_max - y) / (y_max - y_min) * rect.height};
   }
 };
 
@@ -184,9 +183,7 @@ struct FigureLayout {
   std::vector<PanelLayout> panels;
   FigureLayout scaled(double factor) const {
     FigureLayout out = *this;
-    auto scale = [factor](PixelRect& r) {
-      r.x *= factor, r.y *= factor, r.width *= factor, r.height *= factor;
-    };
+    auto scale = [factor](PixelRect& r) { r.x *= factor, r.y *= factor, r.width *= factor, r.height *= factor; };
     for (PanelLayout& p : out.panels) {
       scale(p.viewport);
       if (p.plot) scale(p.plot->rect);

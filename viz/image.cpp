@@ -24,7 +24,8 @@ Image downsample(const Image& image, int factor) {
       for (int c = 0; c < 3; ++c) {
         int sum = 0;
         for (int dy = 0; dy < factor; ++dy) {
-          const std::uint8_t* row = &image.rgb[(static_cast<std::size_t>(y * factor + dy) * image.width + x * factor) * 3];
+          const std::uint8_t* row =
+              &image.rgb[(static_cast<std::size_t>(y * factor + dy) * image.width + x * factor) * 3];
           for (int dx = 0; dx < factor; ++dx) sum += row[dx * 3 + c];
         }
         out.rgb[(static_cast<std::size_t>(y) * out.width + x) * 3 + c] =

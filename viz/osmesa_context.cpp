@@ -7,17 +7,24 @@
 namespace lidarloc::viz {
 
 OsMesaContext::OsMesaContext() {
-  const int attributes[] = {OSMESA_FORMAT, OSMESA_RGBA,
-                            OSMESA_DEPTH_BITS, 24,
-                            OSMESA_STENCIL_BITS, 8,
-                            OSMESA_PROFILE, OSMESA_CORE_PROFILE,
-                            OSMESA_CONTEXT_MAJOR_VERSION, 3,
-                            OSMESA_CONTEXT_MINOR_VERSION, 2,
+  const int attributes[] = {OSMESA_FORMAT,
+                            OSMESA_RGBA,
+                            OSMESA_DEPTH_BITS,
+                            24,
+                            OSMESA_STENCIL_BITS,
+                            8,
+                            OSMESA_PROFILE,
+                            OSMESA_CORE_PROFILE,
+                            OSMESA_CONTEXT_MAJOR_VERSION,
+                            3,
+                            OSMESA_CONTEXT_MINOR_VERSION,
+                            2,
                             0};
   context_ = OSMesaCreateContextAttribs(attributes, nullptr);
   if (!context_)
-    throw Error("cannot create an OSMesa OpenGL 3.2 core context for headless rendering "
-                "(is Mesa's libOSMesa installed?)");
+    throw Error(
+        "cannot create an OSMesa OpenGL 3.2 core context for headless rendering "
+        "(is Mesa's libOSMesa installed?)");
 }
 
 OsMesaContext::~OsMesaContext() { OSMesaDestroyContext(static_cast<OSMesaContext>(context_)); }
@@ -31,8 +38,7 @@ void OsMesaContext::bind(int width, int height) {
 
 void OsMesaContext::makeCurrent() {
   if (!OSMesaMakeCurrent(static_cast<OSMesaContext>(context_), buffer_.data(), GL_UNSIGNED_BYTE, width_, height_))
-    throw Error("OSMesaMakeCurrent failed for a " + std::to_string(width_) + "x" + std::to_string(height_) +
-                " image");
+    throw Error("OSMesaMakeCurrent failed for a " + std::to_string(width_) + "x" + std::to_string(height_) + " image");
 }
 
 bool OsMesaContext::isCurrent() const { return OSMesaGetCurrentContext() == context_; }

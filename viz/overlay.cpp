@@ -26,22 +26,32 @@ namespace {
 
 int vtkLineType(LineStyle s) {
   switch (s) {
-    case LineStyle::Solid: return vtkPen::SOLID_LINE;
-    case LineStyle::Dashed: return vtkPen::DASH_LINE;
-    case LineStyle::Dotted: return vtkPen::DOT_LINE;
-    case LineStyle::None: return vtkPen::NO_PEN;
+    case LineStyle::Solid:
+      return vtkPen::SOLID_LINE;
+    case LineStyle::Dashed:
+      return vtkPen::DASH_LINE;
+    case LineStyle::Dotted:
+      return vtkPen::DOT_LINE;
+    case LineStyle::None:
+      return vtkPen::NO_PEN;
   }
   return vtkPen::SOLID_LINE;
 }
 
 int vtkMarker(MarkerStyle m) {
   switch (m) {
-    case MarkerStyle::None: return VTK_MARKER_NONE;
-    case MarkerStyle::Circle: return VTK_MARKER_CIRCLE;
-    case MarkerStyle::Square: return VTK_MARKER_SQUARE;
-    case MarkerStyle::Diamond: return VTK_MARKER_DIAMOND;
-    case MarkerStyle::Cross: return VTK_MARKER_CROSS;
-    case MarkerStyle::Plus: return VTK_MARKER_PLUS;
+    case MarkerStyle::None:
+      return VTK_MARKER_NONE;
+    case MarkerStyle::Circle:
+      return VTK_MARKER_CIRCLE;
+    case MarkerStyle::Square:
+      return VTK_MARKER_SQUARE;
+    case MarkerStyle::Diamond:
+      return VTK_MARKER_DIAMOND;
+    case MarkerStyle::Cross:
+      return VTK_MARKER_CROSS;
+    case MarkerStyle::Plus:
+      return VTK_MARKER_PLUS;
   }
   return VTK_MARKER_NONE;
 }
@@ -51,7 +61,7 @@ class OverlayItem : public vtkContextItem {
   static OverlayItem* New();
   vtkTypeMacro(OverlayItem, vtkContextItem)
 
-  Overlay overlay;
+      Overlay overlay;
 
   bool Paint(vtkContext2D* painter) override {
     painter->GetPen()->SetLineType(vtkPen::NO_PEN);
@@ -202,8 +212,8 @@ void addColorBar(Overlay& overlay, const ColorScale& scale, std::pair<double, do
                  float width, float height, double style) {
   constexpr int kSteps = 128;
   for (int i = 0; i < kSteps; ++i)
-    overlay.rects.push_back({x, y + height * i / kSteps, width, height / kSteps + 1.f,
-                             mapColor(scale.map, (i + 0.5) / kSteps)});
+    overlay.rects.push_back(
+        {x, y + height * i / kSteps, width, height / kSteps + 1.f, mapColor(scale.map, (i + 0.5) / kSteps)});
   const float frame = static_cast<float>(style);
   overlay.lines.push_back({x, y, x + width, y, kAxis, frame});
   overlay.lines.push_back({x, y + height, x + width, y + height, kAxis, frame});
@@ -226,8 +236,8 @@ void addColorBar(Overlay& overlay, const ColorScale& scale, std::pair<double, do
   label.horizontal = VTK_TEXT_CENTERED;
   label.vertical = VTK_TEXT_TOP;
   label.angle = 90;
-  overlay.texts.push_back({x + width + px(18, style) + widest + px(kAxisTitleFont + 6, style), y + height / 2,
-                           scale.label, label});
+  overlay.texts.push_back(
+      {x + width + px(18, style) + widest + px(kAxisTitleFont + 6, style), y + height / 2, scale.label, label});
 }
 
 void addScaleBar(Overlay& overlay, double metres_per_pixel, ImageSize viewport, double style) {
@@ -238,7 +248,8 @@ void addScaleBar(Overlay& overlay, double metres_per_pixel, ImageSize viewport, 
   const float bar = static_cast<float>(length / metres_per_pixel);
   const float x = px(40, style), y = px(40, style), tick = px(8, style);
   const float w = static_cast<float>(3 * style);
-  overlay.rects.push_back({x - px(10, style), y - px(12, style), bar + px(20, style), float(px(52, style)), kBackground});
+  overlay.rects.push_back(
+      {x - px(10, style), y - px(12, style), bar + px(20, style), float(px(52, style)), kBackground});
   overlay.lines.push_back({x, y, x + bar, y, kText, w});
   overlay.lines.push_back({x, y - tick / 2, x, y + tick, kText, w});
   overlay.lines.push_back({x + bar, y - tick / 2, x + bar, y + tick, kText, w});

@@ -25,8 +25,8 @@ inline constexpr Color kGrid{0.86f, 0.86f, 0.86f};
 inline constexpr Color kBackground{1.f, 1.f, 1.f};
 
 // Font sizes at 1600x1000 [px].
-inline constexpr double kTitleFont = 30, kSubtitleFont = 19, kPanelTitleFont = 23, kAxisTitleFont = 21,
-                        kTickFont = 18, kLegendFont = 20;
+inline constexpr double kTitleFont = 30, kSubtitleFont = 19, kPanelTitleFont = 23, kAxisTitleFont = 21, kTickFont = 18,
+                        kLegendFont = 20;
 // About one tick label per this many pixels along an axis (at 1600x1000).
 inline constexpr double kXTickSpacing = 120, kYTickSpacing = 70;
 
@@ -37,9 +37,9 @@ struct TextStyle {
   double size = kTickFont;
   Color color = kText;
   bool bold = false;
-  int horizontal = VTK_TEXT_LEFT;   // VTK_TEXT_LEFT / CENTERED / RIGHT
-  int vertical = VTK_TEXT_BOTTOM;   // VTK_TEXT_BOTTOM / CENTERED / TOP
-  double angle = 0;                 // degrees, counter-clockwise
+  int horizontal = VTK_TEXT_LEFT;  // VTK_TEXT_LEFT / CENTERED / RIGHT
+  int vertical = VTK_TEXT_BOTTOM;  // VTK_TEXT_BOTTOM / CENTERED / TOP
+  double angle = 0;                // degrees, counter-clockwise
 };
 
 // DejaVu Sans where installed (fonts-dejavu-core): VTK's embedded Arial draws square
@@ -75,8 +75,8 @@ struct Overlay {
   };
   // A data series: a line through the points, and/or a marker at each.
   struct Polyline {
-    std::vector<float> xy;             // x0, y0, x1, y1, ...
-    std::vector<unsigned char> rgba;   // a colour per point, or empty for `color`
+    std::vector<float> xy;            // x0, y0, x1, y1, ...
+    std::vector<unsigned char> rgba;  // a colour per point, or empty for `color`
     Color color;
     float width = 1;
     LineStyle style = LineStyle::Solid;
@@ -89,7 +89,7 @@ struct Overlay {
   std::vector<Marker> markers;
   std::vector<Text> texts;
   std::optional<std::array<int, 4>> clip;  // x, y, width, height
-  double style = 1;  // font scale for texts
+  double style = 1;                        // font scale for texts
 };
 
 void addOverlayItem(vtkContextScene* scene, Overlay overlay);

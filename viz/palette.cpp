@@ -46,9 +46,12 @@ Color scanColor(std::size_t index) {
 
 Color mapColor(ColorMap map, double t) {
   switch (map) {
-    case ColorMap::Plasma: return interpolate(kPlasma, t);
-    case ColorMap::Turbo: return interpolate(kTurbo, t);
-    case ColorMap::Viridis: break;
+    case ColorMap::Plasma:
+      return interpolate(kPlasma, t);
+    case ColorMap::Turbo:
+      return interpolate(kTurbo, t);
+    case ColorMap::Viridis:
+      break;
   }
   return interpolate(kViridis, t);
 }

@@ -80,15 +80,16 @@ std::optional<std::pair<ColorScale, std::pair<double, double>>> sceneColorScale(
   if (panel.color_scale) {
     scale = *panel.color_scale;
   } else {
-    scale.label = first->coloring == CloudColoring::Height ? "height [m]"
-                  : first->coloring == CloudColoring::Intensity ? "intensity" : "value";
+    scale.label = first->coloring == CloudColoring::Height      ? "height [m]"
+                  : first->coloring == CloudColoring::Intensity ? "intensity"
+                                                                : "value";
   }
   const auto range = scale.range ? *scale.range : percentileRange(std::move(all), 0.02, 0.98);
   return std::make_pair(scale, range);
 }
 
-void addCloud(vtkRenderer* renderer, const CloudLayer& cloud, const std::optional<std::pair<ColorScale, std::pair<double, double>>>& scale,
-              double style) {
+void addCloud(vtkRenderer* renderer, const CloudLayer& cloud,
+              const std::optional<std::pair<ColorScale, std::pair<double, double>>>& scale, double style) {
   if (cloud.points.empty()) return;
   auto poly = pointsPolyData(cloud.points);
   auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
@@ -223,7 +224,9 @@ void addSceneDecorations(Overlay& overlay, const ScenePanel& panel, ImageSize fr
                          double style) {
   const int content_width = frame.width - insets.right, content_height = frame.height - insets.top;
   if (!panel.title.empty())
-    overlay.texts.push_back({content_width / 2.f, float(frame.height - px(12, style)), panel.title,
+    overlay.texts.push_back({content_width / 2.f,
+                             float(frame.height - px(12, style)),
+                             panel.title,
                              {kPanelTitleFont, kText, true, VTK_TEXT_CENTERED, VTK_TEXT_TOP, 0}});
   if (const auto scale = sceneColorScale(panel)) {
     const float height = content_height * 0.7f;
@@ -247,7 +250,10 @@ vtkSmartPointer<vtkRenderer> buildSceneContent(const ScenePanel& panel, ImageSiz
     const double* focus = camera->GetFocalPoint();
     if (plot)
       *plot = PlotArea{{0, 0, double(viewport.width), double(viewport.height)},
-                       focus[0] - half_w, focus[0] + half_w, focus[1] - half_h, focus[1] + half_h};
+                       focus[0] - half_w,
+                       focus[0] + half_w,
+                       focus[1] - half_h,
+                       focus[1] + half_h};
     if (panel.scale_bar) {
       Overlay overlay;
       overlay.style = style;

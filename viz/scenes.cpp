@@ -140,8 +140,8 @@ void applyCamera(vtkRenderer* renderer, const Camera& spec, ImageSize viewport) 
     }
     case Camera::Kind::Follow: {
       const Eigen::Vector3d forward(std::cos(spec.vehicle_heading), std::sin(spec.vehicle_heading), 0);
-      const Eigen::Vector3d eye = spec.vehicle_position - forward * spec.follow_distance +
-                                  Eigen::Vector3d::UnitZ() * spec.follow_height;
+      const Eigen::Vector3d eye =
+          spec.vehicle_position - forward * spec.follow_distance + Eigen::Vector3d::UnitZ() * spec.follow_height;
       const Eigen::Vector3d target = spec.vehicle_position + forward * 0.4 * spec.follow_distance;
       camera->ParallelProjectionOff();
       camera->SetViewAngle(50);
@@ -225,7 +225,8 @@ FigureScene buildFigureScene(const Figure& figure, ImageSize window, double styl
       addSceneDecorations(overlay, panel, c.viewport, insets, style);
       addOverlay(frame, std::move(overlay));
       scene.renderers.push_back(frame);
-      const ImageSize content{std::max(1, c.viewport.width - insets.right), std::max(1, c.viewport.height - insets.top)};
+      const ImageSize content{std::max(1, c.viewport.width - insets.right),
+                              std::max(1, c.viewport.height - insets.top)};
       auto renderer = buildSceneContent(panel, content, style, &plot);
       renderer->SetViewport(c.x0, c.y0, c.x0 + double(content.width) / window.width,
                             c.y0 + double(content.height) / window.height);

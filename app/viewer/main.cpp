@@ -88,12 +88,13 @@ int runViewer(viewer::ViewerOptions options) {
     throw Error(std::string("no display (DISPLAY is not set): the viewer needs a desktop session; ") + kHeadlessHint);
 
   // Reading everything before opening the window: bad input fails fast and clearly.
-  viewer::ViewerData data = viewer::loadViewerData(options.results, options.recording, options.metrics, options.prior_map);
+  viewer::ViewerData data =
+      viewer::loadViewerData(options.results, options.recording, options.metrics, options.prior_map);
 
   glfwSetErrorCallback(onGlfwError);
   if (!glfwInit())
-    throw Error("cannot open a window on display '" + std::string(display ? display : wayland) + "' (" +
-                g_glfw_error + "); " + kHeadlessHint);
+    throw Error("cannot open a window on display '" + std::string(display ? display : wayland) + "' (" + g_glfw_error +
+                "); " + kHeadlessHint);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 2);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
@@ -143,8 +144,10 @@ int runViewer(viewer::ViewerOptions options) {
     while (!glfwWindowShouldClose(window) && !ui.quitRequested()) {
       const auto frame_start = std::chrono::steady_clock::now();
       // Idle, the viewer sleeps until input; ImGui settles in the frames after it.
-      if (scripted || ui.animating() || recent_input > 0) glfwPollEvents();
-      else glfwWaitEventsTimeout(0.5);
+      if (scripted || ui.animating() || recent_input > 0)
+        glfwPollEvents();
+      else
+        glfwWaitEventsTimeout(0.5);
       int fb_width = 0, fb_height = 0;
       glfwGetFramebufferSize(window, &fb_width, &fb_height);
       ImGui_ImplOpenGL3_NewFrame();
@@ -180,7 +183,8 @@ int runViewer(viewer::ViewerOptions options) {
                          io.MouseWheel != 0 || io.InputQueueCharacters.Size > 0 ||
                          std::any_of(std::begin(io.KeysDown), std::end(io.KeysDown), [](bool d) { return d; });
       recent_input = input ? kFramesBeforeCapture : std::max(0, recent_input - 1);
-      frame_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count());
+      frame_ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count());
     }
     if (options.stats) printStats(frame_ms, ui);
     glfwMakeContextCurrent(window);
@@ -219,11 +223,13 @@ int main(int argc, char** argv) {
   app.add_option("--camera", options.camera, "Camera: birdseye, follow or free")->capture_default_str();
   app.add_option("--point-size", options.point_size, "Point size in pixels")->capture_default_str();
   app.add_option("--map-voxel", options.map.voxel_size, "Map voxel size [m]")->capture_default_str();
-  app.add_option("--map-frames", options.map.max_frames, "Scans accumulated into the map at most")->capture_default_str();
+  app.add_option("--map-frames", options.map.max_frames, "Scans accumulated into the map at most")
+      ->capture_default_str();
   app.add_option("--size", size, "Window size WIDTHxHEIGHT")->capture_default_str();
   app.add_option("--screenshot", options.screenshot, "Write the whole window as PNG once the map is complete");
   app.add_option("--save-view", options.view_png, "Write the 3D view alone as PNG once the map is complete");
-  app.add_option("--save-pair", options.pair_png, "Write the pair alignment view alone as PNG once the map is complete");
+  app.add_option("--save-pair", options.pair_png,
+                 "Write the pair alignment view alone as PNG once the map is complete");
   app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view / --save-pair files");
   app.add_flag("--play", options.play, "Start playing (with --screenshot: capture at the end of playback)");
   app.add_flag("--stats", options.stats, "Print frame times and the map's build time on exit");

@@ -36,8 +36,10 @@ void frameReportTable(const std::vector<MethodRun>& methods, std::size_t frame) 
     ImGui::TextUnformatted(label);
     for (const MethodRun& m : methods) {
       ImGui::TableNextColumn();
-      if (frame >= m.reports.size()) ImGui::TextDisabled("-");
-      else cell(m.reports[frame]);
+      if (frame >= m.reports.size())
+        ImGui::TextDisabled("-");
+      else
+        cell(m.reports[frame]);
     }
   };
   row("fitness [m^2]", [](const FrameReport& r) { ImGui::Text("%.4g", r.fitness); });
@@ -46,8 +48,10 @@ void frameReportTable(const std::vector<MethodRun>& methods, std::size_t frame) 
   row("points", [](const FrameReport& r) { ImGui::Text("%zu/%zu", r.points_used, r.points_in); });
   row("time", [](const FrameReport& r) { ImGui::Text("%.1f ms", r.time_ms); });
   row("flagged", [](const FrameReport& r) {
-    if (r.flagged) ImGui::TextColored(ImVec4(1, 0.35f, 0.35f, 1), "yes %s", r.reason.c_str());
-    else ImGui::TextUnformatted("no");
+    if (r.flagged)
+      ImGui::TextColored(ImVec4(1, 0.35f, 0.35f, 1), "yes %s", r.reason.c_str());
+    else
+      ImGui::TextUnformatted("no");
   });
   ImGui::EndTable();
 }

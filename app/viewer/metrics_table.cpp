@@ -47,10 +47,8 @@ constexpr Row kEvaluationRows[] = {
 
 // What a run alone says (no ground truth to evaluate against).
 constexpr Row kRunRows[] = {
-    {"frames", "/totals/frames", "%.0f", Best::None},
-    {"Hz", "/totals/hz", "%.1f", Best::Highest},
-    {"median time [ms]", "/totals/median_ms", "%.1f"},
-    {"mean time [ms]", "/totals/mean_ms", "%.1f"},
+    {"frames", "/totals/frames", "%.0f", Best::None},  {"Hz", "/totals/hz", "%.1f", Best::Highest},
+    {"median time [ms]", "/totals/median_ms", "%.1f"}, {"mean time [ms]", "/totals/mean_ms", "%.1f"},
     {"failures", "/totals/failures", "%.0f"},
 };
 
@@ -86,9 +84,8 @@ MetricsTable metricsTable(const ViewerData& data) {
       std::vector<std::string> cells;
       for (const MethodRun& run : data.methods) {
         const auto& entries = data.metrics["methods"];
-        const auto entry = std::find_if(entries.begin(), entries.end(), [&](const nlohmann::json& e) {
-          return e.value("method", "") == run.name;
-        });
+        const auto entry = std::find_if(entries.begin(), entries.end(),
+                                        [&](const nlohmann::json& e) { return e.value("method", "") == run.name; });
         cells.push_back(entry == entries.end() ? "-" : number(at(*entry, row.pointer), row.format));
       }
       addRow(table, row.label, std::move(cells), row.best);
@@ -106,9 +103,10 @@ MetricsTable metricsTable(const ViewerData& data) {
   }
   std::vector<std::string> flagged;
   for (const MethodRun& run : data.methods)
-    flagged.push_back(run.reports.empty() ? "-"
-                                          : std::to_string(std::count_if(run.reports.begin(), run.reports.end(),
-                                                                         [](const FrameReport& r) { return r.flagged; })));
+    flagged.push_back(run.reports.empty()
+                          ? "-"
+                          : std::to_string(std::count_if(run.reports.begin(), run.reports.end(),
+                                                         [](const FrameReport& r) { return r.flagged; })));
   addRow(table, "flagged frames", std::move(flagged), Best::Lowest);
   return table;
 }

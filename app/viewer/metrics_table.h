@@ -10,9 +10,9 @@
 namespace lidarloc::viewer {
 
 struct MetricsTable {
-  std::string source;                 // where the numbers come from
-  std::vector<std::string> methods;   // column heads
-  std::vector<std::string> rows;      // row heads, with units
+  std::string source;                           // where the numbers come from
+  std::vector<std::string> methods;             // column heads
+  std::vector<std::string> rows;                // row heads, with units
   std::vector<std::vector<std::string>> cells;  // [row][method], "-" where unknown
   // [row]: the columns holding the row's best value (lowest error, highest rate), empty
   // where fewer than two methods have a value or the row has no best (counts).

@@ -27,24 +27,24 @@ std::vector<FrameReport> readFrameReports(const std::filesystem::path& path);
 struct MethodRun {
   std::string name;
   std::filesystem::path folder;
-  std::vector<Pose> poses;             // sensor poses, one per frame (poses_kitti.txt)
-  std::vector<FrameReport> reports;    // empty when frames.csv is absent
-  nlohmann::json run_info;             // run.json, or null
+  std::vector<Pose> poses;           // sensor poses, one per frame (poses_kitti.txt)
+  std::vector<FrameReport> reports;  // empty when frames.csv is absent
+  nlohmann::json run_info;           // run.json, or null
 };
 
 struct ViewerData {
   std::optional<Recording> recording;
   std::vector<MethodRun> methods;
-  std::vector<Pose> reference;    // ground truth sensor poses, empty when there is none
-  std::vector<double> timestamps; // one per frame
+  std::vector<Pose> reference;     // ground truth sensor poses, empty when there is none
+  std::vector<double> timestamps;  // one per frame
   // A prior map folder to show (`view --prior-map`, else the one a `lidarloc localize`
   // run's run.json names, when it is there); empty when none.
   std::filesystem::path prior_map;
   // The evaluation as metrics.json holds it ({"methods": [...]}): the file of
   // `lidarloc eval` when there is one, else computed here against the reference.
   nlohmann::json metrics;
-  std::string metrics_source;     // where the metrics come from, for the panel
-  std::string evaluation_error;   // why there are none, when evaluating failed
+  std::string metrics_source;    // where the metrics come from, for the panel
+  std::string evaluation_error;  // why there are none, when evaluating failed
   // Per method, per frame: ATE translation error [m] after the evaluation's alignment
   // (NaN at frames without an associated pose); empty without an evaluation.
   std::vector<std::vector<double>> ate_errors;

@@ -70,8 +70,7 @@ MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapO
     : recording_(&recording), poses_(std::move(poses)), options_(options) {
   const std::size_t n = std::min(poses_.size(), recording.size());
   const std::size_t used = std::min(n, std::max<std::size_t>(options_.max_frames, 1));
-  for (std::size_t k = 0; k < used; ++k)
-    frame_indices_.push_back(used > 1 ? k * (n - 1) / (used - 1) : 0);
+  for (std::size_t k = 0; k < used; ++k) frame_indices_.push_back(used > 1 ? k * (n - 1) / (used - 1) : 0);
   published_ = std::make_shared<const MapCloud>();
   thread_ = std::thread([this] { run(); });
 }
@@ -120,8 +119,10 @@ void MapBuilder::run() {
     ++version_;
   };
   try {
-    if (prior_map_.empty()) accumulateScans(grid, map, publish);
-    else loadPriorMap(grid, map);
+    if (prior_map_.empty())
+      accumulateScans(grid, map, publish);
+    else
+      loadPriorMap(grid, map);
   } catch (const Error& e) {
     std::lock_guard<std::mutex> lock(mutex_);
     error_ = e.what();
@@ -154,7 +155,9 @@ void MapBuilder::loadPriorMap(VoxelDownsampler& grid, MapCloud& map) {
   // Cells of the ground plane within the radius of a pose of the path.
   constexpr double kCell = 10.0;
   const int reach = static_cast<int>(std::ceil(kPriorMapViewRadius / kCell));
-  auto key = [](std::int64_t i, std::int64_t j) { return static_cast<std::uint64_t>(i) << 32 ^ static_cast<std::uint32_t>(j); };
+  auto key = [](std::int64_t i, std::int64_t j) {
+    return static_cast<std::uint64_t>(i) << 32 ^ static_cast<std::uint32_t>(j);
+  };
   std::unordered_set<std::uint64_t> near;
   for (const Pose& pose : poses_) {
     const auto ci = static_cast<std::int64_t>(std::floor(pose.translation().x() / kCell));

@@ -46,9 +46,9 @@ class ScanCache {
 };
 
 struct MapOptions {
-  double voxel_size = 0.4;          // [m], one point kept per voxel
-  std::size_t max_frames = 400;     // frames used, evenly spread over the recording
-  std::size_t max_points = 3000000; // voxels beyond this are dropped (the map says so)
+  double voxel_size = 0.4;           // [m], one point kept per voxel
+  std::size_t max_frames = 400;      // frames used, evenly spread over the recording
+  std::size_t max_points = 3000000;  // voxels beyond this are dropped (the map says so)
 };
 
 struct MapCloud {

@@ -43,7 +43,9 @@ std::optional<double> timePlot(const char* id, const std::string& title, const s
     draw->AddText(ImVec2(origin.x + 10 + title_width, origin.y + 2), dim_color, "(log)");
   }
   const double t0 = times.front(), t1 = std::max(times.back(), times.front() + 1e-9);
-  auto toX = [&](double t) { return static_cast<float>(plot_min.x + (t - t0) / (t1 - t0) * (plot_max.x - plot_min.x)); };
+  auto toX = [&](double t) {
+    return static_cast<float>(plot_min.x + (t - t0) / (t1 - t0) * (plot_max.x - plot_min.x));
+  };
   auto toY = [&](double v) { return static_cast<float>(plot_max.y - range->fraction(v) * (plot_max.y - plot_min.y)); };
 
   char label[64];

@@ -165,8 +165,7 @@ void ViewerUi::State::rebuildPair() {
     const auto source = scans->get(current - 1);
     const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
     const Pose source_to_target = poses[current].inverse() * poses[current - 1];
-    const viz::Figure figure =
-        plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
+    const viz::Figure figure = plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
     for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
       auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
       renderer->SetViewport(0, panel == 0 ? 0.5 : 0.0, 1, panel == 0 ? 1.0 : 0.5);

@@ -65,8 +65,10 @@ TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose
     const RollPitchYaw rpy = rpyFromRotation(poses[i].rotation());
     const double angles[3] = {rpy.roll, rpy.pitch, rpy.yaw};
     for (int k = 0; k < 3; ++k) {
-      if (i > 0) unwrap[k] += wrapAngle(angles[k] - previous[k]);
-      else unwrap[k] = angles[k];
+      if (i > 0)
+        unwrap[k] += wrapAngle(angles[k] - previous[k]);
+      else
+        unwrap[k] = angles[k];
       previous[k] = angles[k];
     }
     s.roll.push_back(unwrap[0] * kRadToDeg);
@@ -140,17 +142,24 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   s.reference_series = seriesOf(s.data.reference, s.data.reference);
   for (double t : s.data.timestamps) s.plot_times.push_back(t - s.data.timestamps.front());
 
-
-  if (options.coloring == "height") s.coloring = PointColoring::Height;
-  else if (options.coloring == "intensity") s.coloring = PointColoring::Intensity;
-  else if (options.coloring == "scan") s.coloring = PointColoring::Scan;
-  else throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
+  if (options.coloring == "height")
+    s.coloring = PointColoring::Height;
+  else if (options.coloring == "intensity")
+    s.coloring = PointColoring::Intensity;
+  else if (options.coloring == "scan")
+    s.coloring = PointColoring::Scan;
+  else
+    throw Error("--color must be height, intensity or scan, not '" + options.coloring + "'");
   s.scan_own_color = !options.scan_like_map;
   s.views_swapped = options.swap_views;
-  if (options.camera == "free") s.camera_mode = CameraMode::Free;
-  else if (options.camera == "birdseye") s.camera_mode = CameraMode::BirdsEye;
-  else if (options.camera == "follow") s.camera_mode = CameraMode::Follow;
-  else throw Error("--camera must be free, birdseye or follow, not '" + options.camera + "'");
+  if (options.camera == "free")
+    s.camera_mode = CameraMode::Free;
+  else if (options.camera == "birdseye")
+    s.camera_mode = CameraMode::BirdsEye;
+  else if (options.camera == "follow")
+    s.camera_mode = CameraMode::Follow;
+  else
+    throw Error("--camera must be free, birdseye or follow, not '" + options.camera + "'");
   s.point_size = options.point_size;
   s.playing = options.play;
   if (options.frame) {
@@ -190,9 +199,7 @@ std::string ViewerUi::mapSummary() const {
   return text;
 }
 
-void ViewerUi::savePair(const fs::path& path) {
-  writeFileAtomically(path, viz::encodePng(s_->pair_view->readImage()));
-}
+void ViewerUi::savePair(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->pair_view->readImage())); }
 
 void ViewerUi::saveView(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->main_view->readImage())); }
 
@@ -210,30 +217,58 @@ void ViewerUi::frame(int window_width, int window_height) {
   for (const KeyPress& k : keys) {
     const int step = k.shift ? 10 : 1;
     switch (k.key) {
-      case GLFW_KEY_SPACE: s.playing = !s.playing, s.play_time = s.data.timestamps[s.current]; break;
-      case GLFW_KEY_RIGHT: s.playing = false, s.setFrame(s.current + step); break;
+      case GLFW_KEY_SPACE:
+        s.playing = !s.playing, s.play_time = s.data.timestamps[s.current];
+        break;
+      case GLFW_KEY_RIGHT:
+        s.playing = false, s.setFrame(s.current + step);
+        break;
       case GLFW_KEY_LEFT:
         s.playing = false, s.setFrame(s.current >= static_cast<std::size_t>(step) ? s.current - step : 0);
         break;
-      case GLFW_KEY_HOME: s.setFrame(0); break;
-      case GLFW_KEY_END: s.setFrame(s.frames() - 1); break;
+      case GLFW_KEY_HOME:
+        s.setFrame(0);
+        break;
+      case GLFW_KEY_END:
+        s.setFrame(s.frames() - 1);
+        break;
       case GLFW_KEY_EQUAL:
-      case GLFW_KEY_KP_ADD: s.speed_index = std::min(s.speed_index + 1, 5); break;
+      case GLFW_KEY_KP_ADD:
+        s.speed_index = std::min(s.speed_index + 1, 5);
+        break;
       case GLFW_KEY_MINUS:
-      case GLFW_KEY_KP_SUBTRACT: s.speed_index = std::max(s.speed_index - 1, 0); break;
-      case GLFW_KEY_B: s.setCameraMode(CameraMode::BirdsEye); break;
-      case GLFW_KEY_F: s.setCameraMode(CameraMode::Follow); break;
-      case GLFW_KEY_C: s.setCameraMode(CameraMode::Free); break;
-      case GLFW_KEY_R: s.reset_main_camera = s.reset_pair_camera = true; break;
-      case GLFW_KEY_M: s.show_map = !s.show_map; break;
-      case GLFW_KEY_X: s.views_swapped = !s.views_swapped; break;
+      case GLFW_KEY_KP_SUBTRACT:
+        s.speed_index = std::max(s.speed_index - 1, 0);
+        break;
+      case GLFW_KEY_B:
+        s.setCameraMode(CameraMode::BirdsEye);
+        break;
+      case GLFW_KEY_F:
+        s.setCameraMode(CameraMode::Follow);
+        break;
+      case GLFW_KEY_C:
+        s.setCameraMode(CameraMode::Free);
+        break;
+      case GLFW_KEY_R:
+        s.reset_main_camera = s.reset_pair_camera = true;
+        break;
+      case GLFW_KEY_M:
+        s.show_map = !s.show_map;
+        break;
+      case GLFW_KEY_X:
+        s.views_swapped = !s.views_swapped;
+        break;
       case GLFW_KEY_K:
         s.coloring = static_cast<PointColoring>((static_cast<int>(s.coloring) + 1) % 3);
         s.map_colors_dirty = s.scene_dirty = true;
         break;
-      case GLFW_KEY_P: s.requestSave(s.defaultSavePath()); break;
+      case GLFW_KEY_P:
+        s.requestSave(s.defaultSavePath());
+        break;
       case GLFW_KEY_H:
-      case GLFW_KEY_F1: s.show_help = !s.show_help; break;
+      case GLFW_KEY_F1:
+        s.show_help = !s.show_help;
+        break;
       case GLFW_KEY_Q:
         if (k.ctrl) s.quit = true;
         break;
@@ -250,8 +285,10 @@ void ViewerUi::frame(int window_width, int window_height) {
     std::size_t next = s.current;
     while (next + 1 < s.frames() && s.data.timestamps[next + 1] <= s.play_time) ++next;
     s.setFrame(next);
-    if (next + 1 >= s.frames()) s.playing = false;
-    else if (s.scans) s.scans->prefetch(next + 1);
+    if (next + 1 >= s.frames())
+      s.playing = false;
+    else if (s.scans)
+      s.scans->prefetch(next + 1);
   }
 
   s.pollMap();
@@ -292,8 +329,10 @@ void ViewerUi::frame(int window_width, int window_height) {
         s.chosen = static_cast<int>(m), s.scene_dirty = true;
       ImGui::PopID();
     }
-    if (s.hasMethods()) ImGui::TextDisabled("checkbox: shown; dot: places the scan (keys 1-9)");
-    else ImGui::TextDisabled("no method results (give a `lidarloc run` folder)");
+    if (s.hasMethods())
+      ImGui::TextDisabled("checkbox: shown; dot: places the scan (keys 1-9)");
+    else
+      ImGui::TextDisabled("no method results (give a `lidarloc run` folder)");
   }
   if (ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) {
     int coloring = static_cast<int>(s.coloring);
@@ -336,14 +375,16 @@ void ViewerUi::frame(int window_width, int window_height) {
     }
   }
   if (ImGui::CollapsingHeader("Camera", ImGuiTreeNodeFlags_DefaultOpen)) {
-    if (ImGui::RadioButton("bird's-eye (B)", s.camera_mode == CameraMode::BirdsEye)) s.setCameraMode(CameraMode::BirdsEye);
+    if (ImGui::RadioButton("bird's-eye (B)", s.camera_mode == CameraMode::BirdsEye))
+      s.setCameraMode(CameraMode::BirdsEye);
     ImGui::SameLine();
     if (ImGui::RadioButton("follow (F)", s.camera_mode == CameraMode::Follow)) s.setCameraMode(CameraMode::Follow);
     ImGui::SameLine();
     if (ImGui::RadioButton("free (C)", s.camera_mode == CameraMode::Free)) s.setCameraMode(CameraMode::Free);
     if (ImGui::Button("reset (R)")) s.reset_main_camera = s.reset_pair_camera = true;
     ImGui::SameLine();
-    if (ImGui::Button(s.views_swapped ? "3D view large (X)" : "pair view large (X)")) s.views_swapped = !s.views_swapped;
+    if (ImGui::Button(s.views_swapped ? "3D view large (X)" : "pair view large (X)"))
+      s.views_swapped = !s.views_swapped;
     ImGui::SameLine();
     if (ImGui::Button("save PNG (P)")) s.requestSave(s.defaultSavePath());
     if (!s.status.empty()) ImGui::TextWrapped("%s", s.status.c_str());
@@ -407,7 +448,7 @@ void ViewerUi::frame(int window_width, int window_height) {
       [&](ImVec2 origin, int, int h) {
         ImDrawList* draw = ImGui::GetWindowDrawList();
         if (s.current == 0 || !s.hasPairPoses() || !s.data.hasScans()) {
-          caption(ImVec2(origin.x + 6, origin.y + 4), !s.data.hasScans()   ? "no scans (--gt RECORDING)"
+          caption(ImVec2(origin.x + 6, origin.y + 4), !s.data.hasScans()  ? "no scans (--gt RECORDING)"
                                                       : !s.hasPairPoses() ? "no poses to align the pair with"
                                                                           : "no pair at the first frame");
           return;
@@ -468,8 +509,8 @@ void ViewerUi::frame(int window_width, int window_height) {
         series.push_back({&(s.method_series[m].*plot.member), c.r, c.g, c.b});
       }
     if (index % columns) ImGui::SameLine();
-    if (auto picked = timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h,
-                               is_error)) {
+    if (auto picked =
+            timePlot(plot.title, plot.title, s.plot_times, series, s.plot_times[s.current], plot_w, plot_h, is_error)) {
       const auto it = std::lower_bound(s.plot_times.begin(), s.plot_times.end(), *picked);
       s.playing = false;
       s.setFrame(static_cast<std::size_t>(std::min<std::ptrdiff_t>(it - s.plot_times.begin(), s.frames() - 1)));

@@ -15,22 +15,22 @@ namespace lidarloc::viewer {
 struct ViewerOptions {
   std::filesystem::path results;
   std::filesystem::path recording;
-  std::filesystem::path metrics;         // metrics.json of `lidarloc eval`, or empty
-  std::filesystem::path prior_map;       // a map folder of `lidarloc map` to show, or empty
-  std::optional<std::size_t> frame;      // start at this frame index
-  std::string method;                    // method placing the scan; empty: the first
-  std::string coloring = "height";       // height, intensity or scan
-  bool scan_like_map = false;            // the current scan coloured as the map (else in its method's colour)
-  bool swap_views = false;               // the pair view large, the 3D view small
-  std::string camera = "birdseye";       // free, birdseye or follow
+  std::filesystem::path metrics;     // metrics.json of `lidarloc eval`, or empty
+  std::filesystem::path prior_map;   // a map folder of `lidarloc map` to show, or empty
+  std::optional<std::size_t> frame;  // start at this frame index
+  std::string method;                // method placing the scan; empty: the first
+  std::string coloring = "height";   // height, intensity or scan
+  bool scan_like_map = false;        // the current scan coloured as the map (else in its method's colour)
+  bool swap_views = false;           // the pair view large, the 3D view small
+  std::string camera = "birdseye";   // free, birdseye or follow
   float point_size = 2.f;
   MapOptions map;
-  std::filesystem::path screenshot;      // whole window PNG, then go on (or exit)
-  std::filesystem::path view_png;        // the 3D view alone PNG
-  std::filesystem::path pair_png;        // the pair alignment view alone PNG
+  std::filesystem::path screenshot;  // whole window PNG, then go on (or exit)
+  std::filesystem::path view_png;    // the 3D view alone PNG
+  std::filesystem::path pair_png;    // the pair alignment view alone PNG
   bool exit_after = false;
-  bool play = false;                     // start playing (scripted: capture at the end)
-  bool stats = false;                    // print frame and map timings on exit
+  bool play = false;   // start playing (scripted: capture at the end)
+  bool stats = false;  // print frame and map timings on exit
   int width = 1600, height = 1000;
 };
 

@@ -50,11 +50,20 @@ struct VtkView::Impl {
   static void onContextEvent(vtkObject*, unsigned long event, void* client, void* call) {
     auto* self = static_cast<Impl*>(client);
     switch (event) {
-      case vtkCommand::WindowMakeCurrentEvent: self->make_current(); break;
-      case vtkCommand::WindowIsCurrentEvent: *static_cast<bool*>(call) = self->is_current(); break;
-      case vtkCommand::WindowSupportsOpenGLEvent: *static_cast<int*>(call) = 1; break;
-      case vtkCommand::WindowIsDirectEvent: *static_cast<int*>(call) = 1; break;
-      default: break;
+      case vtkCommand::WindowMakeCurrentEvent:
+        self->make_current();
+        break;
+      case vtkCommand::WindowIsCurrentEvent:
+        *static_cast<bool*>(call) = self->is_current();
+        break;
+      case vtkCommand::WindowSupportsOpenGLEvent:
+        *static_cast<int*>(call) = 1;
+        break;
+      case vtkCommand::WindowIsDirectEvent:
+        *static_cast<int*>(call) = 1;
+        break;
+      default:
+        break;
     }
   }
 };
@@ -154,7 +163,9 @@ void VtkView::mouseButton(Button button, bool pressed, int x, int y, bool ctrl, 
   impl_->interactor->SetEventInformationFlipY(x, y, ctrl, shift);
   unsigned long event = 0;
   switch (button) {
-    case Button::Left: event = pressed ? vtkCommand::LeftButtonPressEvent : vtkCommand::LeftButtonReleaseEvent; break;
+    case Button::Left:
+      event = pressed ? vtkCommand::LeftButtonPressEvent : vtkCommand::LeftButtonReleaseEvent;
+      break;
     case Button::Middle:
       event = pressed ? vtkCommand::MiddleButtonPressEvent : vtkCommand::MiddleButtonReleaseEvent;
       break;

@@ -259,8 +259,10 @@ void AtomicDirectory::commitAll(const std::vector<AtomicDirectory*>& outputs) {
     std::error_code ec;
     fs::remove_all(aside, ec);
     if (ec)
-      std::fprintf(stderr, "lidarloc: warning: the new output is in place, but the old one could not be removed "
-                   "completely: %s is left (%s)\n", aside.c_str(), ec.message().c_str());
+      std::fprintf(stderr,
+                   "lidarloc: warning: the new output is in place, but the old one could not be removed "
+                   "completely: %s is left (%s)\n",
+                   aside.c_str(), ec.message().c_str());
   }
 }
 

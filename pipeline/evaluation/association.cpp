@@ -85,10 +85,14 @@ void byTimestamp(const Trajectory& est, const Trajectory& gt, double max_diff, A
 
 const char* associationModeName(AssociationMode mode) {
   switch (mode) {
-    case AssociationMode::Auto: return "auto";
-    case AssociationMode::FrameId: return "id";
-    case AssociationMode::Timestamp: return "time";
-    case AssociationMode::Index: return "index";
+    case AssociationMode::Auto:
+      return "auto";
+    case AssociationMode::FrameId:
+      return "id";
+    case AssociationMode::Timestamp:
+      return "time";
+    case AssociationMode::Index:
+      return "index";
   }
   return "?";
 }
@@ -108,7 +112,7 @@ Association associate(const Trajectory& est, const Trajectory& gt, const Associa
   a.ground_truth_poses = gt.size();
   a.mode = options.mode;
   if (a.mode == AssociationMode::Auto)
-    a.mode = est.hasIds() && gt.hasIds()                       ? AssociationMode::FrameId
+    a.mode = est.hasIds() && gt.hasIds()                 ? AssociationMode::FrameId
              : est.hasTimestamps() && gt.hasTimestamps() ? AssociationMode::Timestamp
                                                          : AssociationMode::Index;
   switch (a.mode) {
@@ -133,7 +137,8 @@ Association associate(const Trajectory& est, const Trajectory& gt, const Associa
         a.ground_truth_index.push_back(i);
       }
       break;
-    case AssociationMode::Auto: break;
+    case AssociationMode::Auto:
+      break;
   }
   const std::size_t needed = std::max<std::size_t>(options.min_matches, 1);
   if (a.size() < needed) {
@@ -143,8 +148,8 @@ Association associate(const Trajectory& est, const Trajectory& gt, const Associa
     else if (a.mode == AssociationMode::Timestamp) {
       char tol[48];
       std::snprintf(tol, sizeof tol, "%g s", options.max_time_difference);
-      detail = "estimate times " + timeRange(est) + ", ground truth " + timeRange(gt) + ", tolerance --t-max-diff " +
-               tol;
+      detail =
+          "estimate times " + timeRange(est) + ", ground truth " + timeRange(gt) + ", tolerance --t-max-diff " + tol;
     }
     throw Error("too few poses match: " + std::to_string(a.size()) + " of " + std::to_string(est.size()) +
                 " estimated poses of " + describe(est) + " pair with the ground truth " + describe(gt) + " by " +

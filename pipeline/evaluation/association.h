@@ -42,8 +42,8 @@ Association associate(const Trajectory& estimate, const Trajectory& ground_truth
 struct MatchedPoses {
   std::vector<Pose> ground_truth;
   std::vector<Pose> estimate;
-  std::vector<std::int64_t> ids;    // the ground truth's ids, else the estimate's, else the GT index
-  std::vector<double> timestamps;   // the ground truth's, else the estimate's; empty when neither has times
+  std::vector<std::int64_t> ids;   // the ground truth's ids, else the estimate's, else the GT index
+  std::vector<double> timestamps;  // the ground truth's, else the estimate's; empty when neither has times
   std::size_t size() const { return ground_truth.size(); }
 };
 MatchedPoses matchedPoses(const Trajectory& estimate, const Trajectory& ground_truth, const Association& association);

@@ -52,9 +52,9 @@ MethodEvaluation evaluateMethod(const MethodEstimate& estimate, const GroundTrut
                          std::to_string(a.ground_truth_poses) + " ground-truth poses have no estimate");
   for (const std::string& w : m.alignment.warnings) m.warnings.push_back(w);
   if (m.run && m.run->hasFailures())
-    m.warnings.push_back("the run reports failed or flagged frames (frames.csv flagged: " +
-                         std::to_string(m.run->flagged) + ", run.json failures: " +
-                         (m.run->failures ? std::to_string(*m.run->failures) : std::string("n/a")) + ")");
+    m.warnings.push_back(
+        "the run reports failed or flagged frames (frames.csv flagged: " + std::to_string(m.run->flagged) +
+        ", run.json failures: " + (m.run->failures ? std::to_string(*m.run->failures) : std::string("n/a")) + ")");
   if (!m.rpe.available()) m.warnings.push_back("RPE not available: " + m.rpe.unavailable);
   if (!m.drift.available())
     m.warnings.push_back("KITTI drift not available: " + m.drift.unavailable + suggestedSegments(m.drift.path_length));

@@ -23,17 +23,17 @@ struct EvaluationOptions {
 };
 
 struct MethodEvaluation {
-  std::string method;  // unique within an Evaluation
+  std::string method;   // unique within an Evaluation
   Trajectory estimate;  // as loaded
   std::optional<RunSummary> run;
   Association association;
   MatchedPoses matched;  // ground truth and the unaligned estimate, in ground-truth order
   Alignment alignment;
   std::vector<Pose> aligned_estimate;  // parallel to matched
-  ThesisMetrics thesis;  // aligned estimate
-  AteResult ate;         // aligned estimate
-  RpeResult rpe;         // aligned estimate (with the Sim3 scale when --align sim3)
-  DriftResult drift;     // unaligned estimate
+  ThesisMetrics thesis;                // aligned estimate
+  AteResult ate;                       // aligned estimate
+  RpeResult rpe;                       // aligned estimate (with the Sim3 scale when --align sim3)
+  DriftResult drift;                   // unaligned estimate
   std::vector<std::string> warnings;
 };
 

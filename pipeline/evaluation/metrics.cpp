@@ -72,12 +72,8 @@ ThesisMetrics computeThesisMetrics(const std::vector<Pose>& ground_truth, const 
     const Eigen::Vector3d dt = estimate[i].translation() - ground_truth[i].translation();
     const RollPitchYaw g = rpyFromRotation(ground_truth[i].linear());
     const RollPitchYaw e = rpyFromRotation(estimate[i].linear());
-    const std::array<double, 6> error = {dt.x(),
-                                         dt.y(),
-                                         dt.z(),
-                                         wrapAngle(e.roll - g.roll),
-                                         wrapAngle(e.pitch - g.pitch),
-                                         wrapAngle(e.yaw - g.yaw)};
+    const std::array<double, 6> error = {
+        dt.x(), dt.y(), dt.z(), wrapAngle(e.roll - g.roll), wrapAngle(e.pitch - g.pitch), wrapAngle(e.yaw - g.yaw)};
     for (int axis = 0; axis < 6; ++axis) {
       m.mean_absolute[axis] += std::abs(error[axis]);
       m.mean_squared[axis] += error[axis] * error[axis];
@@ -94,10 +90,14 @@ ThesisMetrics computeThesisMetrics(const std::vector<Pose>& ground_truth, const 
 
 const char* alignmentModeName(AlignmentMode mode) {
   switch (mode) {
-    case AlignmentMode::None: return "none";
-    case AlignmentMode::Origin: return "origin";
-    case AlignmentMode::SE3: return "se3";
-    case AlignmentMode::Sim3: return "sim3";
+    case AlignmentMode::None:
+      return "none";
+    case AlignmentMode::Origin:
+      return "origin";
+    case AlignmentMode::SE3:
+      return "se3";
+    case AlignmentMode::Sim3:
+      return "sim3";
   }
   return "?";
 }
@@ -247,7 +247,8 @@ std::vector<float> devkitDistances(const std::vector<Pose>& poses) {
   std::vector<float> d(poses.size(), 0.0f);
   for (std::size_t i = 1; i < poses.size(); ++i) {
     const Eigen::Vector3d delta = poses[i - 1].translation() - poses[i].translation();
-    const float dx = static_cast<float>(delta.x()), dy = static_cast<float>(delta.y()), dz = static_cast<float>(delta.z());
+    const float dx = static_cast<float>(delta.x()), dy = static_cast<float>(delta.y()),
+                dz = static_cast<float>(delta.z());
     d[i] = d[i - 1] + std::sqrt(dx * dx + dy * dy + dz * dz);
   }
   return d;

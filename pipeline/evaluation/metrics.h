@@ -67,8 +67,8 @@ Alignment computeAlignment(const std::vector<Pose>& ground_truth, const std::vec
 
 // ---------------------------------------------------------------- ATE
 struct AteResult {
-  Statistics translation;  // |t_gt - t_est| [m]
-  Statistics rotation;     // angle(R_gt^T R_est) [rad]
+  Statistics translation;                                   // |t_gt - t_est| [m]
+  Statistics rotation;                                      // angle(R_gt^T R_est) [rad]
   std::vector<double> translation_errors, rotation_errors;  // per pose
 };
 AteResult computeAte(const std::vector<Pose>& ground_truth, const std::vector<Pose>& aligned_estimate);
@@ -114,8 +114,8 @@ struct DriftSegment {
 struct DriftLength {
   double length = 0;  // m
   std::size_t segments = 0;
-  double translation_percent = 0;     // mean |t(E)| / length * 100
-  double rotation_deg_per_100m = 0;   // mean angle / length, in deg per 100 m
+  double translation_percent = 0;    // mean |t(E)| / length * 100
+  double rotation_deg_per_100m = 0;  // mean angle / length, in deg per 100 m
 };
 struct DriftResult {
   DriftOptions options;

@@ -75,11 +75,14 @@ std::vector<Row> tableRows(const Evaluation& e) {
   std::vector<Row> rows;
   const char* axis_labels[6] = {"x", "y", "z", "roll", "pitch", "yaw"};
   for (int axis = 0; axis < 6; ++axis)
-    rows.push_back({std::string("AM") + axis_labels[axis], axis < 3 ? "m" : "rad",
-                    [axis](const MethodEvaluation& m) { return Cell{m.thesis.mean_absolute[axis], ""}; }});
+    rows.push_back({std::string("AM") + axis_labels[axis], axis < 3 ? "m" : "rad", [axis](const MethodEvaluation& m) {
+                      return Cell{m.thesis.mean_absolute[axis], ""};
+                    }});
   for (int axis = 0; axis < 6; ++axis)
-    rows.push_back({std::string("MSE") + axis_labels[axis], axis < 3 ? "m^2" : "rad^2",
-                    [axis](const MethodEvaluation& m) { return Cell{m.thesis.mean_squared[axis], ""}; }});
+    rows.push_back(
+        {std::string("MSE") + axis_labels[axis], axis < 3 ? "m^2" : "rad^2", [axis](const MethodEvaluation& m) {
+           return Cell{m.thesis.mean_squared[axis], ""};
+         }});
   const std::string align = alignmentModeName(e.options.alignment);
   rows.push_back({"ATE RMSE (" + align + ")", "m", [](const MethodEvaluation& m) {
                     return Cell{m.ate.translation.rmse, ""};
@@ -101,24 +104,26 @@ std::vector<Row> tableRows(const Evaluation& e) {
   rows.push_back({"RPE rotation RMSE (delta " + delta + ")", "deg", rpe(true)});
   auto drift = [](bool rotation) {
     return [rotation](const MethodEvaluation& m) {
-      if (!m.drift.available())
-        return Cell{std::nullopt, "n/a (path " + format("%.1f", m.drift.path_length) + " m)"};
+      if (!m.drift.available()) return Cell{std::nullopt, "n/a (path " + format("%.1f", m.drift.path_length) + " m)"};
       return Cell{rotation ? m.drift.rotation_deg_per_100m : m.drift.translation_percent, ""};
     };
   };
   rows.push_back({"KITTI drift translation", "%", drift(false)});
   rows.push_back({"KITTI drift rotation", "deg/100 m", drift(true)});
-  rows.push_back({"Hz", "Hz", [](const MethodEvaluation& m) {
+  rows.push_back({"Hz", "Hz",
+                  [](const MethodEvaluation& m) {
                     if (m.run && m.run->hz) return Cell{*m.run->hz, ""};
                     return Cell{std::nullopt, "n/a (no run.json)"};
                   },
                   Best::Highest});
-  rows.push_back({"poses evaluated", "", [](const MethodEvaluation& m) {
-                    return Cell{std::nullopt,
-                                std::to_string(m.association.size()) + " of " + std::to_string(m.association.estimate_poses)};
+  rows.push_back({"poses evaluated", "",
+                  [](const MethodEvaluation& m) {
+                    return Cell{std::nullopt, std::to_string(m.association.size()) + " of " +
+                                                  std::to_string(m.association.estimate_poses)};
                   },
                   Best::None});
-  rows.push_back({"failed/flagged frames", "", [](const MethodEvaluation& m) {
+  rows.push_back({"failed/flagged frames", "",
+                  [](const MethodEvaluation& m) {
                     return Cell{std::nullopt, failureText(m)};
                   },
                   Best::None});
@@ -140,8 +145,8 @@ std::optional<std::string> bestOf(const std::vector<Cell>& cells, Best best) {
 }
 
 nlohmann::json statisticsJson(const Statistics& s, double scale) {
-  return {{"count", s.count},        {"rmse", s.rmse * scale}, {"mean", s.mean * scale}, {"median", s.median * scale},
-          {"std", s.std * scale},    {"min", s.min * scale},   {"max", s.max * scale}};
+  return {{"count", s.count},     {"rmse", s.rmse * scale}, {"mean", s.mean * scale}, {"median", s.median * scale},
+          {"std", s.std * scale}, {"min", s.min * scale},   {"max", s.max * scale}};
 }
 
 nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
@@ -183,7 +188,8 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
               {"translation_m", statisticsJson(m.ate.translation, 1.0)},
               {"rotation_deg", statisticsJson(m.ate.rotation, kRadToDeg)}};
 
-  nlohmann::json rpe = {{"delta", m.rpe.options.delta}, {"delta_unit", deltaUnitName(m.rpe.options.unit)},
+  nlohmann::json rpe = {{"delta", m.rpe.options.delta},
+                        {"delta_unit", deltaUnitName(m.rpe.options.unit)},
                         {"available", m.rpe.available()}};
   if (m.rpe.available()) {
     rpe["pairs"] = m.rpe.first.size();
@@ -204,12 +210,14 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
                           {"translation_error_percent", l.translation_percent},
                           {"rotation_error_deg_per_100m", l.rotation_deg_per_100m}});
   }
-  nlohmann::json drift = {{"definition", "KITTI odometry devkit: every step-th frame starts segments of each length "
-                                         "along the ground-truth path; E = inv(inv(Pe[a]) Pe[b]) * (inv(Pg[a]) "
-                                         "Pg[b]); t_err = |t(E)| / length, r_err = angle(R(E)) / length; means over "
-                                         "all segments (the devkit's plots use only lengths with >= 3 segments)"},
-                          {"precision", "float32 as the devkit: path distances, per-segment errors (acos of a "
-                                        "clamped float) and their means; E in float64"},
+  nlohmann::json drift = {{"definition",
+                           "KITTI odometry devkit: every step-th frame starts segments of each length "
+                           "along the ground-truth path; E = inv(inv(Pe[a]) Pe[b]) * (inv(Pg[a]) "
+                           "Pg[b]); t_err = |t(E)| / length, r_err = angle(R(E)) / length; means over "
+                           "all segments (the devkit's plots use only lengths with >= 3 segments)"},
+                          {"precision",
+                           "float32 as the devkit: path distances, per-segment errors (acos of a "
+                           "clamped float) and their means; E in float64"},
                           {"step_frames", d.options.step},
                           {"segment_lengths_requested_m", d.options.lengths},
                           {"segment_lengths_used_m", used},
@@ -302,8 +310,9 @@ nlohmann::json evaluationJson(const Evaluation& e) {
       {"angle_wrap", kAngleWrapStatement},
       {"euler_angles", kEulerStatement},
       {"error_sign", kErrorSignStatement},
-      {"alignment", "applied to the estimate before the thesis metrics, ATE and RPE (sim3 scale included); the KITTI "
-                    "drift uses the unaligned estimate, as the devkit"},
+      {"alignment",
+       "applied to the estimate before the thesis metrics, ATE and RPE (sim3 scale included); the KITTI "
+       "drift uses the unaligned estimate, as the devkit"},
       {"units", "metres and radians unless a key says otherwise (_deg, _percent, _deg_per_100m)"},
       {"thesis_pairs", kThesisPairStatement}};
   j["methods"] = nlohmann::json::array();
@@ -355,18 +364,21 @@ std::string metricsMarkdown(const Evaluation& e) {
   md += "- " + std::string(kAngleWrapStatement) + "; " + kErrorSignStatement + ".\n";
   md += "- Euler angles: " + std::string(kEulerStatement) + ".\n";
   md += "- AM and MSE are over all associated absolute poses (the first included).\n";
-  md += "- KITTI drift: devkit definition and precision (float32 distances, errors and means, as "
-        "evaluate_odometry.cpp), a segment starts every " + std::to_string(e.options.drift.step) +
-        "th frame; lengths requested " + lengthsText(e.options.drift.lengths) + " m.\n";
+  md +=
+      "- KITTI drift: devkit definition and precision (float32 distances, errors and means, as "
+      "evaluate_odometry.cpp), a segment starts every " +
+      std::to_string(e.options.drift.step) + "th frame; lengths requested " + lengthsText(e.options.drift.lengths) +
+      " m.\n";
   for (const MethodEvaluation& m : e.methods) {
-    md += "\n**" + m.method + "**: " + m.estimate.description + " (" + m.estimate.source.string() + "); associated by " +
-          associationModeName(m.association.mode) + ", " + std::to_string(m.association.size()) + " poses";
+    md += "\n**" + m.method + "**: " + m.estimate.description + " (" + m.estimate.source.string() +
+          "); associated by " + associationModeName(m.association.mode) + ", " + std::to_string(m.association.size()) +
+          " poses";
     if (m.alignment.mode == AlignmentMode::Sim3) md += "; sim3 scale " + brief(m.alignment.scale);
     if (m.drift.available()) {
       std::vector<double> used;
       for (const DriftLength& l : m.drift.per_length) used.push_back(l.length);
-      md += "; drift lengths used " + lengthsText(used) + " m (" + std::to_string(m.drift.segments.size()) +
-            " segments)";
+      md +=
+          "; drift lengths used " + lengthsText(used) + " m (" + std::to_string(m.drift.segments.size()) + " segments)";
     }
     md += ".\n";
     for (const std::string& w : m.warnings) md += "- warning: " + w + "\n";
@@ -388,8 +400,7 @@ std::string perFrameCsv(const MethodEvaluation& m) {
 }
 
 std::string driftSegmentsCsv(const MethodEvaluation& m) {
-  std::string csv =
-      "first_frame_id,last_frame_id,length_m,translation_error_percent,rotation_error_deg_per_100m\n";
+  std::string csv = "first_frame_id,last_frame_id,length_m,translation_error_percent,rotation_error_deg_per_100m\n";
   for (const DriftSegment& s : m.drift.segments)
     csv += std::to_string(m.matched.ids[s.first]) + "," + std::to_string(m.matched.ids[s.last]) + "," +
            format("%g", s.length) + "," + precise(100.0 * s.translation_error) + "," +
@@ -408,10 +419,14 @@ void writeEvaluation(const Evaluation& e, const fs::path& dir, const OutputPolic
     fs::create_directories(method_dir);
     writeFileAtomically(method_dir / "per_frame.csv", perFrameCsv(m));
     writeFileAtomically(method_dir / "drift_segments.csv", driftSegmentsCsv(m));
-    Trajectory estimate{m.method, m.estimate.source, "associated estimate", m.matched.estimate, m.matched.ids,
-                        m.matched.timestamps};
-    Trajectory ground_truth{"ground truth", e.ground_truth.trajectory.source, "associated ground truth",
-                            m.matched.ground_truth, m.matched.ids, m.matched.timestamps};
+    Trajectory estimate{m.method,           m.estimate.source, "associated estimate",
+                        m.matched.estimate, m.matched.ids,     m.matched.timestamps};
+    Trajectory ground_truth{"ground truth",
+                            e.ground_truth.trajectory.source,
+                            "associated ground truth",
+                            m.matched.ground_truth,
+                            m.matched.ids,
+                            m.matched.timestamps};
     writeKittiTrajectory(method_dir / "estimate_kitti.txt", estimate);
     writeKittiTrajectory(method_dir / "groundtruth_kitti.txt", ground_truth);
     if (!m.matched.timestamps.empty()) {

@@ -153,7 +153,8 @@ GroundTruth loadGroundTruth(const fs::path& path, const RecordingOptions& option
     GroundTruth gt;
     gt.trajectory = loadTrajectoryFile(path);
     gt.layout = gt.trajectory.hasTimestamps() ? "tum-file" : "kitti-file";
-    gt.conventions.push_back("ground truth from a trajectory file: taken as sensor poses in a right-handed world frame");
+    gt.conventions.push_back(
+        "ground truth from a trajectory file: taken as sensor poses in a right-handed world frame");
     return gt;
   }
   return groundTruthOf(Recording::open(path, options));
@@ -163,8 +164,8 @@ GroundTruth groundTruthOf(const Recording& rec) {
   GroundTruth gt;
   const fs::path& path = rec.root();
   if (!rec.hasGroundTruth()) {
-    const auto missing = std::count_if(rec.frames().begin(), rec.frames().end(),
-                                       [](const FrameInfo& f) { return !f.ground_truth; });
+    const auto missing =
+        std::count_if(rec.frames().begin(), rec.frames().end(), [](const FrameInfo& f) { return !f.ground_truth; });
     throw InputError(path, "recording has no ground-truth pose for " + std::to_string(missing) + " of its " +
                                std::to_string(rec.size()) + " frames");
   }
@@ -220,9 +221,10 @@ Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const Gr
   if (pairs.empty()) throw InputError(source, "no AAAAAA-BBBBBB.txt pair results");
   const Trajectory& gt = ground_truth.trajectory;
   if (!gt.hasIds())
-    throw InputError(source, "thesis pair results are chained from the ground-truth pose of their first frame, so the "
-                             "ground truth must have frame ids (a recording); " +
-                                 gt.source.string() + " is a " + gt.description);
+    throw InputError(source,
+                     "thesis pair results are chained from the ground-truth pose of their first frame, so the "
+                     "ground truth must have frame ids (a recording); " +
+                         gt.source.string() + " is a " + gt.description);
   std::unordered_map<std::int64_t, std::size_t> gt_index;
   for (std::size_t i = 0; i < gt.ids.size(); ++i) gt_index.emplace(gt.ids[i], i);
 
@@ -235,10 +237,10 @@ Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const Gr
   Trajectory t;
   t.name = name;
   t.source = source;
-  t.description = "thesis pair results chained from the ground-truth pose of frame " + std::to_string(first) +
-                  " as P_B = P_A * inv(T)" +
-                  (ground_truth.native_frame_left_handed ? ", T conjugated by S = diag(1,-1,1) (CARLA left-handed)"
-                                                         : "");
+  t.description =
+      "thesis pair results chained from the ground-truth pose of frame " + std::to_string(first) +
+      " as P_B = P_A * inv(T)" +
+      (ground_truth.native_frame_left_handed ? ", T conjugated by S = diag(1,-1,1) (CARLA left-handed)" : "");
   Pose current = gt.poses[start->second];
   t.poses.push_back(current);
   t.ids.push_back(first);
@@ -248,8 +250,7 @@ Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const Gr
     if (pair.source_id != t.ids.back())
       throw InputError(file, "the chain is broken: the previous pair ended at frame " + std::to_string(t.ids.back()) +
                                  ", but no pair starts there");
-    if (pair.target_id <= pair.source_id)
-      throw InputError(file, "target frame must come after the source frame");
+    if (pair.target_id <= pair.source_id) throw InputError(file, "target frame must come after the source frame");
     const Eigen::Matrix4d& m = pair.transform;
     if (m.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1))
       throw InputError(file, "the last row of the transformation must be 0 0 0 1");
@@ -294,9 +295,10 @@ std::vector<MethodEstimate> loadEstimates(const fs::path& path, const GroundTrut
   for (const auto& entry : fs::directory_iterator(path))
     if (entry.is_directory() && isMethodFolder(entry.path())) method_folders.push_back(entry.path());
   if (method_folders.empty())
-    throw InputError(path, "no estimates here: expected a `lidarloc run` output folder (method subfolders with "
-                           "poses_kitti.txt, poses_tum.txt or pairs/), a method folder, a KITTI/TUM file, or a "
-                           "folder of AAAAAA-BBBBBB.txt thesis pair results");
+    throw InputError(path,
+                     "no estimates here: expected a `lidarloc run` output folder (method subfolders with "
+                     "poses_kitti.txt, poses_tum.txt or pairs/), a method folder, a KITTI/TUM file, or a "
+                     "folder of AAAAAA-BBBBBB.txt thesis pair results");
   std::sort(method_folders.begin(), method_folders.end());
   std::vector<MethodEstimate> estimates;
   for (const fs::path& folder : method_folders) estimates.push_back(loadMethodFolder(folder, ground_truth));
@@ -309,7 +311,8 @@ void writeTumTrajectory(const fs::path& file, const Trajectory& trajectory) {
                 "' has no timestamps");
   std::vector<StampedPose> stamped;
   stamped.reserve(trajectory.size());
-  for (std::size_t i = 0; i < trajectory.size(); ++i) stamped.push_back({trajectory.timestamps[i], trajectory.poses[i]});
+  for (std::size_t i = 0; i < trajectory.size(); ++i)
+    stamped.push_back({trajectory.timestamps[i], trajectory.poses[i]});
   writeTumPoses(file, stamped);
 }
 

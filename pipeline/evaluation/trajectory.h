@@ -50,16 +50,16 @@ struct GroundTruth {
 // What `lidarloc run` recorded about a method besides its poses (run.json, frames.csv).
 struct RunSummary {
   bool has_run_json = false;
-  std::optional<double> hz;         // totals.hz
-  std::optional<double> median_ms;  // totals.median_ms
-  std::optional<double> mean_ms;    // totals.mean_ms
+  std::optional<double> hz;           // totals.hz
+  std::optional<double> median_ms;    // totals.median_ms
+  std::optional<double> mean_ms;      // totals.mean_ms
   std::optional<long long> failures;  // totals.failures
   // The prior map a `lidarloc localize` run tracked in (parameters.map.path).
   std::optional<std::filesystem::path> prior_map;
   bool has_frames_csv = false;
-  std::size_t frames = 0;         // rows of frames.csv
-  std::size_t flagged = 0;        // rows with flagged = 1
-  std::size_t not_converged = 0;  // rows with converged = 0
+  std::size_t frames = 0;                           // rows of frames.csv
+  std::size_t flagged = 0;                          // rows with flagged = 1
+  std::size_t not_converged = 0;                    // rows with converged = 0
   std::map<std::string, std::size_t> flag_reasons;  // reason -> count, over flagged rows
   std::vector<std::int64_t> flagged_ids;
 

@@ -19,7 +19,7 @@
 namespace lidarloc {
 
 struct CarlaTransform {
-  double x = 0, y = 0, z = 0;            // metres, CARLA world (left-handed)
+  double x = 0, y = 0, z = 0;           // metres, CARLA world (left-handed)
   double roll = 0, pitch = 0, yaw = 0;  // degrees
 };
 

@@ -32,8 +32,7 @@ std::vector<double> parseNumbers(std::string_view line) {
 
 void checkRotation(const Eigen::Matrix3d& r) {
   const double orthogonality = (r * r.transpose() - Eigen::Matrix3d::Identity()).norm();
-  if (orthogonality > 1e-2 || r.determinant() < 0)
-    throw std::invalid_argument("the 3x3 part is not a rotation matrix");
+  if (orthogonality > 1e-2 || r.determinant() < 0) throw std::invalid_argument("the 3x3 part is not a rotation matrix");
 }
 
 std::string formatNumber(double v) {
@@ -163,8 +162,7 @@ std::string toTumLine(double timestamp, const Pose& pose) {
 StampedPose parseTumLine(std::string_view line) {
   const std::vector<double> v = parseNumbers(line);
   if (v.size() != 8)
-    throw std::invalid_argument("expected 8 numbers (timestamp tx ty tz qx qy qz qw), got " +
-                                std::to_string(v.size()));
+    throw std::invalid_argument("expected 8 numbers (timestamp tx ty tz qx qy qz qw), got " + std::to_string(v.size()));
   const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
   if (std::abs(q.norm() - 1.0) > 1e-2) throw std::invalid_argument("quaternion is not of unit length");
   const Eigen::Vector3d t(v[1], v[2], v[3]);

@@ -24,7 +24,9 @@ inline VoxelKey packVoxel(std::int32_t x, std::int32_t y, std::int32_t z) {
 
 inline Eigen::Vector3i unpackVoxel(VoxelKey key) {
   // Sign-extends each 21-bit field.
-  auto axis = [key](int shift) { return static_cast<std::int32_t>(static_cast<std::uint32_t>(key >> shift) << 11) >> 11; };
+  auto axis = [key](int shift) {
+    return static_cast<std::int32_t>(static_cast<std::uint32_t>(key >> shift) << 11) >> 11;
+  };
   return {axis(0), axis(21), axis(42)};
 }
 

@@ -10,10 +10,10 @@
 namespace lidarloc {
 namespace {
 
-constexpr float kCell = 1.0f;             // [m] grid cell
-constexpr int kPlaceStride = 2;           // places every this many cells
-constexpr int kSectors = 120;             // 3 degrees each
-constexpr float kProfileRange = 40.0f;    // [m]
+constexpr float kCell = 1.0f;           // [m] grid cell
+constexpr int kPlaceStride = 2;         // places every this many cells
+constexpr int kSectors = 120;           // 3 degrees each
+constexpr float kProfileRange = 40.0f;  // [m]
 // [m] above the ground: the band just above a roof LIDAR (above most cars), where
 // every preset sees a wall from a few metres on (the HDL-64's +2 degrees reach 2.4 m
 // at about 14 m; higher bands are seen only far away, so near structure differs).
@@ -112,8 +112,11 @@ GlobalSearch::GlobalSearch(const PriorMap& map) {
   for (int y = 1; y < height_ - 1; y += kPlaceStride)
     for (int x = 1; x < width_ - 1; x += kPlaceStride)
       if (free(x, y))
-        places_.push_back({origin_x_ + (x + 0.5f) * kCell, origin_y_ + (y + 0.5f) * kCell,
-                           ground_[static_cast<std::size_t>(y) * width_ + x], {}, {}});
+        places_.push_back({origin_x_ + (x + 0.5f) * kCell,
+                           origin_y_ + (y + 0.5f) * kCell,
+                           ground_[static_cast<std::size_t>(y) * width_ + x],
+                           {},
+                           {}});
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, places_.size(), 256), [&](const auto& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
       places_[i].profile = profileAt(places_[i].x, places_[i].y);

@@ -121,9 +121,12 @@ json LocalizationParams::toJson() const {
 
 const char* startKindName(LocalizationStart::Kind kind) {
   switch (kind) {
-    case LocalizationStart::Kind::GroundTruth: return "gt";
-    case LocalizationStart::Kind::Guess: return "guess";
-    case LocalizationStart::Kind::Global: return "global";
+    case LocalizationStart::Kind::GroundTruth:
+      return "gt";
+    case LocalizationStart::Kind::Guess:
+      return "guess";
+    case LocalizationStart::Kind::Global:
+      return "global";
   }
   return "";
 }
@@ -350,9 +353,9 @@ struct MapLocalizer::Impl {
     MapTiles::Loaded coarse_tiles;
     tiles.update(guess.translation().cast<float>(), static_cast<float>(kCoarseStartRadius + kTileSize), coarse_map,
                  coarse_tiles);
-    Match m = align(near_source, guess,
-                    {{&coarse_map, params.acquire_distance}, {&coarse_map, params.acquire_distance / 2}},
-                    kKernelPerDistance * params.acquire_distance / 2);
+    Match m =
+        align(near_source, guess, {{&coarse_map, params.acquire_distance}, {&coarse_map, params.acquire_distance / 2}},
+              kKernelPerDistance * params.acquire_distance / 2);
     if (m.aligned.converged) assess(structure, m, coarse_map, params.inlier_distance, params.acquire_distance / 2);
     return m;
   }
@@ -395,8 +398,9 @@ struct MapLocalizer::Impl {
                        {&fine_map, params.fine_distance}},
                       kFineKernelPerDistance * params.fine_distance);
       assess(scored, m, fine_map, params.inlier_distance, params.fine_distance);
-      const bool better = m.aligned.converged ? !best.aligned.converged || m.inlier_ratio > best.inlier_ratio
-                                              : !best.aligned.converged && (!found || m.inlier_ratio > best.inlier_ratio);
+      const bool better = m.aligned.converged
+                              ? !best.aligned.converged || m.inlier_ratio > best.inlier_ratio
+                              : !best.aligned.converged && (!found || m.inlier_ratio > best.inlier_ratio);
       if (better) best = m;
       found = true;
     }
@@ -601,8 +605,9 @@ MethodRun localizeRecording(const Recording& recording, const PriorMap& map, con
   Pose start = options.start.guess;
   if (options.start.kind == LocalizationStart::Kind::GroundTruth) {
     if (!recording.info(0).ground_truth)
-      throw InputError(recording.root(), "--init gt needs a ground-truth pose of the first frame, and it has none "
-                                         "(give a guess: --init X,Y,Z,YAW_DEG, or --init global)");
+      throw InputError(recording.root(),
+                       "--init gt needs a ground-truth pose of the first frame, and it has none "
+                       "(give a guess: --init X,Y,Z,YAW_DEG, or --init global)");
     start = *recording.info(0).ground_truth;
   }
   MapLocalizer localizer(map, options.params, options.odometry_params, options.odometry_limits);

@@ -119,8 +119,10 @@ void sampleTriangle(const Eigen::Vector3f& a0, const Eigen::Vector3f& b0, const 
   for (int i = 0; i <= columns; ++i) {
     const float x = length * static_cast<float>(i) / static_cast<float>(columns);
     float top = 0;
-    if (x <= cx) top = cx > 0 ? height * x / cx : height;
-    else top = length > cx ? height * (length - x) / (length - cx) : height;
+    if (x <= cx)
+      top = cx > 0 ? height * x / cx : height;
+    else
+      top = length > cx ? height * (length - x) / (length - cx) : height;
     const int rows = static_cast<int>(std::ceil(top / step));
     for (int j = 0; j <= rows; ++j) {
       const float y = rows ? top * static_cast<float>(j) / static_cast<float>(rows) : 0.0f;
@@ -132,11 +134,11 @@ void sampleTriangle(const Eigen::Vector3f& a0, const Eigen::Vector3f& b0, const 
 // The survey scanner: a 360-degree scanner driven along the outer lane of both
 // directions of every road, scanning every few metres. Its elevation range covers
 // what the vehicles' LIDARs see (the widest preset reaches +-22.5 degrees).
-constexpr double kSurveySpacing = 8.0;          // [m] between scan positions along a road
-constexpr double kSurveyHeight = 2.0;           // [m] above the road
-constexpr double kSurveyRange = 120.0;          // [m]
-constexpr double kSurveyElevationDeg = 30.0;    // [deg] above and below the horizon
-constexpr double kSurveyStepDeg = 0.5;          // [deg] between rays, in azimuth and elevation
+constexpr double kSurveySpacing = 8.0;        // [m] between scan positions along a road
+constexpr double kSurveyHeight = 2.0;         // [m] above the road
+constexpr double kSurveyRange = 120.0;        // [m]
+constexpr double kSurveyElevationDeg = 30.0;  // [deg] above and below the horizon
+constexpr double kSurveyStepDeg = 0.5;        // [deg] between rays, in azimuth and elevation
 
 std::vector<Eigen::Vector3f> surveyPositions(const sim::Town& town) {
   std::vector<Eigen::Vector3f> positions;
@@ -265,11 +267,12 @@ PriorMap surveyMap(const sim::Town& town, const SurveyMapOptions& options) {
                 {"town", town.name()},
                 {"layout_seed", town.layoutSeed()},
                 {"max_height_m", options.max_height},
-                {"survey", {{"spacing_m", kSurveySpacing},
-                            {"scanner_height_m", kSurveyHeight},
-                            {"range_m", kSurveyRange},
-                            {"elevation_deg", kSurveyElevationDeg},
-                            {"ray_step_deg", kSurveyStepDeg}}}};
+                {"survey",
+                 {{"spacing_m", kSurveySpacing},
+                  {"scanner_height_m", kSurveyHeight},
+                  {"range_m", kSurveyRange},
+                  {"elevation_deg", kSurveyElevationDeg},
+                  {"ray_step_deg", kSurveyStepDeg}}}};
   return map;
 }
 
@@ -279,8 +282,8 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
   if (!(options.min_range >= 0 && options.min_range < options.max_range))
     throw Error("map range limits must satisfy 0 <= min_range < max_range");
   if (poses.size() != recording.size())
-    throw Error("expected a pose per frame of " + recording.root().string() + " (" +
-                std::to_string(recording.size()) + "), got " + std::to_string(poses.size()));
+    throw Error("expected a pose per frame of " + recording.root().string() + " (" + std::to_string(recording.size()) +
+                "), got " + std::to_string(poses.size()));
   std::vector<std::size_t> frames;
   for (std::size_t i = 0; i < poses.size(); ++i)
     if (poses[i]) frames.push_back(i);
@@ -337,8 +340,7 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
         const Eigen::Vector3f w = pose * p;
         const std::uint32_t v = voxels.find(w);
         if (v != VoxelIndex::kAbsent) last_hit[v] = i + 1;
-        if (ray_cells.findOrInsert(keyOf(p, ray_voxel_inverse), 0) == VoxelIndex::kAbsent)
-          ends.push_back(w);
+        if (ray_cells.findOrInsert(keyOf(p, ray_voxel_inverse), 0) == VoxelIndex::kAbsent) ends.push_back(w);
       }
       const Eigen::Vector3f origin = pose.translation();
       for (auto& list : seen_through) list.clear();

@@ -29,16 +29,16 @@ PriorMap surveyMap(const sim::Town& town, const SurveyMapOptions& options);
 
 struct RecordingMapOptions {
   double resolution = 0.5;  // [m]
-  double min_range = 2.5;    // [m] closer points are the vehicle itself
-  double max_range = 80.0;   // [m] farther points are too sparse and noisy for a map
+  double min_range = 2.5;   // [m] closer points are the vehicle itself
+  double max_range = 80.0;  // [m] farther points are too sparse and noisy for a map
   bool remove_moving = true;
 };
 
 struct RecordingMapStats {
-  std::size_t frames = 0;           // frames accumulated
-  std::size_t points = 0;           // points accumulated
-  std::size_t voxels = 0;           // occupied voxels before removal
-  std::size_t removed_voxels = 0;   // seen through more often than seen
+  std::size_t frames = 0;          // frames accumulated
+  std::size_t points = 0;          // points accumulated
+  std::size_t voxels = 0;          // occupied voxels before removal
+  std::size_t removed_voxels = 0;  // seen through more often than seen
 };
 
 // Accumulates every frame that has a pose (sensor pose in the recording's world

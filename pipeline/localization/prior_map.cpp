@@ -18,7 +18,8 @@ constexpr const char* kPointsFile = "map.pcd";
 
 json boundsJson(const Eigen::AlignedBox3f& box) {
   if (box.isEmpty()) return nullptr;
-  return {{"min", {box.min().x(), box.min().y(), box.min().z()}}, {"max", {box.max().x(), box.max().y(), box.max().z()}}};
+  return {{"min", {box.min().x(), box.min().y(), box.min().z()}},
+          {"max", {box.max().x(), box.max().y(), box.max().z()}}};
 }
 
 const json& requireKey(const json& info, const char* key, const fs::path& file) {

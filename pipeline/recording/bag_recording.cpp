@@ -90,9 +90,10 @@ std::string chooseLidarTopic(const fs::path& path, const std::map<std::string, s
     if (type == kPointCloud2) clouds.push_back(topic);
   if (clouds.size() == 1) return clouds.front();
   if (topics.count(kCarlaLidarTopic) && topics.at(kCarlaLidarTopic) == kPointCloud2) return kCarlaLidarTopic;
-  if (clouds.empty()) throw InputError(path, "has no sensor_msgs/PointCloud2 topic; its topics: " + listTopics(topics, ""));
-  throw InputError(path, "has several PointCloud2 topics (" + listTopics(topics, kPointCloud2) +
-                             "): choose one with --lidar-topic");
+  if (clouds.empty())
+    throw InputError(path, "has no sensor_msgs/PointCloud2 topic; its topics: " + listTopics(topics, ""));
+  throw InputError(
+      path, "has several PointCloud2 topics (" + listTopics(topics, kPointCloud2) + "): choose one with --lidar-topic");
 }
 
 bool isPoseType(const std::string& type) { return type == kOdometry || type == kPoseStamped; }
@@ -130,7 +131,7 @@ struct StampedFramePose {
 };
 
 struct GroundTruthTrack {
-  std::vector<StampedFramePose> poses;  // by stamp
+  std::vector<StampedFramePose> poses;   // by stamp
   std::string world_frame, child_frame;  // child empty: the pose is the sensor's own
 };
 
@@ -146,8 +147,9 @@ GroundTruthTrack readGroundTruth(const MessageBag& bag, const std::string& topic
       track.world_frame = world;
       track.child_frame = child;
     } else if (world != track.world_frame || child != track.child_frame) {
-      throw InputError(bag.path(), where + ": frames '" + world + "' -> '" + child + "' differ from the first pose's '" +
-                                       track.world_frame + "' -> '" + track.child_frame + "'");
+      throw InputError(bag.path(), where + ": frames '" + world + "' -> '" + child +
+                                       "' differ from the first pose's '" + track.world_frame + "' -> '" +
+                                       track.child_frame + "'");
     }
     track.poses.push_back({m.stamp, checkedPose(m.position, m.orientation, bag.path(), where)});
     return true;
@@ -235,7 +237,8 @@ bool isTfTopic(const std::map<std::string, std::string>& topics, const std::stri
 GroundTruthTrack readTfTrack(const MessageBag& bag, const std::map<std::string, std::string>& topics,
                              const std::string& frames) {
   const std::size_t comma = frames.find(',');
-  if (comma == std::string::npos || comma == 0 || comma + 1 == frames.size() || frames.find(',', comma + 1) != std::string::npos)
+  if (comma == std::string::npos || comma == 0 || comma + 1 == frames.size() ||
+      frames.find(',', comma + 1) != std::string::npos)
     throw InputError(bag.path(), "--gt-frames wants PARENT,CHILD, not '" + frames + "'");
   GroundTruthTrack track;
   track.world_frame = frameName(frames.substr(0, comma));
@@ -279,8 +282,9 @@ void assignGroundTruth(const MessageBag& bag, const std::map<std::string, std::s
       if (isTfTopic(topics, tf_topic)) readTransforms(bag, tf_topic, std::string(tf_topic) == "/tf_static", graph);
     const std::optional<Pose> found = chainTransforms(graph, child, cloud_frame);
     if (!found)
-      throw InputError(bag.path(), "ground truth (" + source + ") is the pose of '" + child + "' but the scans are in '" +
-                                       cloud_frame + "', and neither /tf_static nor a fixed /tf transform connects them");
+      throw InputError(bag.path(), "ground truth (" + source + ") is the pose of '" + child +
+                                       "' but the scans are in '" + cloud_frame +
+                                       "', and neither /tf_static nor a fixed /tf transform connects them");
     mount = *found;
     mount_note = "; '" + cloud_frame + "' in '" + child + "' from /tf_static or fixed /tf: " + describePose(mount);
   }
@@ -290,10 +294,10 @@ void assignGroundTruth(const MessageBag& bag, const std::map<std::string, std::s
       f.ground_truth = *pose * mount;
       ++covered;
     }
-  conventions.push_back("ground truth: " + source + ", the pose of '" + child + "' in '" +
-                        track.world_frame + "', interpolated at the scans' stamps (" + std::to_string(covered) +
-                        " of " + std::to_string(frames.size()) + " scans within " +
-                        std::to_string(kMaxPoseGap).substr(0, 3) + " s of a pose on both sides)" + mount_note);
+  conventions.push_back("ground truth: " + source + ", the pose of '" + child + "' in '" + track.world_frame +
+                        "', interpolated at the scans' stamps (" + std::to_string(covered) + " of " +
+                        std::to_string(frames.size()) + " scans within " + std::to_string(kMaxPoseGap).substr(0, 3) +
+                        " s of a pose on both sides)" + mount_note);
 }
 
 }  // namespace

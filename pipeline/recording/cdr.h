@@ -15,8 +15,8 @@ class CdrReader {
   CdrReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {
     if (size < 4) throw MalformedMessage("shorter than a CDR header");
     if (data[0] != 0 || data[1] > 1)
-      throw MalformedMessage("not plain CDR (encapsulation " + std::to_string(data[0]) + "," +
-                             std::to_string(data[1]) + ")");
+      throw MalformedMessage("not plain CDR (encapsulation " + std::to_string(data[0]) + "," + std::to_string(data[1]) +
+                             ")");
     swap_ = data[1] == 0;  // big-endian data on this little-endian machine
     offset_ = 4;
   }

@@ -62,8 +62,8 @@ struct ChunkLocation {
 
 struct MessageLocation {
   std::uint64_t log_time = 0;
-  std::int64_t chunk = -1;     // index into chunks_, -1: in the file itself
-  std::uint64_t offset = 0;    // of the data, in the chunk's records or the file
+  std::int64_t chunk = -1;   // index into chunks_, -1: in the file itself
+  std::uint64_t offset = 0;  // of the data, in the chunk's records or the file
   std::uint64_t size = 0;
 };
 
@@ -102,7 +102,8 @@ class McapBag final : public bag::MessageBag {
       if (channel.encoding != "cdr")
         throw InputError(path_, "topic " + topic + " is encoded as '" + channel.encoding + "', not cdr");
       for (std::size_t i = 0; i < channel.messages.size(); ++i)
-        if (!visit(MessageKey{id, static_cast<std::int64_t>(i)}, read(topic, MessageKey{id, static_cast<std::int64_t>(i)})))
+        if (!visit(MessageKey{id, static_cast<std::int64_t>(i)},
+                   read(topic, MessageKey{id, static_cast<std::int64_t>(i)})))
           return;
     }
   }
@@ -116,7 +117,9 @@ class McapBag final : public bag::MessageBag {
                  records.begin() + static_cast<std::ptrdiff_t>(m.offset + m.size));
   }
 
-  rosmsg::PointCloud2View cloud(const Bytes& m) const override { return rosmsg::parseCdrPointCloud2(m.data(), m.size()); }
+  rosmsg::PointCloud2View cloud(const Bytes& m) const override {
+    return rosmsg::parseCdrPointCloud2(m.data(), m.size());
+  }
   bag::PoseMessage odometry(const Bytes& m) const override { return ros2::odometry(m); }
   bag::PoseMessage poseStamped(const Bytes& m) const override { return ros2::poseStamped(m); }
   std::vector<bag::TransformMessage> transforms(const Bytes& m) const override { return ros2::transforms(m); }
@@ -143,8 +146,8 @@ class McapBag final : public bag::MessageBag {
     } else {
       cached_records_.assign(c.uncompressed_size, 0);
       if (c.compression == "zstd") {
-        const std::size_t n = ZSTD_decompress(cached_records_.data(), cached_records_.size(), compressed.data(),
-                                              compressed.size());
+        const std::size_t n =
+            ZSTD_decompress(cached_records_.data(), cached_records_.size(), compressed.data(), compressed.size());
         if (ZSTD_isError(n) || n != c.uncompressed_size)
           throw InputError(file_, std::string("a zstd chunk does not decompress: ") +
                                       (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "wrong size"));
@@ -216,7 +219,8 @@ class McapBag final : public bag::MessageBag {
   // at a time.
   void scan() {
     const Bytes magic = readFile(0, kMagicSize);
-    if (std::memcmp(magic.data(), kMagic, kMagicSize) != 0) throw rosmsg::MalformedMessage("no MCAP magic at the start");
+    if (std::memcmp(magic.data(), kMagic, kMagicSize) != 0)
+      throw rosmsg::MalformedMessage("no MCAP magic at the start");
     if (size_ < 2 * kMagicSize || std::memcmp(readFile(size_ - kMagicSize, kMagicSize).data(), kMagic, kMagicSize) != 0)
       throw rosmsg::MalformedMessage("truncated: no MCAP magic at the end");
     std::uint64_t offset = kMagicSize;

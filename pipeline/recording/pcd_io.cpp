@@ -88,7 +88,8 @@ PcdHeader parseHeader(const fs::path& path, const std::string& file) {
       return static_cast<std::size_t>(out);
     };
     auto single = [&]() {
-      if (values.size() != 1) throw InputError(path, line_no, key + " takes one value, got " + std::to_string(values.size()));
+      if (values.size() != 1)
+        throw InputError(path, line_no, key + " takes one value, got " + std::to_string(values.size()));
       return count(values[0]);
     };
     if (key == "VERSION" || key == "VIEWPOINT") continue;
@@ -118,7 +119,8 @@ PcdHeader parseHeader(const fs::path& path, const std::string& file) {
       h.header_lines = line_no;
       break;
     } else {
-      throw InputError(path, line_no, "unknown or malformed PCD header line: '" + std::string(line.substr(0, 80)) + "'");
+      throw InputError(path, line_no,
+                       "unknown or malformed PCD header line: '" + std::string(line.substr(0, 80)) + "'");
     }
   }
   if (h.data.empty()) throw InputError(path, "not a PCD file: no DATA line in the header");
@@ -132,8 +134,8 @@ PcdHeader parseHeader(const fs::path& path, const std::string& file) {
                                std::to_string(counts.size()) + " COUNT entries");
   for (std::size_t i = 0; i < names.size(); ++i) {
     PcdField f{names[i], sizes[i], types[i], counts[i], h.point_bytes, h.values_per_point};
-    const bool valid_size = f.type == 'F' ? (f.size == 4 || f.size == 8)
-                                          : (f.size == 1 || f.size == 2 || f.size == 4 || f.size == 8);
+    const bool valid_size =
+        f.type == 'F' ? (f.size == 4 || f.size == 8) : (f.size == 1 || f.size == 2 || f.size == 4 || f.size == 8);
     if (!valid_size)
       throw InputError(path, "field '" + f.name + "': SIZE " + std::to_string(f.size) + " is not valid for TYPE " +
                                  f.type + " (F: 4 or 8; I, U: 1, 2, 4 or 8)");
@@ -159,21 +161,55 @@ PcdHeader parseHeader(const fs::path& path, const std::string& file) {
 float binaryValue(const char* p, const PcdField& f) {
   switch (f.type) {
     case 'F':
-      if (f.size == 4) { float v; std::memcpy(&v, p, 4); return v; }
-      { double v; std::memcpy(&v, p, 8); return static_cast<float>(v); }
+      if (f.size == 4) {
+        float v;
+        std::memcpy(&v, p, 4);
+        return v;
+      }
+      {
+        double v;
+        std::memcpy(&v, p, 8);
+        return static_cast<float>(v);
+      }
     case 'I':
       switch (f.size) {
-        case 1: return static_cast<float>(static_cast<std::int8_t>(*p));
-        case 2: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-        case 4: { std::int32_t v; std::memcpy(&v, p, 4); return static_cast<float>(v); }
-        default: { std::int64_t v; std::memcpy(&v, p, 8); return static_cast<float>(v); }
+        case 1:
+          return static_cast<float>(static_cast<std::int8_t>(*p));
+        case 2: {
+          std::int16_t v;
+          std::memcpy(&v, p, 2);
+          return v;
+        }
+        case 4: {
+          std::int32_t v;
+          std::memcpy(&v, p, 4);
+          return static_cast<float>(v);
+        }
+        default: {
+          std::int64_t v;
+          std::memcpy(&v, p, 8);
+          return static_cast<float>(v);
+        }
       }
     default:
       switch (f.size) {
-        case 1: return static_cast<float>(static_cast<std::uint8_t>(*p));
-        case 2: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-        case 4: { std::uint32_t v; std::memcpy(&v, p, 4); return static_cast<float>(v); }
-        default: { std::uint64_t v; std::memcpy(&v, p, 8); return static_cast<float>(v); }
+        case 1:
+          return static_cast<float>(static_cast<std::uint8_t>(*p));
+        case 2: {
+          std::uint16_t v;
+          std::memcpy(&v, p, 2);
+          return v;
+        }
+        case 4: {
+          std::uint32_t v;
+          std::memcpy(&v, p, 4);
+          return static_cast<float>(v);
+        }
+        default: {
+          std::uint64_t v;
+          std::memcpy(&v, p, 8);
+          return static_cast<float>(v);
+        }
       }
   }
 }
@@ -309,7 +345,8 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
     std::atomic<std::size_t> rows{0};
     std::optional<PointCloud> parsed =
         parseChunks(chunks, chunk_dropped, [&](const LineChunk& c, PointCloud& part, std::size_t& part_dropped) {
-          rows += parseAsciiRows(path, h, u, c.begin, c.end, h.header_lines + c.first_line, h.points, part, part_dropped);
+          rows +=
+              parseAsciiRows(path, h, u, c.begin, c.end, h.header_lines + c.first_line, h.points, part, part_dropped);
         });
     if (parsed && rows == h.points) {
       dropped += chunk_dropped;
@@ -319,8 +356,8 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
   PointCloud cloud;
   const std::size_t rows = parseAsciiRows(path, h, u, begin, end, h.header_lines, h.points, cloud, dropped);
   if (rows != h.points)
-    throw InputError(path, "header says POINTS " + std::to_string(h.points) + " but the data has " +
-                               std::to_string(rows) + " rows");
+    throw InputError(
+        path, "header says POINTS " + std::to_string(h.points) + " but the data has " + std::to_string(rows) + " rows");
   return cloud;
 }
 

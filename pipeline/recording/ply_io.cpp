@@ -44,15 +44,40 @@ float plyBinaryValue(const char* p, const PlyProperty& prop, bool swap) {
   std::memcpy(b, p, prop.size);
   if (swap) std::reverse(b, b + prop.size);
   switch (prop.kind) {
-    case 'f': if (prop.size == 4) { float v; std::memcpy(&v, b, 4); return v; } else { double v; std::memcpy(&v, b, 8); return static_cast<float>(v); }
+    case 'f':
+      if (prop.size == 4) {
+        float v;
+        std::memcpy(&v, b, 4);
+        return v;
+      } else {
+        double v;
+        std::memcpy(&v, b, 8);
+        return static_cast<float>(v);
+      }
     case 'i':
       if (prop.size == 1) return static_cast<std::int8_t>(b[0]);
-      if (prop.size == 2) { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-      { std::int32_t v; std::memcpy(&v, b, 4); return static_cast<float>(v); }
+      if (prop.size == 2) {
+        std::int16_t v;
+        std::memcpy(&v, b, 2);
+        return v;
+      }
+      {
+        std::int32_t v;
+        std::memcpy(&v, b, 4);
+        return static_cast<float>(v);
+      }
     default:
       if (prop.size == 1) return static_cast<std::uint8_t>(b[0]);
-      if (prop.size == 2) { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-      { std::uint32_t v; std::memcpy(&v, b, 4); return static_cast<float>(v); }
+      if (prop.size == 2) {
+        std::uint16_t v;
+        std::memcpy(&v, b, 2);
+        return v;
+      }
+      {
+        std::uint32_t v;
+        std::memcpy(&v, b, 4);
+        return static_cast<float>(v);
+      }
   }
 }
 
@@ -101,8 +126,7 @@ PlyHeader parsePlyHeader(const fs::path& path, const std::string& file, std::uin
         seen_vertex = in_vertex = true;
         vertices = static_cast<std::size_t>(count);
       } else {
-        if (!seen_vertex)
-          throw InputError(path, line_no, "element '" + name + "' before vertex is not supported");
+        if (!seen_vertex) throw InputError(path, line_no, "element '" + name + "' before vertex is not supported");
         in_vertex = false;
       }
     } else if (key == "property") {
@@ -140,9 +164,10 @@ PlyHeader parsePlyHeader(const fs::path& path, const std::string& file, std::uin
   // An ascii value takes at least one character and a separator.
   const std::size_t min_vertex_bytes = ascii ? 2 * props.size() : h.stride;
   if ((available + (ascii ? 1 : 0)) / min_vertex_bytes < vertices)
-    throw InputError(path, "truncated: header says " + std::to_string(vertices) + " vertices of " +
-                               (ascii ? std::to_string(props.size()) + " values" : std::to_string(h.stride) + " bytes") +
-                               " but only " + std::to_string(available) + " bytes of data follow");
+    throw InputError(path,
+                     "truncated: header says " + std::to_string(vertices) + " vertices of " +
+                         (ascii ? std::to_string(props.size()) + " values" : std::to_string(h.stride) + " bytes") +
+                         " but only " + std::to_string(available) + " bytes of data follow");
   return h;
 }
 
@@ -161,13 +186,15 @@ std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const c
       while (p < end && (*p == ' ' || *p == '\t')) ++p;
       if (p >= end || *p == '\n' || *p == '\r') {
         if (p >= end)
-          throw InputError(path, line_no, "truncated: header says " + std::to_string(h.vertices) +
-                                              " vertices, data ends at vertex " + std::to_string(first_vertex + v));
+          throw InputError(path, line_no,
+                           "truncated: header says " + std::to_string(h.vertices) + " vertices, data ends at vertex " +
+                               std::to_string(first_vertex + v));
         throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(k));
       }
       if (!parseNumberToken(p, end, row[k]))
-        throw InputError(path, line_no, "not a number: value " + std::to_string(k + 1) + " of vertex " +
-                                            std::to_string(first_vertex + v));
+        throw InputError(
+            path, line_no,
+            "not a number: value " + std::to_string(k + 1) + " of vertex " + std::to_string(first_vertex + v));
     }
     while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
     if (p < end && *p != '\n') throw InputError(path, line_no, "more than " + std::to_string(values) + " values");
@@ -220,8 +247,9 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
     }
     const std::size_t parsed = parseAsciiVertices(path, h, p, end, line_no, vertices, cloud, dropped);
     if (parsed < vertices)
-      throw InputError(path, line_no + parsed + 1, "truncated: header says " + std::to_string(vertices) +
-                                                     " vertices, data ends at vertex " + std::to_string(parsed));
+      throw InputError(path, line_no + parsed + 1,
+                       "truncated: header says " + std::to_string(vertices) + " vertices, data ends at vertex " +
+                           std::to_string(parsed));
   } else {
     const bool swap = h.format == "binary_big_endian";
     cloud.reserve(vertices, ti >= 0);

@@ -21,11 +21,20 @@ enum Datatype : std::uint8_t { Int8 = 1, Uint8, Int16, Uint16, Int32, Uint32, Fl
 
 std::size_t datatypeSize(std::uint8_t datatype) {
   switch (datatype) {
-    case Int8: case Uint8: return 1;
-    case Int16: case Uint16: return 2;
-    case Int32: case Uint32: case Float32: return 4;
-    case Float64: return 8;
-    default: return 0;
+    case Int8:
+    case Uint8:
+      return 1;
+    case Int16:
+    case Uint16:
+      return 2;
+    case Int32:
+    case Uint32:
+    case Float32:
+      return 4;
+    case Float64:
+      return 8;
+    default:
+      return 0;
   }
 }
 
@@ -38,14 +47,22 @@ const char* datatypeName(std::uint8_t datatype) {
 
 double readValue(const std::uint8_t* p, std::uint8_t datatype, bool swap) {
   switch (datatype) {
-    case Int8: return loadValue<std::int8_t>(p, swap);
-    case Uint8: return loadValue<std::uint8_t>(p, swap);
-    case Int16: return loadValue<std::int16_t>(p, swap);
-    case Uint16: return loadValue<std::uint16_t>(p, swap);
-    case Int32: return loadValue<std::int32_t>(p, swap);
-    case Uint32: return loadValue<std::uint32_t>(p, swap);
-    case Float32: return loadValue<float>(p, swap);
-    default: return loadValue<double>(p, swap);
+    case Int8:
+      return loadValue<std::int8_t>(p, swap);
+    case Uint8:
+      return loadValue<std::uint8_t>(p, swap);
+    case Int16:
+      return loadValue<std::int16_t>(p, swap);
+    case Uint16:
+      return loadValue<std::uint16_t>(p, swap);
+    case Int32:
+      return loadValue<std::int32_t>(p, swap);
+    case Uint32:
+      return loadValue<std::uint32_t>(p, swap);
+    case Float32:
+      return loadValue<float>(p, swap);
+    default:
+      return loadValue<double>(p, swap);
   }
 }
 
@@ -70,8 +87,7 @@ const PointField* intensityField(const PointCloud2View& cloud) {
 void checkLayout(const PointCloud2View& c) {
   for (const PointField& f : c.fields) {
     const std::size_t size = datatypeSize(f.datatype);
-    if (size == 0)
-      throw MalformedMessage("field '" + f.name + "' has unknown datatype " + std::to_string(f.datatype));
+    if (size == 0) throw MalformedMessage("field '" + f.name + "' has unknown datatype " + std::to_string(f.datatype));
     if (static_cast<std::uint64_t>(f.offset) + static_cast<std::uint64_t>(size) * std::max<std::uint32_t>(f.count, 1) >
         c.point_step)
       throw MalformedMessage("field '" + f.name + "' (offset " + std::to_string(f.offset) + ", " +

@@ -60,8 +60,8 @@ std::vector<double> numbers(const std::string& line, std::size_t expected, const
     v.push_back(x);
   }
   if (v.size() != expected)
-    throw std::invalid_argument(std::string("expected ") + std::to_string(expected) + " numbers (" + what +
-                                "), got " + std::to_string(v.size()));
+    throw std::invalid_argument(std::string("expected ") + std::to_string(expected) + " numbers (" + what + "), got " +
+                                std::to_string(v.size()));
   return v;
 }
 
@@ -152,8 +152,8 @@ CarlaActorTransform readCarlaActorTransform(const fs::path& path) {
       throw std::invalid_argument("unexpected extra line (expected timestamp, then x y z roll pitch yaw)");
   });
   if (data_lines < 2)
-    throw InputError(path, "expected 2 lines (timestamp, then x y z roll pitch yaw), got " +
-                               std::to_string(data_lines));
+    throw InputError(path,
+                     "expected 2 lines (timestamp, then x y z roll pitch yaw), got " + std::to_string(data_lines));
   return result;
 }
 

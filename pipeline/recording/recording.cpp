@@ -87,8 +87,7 @@ Recording openCarla(const fs::path& root) {
 
   std::vector<FrameInfo> frames;
   auto poseFor = [&](std::int64_t id, const fs::path& expected) {
-    if (!fs::exists(expected))
-      throw InputError(expected, "missing actor transform for frame " + std::to_string(id));
+    if (!fs::exists(expected)) throw InputError(expected, "missing actor transform for frame " + std::to_string(id));
     const CarlaActorTransform t = readCarlaActorTransform(expected);
     return std::make_pair(t.timestamp, Pose(poseFromCarla(t.transform) * mount));
   };
@@ -128,8 +127,8 @@ Recording openCarla(const fs::path& root) {
   }
   for (std::size_t i = 1; i < frames.size(); ++i)
     if (frames[i].timestamp < frames[i - 1].timestamp)
-      throw InputError(transformPath(frames[i].id), "timestamp goes backwards from frame " +
-                                                        std::to_string(frames[i - 1].id));
+      throw InputError(transformPath(frames[i].id),
+                       "timestamp goes backwards from frame " + std::to_string(frames[i - 1].id));
   return Recording(Layout::Carla, root, std::move(frames), std::move(conventions), true);
 }
 
@@ -212,18 +211,21 @@ Recording openScanFolder(const fs::path& root, const fs::path& scans_dir) {
 
 const char* layoutName(Layout layout) {
   switch (layout) {
-    case Layout::Carla: return "carla";
-    case Layout::KittiOdometry: return "kitti-odometry";
-    case Layout::ScanFolder: return "scan-folder";
-    case Layout::Ros1Bag: return "ros1-bag";
-    case Layout::Ros2Bag: return "ros2-bag";
+    case Layout::Carla:
+      return "carla";
+    case Layout::KittiOdometry:
+      return "kitti-odometry";
+    case Layout::ScanFolder:
+      return "scan-folder";
+    case Layout::Ros1Bag:
+      return "ros1-bag";
+    case Layout::Ros2Bag:
+      return "ros2-bag";
   }
   return "?";
 }
 
-bool isBagPath(const fs::path& path) {
-  return isRos1Bag(path) || isRos2Bag(path) || path.extension() == ".bag";
-}
+bool isBagPath(const fs::path& path) { return isRos1Bag(path) || isRos2Bag(path) || path.extension() == ".bag"; }
 
 Recording::Recording(Layout layout, fs::path root, std::vector<FrameInfo> frames, std::vector<std::string> conventions,
                      bool scans_left_handed, std::shared_ptr<const ScanSource> scans)
@@ -253,8 +255,8 @@ Recording Recording::open(const fs::path& root, const RecordingOptions& options)
 }
 
 bool Recording::hasGroundTruth() const {
-  return !frames_.empty() && std::all_of(frames_.begin(), frames_.end(),
-                                         [](const FrameInfo& f) { return f.ground_truth.has_value(); });
+  return !frames_.empty() &&
+         std::all_of(frames_.begin(), frames_.end(), [](const FrameInfo& f) { return f.ground_truth.has_value(); });
 }
 
 ScanHeader Recording::scanHeader(std::size_t index) const {

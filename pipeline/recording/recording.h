@@ -24,10 +24,10 @@ const char* layoutName(Layout layout);
 bool isBagPath(const std::filesystem::path& path);
 
 struct FrameInfo {
-  std::int64_t id = 0;     // from the file name where it has a number, else the index
-  double timestamp = 0;    // seconds
+  std::int64_t id = 0;               // from the file name where it has a number, else the index
+  double timestamp = 0;              // seconds
   std::optional<Pose> ground_truth;  // sensor pose in the recording's world frame
-  std::filesystem::path scan_path;  // the scan file; in a bag, the bag
+  std::filesystem::path scan_path;   // the scan file; in a bag, the bag
 };
 
 // Which topics of a ROS bag hold the scans and the ground truth; empty: chosen as

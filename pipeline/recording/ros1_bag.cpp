@@ -66,8 +66,8 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
   for (std::uint64_t offset = kMagicSize; offset < size;) {
     const std::uint32_t header_size = readInt(offset);
     if (header_size > size - offset - 4)
-      throw InputError(path, "damaged ROS1 bag: a record's header at byte " + std::to_string(offset) +
-                                 " claims " + std::to_string(header_size) + " bytes, more than the file holds");
+      throw InputError(path, "damaged ROS1 bag: a record's header at byte " + std::to_string(offset) + " claims " +
+                                 std::to_string(header_size) + " bytes, more than the file holds");
     std::string header(header_size, '\0');
     in.read(header.data(), header_size);
     const std::uint64_t data_at = offset + 4 + header_size;
@@ -80,7 +80,8 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
     for (std::size_t f = 0; f + 4 <= header.size();) {
       std::uint32_t length = 0;
       std::memcpy(&length, header.data() + f, 4);
-      if (length > header.size() - f - 4) throw InputError(path, "damaged ROS1 bag: a header field overruns its header");
+      if (length > header.size() - f - 4)
+        throw InputError(path, "damaged ROS1 bag: a header field overruns its header");
       const std::string field = header.substr(f + 4, length);
       const std::size_t equals = field.find('=');
       if (equals != std::string::npos) fields[field.substr(0, equals)] = field.substr(equals + 1);
@@ -168,8 +169,8 @@ class Ros1Bag final : public bag::MessageBag {
     for (const geometry_msgs::TransformStamped& t : deserialize<tf2_msgs::TFMessage>(m).transforms) {
       const auto& tr = t.transform.translation;
       const auto& r = t.transform.rotation;
-      transforms.push_back({t.header.stamp.toSec(), t.header.frame_id, t.child_frame_id, Eigen::Vector3d(tr.x, tr.y, tr.z),
-                            Eigen::Quaterniond(r.w, r.x, r.y, r.z)});
+      transforms.push_back({t.header.stamp.toSec(), t.header.frame_id, t.child_frame_id,
+                            Eigen::Vector3d(tr.x, tr.y, tr.z), Eigen::Quaterniond(r.w, r.x, r.y, r.z)});
     }
     return transforms;
   }

@@ -74,7 +74,8 @@ class Db3Bag final : public bag::MessageBag {
         if (topics.text(2) != "cdr") non_cdr_[topics.text(0)] = topics.text(2);
       }
     }
-    std::stable_sort(files_.begin(), files_.end(), [](const File& a, const File& b) { return a.first_time < b.first_time; });
+    std::stable_sort(files_.begin(), files_.end(),
+                     [](const File& a, const File& b) { return a.first_time < b.first_time; });
   }
   const fs::path& path() const override { return path_; }
   std::string formatName() const override { return "ROS2 bag (sqlite3)"; }
@@ -157,7 +158,8 @@ Recording openRos2Bag(const fs::path& path, const RecordingOptions& options) {
   if (mcap) {
     const std::vector<fs::path> files = fs::is_directory(path) ? filesWithExtension(path, ".mcap") : std::vector{path};
     if (files.size() != 1)
-      throw InputError(path, "holds " + std::to_string(files.size()) + " .mcap files; split MCAP bags are not read yet");
+      throw InputError(path,
+                       "holds " + std::to_string(files.size()) + " .mcap files; split MCAP bags are not read yet");
     return bag::openBagRecording(openMcapBag(files.front(), path), Layout::Ros2Bag, options);
   }
   return bag::openBagRecording(std::make_shared<const Db3Bag>(path, std::move(db3)), Layout::Ros2Bag, options);

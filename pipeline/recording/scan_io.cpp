@@ -23,7 +23,8 @@ namespace fs = std::filesystem;
 
 namespace scan_parsing {
 
-const std::vector<std::string> kIntensityNames = {"intensity", "I", "i", "reflectance", "scalar_intensity", "remission"};
+const std::vector<std::string> kIntensityNames = {"intensity",        "I",        "i", "reflectance",
+                                                  "scalar_intensity", "remission"};
 const std::vector<std::string> kTimeNames = {"time", "t", "timestamp", "offset_time"};
 
 int findName(const std::vector<std::string>& names, const std::vector<std::string>& candidates) {
@@ -163,9 +164,8 @@ std::vector<LineChunk> lineChunks(const char* begin, const char* end) {
     chunks.push_back({p, cut, 0, 0});
     p = cut;
   }
-  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t c) {
-    chunks[c].lines = countNewlines(chunks[c].begin, chunks[c].end);
-  });
+  tbb::parallel_for(std::size_t{0}, chunks.size(),
+                    [&](std::size_t c) { chunks[c].lines = countNewlines(chunks[c].begin, chunks[c].end); });
   for (std::size_t c = 1; c < chunks.size(); ++c) chunks[c].first_line = chunks[c - 1].first_line + chunks[c - 1].lines;
   return chunks;
 }
@@ -223,8 +223,9 @@ namespace {
 // KITTI .bin: float32 x y z reflectance, nothing else.
 std::size_t binPoints(const fs::path& path, std::uintmax_t size) {
   if (size % 16 != 0)
-    throw InputError(path, "size " + std::to_string(size) +
-                               " bytes is not a multiple of 16 (float32 x y z reflectance): truncated or not a KITTI scan");
+    throw InputError(path,
+                     "size " + std::to_string(size) +
+                         " bytes is not a multiple of 16 (float32 x y z reflectance): truncated or not a KITTI scan");
   return static_cast<std::size_t>(size / 16);
 }
 

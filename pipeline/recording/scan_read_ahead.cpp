@@ -19,7 +19,10 @@ std::vector<std::size_t> firstFrames(std::size_t count) {
 }  // namespace
 
 ScanReadAhead::ScanReadAhead(const Recording& recording, std::vector<std::size_t> frames, std::size_t depth)
-    : recording_(recording), frames_(std::move(frames)), depth_(depth > 0 ? depth : 1), reader_([this] { readAll(); }) {}
+    : recording_(recording),
+      frames_(std::move(frames)),
+      depth_(depth > 0 ? depth : 1),
+      reader_([this] { readAll(); }) {}
 
 ScanReadAhead::ScanReadAhead(const Recording& recording, std::size_t count, std::size_t depth)
     : ScanReadAhead(recording, firstFrames(count), depth) {}

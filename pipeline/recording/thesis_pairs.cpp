@@ -30,8 +30,8 @@ std::vector<double> lineNumbers(const fs::path& path, std::size_t line_no, const
     values.push_back(v);
   }
   if (values.size() != expected)
-    throw InputError(path, line_no, "expected " + std::to_string(expected) + " numbers, got " +
-                                        std::to_string(values.size()));
+    throw InputError(path, line_no,
+                     "expected " + std::to_string(expected) + " numbers, got " + std::to_string(values.size()));
   return values;
 }
 
@@ -54,8 +54,8 @@ ThesisPairResult readThesisPair(const fs::path& path) {
   for (std::string line; std::getline(in, line);)
     if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);
   if (lines.size() != 6)
-    throw InputError(path, "expected 6 lines (fitness, 4 matrix rows, Euler angles), got " +
-                               std::to_string(lines.size()));
+    throw InputError(path,
+                     "expected 6 lines (fitness, 4 matrix rows, Euler angles), got " + std::to_string(lines.size()));
   r.fitness = lineNumbers(path, 1, lines[0], 1)[0];
   for (int row = 0; row < 4; ++row) {
     const std::vector<double> v = lineNumbers(path, row + 2, lines[row + 1], 4);

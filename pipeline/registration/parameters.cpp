@@ -60,7 +60,8 @@ class YamlConverter {
       throw InputError(file_, "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels at '" +
                                   key.substr(0, 200) + "' (or an alias that contains itself)");
     if (++nodes_ > kMaxYamlNodes)
-      throw InputError(file_, "more than " + std::to_string(kMaxYamlNodes) + " values (aliases expanding without end?)");
+      throw InputError(file_,
+                       "more than " + std::to_string(kMaxYamlNodes) + " values (aliases expanding without end?)");
     switch (node.Type()) {
       case YAML::NodeType::Map: {
         json object = json::object();
@@ -76,8 +77,10 @@ class YamlConverter {
           array.push_back(convert(item, key + "[" + std::to_string(array.size()) + "]", depth + 1));
         return array;
       }
-      case YAML::NodeType::Scalar: return scalar(node, key);
-      default: return nullptr;
+      case YAML::NodeType::Scalar:
+        return scalar(node, key);
+      default:
+        return nullptr;
     }
   }
 
@@ -198,8 +201,7 @@ void ParameterOverrides::addFile(const fs::path& file) {
   const json doc = readJsonOrYaml(file);
   if (!doc.is_object()) throw InputError(file, "expected sections of parameters: {method: {name: value}}");
   for (const auto& [section, params] : doc.items()) {
-    if (!params.is_object())
-      throw InputError(file, "section '" + section + "' must map parameter names to values");
+    if (!params.is_object()) throw InputError(file, "section '" + section + "' must map parameter names to values");
     for (const auto& [key, value] : params.items()) add(section, key, value, file.string());
   }
 }
@@ -247,7 +249,8 @@ double ParameterReader::number(const std::string& key) const {
 double ParameterReader::positive(const std::string& key, bool zero_allowed) const {
   const double v = number(key);
   if (!std::isfinite(v) || v < 0 || (v == 0 && !zero_allowed))
-    throw Error(owner_ + "." + key + ": must be " + (zero_allowed ? ">= 0" : "> 0") + ", got " + jsonForMessage(at(key)));
+    throw Error(owner_ + "." + key + ": must be " + (zero_allowed ? ">= 0" : "> 0") + ", got " +
+                jsonForMessage(at(key)));
   return v;
 }
 

@@ -185,8 +185,6 @@ std::unique_ptr<Registration> createPclGicp(const nlohmann::json& params) {
   return std::make_unique<GicpMethod>(params);
 }
 
-std::unique_ptr<Registration> createPclNdt(const nlohmann::json& params) {
-  return std::make_unique<NdtMethod>(params);
-}
+std::unique_ptr<Registration> createPclNdt(const nlohmann::json& params) { return std::make_unique<NdtMethod>(params); }
 
 }  // namespace lidarloc

@@ -15,7 +15,7 @@ namespace {
 using namespace pcl_support;
 
 struct IcpSettings {
-  double min_range = 0, max_range = 0;      // crop [m]; max 0 = none
+  double min_range = 0, max_range = 0;        // crop [m]; max 0 = none
   double source_voxel = 0, target_voxel = 0;  // VoxelGrid leaves [m]; 0 = full scan
   double max_correspondence_distance = 0;
   double inlier_distance = 0;  // of the fitness measure
@@ -62,9 +62,9 @@ template <class PointT>
 bool criterionMet(CountingIcp<PointT>& icp) {
   using Criteria = pcl::registration::DefaultConvergenceCriteria<float>;
   const auto state = icp.getConvergeCriteria()->getConvergenceState();
-  return icp.hasConverged() && (state == Criteria::CONVERGENCE_CRITERIA_TRANSFORM ||
-                                state == Criteria::CONVERGENCE_CRITERIA_ABS_MSE ||
-                                state == Criteria::CONVERGENCE_CRITERIA_REL_MSE);
+  return icp.hasConverged() &&
+         (state == Criteria::CONVERGENCE_CRITERIA_TRANSFORM || state == Criteria::CONVERGENCE_CRITERIA_ABS_MSE ||
+          state == Criteria::CONVERGENCE_CRITERIA_REL_MSE);
 }
 
 template <class PointT>

@@ -25,8 +25,9 @@ using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 // noticed. Set it as update_visualizer_.
 template <typename PointT>
 auto interruptCheck() {
-  return [](const pcl::PointCloud<PointT>&, const pcl::Indices&, const pcl::PointCloud<PointT>&,
-            const pcl::Indices&) { throwIfInterrupted(); };
+  return [](const pcl::PointCloud<PointT>&, const pcl::Indices&, const pcl::PointCloud<PointT>&, const pcl::Indices&) {
+    throwIfInterrupted();
+  };
 }
 
 // The points of scan whose range lies in [min_range, max_range]; max_range 0 means
@@ -75,8 +76,8 @@ FitMeasure measureFit(const pcl::PointCloud<PointT>& source, const pcl::search::
   for (std::size_t i = 0; i < source.size(); i += stride, ++samples) {
     const PointT& p = source[i];
     PointT moved = p;
-    moved.getVector3fMap() = source_to_target.topLeftCorner<3, 3>() * p.getVector3fMap() +
-                             source_to_target.topRightCorner<3, 1>();
+    moved.getVector3fMap() =
+        source_to_target.topLeftCorner<3, 3>() * p.getVector3fMap() + source_to_target.topRightCorner<3, 1>();
     if (target_tree.nearestKSearch(moved, 1, index, sq_distance) == 1 && sq_distance[0] <= max_sq) {
       ++inliers;
       sum_sq += sq_distance[0];

@@ -18,13 +18,13 @@ namespace lidarloc {
 
 struct FrameRegistration {
   Pose motion = Pose::Identity();  // T_prev_curr estimated by the method
-  double fitness = 0;               // mean squared distance of inlier correspondences [m^2]
-  double inlier_ratio = 0;          // inlier correspondences / points used, in [0, 1]
+  double fitness = 0;              // mean squared distance of inlier correspondences [m^2]
+  double inlier_ratio = 0;         // inlier correspondences / points used, in [0, 1]
   int iterations = 0;
-  bool converged = false;           // true only if a convergence criterion was met
-  std::size_t points_in = 0;        // points of the scan as read
-  std::size_t points_used = 0;      // after filtering / downsampling
-  double time_ms = 0;               // wall time of estimate() + commit()
+  bool converged = false;       // true only if a convergence criterion was met
+  std::size_t points_in = 0;    // points of the scan as read
+  std::size_t points_used = 0;  // after filtering / downsampling
+  double time_ms = 0;           // wall time of estimate() + commit()
 };
 
 class Registration {

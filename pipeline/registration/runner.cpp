@@ -71,8 +71,7 @@ json runJson(const Recording& recording, const MethodRun& run, const Plausibilit
             {"failures", t.failures}}}};
 }
 
-void writeRun(const fs::path& dir, const Recording& recording, const MethodRun& run,
-              const PlausibilityLimits& limits) {
+void writeRun(const fs::path& dir, const Recording& recording, const MethodRun& run, const PlausibilityLimits& limits) {
   writeKittiPoses(dir / "poses_kitti.txt", run.poses);
   std::vector<StampedPose> stamped;
   for (std::size_t i = 0; i < run.poses.size(); ++i) stamped.push_back({run.frames[i].timestamp, run.poses[i]});
@@ -120,8 +119,7 @@ json PlausibilityLimits::toJson() const {
 }
 
 std::string implausibility(const FrameRegistration& r, double dt, const PlausibilityLimits& limits) {
-  if (!r.motion.matrix().allFinite() || !std::isfinite(r.fitness) || !std::isfinite(r.inlier_ratio))
-    return "diverged";
+  if (!r.motion.matrix().allFinite() || !std::isfinite(r.fitness) || !std::isfinite(r.inlier_ratio)) return "diverged";
   if (limits.reject_unconverged && !r.converged) return "unconverged";
   if (r.inlier_ratio < limits.min_inlier_ratio) return "fitness";
   const double period = dt > 0 ? dt : kPeriodWithoutTimestamps;
@@ -187,7 +185,8 @@ RegistrationSetup setUpRegistration(const std::vector<std::string>& methods, con
         std::find(known.begin(), known.end(), section) == known.end())
       throw Error(overrides.origin(section) + ": unknown section '" + section +
                   "' (expected a method name, 'plausibility' or 'localize')");
-    if (defaults.has(section)) withOrigin(section, [&] { return defaults.merged(section, overrides.section(section)); });
+    if (defaults.has(section))
+      withOrigin(section, [&] { return defaults.merged(section, overrides.section(section)); });
   }
   RegistrationSetup setup;
   setup.limits = withOrigin(kPlausibility, [&] {

@@ -46,8 +46,8 @@ struct FrameRecord {
 };
 
 struct RunTotals {
-  std::size_t frames = 0;    // frames in the trajectory
-  std::size_t pairs = 0;     // frames registered (all but the first): the timing sample
+  std::size_t frames = 0;  // frames in the trajectory
+  std::size_t pairs = 0;   // frames registered (all but the first): the timing sample
   double median_ms = 0;
   double mean_ms = 0;
   double hz = 0;             // 1000 / mean_ms
@@ -106,8 +106,7 @@ class ResultFolders {
                 const OutputPolicy& policy);
   // Writes poses_kitti.txt, poses_tum.txt, pairs/, frames.csv and run.json for every
   // run, then renames all folders into place.
-  void writeAndCommit(const Recording& recording, const std::vector<MethodRun>& runs,
-                      const PlausibilityLimits& limits);
+  void writeAndCommit(const Recording& recording, const std::vector<MethodRun>& runs, const PlausibilityLimits& limits);
 
  private:
   std::vector<std::string> methods_;

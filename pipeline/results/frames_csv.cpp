@@ -65,8 +65,9 @@ FramesTable readFramesCsv(const fs::path& file) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::vector<std::string> fields = splitCsv(line);
     if (fields.size() != table.columns.size())
-      throw InputError(file, line_no, "expected " + std::to_string(table.columns.size()) +
-                                          " fields as in the header, got " + std::to_string(fields.size()));
+      throw InputError(file, line_no,
+                       "expected " + std::to_string(table.columns.size()) + " fields as in the header, got " +
+                           std::to_string(fields.size()));
     auto number = [&](const char* name, double fallback) {
       const auto col = column(name);
       if (!col) return fallback;
@@ -87,7 +88,8 @@ FramesTable readFramesCsv(const fs::path& file) {
       const auto col = column(name);
       if (!col) return fallback;
       if (fields[*col] != "0" && fields[*col] != "1")
-        throw InputError(file, line_no, std::string(name) + " must be 0 or 1, got '" + fields[*col].substr(0, 40) + "'");
+        throw InputError(file, line_no,
+                         std::string(name) + " must be 0 or 1, got '" + fields[*col].substr(0, 40) + "'");
       return fields[*col] == "1";
     };
     FrameRow r;
@@ -97,8 +99,9 @@ FramesTable readFramesCsv(const fs::path& file) {
     r.frame_id = static_cast<std::int64_t>(id);
     r.frame_index = column("frame_index") ? count("frame_index") : table.rows.size();
     if (r.frame_index != table.rows.size())
-      throw InputError(file, line_no, "frame_index " + std::to_string(r.frame_index) + " out of order (expected " +
-                                          std::to_string(table.rows.size()) + ")");
+      throw InputError(file, line_no,
+                       "frame_index " + std::to_string(r.frame_index) + " out of order (expected " +
+                           std::to_string(table.rows.size()) + ")");
     r.timestamp = number("timestamp", 0);
     r.fitness = number("fitness", 0);
     r.inlier_ratio = number("inlier_ratio", 0);

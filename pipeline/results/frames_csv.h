@@ -27,9 +27,9 @@ struct FrameRow {
 };
 
 // The columns, in the order lidarloc writes them.
-inline constexpr std::array<const char*, 12> kFrameColumns = {
-    "frame_index", "frame_id", "timestamp", "fitness", "inlier_ratio", "iterations",
-    "converged",   "points_in", "points_used", "time_ms", "flagged", "reason"};
+inline constexpr std::array<const char*, 12> kFrameColumns = {"frame_index",  "frame_id",   "timestamp", "fitness",
+                                                              "inlier_ratio", "iterations", "converged", "points_in",
+                                                              "points_used",  "time_ms",    "flagged",   "reason"};
 
 std::string formatFramesCsv(const std::vector<FrameRow>& rows);
 

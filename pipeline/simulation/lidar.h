@@ -35,14 +35,14 @@ const char* intensityModelName(IntensityModel model);
 struct LidarConfig {
   std::string preset = "hdl64";  // the preset these values started from
   int channels = 64;
-  double range = 120;                  // m
+  double range = 120;  // m
   double points_per_second = 1.3e6;
-  double rotation_frequency = 10;      // Hz
+  double rotation_frequency = 10;           // Hz
   double upper_fov = 2, lower_fov = -24.8;  // degrees
-  double horizontal_fov = 360;         // degrees
-  double fps = 10;                     // simulation steps per second
-  double sensor_tick = 0;              // s between frames; 0 = every step
-  double noise_stddev = 0;             // m, along the ray
+  double horizontal_fov = 360;              // degrees
+  double fps = 10;                          // simulation steps per second
+  double sensor_tick = 0;                   // s between frames; 0 = every step
+  double noise_stddev = 0;                  // m, along the ray
   double dropoff_general_rate = 0;
   double dropoff_intensity_limit = 1;
   double dropoff_zero_intensity = 0;

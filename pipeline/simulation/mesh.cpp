@@ -21,20 +21,34 @@ int stepsFor(double length, double max_step) { return std::max(1, static_cast<in
 
 const char* surfaceName(Surface surface) {
   switch (surface) {
-    case Surface::Road: return "road";
-    case Surface::LaneMarking: return "lane_marking";
-    case Surface::Sidewalk: return "sidewalk";
-    case Surface::Curb: return "curb";
-    case Surface::Grass: return "grass";
-    case Surface::Plaza: return "plaza";
-    case Surface::BuildingWall: return "building_wall";
-    case Surface::Roof: return "roof";
-    case Surface::Pole: return "pole";
-    case Surface::TreeTrunk: return "tree_trunk";
-    case Surface::TreeCrown: return "tree_crown";
-    case Surface::Hedge: return "hedge";
-    case Surface::ParkedCar: return "parked_car";
-    case Surface::TrafficCar: return "traffic_car";
+    case Surface::Road:
+      return "road";
+    case Surface::LaneMarking:
+      return "lane_marking";
+    case Surface::Sidewalk:
+      return "sidewalk";
+    case Surface::Curb:
+      return "curb";
+    case Surface::Grass:
+      return "grass";
+    case Surface::Plaza:
+      return "plaza";
+    case Surface::BuildingWall:
+      return "building_wall";
+    case Surface::Roof:
+      return "roof";
+    case Surface::Pole:
+      return "pole";
+    case Surface::TreeTrunk:
+      return "tree_trunk";
+    case Surface::TreeCrown:
+      return "tree_crown";
+    case Surface::Hedge:
+      return "hedge";
+    case Surface::ParkedCar:
+      return "parked_car";
+    case Surface::TrafficCar:
+      return "traffic_car";
   }
   return "?";
 }
@@ -73,10 +87,9 @@ void MeshBuilder::quad(std::uint32_t a, std::uint32_t b, std::uint32_t c, std::u
 
 void MeshBuilder::box(const Eigen::Vector2d& centre, const Eigen::Vector2d& half, double yaw, double z0, double z1,
                       const Material& m, const Material& top_material) {
-  const Eigen::Vector2d corners[4] = {centre + rotate({-half.x(), -half.y()}, yaw),
-                                      centre + rotate({half.x(), -half.y()}, yaw),
-                                      centre + rotate({half.x(), half.y()}, yaw),
-                                      centre + rotate({-half.x(), half.y()}, yaw)};
+  const Eigen::Vector2d corners[4] = {
+      centre + rotate({-half.x(), -half.y()}, yaw), centre + rotate({half.x(), -half.y()}, yaw),
+      centre + rotate({half.x(), half.y()}, yaw), centre + rotate({-half.x(), half.y()}, yaw)};
   std::uint32_t bottom[4], top[4];
   for (int i = 0; i < 4; ++i) {
     bottom[i] = vertex(at(corners[i], z0));
@@ -114,13 +127,15 @@ void MeshBuilder::ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& r, 
     ring_start.push_back(static_cast<std::uint32_t>(mesh_.vertices.size()));
     for (int i = 0; i < segments; ++i) {
       const double a = 2 * M_PI * i / segments;
-      vertex(Eigen::Vector3d(c.x() + r.x() * std::sin(polar) * std::cos(a), c.y() + r.y() * std::sin(polar) * std::sin(a),
-                             c.z() - r.z() * std::cos(polar))
+      vertex(Eigen::Vector3d(c.x() + r.x() * std::sin(polar) * std::cos(a),
+                             c.y() + r.y() * std::sin(polar) * std::sin(a), c.z() - r.z() * std::cos(polar))
                  .cast<float>());
     }
   }
   const std::uint32_t north = vertex(Eigen::Vector3d(c.x(), c.y(), c.z() + r.z()).cast<float>());
-  auto ringVertex = [&](std::size_t ring, int i) { return ring_start[ring] + static_cast<std::uint32_t>(i % segments); };
+  auto ringVertex = [&](std::size_t ring, int i) {
+    return ring_start[ring] + static_cast<std::uint32_t>(i % segments);
+  };
   for (int i = 0; i < segments; ++i) {
     triangle(south, ringVertex(0, i + 1), ringVertex(0, i), m);
     triangle(north, ringVertex(ring_start.size() - 1, i), ringVertex(ring_start.size() - 1, i + 1), m);
@@ -130,8 +145,8 @@ void MeshBuilder::ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& r, 
       quad(ringVertex(k, i), ringVertex(k, i + 1), ringVertex(k + 1, i + 1), ringVertex(k + 1, i), m);
 }
 
-void MeshBuilder::gableRoof(const Eigen::Vector2d& centre, const Eigen::Vector2d& half_size, double yaw,
-                            double eave_z, double ridge_height, const Material& wall, const Material& roof) {
+void MeshBuilder::gableRoof(const Eigen::Vector2d& centre, const Eigen::Vector2d& half_size, double yaw, double eave_z,
+                            double ridge_height, const Material& wall, const Material& roof) {
   // The ridge runs along the local x axis, the longer side.
   Eigen::Vector2d half = half_size;
   double ridge_yaw = yaw;
@@ -154,8 +169,7 @@ void MeshBuilder::gableRoof(const Eigen::Vector2d& centre, const Eigen::Vector2d
 }
 
 void MeshBuilder::heightSurface(const Eigen::Vector2d& min, const Eigen::Vector2d& max, double max_cell,
-                                const std::function<double(double, double)>& height, double offset,
-                                const Material& m) {
+                                const std::function<double(double, double)>& height, double offset, const Material& m) {
   const int nx = stepsFor(max.x() - min.x(), max_cell), ny = stepsFor(max.y() - min.y(), max_cell);
   const auto first = static_cast<std::uint32_t>(mesh_.vertices.size());
   for (int j = 0; j <= ny; ++j)
@@ -184,8 +198,7 @@ void MeshBuilder::groundBand(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
 }
 
 void MeshBuilder::groundStrip(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double width, double max_step,
-                              const std::function<double(double, double)>& height, double offset,
-                              const Material& m) {
+                              const std::function<double(double, double)>& height, double offset, const Material& m) {
   const double length = (b - a).norm();
   if (length <= 0) return;
   const Eigen::Vector2d dir = (b - a) / length;

@@ -88,8 +88,7 @@ class MeshBuilder {
   // A vertical band from height(p) + bottom to height(p) + top along a straight
   // segment a -> b, following the ground; its face looks to the right of a -> b.
   void groundBand(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double max_step,
-                  const std::function<double(double, double)>& height, double bottom, double top,
-                  const Material& m);
+                  const std::function<double(double, double)>& height, double bottom, double top, const Material& m);
   // A thin strip lying on the ground (lane marking) along a -> b, lifted by offset.
   void groundStrip(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double width, double max_step,
                    const std::function<double(double, double)>& height, double offset, const Material& m);

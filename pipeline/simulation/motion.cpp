@@ -8,10 +8,10 @@
 namespace lidarloc::sim {
 namespace {
 
-constexpr double kStep = 0.02;         // s; 50 Hz integration
+constexpr double kStep = 0.02;           // s; 50 Hz integration
 constexpr double kProfileSpacing = 0.5;  // m
 constexpr double kMaxDeceleration = 8.0;
-constexpr double kLookAhead = 60.0;    // m, how far a driver watches for vehicles in front
+constexpr double kLookAhead = 60.0;  // m, how far a driver watches for vehicles in front
 constexpr double kLaneHalfWidth = 1.8;
 constexpr double kPredictionHorizons[] = {0.0, 0.8, 1.6};  // s
 
@@ -104,7 +104,8 @@ DrivingResult simulateDriving(const std::vector<Driver>& drivers, double duratio
     // Who is in front of whom, within the lane: now, or soon (a car about to cross
     // the lane ahead at an intersection). `now` tells which.
     std::vector<Eigen::Vector2d> forward(n);
-    for (std::size_t i = 0; i < n; ++i) forward[i] = {std::cos(state[i].point.heading), std::sin(state[i].point.heading)};
+    for (std::size_t i = 0; i < n; ++i)
+      forward[i] = {std::cos(state[i].point.heading), std::sin(state[i].point.heading)};
     auto ahead = [&](std::size_t i, std::size_t j, double& along, bool& now) {
       for (double horizon : kPredictionHorizons) {
         const Eigen::Vector2d rel =

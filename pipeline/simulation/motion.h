@@ -15,7 +15,7 @@ struct Driver {
   Route route;
   double speed_limit = 13.9;  // m/s
   double start_s = 0, start_speed = 0;
-  double length = 4.7;        // vehicle length, for gaps
+  double length = 4.7;  // vehicle length, for gaps
   double max_acceleration = 1.5, comfortable_deceleration = 2.0, max_lateral_acceleration = 2.0;
   double time_headway = 1.3, min_gap = 2.0;
 };

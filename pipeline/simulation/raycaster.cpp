@@ -205,7 +205,8 @@ RayCaster::Moving::~Moving() = default;
 RayCaster::RayCaster(const TriangleMesh& world) : impl_(std::make_unique<Impl>()) {
   if (world.triangles.empty()) throw Error("cannot ray-cast an empty world (no triangles)");
   impl_->device = rtcNewDevice(nullptr);
-  if (!impl_->device) throw Error("cannot create an Embree device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+  if (!impl_->device)
+    throw Error("cannot create an Embree device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(impl_->device, &DeviceErrors::record, &impl_->errors);
   impl_->world = buildScene(impl_->device, world, nullptr);
   impl_->surfaces = {world.surface, world.reflectivity};

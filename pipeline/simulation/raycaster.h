@@ -17,8 +17,8 @@ struct Ray {
   Eigen::Vector3f origin;
   Eigen::Vector3f direction;  // unit length
   float max_distance = 0;
-  float time = 0;             // in [0, 1] across the moving objects' interval
-  bool active = true;         // inactive rays are not cast (they get no hit)
+  float time = 0;      // in [0, 1] across the moving objects' interval
+  bool active = true;  // inactive rays are not cast (they get no hit)
 };
 
 struct Hit {

@@ -35,7 +35,8 @@ class UnitTurn {
     const int i = std::min(static_cast<int>(x), kIntervals - 1);
     const double t = x - i, h = 1.0 / kIntervals;
     const double t2 = t * t, t3 = t2 * t;
-    const Vector2d d0 = tangent(static_cast<double>(i) / kIntervals), d1 = tangent(static_cast<double>(i + 1) / kIntervals);
+    const Vector2d d0 = tangent(static_cast<double>(i) / kIntervals),
+                   d1 = tangent(static_cast<double>(i + 1) / kIntervals);
     return (2 * t3 - 3 * t2 + 1) * points_[i] + (t3 - 2 * t2 + t) * h * d0 + (-2 * t3 + 3 * t2) * points_[i + 1] +
            (t3 - t2) * h * d1;
   }
@@ -108,7 +109,8 @@ PathPoint Path::at(double s) const {
     return p;
   }
   s = std::clamp(s, 0.0, length_);
-  auto it = std::upper_bound(pieces_.begin(), pieces_.end(), s, [](double v, const Piece& piece) { return v < piece.s0; });
+  auto it =
+      std::upper_bound(pieces_.begin(), pieces_.end(), s, [](double v, const Piece& piece) { return v < piece.s0; });
   const Piece& piece = *std::prev(it == pieces_.begin() ? std::next(it) : it);
   const double local_s = std::clamp(s - piece.s0, 0.0, piece.length);
   const Vector2d d = direction(piece.heading);

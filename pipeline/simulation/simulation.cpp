@@ -300,8 +300,13 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
                           {"rays_per_channel_and_step", l.raysPerChannel()},
                           {"rays_per_frame", l.raysPerFrame()},
                           {"steps_per_frame", l.stepsPerFrame()},
-                          {"mount", {{"x", l.mount.x}, {"y", l.mount.y}, {"z", l.mount.z}, {"roll", l.mount.roll},
-                                     {"pitch", l.mount.pitch}, {"yaw", l.mount.yaw}}}};
+                          {"mount",
+                           {{"x", l.mount.x},
+                            {"y", l.mount.y},
+                            {"z", l.mount.z},
+                            {"roll", l.mount.roll},
+                            {"pitch", l.mount.pitch},
+                            {"yaw", l.mount.yaw}}}};
   for (const LidarParameter& p : lidarParameters()) lidar[p.name] = p.get(l);
   lidar["channels"] = l.channels;
   const Town& town = sim.town();
@@ -309,12 +314,13 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
       {"generator", "lidarloc simulate"},
       {"lidarloc_version", kVersion},
       {"layout", "carla"},
-      {"town", {{"name", town.name()},
-                {"file", town.sourceFile().filename().string()},
-                {"path", fs::absolute(town.sourceFile()).lexically_normal().string()},
-                {"layout_seed", town.layoutSeed()},
-                {"file_fnv1a64", townSourceHash(town)},
-                {"triangles", town.mesh().triangleCount()}}},
+      {"town",
+       {{"name", town.name()},
+        {"file", town.sourceFile().filename().string()},
+        {"path", fs::absolute(town.sourceFile()).lexically_normal().string()},
+        {"layout_seed", town.layoutSeed()},
+        {"file_fnv1a64", townSourceHash(town)},
+        {"triangles", town.mesh().triangleCount()}}},
       {"seed", c.seed},
       {"traffic_seed", c.trafficSeed()},
       {"traffic_cars", sim.traffic(0).size()},
@@ -322,18 +328,21 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
       {"frames", summary.frames},
       {"frame_period_s", l.framePeriod()},
       {"duration_s", summary.duration},
-      {"route", {{"planned_length_m", sim.egoRouteLength()},
-                 {"driven_length_m", summary.driven_length},
-                 {"ends_at_route_end", c.route_length.has_value()}}},
+      {"route",
+       {{"planned_length_m", sim.egoRouteLength()},
+        {"driven_length_m", summary.driven_length},
+        {"ends_at_route_end", c.route_length.has_value()}}},
       {"lidar", lidar},
       {"ply_format", c.format == PlyFormat::Ascii ? "ascii" : "binary_little_endian"},
-      {"points", {{"total", summary.points_total}, {"per_frame_min", summary.points_min},
-                  {"per_frame_max", summary.points_max}}},
+      {"points",
+       {{"total", summary.points_total}, {"per_frame_min", summary.points_min}, {"per_frame_max", summary.points_max}}},
       {"conventions",
-       {{"world", "CARLA/Unreal: left-handed, x forward (east), y right (south), z up, metres; lidarloc's "
-                  "right-handed world is this with y mirrored"},
-        {"actortransforms", "line 1 timestamp (s), line 2 vehicle 'x y z roll pitch yaw' (CARLA world, degrees) at "
-                            "the frame timestamp; vehicle origin on the ground under its centre"},
+       {{"world",
+         "CARLA/Unreal: left-handed, x forward (east), y right (south), z up, metres; lidarloc's "
+         "right-handed world is this with y mirrored"},
+        {"actortransforms",
+         "line 1 timestamp (s), line 2 vehicle 'x y z roll pitch yaw' (CARLA world, degrees) at "
+         "the frame timestamp; vehicle origin on the ground under its centre"},
         {"relative_transform", "sensor mount on the vehicle, 'x y z roll pitch yaw', CARLA convention"},
         {"ground_truth", "sensor pose = vehicle pose * relative_transform, at the frame timestamp"},
         {"pointclouds", c.sweep_motion
@@ -381,7 +390,7 @@ std::optional<RecordedTown> readRecordedTown(const fs::path& recording_dir) {
 }
 
 SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir, const OutputPolicy& policy) {
-  validate(config.lidar);  // before the town takes its time to generate
+  validate(config.lidar);              // before the town takes its time to generate
   checkOutputTarget(out_dir, policy);  // before minutes of town and route planning
   auto town = std::make_shared<const Town>(loadTown(config.town, config.town_seed));
   const Simulation sim(town, config);

@@ -37,9 +37,9 @@
 namespace lidarloc::sim {
 
 struct SimulationConfig {
-  std::string town = "downtown";               // name in assets/towns/ or path to a .json
-  std::optional<std::uint64_t> town_seed;      // overrides the town file's layout_seed
-  std::uint64_t seed = 1;                      // route, traffic and sensor noise
+  std::string town = "downtown";           // name in assets/towns/ or path to a .json
+  std::optional<std::uint64_t> town_seed;  // overrides the town file's layout_seed
+  std::uint64_t seed = 1;                  // route, traffic and sensor noise
   // Traffic and sensor noise only, when given: the same route as `seed` driven again
   // among other traffic (to localize one drive in a map made from another).
   std::optional<std::uint64_t> traffic_seed;
@@ -50,7 +50,7 @@ struct SimulationConfig {
   // The ego's route length in metres; it brakes to a halt at the end. Without it the
   // route is long enough for all frames.
   std::optional<double> route_length;
-  std::optional<int> traffic_cars;             // overrides the town's number
+  std::optional<int> traffic_cars;  // overrides the town's number
   // true: each column of rays is cast from the sensor pose of its own time, as a
   // spinning sensor on a moving car sees the world (points carry their times).
   // false: the whole frame is cast from the pose at its timestamp, as CARLA does; the
@@ -62,8 +62,8 @@ struct SimulationConfig {
 
 // A vehicle of the moving traffic at one instant.
 struct TrafficCar {
-  Pose pose;                 // origin on the ground under the car's centre, x forward
-  Eigen::Vector3d size;      // length, width, height
+  Pose pose;             // origin on the ground under the car's centre, x forward
+  Eigen::Vector3d size;  // length, width, height
 };
 
 class Simulation {
@@ -82,7 +82,7 @@ class Simulation {
   // Ground truth at any time t >= 0 (world frame, right-handed).
   Pose vehiclePose(double t) const;
   Pose sensorPose(double t) const;
-  Pose mount() const;  // sensor on the vehicle
+  Pose mount() const;               // sensor on the vehicle
   double egoSpeed(double t) const;  // m/s
 
   // The ego's planned route on the ground, a point every `spacing` metres.
@@ -108,8 +108,8 @@ struct SimulationSummary {
   std::size_t frames = 0;
   std::size_t points_total = 0, points_min = 0, points_max = 0;
   std::size_t rays_cast = 0;
-  double duration = 0;        // simulated seconds
-  double driven_length = 0;   // metres
+  double duration = 0;       // simulated seconds
+  double driven_length = 0;  // metres
   double wall_seconds = 0;
 };
 

@@ -47,9 +47,9 @@ struct Block {
 };
 
 struct Side {
-  Vector2d a, b;      // counter-clockwise along the block
-  Vector2d dir;       // a -> b
-  Vector2d outward;   // towards the road
+  Vector2d a, b;     // counter-clockwise along the block
+  Vector2d dir;      // a -> b
+  Vector2d outward;  // towards the road
   double length;
 };
 
@@ -104,9 +104,8 @@ class TownGenerator {
     auto lines = [&](int count, const Range& block_size, std::vector<RoadLine>& out) {
       for (int i = 0; i <= count; ++i) {
         RoadLine line = roadLine(i);
-        line.coordinate = i == 0 ? 0.0
-                                 : out.back().coordinate + out.back().halfWidth() + block_size.draw(rng_) +
-                                       line.halfWidth();
+        line.coordinate =
+            i == 0 ? 0.0 : out.back().coordinate + out.back().halfWidth() + block_size.draw(rng_) + line.halfWidth();
         out.push_back(line);
       }
     };
@@ -241,12 +240,12 @@ class TownGenerator {
       float reflectivity;
     };
     static const Facade facades[] = {
-        {{150, 72, 52}, 0.38f},   // brick
-        {{172, 170, 164}, 0.45f}, // concrete
-        {{88, 118, 148}, 0.12f},  // glass curtain wall: weak diffuse return
-        {{222, 212, 192}, 0.58f}, // plaster
-        {{198, 168, 120}, 0.48f}, // sandstone
-        {{110, 110, 118}, 0.25f}, // dark cladding
+        {{150, 72, 52}, 0.38f},    // brick
+        {{172, 170, 164}, 0.45f},  // concrete
+        {{88, 118, 148}, 0.12f},   // glass curtain wall: weak diffuse return
+        {{222, 212, 192}, 0.58f},  // plaster
+        {{198, 168, 120}, 0.48f},  // sandstone
+        {{110, 110, 118}, 0.25f},  // dark cladding
     };
     const Facade& f = facades[rng_.below(6)];
     return varied(rng_, Surface::BuildingWall, f.reflectivity, f.colour);
@@ -271,8 +270,8 @@ class TownGenerator {
   // Lowest and highest ground under a rectangle (corners and centre).
   std::pair<double, double> groundSpan(const Rect& r) const {
     double lo = 1e9, hi = -1e9;
-    for (const Vector2d& p : {Vector2d(r.x0, r.y0), Vector2d(r.x1, r.y0), Vector2d(r.x1, r.y1),
-                              Vector2d(r.x0, r.y1), r.centre()}) {
+    for (const Vector2d& p :
+         {Vector2d(r.x0, r.y0), Vector2d(r.x1, r.y0), Vector2d(r.x1, r.y1), Vector2d(r.x0, r.y1), r.centre()}) {
       const double z = town_.groundHeight(p.x(), p.y());
       lo = std::min(lo, z);
       hi = std::max(hi, z);
@@ -320,7 +319,8 @@ class TownGenerator {
         const bool wing_east = rng_.chance(0.5);
         const double wing_w = rng_.uniform(0.35, 0.6) * fp.width();
         boxOn({fp.x0, fp.y0, fp.x1, split}, height, wall, roofMaterial(false));
-        const Rect wing = wing_east ? Rect{fp.x1 - wing_w, split, fp.x1, fp.y1} : Rect{fp.x0, split, fp.x0 + wing_w, fp.y1};
+        const Rect wing =
+            wing_east ? Rect{fp.x1 - wing_w, split, fp.x1, fp.y1} : Rect{fp.x0, split, fp.x0 + wing_w, fp.y1};
         boxOn(wing, height * rng_.uniform(0.5, 0.9), wall, roofMaterial(false));
       } else {
         boxOn(fp, height, wall, roofMaterial(false));
@@ -386,8 +386,7 @@ class TownGenerator {
       }
       // Street trees further in, away from poles and corners.
       if (sidewalk >= 2.0)
-        for (double along = 0.5 * spec_.street_tree_spacing; along < s.length - 5;
-             along += spec_.street_tree_spacing) {
+        for (double along = 0.5 * spec_.street_tree_spacing; along < s.length - 5; along += spec_.street_tree_spacing) {
           if (along < 5 || !rng_.chance(spec_.street_tree_rate)) continue;
           const bool near_pole = std::any_of(pole_positions.begin(), pole_positions.end(),
                                              [&](double p) { return std::abs(p - along) < 2.0; });
@@ -407,9 +406,8 @@ class TownGenerator {
   void yardTrees(const Rect& inner, const std::vector<Rect>& footprints) {
     const Rect area = inner.shrunk(1.5);
     if (area.width() < 2 || area.depth() < 2) return;
-    const int count = static_cast<int>(spec_.yard_tree_density * area.width() * area.depth() / 1000.0 *
-                                           rng_.uniform(0.5, 1.5) +
-                                       0.5);
+    const int count =
+        static_cast<int>(spec_.yard_tree_density * area.width() * area.depth() / 1000.0 * rng_.uniform(0.5, 1.5) + 0.5);
     for (int i = 0; i < count; ++i)
       for (int attempt = 0; attempt < 10; ++attempt) {
         const Vector2d p(rng_.uniform(area.x0, area.x1), rng_.uniform(area.y0, area.y1));
@@ -445,8 +443,10 @@ class TownGenerator {
   // Lane lines, stop lines and crosswalks on every road between intersections.
   void markings() {
     const RoadGrid& grid = town_.roads_;
-    for (const RoadLine& l : grid.columns) roadMarkings(l, true, grid.rows, town_.bounds_.min().y(), town_.bounds_.max().y());
-    for (const RoadLine& l : grid.rows) roadMarkings(l, false, grid.columns, town_.bounds_.min().x(), town_.bounds_.max().x());
+    for (const RoadLine& l : grid.columns)
+      roadMarkings(l, true, grid.rows, town_.bounds_.min().y(), town_.bounds_.max().y());
+    for (const RoadLine& l : grid.rows)
+      roadMarkings(l, false, grid.columns, town_.bounds_.min().x(), town_.bounds_.max().x());
   }
 
   void roadMarkings(const RoadLine& road, bool north_south, const std::vector<RoadLine>& crossing, double lo,
@@ -482,11 +482,13 @@ class TownGenerator {
       if (s1 - s0 < 4) continue;
       // Centre: one yellow line each side of the median (a double line if there is none).
       const double centre = std::max(0.12, 0.5 * road.median_width);
-      for (double lateral : {-centre, centre}) b.groundStrip(at(s0, lateral), at(s1, lateral), 0.12, 4, h, kLift, yellow);
+      for (double lateral : {-centre, centre})
+        b.groundStrip(at(s0, lateral), at(s1, lateral), 0.12, 4, h, kLift, yellow);
       for (int side : {-1, 1}) {
         for (int lane = 1; lane < road.lanes_per_direction; ++lane) {
           const double lateral = side * (0.5 * road.median_width + lane * road.lane_width);
-          for (double d = s0; d + 3 <= s1; d += 9) b.groundStrip(at(d, lateral), at(d + 3, lateral), 0.12, 4, h, kLift, white);
+          for (double d = s0; d + 3 <= s1; d += 9)
+            b.groundStrip(at(d, lateral), at(d + 3, lateral), 0.12, 4, h, kLift, white);
         }
         if (road.parking_width > 0) b.groundStrip(at(s0, side * drive), at(s1, side * drive), 0.12, 4, h, kLift, white);
       }

@@ -51,8 +51,8 @@ struct DrivingRules {
   double ego_speed_limit_kmh = 50;
   double traffic_speed_min_kmh = 25, traffic_speed_max_kmh = 45;
   int traffic_cars = 20;
-  double turn_rate = 0.5;        // chance to turn (left or right) at an intersection
-  double stop_rate = 0.25;       // chance to stop at an intersection (stop sign, red light)
+  double turn_rate = 0.5;   // chance to turn (left or right) at an intersection
+  double stop_rate = 0.25;  // chance to stop at an intersection (stop sign, red light)
   double stop_seconds_min = 1, stop_seconds_max = 3;
 };
 

@@ -62,7 +62,8 @@ class SpecReader {
     return {checked(key, (*v)[0].get<double>(), min, max), checked(key, (*v)[1].get<double>(), min, max)};
   }
 
-  std::string text(const char* key, const std::string& fallback, std::initializer_list<const char*> allowed = {}) const {
+  std::string text(const char* key, const std::string& fallback,
+                   std::initializer_list<const char*> allowed = {}) const {
     const Json* v = take(key);
     if (!v) return fallback;
     if (!v->is_string()) fail(key, "expected a string");
@@ -160,8 +161,7 @@ TownSpec parseTownSpec(const fs::path& file, const Json& root) {
   s.median_width = roads.number("median_width", s.median_width, 0, 10);
   s.parking_width = roads.number("parking_width", s.parking_width, 0, 4);
   s.arterial_every = roads.integer("arterial_every", s.arterial_every, 0, 40);
-  s.arterial_lanes_per_direction =
-      roads.integer("arterial_lanes_per_direction", s.arterial_lanes_per_direction, 1, 4);
+  s.arterial_lanes_per_direction = roads.integer("arterial_lanes_per_direction", s.arterial_lanes_per_direction, 1, 4);
   s.arterial_median_width = roads.number("arterial_median_width", s.arterial_median_width, 0, 10);
   s.lane_markings = roads.flag("lane_markings", s.lane_markings);
   s.crosswalks = roads.flag("crosswalks", s.crosswalks);

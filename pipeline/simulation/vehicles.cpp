@@ -33,7 +33,7 @@ Material randomCarPaint(Rng& rng, Surface surface) {
     float reflectivity;
   };
   static const Paint paints[] = {
-      {{235, 235, 235}, 0.70f}, {{170, 172, 176}, 0.55f}, {{25, 25, 28}, 0.08f},  {{170, 30, 30}, 0.35f},
+      {{235, 235, 235}, 0.70f}, {{170, 172, 176}, 0.55f}, {{25, 25, 28}, 0.08f},   {{170, 30, 30}, 0.35f},
       {{30, 60, 140}, 0.22f},   {{95, 98, 102}, 0.30f},   {{200, 180, 60}, 0.50f}, {{40, 90, 50}, 0.20f},
   };
   const Paint& p = paints[rng.below(8)];
@@ -53,8 +53,7 @@ TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surf
   const double wheel_radius = 0.32;
   for (int sx : {-1, 1})
     for (int sy : {-1, 1})
-      b.box({sx * 0.5 * shape.wheelbase(), sy * (0.5 * w - 0.15)}, {wheel_radius, 0.12}, 0, 0, 2 * wheel_radius,
-            tyre);
+      b.box({sx * 0.5 * shape.wheelbase(), sy * (0.5 * w - 0.15)}, {wheel_radius, 0.12}, 0, 0, 2 * wheel_radius, tyre);
   return mesh;
 }
 
@@ -72,8 +71,11 @@ Eigen::Isometry3d groundedPose(const Town& town, const Eigen::Vector2d& xy, doub
                                double track) {
   const Eigen::Vector2d forward(std::cos(heading), std::sin(heading));
   const Eigen::Vector2d left(-forward.y(), forward.x());
-  auto onGround = [&](const Eigen::Vector2d& p) { return Eigen::Vector3d(p.x(), p.y(), town.groundHeight(p.x(), p.y())); };
-  const Eigen::Vector3d front = onGround(xy + 0.5 * wheelbase * forward), rear = onGround(xy - 0.5 * wheelbase * forward);
+  auto onGround = [&](const Eigen::Vector2d& p) {
+    return Eigen::Vector3d(p.x(), p.y(), town.groundHeight(p.x(), p.y()));
+  };
+  const Eigen::Vector3d front = onGround(xy + 0.5 * wheelbase * forward),
+                        rear = onGround(xy - 0.5 * wheelbase * forward);
   const Eigen::Vector3d left_side = onGround(xy + 0.5 * track * left), right_side = onGround(xy - 0.5 * track * left);
   const Eigen::Vector3d up = (front - rear).cross(left_side - right_side).normalized();
   const Eigen::Vector3d x = ((front - rear) - (front - rear).dot(up) * up).normalized();

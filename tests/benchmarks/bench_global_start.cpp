@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
     MapLocalizer localizer(map, params, defaults.values("lidarloc"), limits);
     t = Clock::now();
     std::vector<Pose> hypotheses;
-    for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates)) hypotheses.push_back(c.pose);
+    for (const GlobalSearch::Candidate& c : search.candidates(scan, kGlobalStartCandidates))
+      hypotheses.push_back(c.pose);
     const double search_s = secondsSince(t);
     // The place search found the start when a candidate lies within 2 m and 10 degrees.
     const bool found = std::any_of(hypotheses.begin(), hypotheses.end(), [&](const Pose& h) {
@@ -91,9 +92,10 @@ int main(int argc, char** argv) {
                  localizer.startReport().inlier_ratio, localizer.startReport().runner_up_inlier_ratio);
   }
   std::printf("## Global start in %s (%d random starts, %zu places)\n\n", town_name.c_str(), starts, search.places());
-  std::printf("| right (<= 0.5 m, 2 deg) | refused | wrong | truth among the %zu candidates | median s | p95 s | max s | "
-              "survey map s | place index s |\n",
-              kGlobalStartCandidates);
+  std::printf(
+      "| right (<= 0.5 m, 2 deg) | refused | wrong | truth among the %zu candidates | median s | p95 s | max s | "
+      "survey map s | place index s |\n",
+      kGlobalStartCandidates);
   std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   std::printf("| %.1f %% | %d | %d | %.1f %% | %.2f | %.2f | %.2f | %.1f | %.1f |\n", 100.0 * right / starts, refused,
               starts - right - refused, 100.0 * places_found / starts, quantile(seconds, 0.5), quantile(seconds, 0.95),

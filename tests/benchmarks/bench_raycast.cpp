@@ -69,9 +69,9 @@ void BM_Packet(benchmark::State& state) {
       const double az = 2 * M_PI * c / columns, el = elevations[i] * M_PI / 180;
       Ray r;
       r.origin = sensor.translation().cast<float>();
-      r.direction = (sensor.linear() * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
-                                                       std::sin(el)))
-                        .cast<float>();
+      r.direction =
+          (sensor.linear() * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)))
+              .cast<float>();
       r.max_distance = static_cast<float>(lidar.range);
       rays.push_back(r);
     }
@@ -80,8 +80,8 @@ void BM_Packet(benchmark::State& state) {
   for (auto _ : state) {
     tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& b) {
       const std::size_t first = static_cast<std::size_t>(b.begin()) * channels;
-      caster.intersect(rays.data() + first, hits.data() + first, static_cast<std::size_t>(b.size()) * channels,
-                       nullptr, width);
+      caster.intersect(rays.data() + first, hits.data() + first, static_cast<std::size_t>(b.size()) * channels, nullptr,
+                       width);
     });
     benchmark::DoNotOptimize(hits.data());
   }

@@ -43,7 +43,8 @@ fs::path scanFile(const std::string& format) {
   static const PointCloud cloud = sweep();
   if (format == "ply-ascii" || format == "ply-binary") {
     const fs::path file = dir / (format + ".ply");
-    if (!fs::exists(file)) writePly(file, cloud, format == "ply-ascii" ? PlyFormat::Ascii : PlyFormat::BinaryLittleEndian);
+    if (!fs::exists(file))
+      writePly(file, cloud, format == "ply-ascii" ? PlyFormat::Ascii : PlyFormat::BinaryLittleEndian);
     return file;
   }
   if (format == "bin") {

@@ -19,8 +19,8 @@ inline std::filesystem::path inputFile(const std::uint8_t* data, std::size_t siz
     return d;
   }();
   const std::filesystem::path path = dir / name;
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
-                                                                 static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
 

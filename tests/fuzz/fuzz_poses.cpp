@@ -9,12 +9,24 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto path = lidarloc::fuzz::inputFile(data + 1, size - 1, "poses.txt");
   try {
     switch (data[0] % 6) {
-      case 0: lidarloc::readKittiPoses(path); break;
-      case 1: lidarloc::readTumPoses(path); break;
-      case 2: lidarloc::readCarlaActorTransform(path); break;
-      case 3: lidarloc::readCarlaRelativeTransform(path); break;
-      case 4: lidarloc::readTimes(path); break;
-      default: lidarloc::readKittiCalibTr(path); break;
+      case 0:
+        lidarloc::readKittiPoses(path);
+        break;
+      case 1:
+        lidarloc::readTumPoses(path);
+        break;
+      case 2:
+        lidarloc::readCarlaActorTransform(path);
+        break;
+      case 3:
+        lidarloc::readCarlaRelativeTransform(path);
+        break;
+      case 4:
+        lidarloc::readTimes(path);
+        break;
+      default:
+        lidarloc::readKittiCalibTr(path);
+        break;
     }
   } catch (const lidarloc::InputError&) {
   }

@@ -9,7 +9,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto path = lidarloc::fuzz::inputFile(data, size, std::string("scan") + LIDARLOC_FUZZ_EXTENSION);
   try {
     const lidarloc::PointCloud cloud = lidarloc::readScan(path);
-    if (cloud.empty() || cloud.intensity.size() != cloud.size() || (cloud.hasTime() && cloud.time.size() != cloud.size()))
+    if (cloud.empty() || cloud.intensity.size() != cloud.size() ||
+        (cloud.hasTime() && cloud.time.size() != cloud.size()))
       __builtin_trap();  // readScan promises a non-empty cloud with matching channels
   } catch (const lidarloc::InputError&) {
   }

@@ -40,19 +40,18 @@ struct ParamFields {
 };
 
 const ParamFields& paramFields() {
-  static const ParamFields fields{
-      {{"max_range", &LidarlocOdometryParams::max_range},
-       {"min_range", &LidarlocOdometryParams::min_range},
-       {"voxel_size", &LidarlocOdometryParams::voxel_size},
-       {"initial_threshold", &LidarlocOdometryParams::initial_threshold},
-       {"min_motion", &LidarlocOdometryParams::min_motion},
-       {"convergence", &LidarlocOdometryParams::convergence}},
-      {{"max_points_per_voxel", &LidarlocOdometryParams::max_points_per_voxel},
-       {"max_iterations", &LidarlocOdometryParams::max_iterations},
-       {"threads", &LidarlocOdometryParams::threads}},
-      {{"point_to_plane", &LidarlocOdometryParams::point_to_plane},
-       {"deskew", &LidarlocOdometryParams::deskew},
-       {"time_scaled_prediction", &LidarlocOdometryParams::time_scaled_prediction}}};
+  static const ParamFields fields{{{"max_range", &LidarlocOdometryParams::max_range},
+                                   {"min_range", &LidarlocOdometryParams::min_range},
+                                   {"voxel_size", &LidarlocOdometryParams::voxel_size},
+                                   {"initial_threshold", &LidarlocOdometryParams::initial_threshold},
+                                   {"min_motion", &LidarlocOdometryParams::min_motion},
+                                   {"convergence", &LidarlocOdometryParams::convergence}},
+                                  {{"max_points_per_voxel", &LidarlocOdometryParams::max_points_per_voxel},
+                                   {"max_iterations", &LidarlocOdometryParams::max_iterations},
+                                   {"threads", &LidarlocOdometryParams::threads}},
+                                  {{"point_to_plane", &LidarlocOdometryParams::point_to_plane},
+                                   {"deskew", &LidarlocOdometryParams::deskew},
+                                   {"time_scaled_prediction", &LidarlocOdometryParams::time_scaled_prediction}}};
   return fields;
 }
 
@@ -320,7 +319,8 @@ class LidarlocOdometry final : public Registration {
 LidarlocOdometryParams LidarlocOdometryParams::fromJson(const nlohmann::json& params) {
   LidarlocOdometryParams p;
   if (params.is_null()) return p;
-  if (!params.is_object()) throw Error("lidarloc odometry parameters must be a JSON object, got " + jsonForMessage(params));
+  if (!params.is_object())
+    throw Error("lidarloc odometry parameters must be a JSON object, got " + jsonForMessage(params));
   const ParamFields& fields = paramFields();
   for (const auto& [key, value] : params.items()) {
     bool known = false;

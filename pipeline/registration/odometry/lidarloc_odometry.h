@@ -25,7 +25,7 @@ struct LidarlocOdometryParams {
   double initial_threshold = 2.0;  // [m] correspondence scale until motion has been observed
   double min_motion = 0.1;         // [m] prediction errors below this do not adapt the threshold
   int max_iterations = 100;
-  double convergence = 1e-4;  // stop when the update twist's norm falls below this
+  double convergence = 1e-4;   // stop when the update twist's norm falls below this
   bool point_to_plane = true;  // planar map voxels give point-to-plane residuals
   bool deskew = true;          // when scans carry per-point times
   // Scale the constant-velocity prediction by the frame interval (irregular frames);

@@ -35,9 +35,7 @@ void LocalMap::clear() {
   refit_mark_.clear();
 }
 
-std::size_t LocalMap::pointCount() const {
-  return std::accumulate(counts_.begin(), counts_.end(), std::size_t{0});
-}
+std::size_t LocalMap::pointCount() const { return std::accumulate(counts_.begin(), counts_.end(), std::size_t{0}); }
 
 std::size_t LocalMap::memoryBytes() const {
   return index_.memoryBytes() + keys_.capacity() * sizeof(VoxelKey) + counts_.capacity() +

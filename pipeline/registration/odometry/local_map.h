@@ -52,12 +52,12 @@ class LocalMap {
   float inverse_voxel_size_;
   int max_points_;
   float min_spacing2_;
-  VoxelIndex index_;                      // voxel key -> voxel number
-  std::vector<VoxelKey> keys_;            // per voxel
-  std::vector<std::uint8_t> counts_;      // per voxel
-  std::vector<Eigen::Vector3f> points_;   // max_points_ slots per voxel
-  std::vector<Eigen::Vector4f> planes_;   // per voxel
-  std::vector<std::uint8_t> changed_;     // per voxel: points added since the last plane fit
+  VoxelIndex index_;                     // voxel key -> voxel number
+  std::vector<VoxelKey> keys_;           // per voxel
+  std::vector<std::uint8_t> counts_;     // per voxel
+  std::vector<Eigen::Vector3f> points_;  // max_points_ slots per voxel
+  std::vector<Eigen::Vector4f> planes_;  // per voxel
+  std::vector<std::uint8_t> changed_;    // per voxel: points added since the last plane fit
   std::vector<std::uint32_t> changed_list_;
   std::vector<std::uint32_t> refit_mark_;  // per voxel: stamp of the last refit
   std::vector<std::uint32_t> refit_list_;

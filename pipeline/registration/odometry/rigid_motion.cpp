@@ -48,8 +48,8 @@ Vector6d se3Log(const Pose& pose) {
   const Eigen::Matrix3d W = hat(w);
   // Inverse of the left Jacobian: I - W/2 + k W^2.
   const double theta2 = theta * theta;
-  const double k = theta < 1e-5 ? 1.0 / 12 + theta2 / 720
-                                : (1 - theta * std::sin(theta) / (2 * (1 - std::cos(theta)))) / theta2;
+  const double k =
+      theta < 1e-5 ? 1.0 / 12 + theta2 / 720 : (1 - theta * std::sin(theta) / (2 * (1 - std::cos(theta)))) / theta2;
   Vector6d twist;
   twist.head<3>() = (Eigen::Matrix3d::Identity() - 0.5 * W + k * W * W) * pose.translation();
   twist.tail<3>() = w;

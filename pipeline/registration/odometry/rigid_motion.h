@@ -21,8 +21,8 @@ Vector6d se3Log(const Pose& pose);
 // exact to well below a millimetre for any physical velocity.
 class SweepDeskewer {
  public:
-  void deskew(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& times,
-              const Vector6d& velocity, std::vector<Eigen::Vector3f>& out);
+  void deskew(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& times, const Vector6d& velocity,
+              std::vector<Eigen::Vector3f>& out);
 
  private:
   struct Affine {

@@ -31,8 +31,8 @@ struct NormalEquations {
 // The residuals are linearised for a perturbation on the right, pose * exp(twist),
 // so the Jacobians use sensor-frame coordinates, which stay small and well
 // conditioned however far the map frame has travelled.
-NormalEquations buildNormalEquations(const std::vector<Eigen::Vector3f>& source, const LocalMap& map,
-                                     const Pose& pose, const AlignmentSettings& settings) {
+NormalEquations buildNormalEquations(const std::vector<Eigen::Vector3f>& source, const LocalMap& map, const Pose& pose,
+                                     const AlignmentSettings& settings) {
   const Eigen::Matrix3f rotation = pose.linear().cast<float>();
   const Eigen::Vector3f translation = pose.translation().cast<float>();
   const Eigen::Matrix3d rotation_t = pose.linear().transpose();
@@ -71,9 +71,9 @@ NormalEquations buildNormalEquations(const std::vector<Eigen::Vector3f>& source,
     }
     return sum;
   };
-  return tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<std::size_t>(0, source.size(), 256), NormalEquations{}, accumulate,
-      [](NormalEquations a, const NormalEquations& b) { return a += b; });
+  return tbb::parallel_deterministic_reduce(tbb::blocked_range<std::size_t>(0, source.size(), 256), NormalEquations{},
+                                            accumulate,
+                                            [](NormalEquations a, const NormalEquations& b) { return a += b; });
 }
 
 }  // namespace

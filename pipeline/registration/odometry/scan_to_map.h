@@ -23,7 +23,7 @@ struct AlignmentResult {
   Pose motion = Pose::Identity();  // from the previous pose: the sensor pose is previous * motion
   int iterations = 0;
   bool converged = false;
-  std::size_t correspondences = 0;  // of the last iteration
+  std::size_t correspondences = 0;   // of the last iteration
   double mean_squared_distance = 0;  // point-to-point, over those correspondences [m^2]
 };
 
