@@ -8,7 +8,6 @@ void ScanDownsampler::downsample(const PointCloud& scan, const Settings& setting
   out.coarse.clear();
   out.fine_time.clear();
   out.coarse_time.clear();
-  out.in_range = 0;
   // Typical sweeps keep a third of their points at the fine resolution; the tables
   // grow on demand beyond that.
   fine_index_.clear(scan.size() / 3);
@@ -24,7 +23,6 @@ void ScanDownsampler::downsample(const PointCloud& scan, const Settings& setting
     const Eigen::Vector3f& p = scan.points[i];
     const float r2 = p.squaredNorm();
     if (!(r2 >= min2 && r2 <= max2)) continue;
-    ++out.in_range;
     const VoxelKey fine_key = keyOf(p, inverse_fine);
     if (fine_key == previous) continue;
     previous = fine_key;

@@ -13,7 +13,6 @@ namespace lidarloc::odometry {
 struct DownsampledScan {
   std::vector<Eigen::Vector3f> fine, coarse;
   std::vector<float> fine_time, coarse_time;  // per-point times, empty when the scan has none
-  std::size_t in_range = 0;                   // points of the scan inside the range limits
 };
 
 class ScanDownsampler {

@@ -175,12 +175,12 @@ class LidarlocOdometry final : public Registration {
         // known: put it in again, deskewed with the first velocity.
         if (velocity_) {
           map_.clear();
-          map_.add(mapPoints(first_scan_->scan, first_scan_->pose, velocity_));
+          addScan(map_, first_scan_->scan, first_scan_->pose, velocity_);
         }
         first_scan_.reset();
         bootstrap_map_.clear();
       }
-      map_.add(mapPoints(pending_.scan, pose_, velocity_));
+      addScan(map_, pending_.scan, pose_, velocity_);
       map_.removeFarFrom(pose_.translation().cast<float>(), static_cast<float>(params_.max_range));
     });
     if (!has_previous_ && !pending_.scan.fine_time.empty() && params_.deskew)
@@ -257,7 +257,7 @@ class LidarlocOdometry final : public Registration {
     for (int round = 0; round < kRounds && aligned.converged; ++round) {
       const Vector6d velocity = odometry::se3Log(aligned.motion) / dt;
       bootstrap_map_.clear();
-      bootstrap_map_.add(mapPoints(first_scan_->scan, first_scan_->pose, velocity));
+      addScan(bootstrap_map_, first_scan_->scan, first_scan_->pose, velocity);
       const int iterations = aligned.iterations;
       aligned = align(bootstrap_map_, aligned.motion, velocity, true, dt);
       aligned.iterations += iterations;
@@ -265,10 +265,10 @@ class LidarlocOdometry final : public Registration {
     return aligned;
   }
 
-  // A scan's map points, deskewed with the velocity when it is known and the scan is
-  // timed, in the map frame.
-  const std::vector<Eigen::Vector3f>& mapPoints(const odometry::DownsampledScan& scan, const Pose& pose,
-                                                const std::optional<Vector6d>& velocity) {
+  // Adds a scan's points to `map` in the map frame, deskewed with the velocity when it is
+  // known and the scan is timed.
+  void addScan(odometry::LocalMap& map, const odometry::DownsampledScan& scan, const Pose& pose,
+               const std::optional<Vector6d>& velocity) {
     const std::vector<Eigen::Vector3f>* points = &scan.fine;
     if (!scan.fine_time.empty() && params_.deskew && velocity) {
       deskewer_.deskew(scan.fine, scan.fine_time, *velocity, deskewed_);
@@ -278,7 +278,7 @@ class LidarlocOdometry final : public Registration {
     const Eigen::Vector3f translation = pose.translation().cast<float>();
     world_points_.resize(points->size());
     for (std::size_t i = 0; i < points->size(); ++i) world_points_[i] = rotation * (*points)[i] + translation;
-    return world_points_;
+    map.add(world_points_);
   }
 
   LidarlocOdometryParams params_;

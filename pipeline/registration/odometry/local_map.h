@@ -23,7 +23,6 @@ class LocalMap {
   bool empty() const { return keys_.empty(); }
   std::size_t voxelCount() const { return keys_.size(); }
   std::size_t pointCount() const;
-  float voxelSize() const { return voxel_size_; }
   // Bytes held by the map's arrays.
   std::size_t memoryBytes() const;
 
