@@ -11,6 +11,8 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <set>
 
 #include "pipeline/common/error.h"
 #include "pipeline/recording/bag_recording.h"
@@ -49,10 +51,77 @@ bag::PoseMessage poseMessage(const std_msgs::Header& header, const geometry_msgs
   return m;
 }
 
-// rosbag_storage allocates what a record's lengths claim before it reads them: the
-// bag's top-level records (header, chunks, index data, connections, chunk infos) are
-// checked against the file's size first, and each chunk's uncompressed size against
-// its compressed size. (The records inside a chunk are rosbag_storage's to check.)
+// A record header's fields: uint32 length, then name=value, filling the header exactly
+// (ros::Header::parse reads whatever a length claims).
+std::map<std::string, std::string> headerFields(const fs::path& path, const std::string& header) {
+  std::map<std::string, std::string> fields;
+  std::size_t f = 0;
+  while (f < header.size()) {
+    std::uint32_t length = 0;
+    if (header.size() - f < 4) throw InputError(path, "damaged ROS1 bag: a header ends inside a field's length");
+    std::memcpy(&length, header.data() + f, 4);
+    if (length > header.size() - f - 4) throw InputError(path, "damaged ROS1 bag: a header field overruns its header");
+    const std::string field = header.substr(f + 4, length);
+    const std::size_t equals = field.find('=');
+    if (equals != std::string::npos) fields[field.substr(0, equals)] = field.substr(equals + 1);
+    f += 4 + length;
+  }
+  return fields;
+}
+
+std::uint64_t uint64Field(const std::map<std::string, std::string>& fields, const std::string& name) {
+  std::uint64_t value = 0;
+  const auto it = fields.find(name);
+  if (it != fields.end() && it->second.size() == 8) std::memcpy(&value, it->second.data(), 8);
+  return value;
+}
+
+char recordKind(const std::map<std::string, std::string>& fields) {
+  const auto op = fields.find("op");
+  return op != fields.end() && op->second.size() == 1 ? op->second[0] : '\0';
+}
+
+// The records of an uncompressed chunk, each within it with a well-formed header (and a
+// connection's data a header too); where each starts.
+std::set<std::uint32_t> chunkRecordStarts(const fs::path& path, const std::string& chunk) {
+  std::set<std::uint32_t> starts;
+  for (std::size_t at = 0; at < chunk.size();) {
+    starts.insert(static_cast<std::uint32_t>(at));
+    std::uint32_t header_size = 0, data_size = 0;
+    if (chunk.size() - at < 4) throw InputError(path, "damaged ROS1 bag: a chunk ends inside a record's length");
+    std::memcpy(&header_size, chunk.data() + at, 4);
+    if (header_size > chunk.size() - at - 4 || chunk.size() - at - 4 - header_size < 4)
+      throw InputError(path, "damaged ROS1 bag: a record in a chunk overruns the chunk");
+    const auto fields = headerFields(path, chunk.substr(at + 4, header_size));
+    std::memcpy(&data_size, chunk.data() + at + 4 + header_size, 4);
+    const std::size_t data_at = at + 8 + header_size;
+    if (data_size > chunk.size() - data_at)
+      throw InputError(path, "damaged ROS1 bag: a record's data in a chunk overruns the chunk");
+    if (recordKind(fields) == '\x07') headerFields(path, chunk.substr(data_at, data_size));
+    at = data_at + data_size;
+  }
+  return starts;
+}
+
+// The chunk offsets an index data record (version 1) lists.
+std::vector<std::uint32_t> indexOffsets(const fs::path& path, const std::map<std::string, std::string>& fields,
+                                        const std::string& data) {
+  const auto count_field = fields.find("count");
+  std::uint32_t count = 0;
+  if (count_field != fields.end() && count_field->second.size() == 4)
+    std::memcpy(&count, count_field->second.data(), 4);
+  if (count > data.size() / 12) throw InputError(path, "damaged ROS1 bag: an index lists more entries than it holds");
+  std::vector<std::uint32_t> offsets(count);
+  for (std::uint32_t k = 0; k < count; ++k) std::memcpy(&offsets[k], data.data() + 12 * k + 8, 4);
+  return offsets;
+}
+
+// rosbag_storage allocates what a record's lengths claim before it reads them, and
+// parses what the bag's header and chunk infos point to: the bag's top-level records
+// (header, chunks, index data, connections, chunk infos) are checked against the file's
+// size first, each chunk's uncompressed size against its compressed size, connection
+// data as a header, and every position the records name must be where a record starts.
+// (The records inside a chunk are rosbag_storage's to check.)
 void checkRecords(const fs::path& path, std::uintmax_t size) {
   std::ifstream in(path, std::ios::binary);
   const auto readInt = [&](std::uint64_t at) {
@@ -62,41 +131,61 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
     if (in.gcount() != 4) throw InputError(path, "truncated ROS1 bag: a record's length lies past the end");
     return value;
   };
+  const auto readBytes = [&](std::uint64_t at, std::uint32_t length) {
+    std::string bytes(length, '\0');
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(bytes.data(), length);
+    if (in.gcount() != static_cast<std::streamsize>(length)) throw InputError(path, "truncated ROS1 bag");
+    return bytes;
+  };
   constexpr std::uint64_t kMagicSize = 13;  // "#ROSBAG V2.0\n"
+  std::set<std::uint64_t> record_starts;
+  std::vector<std::uint64_t> named_positions;  // the index's and the chunks' positions
+  // Where the records inside the last chunk start, when it is uncompressed; rosbag_storage
+  // reads them where the index data after it points, unchecked.
+  std::optional<std::set<std::uint32_t>> chunk_record_starts;
   for (std::uint64_t offset = kMagicSize; offset < size;) {
+    record_starts.insert(offset);
     const std::uint32_t header_size = readInt(offset);
     if (header_size > size - offset - 4)
       throw InputError(path, "damaged ROS1 bag: a record's header at byte " + std::to_string(offset) + " claims " +
                                  std::to_string(header_size) + " bytes, more than the file holds");
-    std::string header(header_size, '\0');
-    in.read(header.data(), header_size);
+    const std::map<std::string, std::string> fields = headerFields(path, readBytes(offset + 4, header_size));
     const std::uint64_t data_at = offset + 4 + header_size;
     const std::uint32_t data_size = readInt(data_at);
     if (data_size > size - data_at - 4)
       throw InputError(path, "damaged ROS1 bag: a record at byte " + std::to_string(offset) + " claims " +
                                  std::to_string(data_size) + " bytes of data, more than the file holds");
-    // Header fields: uint32 length, then name=value.
-    std::map<std::string, std::string> fields;
-    for (std::size_t f = 0; f + 4 <= header.size();) {
-      std::uint32_t length = 0;
-      std::memcpy(&length, header.data() + f, 4);
-      if (length > header.size() - f - 4)
-        throw InputError(path, "damaged ROS1 bag: a header field overruns its header");
-      const std::string field = header.substr(f + 4, length);
-      const std::size_t equals = field.find('=');
-      if (equals != std::string::npos) fields[field.substr(0, equals)] = field.substr(equals + 1);
-      f += 4 + length;
+    const char kind = recordKind(fields);
+    if (kind == '\x03') named_positions.push_back(uint64Field(fields, "index_pos"));  // the bag header
+    if (kind == '\x06') named_positions.push_back(uint64Field(fields, "chunk_pos"));  // a chunk info
+    if (kind == '\x07') headerFields(path, readBytes(data_at + 4, data_size));        // a connection
+    if (kind == '\x05') {                                                             // a chunk
+      const auto compression = fields.find("compression");
+      const bool compressed = compression == fields.end() || compression->second != "none";
+      const auto chunk_size = fields.find("size");
+      if (chunk_size != fields.end() && chunk_size->second.size() == 4) {
+        std::uint32_t uncompressed = 0;
+        std::memcpy(&uncompressed, chunk_size->second.data(), 4);
+        if (compressed ? uncompressed > kMaxExpansion * std::max<std::uint64_t>(data_size, 1)
+                       : uncompressed != data_size)
+          throw InputError(path, "damaged ROS1 bag: a chunk at byte " + std::to_string(offset) + " claims " +
+                                     std::to_string(uncompressed) + " bytes from " + std::to_string(data_size));
+      }
+      chunk_record_starts.reset();
+      if (!compressed) chunk_record_starts = chunkRecordStarts(path, readBytes(data_at + 4, data_size));
     }
-    if (fields["op"] == std::string(1, '\x05') && fields["size"].size() == 4) {  // a chunk
-      std::uint32_t uncompressed = 0;
-      std::memcpy(&uncompressed, fields["size"].data(), 4);
-      const bool compressed = fields["compression"] != "none";
-      if (compressed ? uncompressed > kMaxExpansion * std::max<std::uint64_t>(data_size, 1) : uncompressed != data_size)
-        throw InputError(path, "damaged ROS1 bag: a chunk at byte " + std::to_string(offset) + " claims " +
-                                   std::to_string(uncompressed) + " bytes from " + std::to_string(data_size));
-    }
+    if (kind == '\x04' && chunk_record_starts)  // index data of the chunk before
+      for (const std::uint32_t entry : indexOffsets(path, fields, readBytes(data_at + 4, data_size)))
+        if (!chunk_record_starts->count(entry))
+          throw InputError(path, "damaged ROS1 bag: an index entry points to byte " + std::to_string(entry) +
+                                     " of a chunk, where no record starts");
     offset = data_at + 4 + data_size;
   }
+  for (const std::uint64_t position : named_positions)
+    if (position != 0 && !record_starts.count(position))
+      throw InputError(
+          path, "damaged ROS1 bag: a record points to byte " + std::to_string(position) + ", where no record starts");
 }
 
 // A ROS1 bag through rosbag_storage, which is not thread-safe: every read takes the lock.
