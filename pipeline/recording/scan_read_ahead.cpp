@@ -39,7 +39,7 @@ ScanReadAhead::~ScanReadAhead() {
 void ScanReadAhead::readAll() {
   // Below the registration's threads, so that on two cores reading fills the gaps the
   // registration leaves instead of preempting its parallel loops (measured: ASCII PLY
-  // runs 5-10 % faster than at equal priority). Best effort: failing to lower it costs
+  // runs a few per cent faster than at equal priority). Best effort: failing to lower it costs
   // only speed.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   for (const std::size_t frame_index : frames_) {
