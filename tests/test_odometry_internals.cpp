@@ -2,6 +2,7 @@
 // exponential and logarithm, and the local map's storage, planes and search.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -118,7 +119,7 @@ TEST(LocalMap, KeepsPointsApartFitsPlanesAndFindsTheNearest) {
 
   // Every voxel's plane is z = 0.3.
   ASSERT_TRUE(map.nearest({1.5f, 1.5f, 0.3f}, 0.2f, neighbor));
-  const Eigen::Vector4f& plane = map.plane(neighbor.voxel);
+  const Eigen::Vector4f plane = map.plane(neighbor.voxel);
   EXPECT_NEAR(std::abs(plane.z()), 1.0f, 1e-4);
   EXPECT_NEAR(plane.head<3>().dot(Eigen::Vector3f(0.7f, -1.1f, 0.3f)) + plane.w(), 0.0f, 1e-4);
 
@@ -132,6 +133,77 @@ TEST(LocalMap, KeepsPointsApartFitsPlanesAndFindsTheNearest) {
   map.clear();
   EXPECT_TRUE(map.empty());
   EXPECT_EQ(map.pointCount(), 0u);
+}
+
+// The plane of a voxel, fitted from the moments the map keeps per voxel, equals a fit
+// of every point of the voxel and its 26 neighbours, also kilometres from the origin.
+TEST(LocalMap, PlaneEqualsADirectFitOfTheNeighbourhood) {
+  LocalMap map(1.0f, 255);  // room for every point below: spacing 0.1 m, thinning at 0.063 m
+  const Eigen::Vector3d offset(5000.25, -3000.5, 40.0);
+  std::vector<Eigen::Vector3f> points;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> noise(-0.01, 0.01);
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) {
+      const double x = -2 + 0.1 * i, y = -2 + 0.1 * j;
+      points.push_back((offset + Eigen::Vector3d(x, y, 0.2 * x + 0.1 * y + noise(rng))).cast<float>());
+    }
+  map.add(points);
+  ASSERT_EQ(map.pointCount(), points.size());
+
+  LocalMap::Neighbor neighbor;
+  ASSERT_TRUE(map.nearest(points[20 * 40 + 20], 0.01f, neighbor));
+  const Eigen::Vector3i centre = voxelOf(neighbor.point, 1.0f);
+  std::vector<Eigen::Vector3d> around;
+  for (const Eigen::Vector3f& p : points)
+    if ((voxelOf(p, 1.0f) - centre).cwiseAbs().maxCoeff() <= 1) around.push_back(p.cast<double>() - offset);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : around) mean += p;
+  mean /= static_cast<double>(around.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : around) covariance += (p - mean) * (p - mean).transpose();
+  const Eigen::Vector3d normal =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance / static_cast<double>(around.size()))
+          .eigenvectors()
+          .col(0);
+
+  const Eigen::Vector4f plane = map.plane(neighbor.voxel);
+  const double sign = plane.head<3>().cast<double>().dot(normal) < 0 ? -1.0 : 1.0;
+  EXPECT_LT((sign * plane.head<3>().cast<double>() - normal).norm(), 1e-5);
+  // Offsets compared at the neighbourhood's mean, where float keeps centimetres apart.
+  EXPECT_NEAR(plane.head<3>().cast<double>().dot(offset + mean) + plane.w(), 0.0, 2e-3);
+  EXPECT_NEAR(std::abs(normal.z()), 1 / std::sqrt(1 + 0.04 + 0.01), 1e-3);
+}
+
+// A floor over x in [-2, 1) with a wall at x = 1.5 beside it: the plane of a floor
+// voxel next to the wall is not the floor while the wall is there, and is again once
+// the wall's voxels have been cropped away.
+TEST(LocalMap, PlanesFollowAddedPointsAndRemovedVoxels) {
+  LocalMap map(1.0f, 16);
+  std::vector<Eigen::Vector3f> floor, wall;
+  for (float x = -2; x < 1; x += 0.05f)
+    for (float y = -2; y < 2; y += 0.05f) floor.emplace_back(x, y, 0.3f);
+  for (float y = -2; y < 2; y += 0.05f)
+    for (float z = 0; z < 1; z += 0.05f) wall.emplace_back(1.5f, y, z);
+  const Eigen::Vector3f beside_wall(0.5f, -0.5f, 0.3f);
+  auto planeBesideWall = [&] {
+    LocalMap::Neighbor neighbor;
+    EXPECT_TRUE(map.nearest(beside_wall, 0.2f, neighbor));
+    return map.plane(neighbor.voxel);
+  };
+  auto isFloor = [](const Eigen::Vector4f& plane) {
+    return std::abs(plane.z()) > 0.999f && std::abs(std::abs(plane.w()) - 0.3f) < 1e-3f;
+  };
+
+  map.add(floor);
+  EXPECT_TRUE(isFloor(planeBesideWall()));
+  map.add(wall);
+  EXPECT_FALSE(isFloor(planeBesideWall()));
+  // Seen from x = -10, the floor's voxels lie within 11.2 m and the wall's beyond 11.4 m.
+  const std::size_t voxels = map.voxelCount();
+  map.removeFarFrom({-10.0f, 0.0f, 0.3f}, 11.3f);
+  EXPECT_EQ(map.voxelCount(), voxels - 4);
+  EXPECT_TRUE(isFloor(planeBesideWall()));
 }
 
 }  // namespace

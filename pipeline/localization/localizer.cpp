@@ -307,7 +307,7 @@ struct MapLocalizer::Impl {
     for (const Eigen::Vector3f& p : source) {
       const Eigen::Vector3f q = rotation * p + translation;
       if (!map.nearest(q, static_cast<float>(search_distance), neighbor)) continue;
-      const Eigen::Vector4f& plane = map.plane(neighbor.voxel);
+      const Eigen::Vector4f plane = map.plane(neighbor.voxel);
       if (plane.head<3>().squaredNorm() > 0) {
         if (!(std::abs(plane.head<3>().dot(q) + plane.w()) < plane_limit)) continue;
         const Eigen::Vector2d n = plane.head<2>().cast<double>();

@@ -29,10 +29,11 @@ void LocalMap::clear() {
   keys_.clear();
   counts_.clear();
   points_.clear();
-  planes_.clear();
+  moments_.clear();
   changed_.clear();
   changed_list_.clear();
-  refit_mark_.clear();
+  planes_.clear();
+  plane_states_.clear();
 }
 
 std::size_t LocalMap::pointCount() const { return std::accumulate(counts_.begin(), counts_.end(), std::size_t{0}); }
@@ -40,7 +41,8 @@ std::size_t LocalMap::pointCount() const { return std::accumulate(counts_.begin(
 std::size_t LocalMap::memoryBytes() const {
   return index_.memoryBytes() + keys_.capacity() * sizeof(VoxelKey) + counts_.capacity() +
          points_.capacity() * sizeof(Eigen::Vector3f) + planes_.capacity() * sizeof(Eigen::Vector4f) +
-         changed_.capacity() + (changed_list_.capacity() + refit_mark_.capacity() + refit_list_.capacity()) * 4;
+         moments_.capacity() * sizeof(Moments) + changed_.capacity() + changed_list_.capacity() * 4 +
+         plane_states_.capacity() * sizeof(AtomicPlaneState);
 }
 
 void LocalMap::add(const std::vector<Eigen::Vector3f>& points) {
@@ -52,7 +54,9 @@ void LocalMap::add(const std::vector<Eigen::Vector3f>& points) {
       voxel = next;
       keys_.push_back(key);
       counts_.push_back(0);
-      planes_.push_back(Eigen::Vector4f::Zero());
+      moments_.emplace_back();
+      planes_.emplace_back();
+      plane_states_.emplace_back();
       changed_.push_back(0);
       points_.resize(points_.size() + max_points_);
     }
@@ -64,69 +68,87 @@ void LocalMap::add(const std::vector<Eigen::Vector3f>& points) {
     if (crowded) continue;
     points_[static_cast<std::size_t>(voxel) * max_points_ + count] = p;
     ++count;
+    const Eigen::Vector3d offset = p.cast<double>() - slots[0].cast<double>();
+    moments_[voxel].sum += offset;
+    moments_[voxel].outer.noalias() += offset * offset.transpose();
     if (!changed_[voxel]) {
       changed_[voxel] = 1;
       changed_list_.push_back(voxel);
     }
   }
-  fitPlanes();
+  markPlanesStale();
 }
 
-void LocalMap::fitPlanes() {
+void LocalMap::markPlanesStale() {
   // A voxel holds too few points, and too few scan lines, to show its surface (one
   // ring of a flat ground is a line), so planes are fitted to the points of the voxel
-  // and its 26 neighbours. Every voxel whose neighbourhood changed is refitted.
-  ++refit_stamp_;
-  refit_mark_.resize(keys_.size(), 0);
-  refit_list_.clear();
-  for (const std::uint32_t voxel : changed_list_) {
-    changed_[voxel] = 0;
-    const Eigen::Vector3i c = unpackVoxel(keys_[voxel]);
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          const std::uint32_t n = index_.find(packVoxel(c.x() + dx, c.y() + dy, c.z() + dz));
-          if (n == VoxelIndex::kAbsent || refit_mark_[n] == refit_stamp_) continue;
-          refit_mark_[n] = refit_stamp_;
-          refit_list_.push_back(n);
-        }
-  }
-  changed_list_.clear();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, refit_list_.size(), 256), [&](const auto& range) {
+  // and its 26 neighbours: every voxel next to a changed (or removed) one needs a new fit.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed_list_.size(), 512), [&](const auto& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const std::uint32_t voxel = refit_list_[i];
-      Eigen::Vector4f& plane = planes_[voxel];
-      plane.setZero();
-      // Centred on the voxel's first point so that far-away coordinates keep their precision.
-      const Eigen::Vector3d origin = points_[static_cast<std::size_t>(voxel) * max_points_].cast<double>();
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
-      int count = 0;
-      const Eigen::Vector3i c = unpackVoxel(keys_[voxel]);
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dz = -1; dz <= 1; ++dz) {
-            const std::uint32_t n = index_.find(packVoxel(c.x() + dx, c.y() + dy, c.z() + dz));
-            if (n == VoxelIndex::kAbsent) continue;
-            const Eigen::Vector3f* slots = &points_[static_cast<std::size_t>(n) * max_points_];
-            for (int k = 0; k < counts_[n]; ++k) {
-              const Eigen::Vector3d d = slots[k].cast<double>() - origin;
-              sum += d;
-              outer.noalias() += d * d.transpose();
-            }
-            count += counts_[n];
-          }
-      if (count < kMinPlanePoints) continue;
-      const Eigen::Vector3d mean = sum / count;
-      const Eigen::Matrix3d covariance = outer / count - mean * mean.transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
-      eigen.computeDirect(covariance);
-      const Eigen::Vector3d& values = eigen.eigenvalues();  // ascending
-      if (!(values(0) <= kMaxPlanarityRatio * values(1))) continue;
-      const Eigen::Vector3d normal = eigen.eigenvectors().col(0).normalized();
-      plane << normal.cast<float>(), static_cast<float>(-normal.dot(origin + mean));
+      const std::uint32_t voxel = changed_list_[i];
+      changed_[voxel] = 0;
+      markNeighbourPlanesStale(keys_[voxel]);
     }
   });
+  changed_list_.clear();
+}
+
+void LocalMap::markNeighbourPlanesStale(VoxelKey key) {
+  const Eigen::Vector3i c = unpackVoxel(key);
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        const std::uint32_t n = index_.find(packVoxel(c.x() + dx, c.y() + dy, c.z() + dz));
+        if (n != VoxelIndex::kAbsent) plane_states_[n].value.store(kStale, std::memory_order_relaxed);
+      }
+}
+
+Eigen::Vector4f LocalMap::plane(std::uint32_t voxel) const {
+  std::atomic<std::uint8_t>& state = plane_states_[voxel].value;
+  if (state.load(std::memory_order_acquire) == kStored) return planes_[voxel];
+  // Threads that meet the same stale plane each fit it (the fit depends on the map
+  // alone, so they agree); the first to claim it stores it.
+  const Eigen::Vector4f plane = fitPlane(voxel);
+  std::uint8_t expected = kStale;
+  if (state.compare_exchange_strong(expected, kStoring, std::memory_order_acquire)) {
+    planes_[voxel] = plane;
+    state.store(kStored, std::memory_order_release);
+  }
+  return plane;
+}
+
+Eigen::Vector4f LocalMap::fitPlane(std::uint32_t voxel) const {
+  // Centred on the voxel's first point so that far-away coordinates keep their precision.
+  const Eigen::Vector3d origin = points_[static_cast<std::size_t>(voxel) * max_points_].cast<double>();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  int count = 0;
+  const Eigen::Vector3i c = unpackVoxel(keys_[voxel]);
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        const std::uint32_t n = index_.find(packVoxel(c.x() + dx, c.y() + dy, c.z() + dz));
+        if (n == VoxelIndex::kAbsent) continue;
+        // Moments about the neighbour's first point, moved to this voxel's origin.
+        const Moments& m = moments_[n];
+        const double points = counts_[n];
+        const Eigen::Vector3d shift = points_[static_cast<std::size_t>(n) * max_points_].cast<double>() - origin;
+        const Eigen::Vector3d shifted_sum = m.sum + points * shift;
+        sum += shifted_sum;
+        outer.noalias() += m.outer + shift * m.sum.transpose() + shifted_sum * shift.transpose();
+        count += counts_[n];
+      }
+  if (count < kMinPlanePoints) return Eigen::Vector4f::Zero();
+  const Eigen::Vector3d mean = sum / count;
+  const Eigen::Matrix3d covariance = outer / count - mean * mean.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(covariance);
+  const Eigen::Vector3d& values = eigen.eigenvalues();  // ascending
+  if (!(values(0) <= kMaxPlanarityRatio * values(1))) return Eigen::Vector4f::Zero();
+  const Eigen::Vector3d normal = eigen.eigenvectors().col(0).normalized();
+  Eigen::Vector4f plane;
+  plane << normal.cast<float>(), static_cast<float>(-normal.dot(origin + mean));
+  return plane;
 }
 
 void LocalMap::removeFarFrom(const Eigen::Vector3f& origin, float max_distance) {
@@ -139,19 +161,24 @@ void LocalMap::removeFarFrom(const Eigen::Vector3f& origin, float max_distance) 
       continue;
     }
     index_.erase(keys_[voxel]);
+    markNeighbourPlanesStale(keys_[voxel]);
     const auto last = static_cast<std::uint32_t>(keys_.size() - 1);
     if (voxel != last) {
       keys_[voxel] = keys_[last];
       counts_[voxel] = counts_[last];
+      moments_[voxel] = moments_[last];
       planes_[voxel] = planes_[last];
+      plane_states_[voxel] = plane_states_[last];
       std::copy_n(points_.begin() + static_cast<std::ptrdiff_t>(last) * max_points_, max_points_,
                   points_.begin() + static_cast<std::ptrdiff_t>(voxel) * max_points_);
       index_.assign(keys_[voxel], voxel);
     }
     keys_.pop_back();
     counts_.pop_back();
-    planes_.pop_back();
+    moments_.pop_back();
     changed_.pop_back();
+    planes_.pop_back();
+    plane_states_.pop_back();
     points_.resize(points_.size() - max_points_);
   }
 }

@@ -50,7 +50,7 @@ NormalEquations buildNormalEquations(const std::vector<Eigen::Vector3f>& source,
       sum.squared_distance_sum += neighbor.distance2;
       ++sum.correspondences;
       const Eigen::Vector3d p = source[i].cast<double>();
-      const Eigen::Vector4f& plane = map.plane(neighbor.voxel);
+      const Eigen::Vector4f plane = map.plane(neighbor.voxel);
       if (settings.point_to_plane && plane.x() * plane.x() + plane.y() * plane.y() + plane.z() * plane.z() > 0) {
         const double r = plane.head<3>().dot(q) + plane.w();
         const Eigen::Vector3d n = rotation_t * plane.head<3>().cast<double>();
