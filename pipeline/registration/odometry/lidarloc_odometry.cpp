@@ -1,6 +1,7 @@
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <chrono>
@@ -112,6 +113,14 @@ class LidarlocOdometry final : public Registration {
                      1.5f * voxel};
   }
 
+  ~LidarlocOdometry() noexcept override {
+    // An error of the last map update has no estimate() left to report it.
+    try {
+      arena_.execute([&] { map_update_.wait(); });
+    } catch (...) {
+    }
+  }
+
   std::string name() const override { return "lidarloc"; }
   nlohmann::json parameters() const override { return params_.toJson(); }
 
@@ -124,6 +133,7 @@ class LidarlocOdometry final : public Registration {
     FrameRegistration out;
     arena_.execute([&] {
       downsampler_.downsample(scan, downsampling_, pending_.scan);
+      map_update_.wait();
       if (pending_.scan.coarse.empty())
         throw Error("lidarloc odometry: none of the scan's " + std::to_string(scan.size()) +
                     " points lies within the range limits [" + std::to_string(params_.min_range) + ", " +
@@ -169,22 +179,15 @@ class LidarlocOdometry final : public Registration {
     // Rounding would otherwise accumulate in the rotation over long drives.
     pose_.linear() = Eigen::Quaterniond(pose_.linear()).normalized().toRotationMatrix();
 
+    // The map update runs on the arena's other cores while the next estimate()
+    // downsamples its scan (each of them mostly on one core), and that estimate()
+    // waits for it before aligning. With one thread it runs when that estimate() waits.
+    std::swap(committed_scan_, pending_.scan);
+    const bool keep_first_scan = !has_previous_ && !committed_scan_.fine_time.empty() && params_.deskew;
     arena_.execute([&] {
-      if (first_scan_) {
-        // The map holds only the first scan, which entered it before any velocity was
-        // known: put it in again, deskewed with the first velocity.
-        if (velocity_) {
-          map_.clear();
-          addScan(map_, first_scan_->scan, first_scan_->pose, velocity_);
-        }
-        first_scan_.reset();
-        bootstrap_map_.clear();
-      }
-      addScan(map_, pending_.scan, pose_, velocity_);
-      map_.removeFarFrom(pose_.translation().cast<float>(), static_cast<float>(params_.max_range));
+      map_update_.run(
+          [this, pose = pose_, velocity = velocity_, keep_first_scan] { updateMap(pose, velocity, keep_first_scan); });
     });
-    if (!has_previous_ && !pending_.scan.fine_time.empty() && params_.deskew)
-      first_scan_ = FirstScan{pending_.scan, pose_};
     last_timestamp_ = pending_.timestamp;
     has_previous_ = true;
     pending_.valid = false;
@@ -265,6 +268,23 @@ class LidarlocOdometry final : public Registration {
     return aligned;
   }
 
+  // Adds the committed scan to the map at its pose and crops the map around it.
+  void updateMap(const Pose& pose, const std::optional<Vector6d>& velocity, bool keep_first_scan) {
+    if (first_scan_) {
+      // The map holds only the first scan, which entered it before any velocity was
+      // known: put it in again, deskewed with the first velocity.
+      if (velocity) {
+        map_.clear();
+        addScan(map_, first_scan_->scan, first_scan_->pose, velocity);
+      }
+      first_scan_.reset();
+      bootstrap_map_.clear();
+    }
+    addScan(map_, committed_scan_, pose, velocity);
+    map_.removeFarFrom(pose.translation().cast<float>(), static_cast<float>(params_.max_range));
+    if (keep_first_scan) first_scan_ = FirstScan{committed_scan_, pose};
+  }
+
   // Adds a scan's points to `map` in the map frame, deskewed with the velocity when it is
   // known and the scan is timed.
   void addScan(odometry::LocalMap& map, const odometry::DownsampledScan& scan, const Pose& pose,
@@ -309,9 +329,12 @@ class LidarlocOdometry final : public Registration {
     odometry::DownsampledScan scan;
     Pose pose;
   };
+  // Owned by the map update from commit() until the next estimate() has waited for it.
+  odometry::DownsampledScan committed_scan_;
   std::optional<FirstScan> first_scan_;
   std::vector<Eigen::Vector3f> deskewed_;
   std::vector<Eigen::Vector3f> world_points_;
+  tbb::task_group map_update_;  // last: waited for before the members it uses go
 };
 
 }  // namespace
