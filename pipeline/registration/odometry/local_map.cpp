@@ -197,15 +197,18 @@ bool LocalMap::nearest(const Eigen::Vector3f& q, float max_distance, Neighbor& o
     if (voxel == VoxelIndex::kAbsent) return;
     const Eigen::Vector3f* slots = &points_[static_cast<std::size_t>(voxel) * max_points_];
     const int count = counts_[voxel];
+    int nearest_slot = -1;
     for (int k = 0; k < count; ++k) {
       const float d2 = (slots[k] - q).squaredNorm();
       if (d2 < best) {
         best = d2;
-        out.point = slots[k];
-        out.voxel = voxel;
-        found = true;
+        nearest_slot = k;
       }
     }
+    if (nearest_slot < 0) return;
+    out.point = slots[nearest_slot];
+    out.voxel = voxel;
+    found = true;
   };
   // The query's own voxel first: it usually holds the answer, which then prunes the
   // neighbours by their box distance.
