@@ -91,18 +91,30 @@ std::size_t medianPointsUsed(const MethodRun& run) {
 
 void speedTable(const fs::path& path, const MethodSelection& selection) {
   const Recording recording = Recording::open(path);
-  const std::vector<MethodRun> runs = benchPass(recording, selection);
-  const std::size_t scan_points = recording.load(0).cloud.size();
-  std::printf(
-      "\n### Speed: %s\n\n%zu scans, %zu points in the first; time per frame is estimate() + commit() "
-      "(scan reading excluded).\n\n",
-      path.string().c_str(), recording.size(), scan_points);
-  std::printf("| method | pairs | median ms | mean ms | Hz | points used | flagged |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  // Each method in a pass of its own: in one pass the methods take turns on every scan, and
+  // each would start on caches the others had filled. Scans are read between registrations,
+  // so that reading takes no core from the method being timed.
+  std::vector<MethodRun> runs;
+  for (const std::string& method : selection.methods)
+    runs.push_back(std::move(benchPass(recording, selection, {method}, false).front()));
+  double fastest_ms = 0;
   for (const MethodRun& run : runs) {
     const RunTotals t = run.totals();
-    std::printf("| %s | %zu | %.1f | %.1f | %.2f | %zu | %zu |\n", run.method.c_str(), t.pairs, t.median_ms, t.mean_ms,
-                t.hz, medianPointsUsed(run), t.failures);
+    if (t.pairs > 0 && (fastest_ms == 0 || t.median_ms < fastest_ms)) fastest_ms = t.median_ms;
+  }
+  const std::size_t scan_points = recording.load(0).cloud.size();
+  std::printf(
+      "\n### Speed: %s\n\n%zu scans, %zu points in the first; each method in a pass of its own, scans read "
+      "between registrations; time per frame is estimate() + commit() (scan reading excluded); x fastest: median over "
+      "the fastest method's "
+      "median.\n\n",
+      path.string().c_str(), recording.size(), scan_points);
+  std::printf("| method | pairs | median ms | mean ms | Hz | x fastest | points used | flagged |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (const MethodRun& run : runs) {
+    const RunTotals t = run.totals();
+    std::printf("| %s | %zu | %.1f | %.1f | %.2f | %.1f | %zu | %zu |\n", run.method.c_str(), t.pairs, t.median_ms,
+                t.mean_ms, t.hz, fastest_ms > 0 ? t.median_ms / fastest_ms : 0.0, medianPointsUsed(run), t.failures);
   }
   std::fflush(stdout);
 }

@@ -279,7 +279,7 @@ TEST(CliRun, InterruptStopsALongPclRegistration) {
 }
 }  // namespace
 
-TEST(CliBench, EndToEndTableTimesPassesWithAndWithoutReadAhead) {
+TEST(CliBench, SpeedAndEndToEndTablesGiveRatesAndRatios) {
   const fs::path dir = test::scratchDir();
   const std::string drive = (dir / "drive").string();
   test::writeScanFolder(dir / "drive", StreetScene(), 6, test::drivingMotion(0.5));
@@ -288,17 +288,34 @@ TEST(CliBench, EndToEndTableTimesPassesWithAndWithoutReadAhead) {
             0)
       << test::readText(dir / "bench.err");
   const std::string out = test::readText(dir / "bench.out");
+  auto rowNumbers = [&](std::size_t table, const std::string& method, std::size_t pairs) {
+    const std::size_t row = out.find("\n| " + method + " | " + std::to_string(pairs) + " |", table);
+    EXPECT_NE(row, std::string::npos) << out;
+    std::vector<double> numbers;
+    if (row == std::string::npos) return numbers;
+    std::istringstream cells(out.substr(row + 1, out.find('\n', row + 1) - row - 1));
+    std::string cell;
+    while (std::getline(cells, cell, '|'))
+      if (cell.find_first_of("0123456789") != std::string::npos) numbers.push_back(std::stod(cell));
+    return numbers;
+  };
+
+  // | method | pairs | median ms | mean ms | Hz | x fastest | points used | flagged |
+  const std::size_t speed = out.find("### Speed: " + drive);
+  ASSERT_NE(speed, std::string::npos) << out;
+  const std::vector<double> lidarloc = rowNumbers(speed, "lidarloc", 5), icp = rowNumbers(speed, "pcl-icp", 5);
+  ASSERT_EQ(lidarloc.size(), 7u);
+  ASSERT_EQ(icp.size(), 7u);
+  const double fastest = std::min(lidarloc[1], icp[1]);
+  EXPECT_NEAR(lidarloc[4], lidarloc[1] / fastest, 0.051 + 0.01 * lidarloc[4]);
+  EXPECT_NEAR(icp[4], icp[1] / fastest, 0.051 + 0.01 * icp[4]);
+  EXPECT_DOUBLE_EQ(std::min(lidarloc[4], icp[4]), 1.0);
+
   const std::size_t table = out.find("### End to end: " + drive);
   ASSERT_NE(table, std::string::npos) << out;
   for (const char* method : {"lidarloc", "pcl-icp"}) {
     // | method | frames | reading alone | registration alone | reading between | read ahead | ratio |
-    const std::size_t row = out.find(std::string("\n| ") + method + " | 6 |", table);
-    ASSERT_NE(row, std::string::npos) << out;
-    std::istringstream cells(out.substr(row + 1, out.find('\n', row + 1) - row - 1));
-    std::string cell;
-    std::vector<double> numbers;
-    while (std::getline(cells, cell, '|'))
-      if (cell.find_first_of("0123456789") != std::string::npos) numbers.push_back(std::stod(cell));
+    const std::vector<double> numbers = rowNumbers(table, method, 6);
     ASSERT_EQ(numbers.size(), 6u) << method;
     for (double n : numbers) EXPECT_GT(n, 0.0) << method;
     // read ahead / registration is the read-ahead rate over the registration rate
