@@ -307,8 +307,12 @@ TEST(CliBench, SpeedAndEndToEndTablesGiveRatesAndRatios) {
   ASSERT_EQ(lidarloc.size(), 7u);
   ASSERT_EQ(icp.size(), 7u);
   const double fastest = std::min(lidarloc[1], icp[1]);
-  EXPECT_NEAR(lidarloc[4], lidarloc[1] / fastest, 0.051 + 0.01 * lidarloc[4]);
-  EXPECT_NEAR(icp[4], icp[1] / fastest, 0.051 + 0.01 * icp[4]);
+  // Medians are printed to 0.05 ms and ratios to 0.05: the ratio of the printed medians
+  // is off by up to the sum of their relative roundings.
+  for (const std::vector<double>* row : {&lidarloc, &icp}) {
+    const double ratio = (*row)[1] / fastest;
+    EXPECT_NEAR((*row)[4], ratio, 0.051 + ratio * (0.05 / fastest + 0.05 / (*row)[1]));
+  }
   EXPECT_DOUBLE_EQ(std::min(lidarloc[4], icp[4]), 1.0);
 
   const std::size_t table = out.find("### End to end: " + drive);
