@@ -25,7 +25,7 @@ std::string recordingName(const evaluation::GroundTruth& gt) {
 }
 
 // Times of a sequence, or its frame numbers when it has none.
-void setTimes(Trajectory& t, const std::vector<double>& timestamps, const std::vector<std::int64_t>& ids,
+void setTimes(PoseSeries& t, const std::vector<double>& timestamps, const std::vector<std::int64_t>& ids,
               std::size_t size) {
   if (timestamps.size() == size) {
     t.times = timestamps;
@@ -35,8 +35,8 @@ void setTimes(Trajectory& t, const std::vector<double>& timestamps, const std::v
   for (std::size_t i = 0; i < size; ++i) t.times.push_back(ids.size() == size ? double(ids[i]) : double(i));
 }
 
-Trajectory referenceOf(const evaluation::GroundTruth& gt) {
-  Trajectory t;
+PoseSeries referenceOf(const evaluation::GroundTruth& gt) {
+  PoseSeries t;
   t.name = "reference";
   t.poses = gt.trajectory.poses;
   setTimes(t, gt.trajectory.timestamps, gt.trajectory.ids, t.poses.size());
@@ -44,8 +44,8 @@ Trajectory referenceOf(const evaluation::GroundTruth& gt) {
 }
 
 // The estimate as the metrics saw it: associated poses, aligned to the reference.
-Trajectory alignedEstimateOf(const evaluation::MethodEvaluation& m) {
-  Trajectory t;
+PoseSeries alignedEstimateOf(const evaluation::MethodEvaluation& m) {
+  PoseSeries t;
   t.name = m.method;
   t.poses = m.aligned_estimate;
   setTimes(t, m.matched.timestamps, m.matched.ids, t.poses.size());
@@ -55,7 +55,7 @@ Trajectory alignedEstimateOf(const evaluation::MethodEvaluation& m) {
 MethodErrors errorsOf(const evaluation::MethodEvaluation& m) {
   MethodErrors e;
   e.method = m.method;
-  Trajectory timing;
+  PoseSeries timing;
   setTimes(timing, m.matched.timestamps, m.matched.ids, m.matched.size());
   e.times = timing.times;
   e.time_label = timing.time_label;
@@ -144,7 +144,7 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
 
 // Figure 11 for a recording made by `lidarloc simulate`: its recording.json names the
 // town (file and layout seed) that the simulator can build again.
-std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<Trajectory> reference) {
+std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<PoseSeries> reference) {
   if (!gt.from_recording) return std::nullopt;
   const std::optional<sim::RecordedTown> recorded = sim::readRecordedTown(gt.trajectory.source);
   // A recording of a town whose scene file is gone has no town to draw.
@@ -189,7 +189,7 @@ std::optional<FigureJob> priorMapFigureJob(const evaluation::MethodEvaluation& m
                        "the frames it flagged.",
                    [&m, map_folder, colors, subtitle] {
                      const PriorMap map = readPriorMap(map_folder);
-                     Trajectory reference, estimate;
+                     PoseSeries reference, estimate;
                      reference.name = "reference";
                      reference.poses = m.matched.ground_truth;
                      estimate.name = m.method;
@@ -229,13 +229,13 @@ std::vector<double> driftLengthsFor(double path_length) {
 
 std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& gt) {
   if (gt.trajectory.poses.size() < 2) throw Error("the ground truth has fewer than two poses to plot");
-  const auto reference = std::make_shared<Trajectory>(referenceOf(gt));
+  const auto reference = std::make_shared<PoseSeries>(referenceOf(gt));
   const std::string subtitle =
       recordingName(gt) + " \u00b7 " + std::to_string(gt.trajectory.size()) + " frames \u00b7 reference only";
   const MethodColors colors({});
   auto job = [&](std::string file, std::string caption, auto make) {
     return FigureJob{std::move(file), std::move(caption), [reference, subtitle, colors, make] {
-                       return make(*reference, std::vector<Trajectory>{}, colors, subtitle);
+                       return make(*reference, std::vector<PoseSeries>{}, colors, subtitle);
                      }};
   };
   std::vector<FigureJob> jobs = {
@@ -250,10 +250,10 @@ std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& gt) {
 std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, const Recording* recording,
                                             const FigureSetOptions& options) {
   if (e.methods.empty()) throw Error("no evaluated methods to plot");
-  const auto reference = std::make_shared<Trajectory>(referenceOf(e.ground_truth));
+  const auto reference = std::make_shared<PoseSeries>(referenceOf(e.ground_truth));
   const std::string subtitle = subtitleOf(e);
   const MethodColors colors = colorsOf(e);
-  auto estimates = std::make_shared<std::vector<Trajectory>>();
+  auto estimates = std::make_shared<std::vector<PoseSeries>>();
   for (const auto& m : e.methods) estimates->push_back(alignedEstimateOf(m));
 
   std::vector<FigureJob> jobs;
@@ -370,11 +370,11 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                         gt_poses.push_back(m.matched.ground_truth[i]);
                         est_poses.push_back(m.aligned_estimate[i]);
                       }
-                      Trajectory matched_reference;
+                      PoseSeries matched_reference;
                       matched_reference.name = reference->name;
                       matched_reference.poses = m.matched.ground_truth;
                       matched_reference.times.assign(n, 0.0);
-                      Trajectory estimate = alignedEstimateOf(m);
+                      PoseSeries estimate = alignedEstimateOf(m);
                       return mapFigure(accumulateMap(scans, gt_poses, options.map_voxel, options.map_range),
                                        accumulateMap(scans, est_poses, options.map_voxel, options.map_range),
                                        matched_reference, estimate, colors, subtitleOf(e));

@@ -44,27 +44,27 @@ Series marker(double x, double y, Color color, viz::MarkerStyle shape, float siz
 
 viz::LegendEntry legendLine(const std::string& label, Color color) { return {label, color}; }
 
-std::vector<viz::LegendEntry> trajectoryLegend(const Trajectory* reference, const std::vector<Trajectory>& estimates,
+std::vector<viz::LegendEntry> trajectoryLegend(const PoseSeries* reference, const std::vector<PoseSeries>& estimates,
                                                const MethodColors& colors) {
   std::vector<viz::LegendEntry> legend;
   if (reference) legend.push_back(legendLine(reference->name, viz::referenceColor()));
-  for (const Trajectory& e : estimates) legend.push_back(legendLine(e.name, colors.color(e.name)));
+  for (const PoseSeries& e : estimates) legend.push_back(legendLine(e.name, colors.color(e.name)));
   return legend;
 }
 
-double timeOrigin(const Trajectory& reference) {
+double timeOrigin(const PoseSeries& reference) {
   if (reference.times.empty() || reference.poses.empty())
     throw Error("the reference trajectory \"" + reference.name + "\" has no poses to plot");
   return reference.times.front();
 }
 
-void checkTrajectory(const Trajectory& t) {
+void checkTrajectory(const PoseSeries& t) {
   if (t.times.size() != t.poses.size())
     throw Error("trajectory \"" + t.name + "\" has " + std::to_string(t.poses.size()) + " poses but " +
                 std::to_string(t.times.size()) + " times");
 }
 
-std::vector<double> relativeTimes(const Trajectory& t, double t0) {
+std::vector<double> relativeTimes(const PoseSeries& t, double t0) {
   std::vector<double> out;
   out.reserve(t.times.size());
   for (double time : t.times) out.push_back(time - t0);
@@ -89,7 +89,7 @@ std::vector<Eigen::Vector4d> continuousQuaternions(const std::vector<Pose>& pose
   return out;
 }
 
-using Component = std::function<std::vector<double>(const Trajectory&)>;
+using Component = std::function<std::vector<double>(const PoseSeries&)>;
 
 struct TimePanel {
   std::string title;
@@ -97,11 +97,11 @@ struct TimePanel {
   Component component;
 };
 
-viz::Figure timeFigure(const std::string& title, const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure timeFigure(const std::string& title, const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                        const MethodColors& colors, const std::string& subtitle, const std::vector<TimePanel>& panels,
                        int columns) {
   checkTrajectory(reference);
-  for (const Trajectory& e : estimates) checkTrajectory(e);
+  for (const PoseSeries& e : estimates) checkTrajectory(e);
   const double t0 = timeOrigin(reference);
   viz::Figure figure;
   figure.title = title;
@@ -115,7 +115,7 @@ viz::Figure timeFigure(const std::string& title, const Trajectory& reference, co
     chart.y_axis.label = p.y_label;
     chart.series.push_back(
         line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(), kReferenceWidth));
-    for (const Trajectory& e : estimates)
+    for (const PoseSeries& e : estimates)
       chart.series.push_back(line(relativeTimes(e, t0), p.component(e), colors.color(e.name), kEstimateWidth));
     figure.panels.push_back(std::move(chart));
   }
@@ -123,7 +123,7 @@ viz::Figure timeFigure(const std::string& title, const Trajectory& reference, co
 }
 
 Component positionComponent(int axis) {
-  return [axis](const Trajectory& t) {
+  return [axis](const PoseSeries& t) {
     std::vector<double> v;
     for (const Pose& p : t.poses) v.push_back(p.translation()[axis]);
     return v;
@@ -131,7 +131,7 @@ Component positionComponent(int axis) {
 }
 
 Component angleComponent(int which) {
-  return [which](const Trajectory& t) {
+  return [which](const PoseSeries& t) {
     std::vector<double> v;
     for (const Pose& p : t.poses) {
       const RollPitchYaw rpy = rpyFromRotation(p.linear());
@@ -144,7 +144,7 @@ Component angleComponent(int which) {
 }
 
 Component quaternionComponent(int which) {
-  return [which](const Trajectory& t) {
+  return [which](const PoseSeries& t) {
     std::vector<double> v;
     for (const Eigen::Vector4d& q : continuousQuaternions(t.poses)) v.push_back(q[which]);
     return v;
@@ -171,14 +171,14 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> boundsOf(const std::vector<Eigen::Ve
   return {lo - Eigen::Vector3d::Constant(margin), hi + Eigen::Vector3d::Constant(margin)};
 }
 
-std::vector<Eigen::Vector3d> positionsOf(const Trajectory& t) {
+std::vector<Eigen::Vector3d> positionsOf(const PoseSeries& t) {
   std::vector<Eigen::Vector3d> out;
   for (const Pose& p : t.poses) out.push_back(p.translation());
   return out;
 }
 
 // Bounds of both paths' positions with a margin, for bird's-eye cameras.
-std::pair<Eigen::Vector3d, Eigen::Vector3d> boundsOfPaths(const Trajectory& a, const Trajectory& b, double margin) {
+std::pair<Eigen::Vector3d, Eigen::Vector3d> boundsOfPaths(const PoseSeries& a, const PoseSeries& b, double margin) {
   std::vector<Eigen::Vector3d> extent = positionsOf(a);
   for (const auto& p : positionsOf(b)) extent.push_back(p);
   return boundsOf(extent, margin);
@@ -215,7 +215,7 @@ viz::Color MethodColors::color(const std::string& method) const {
   return viz::methodColor(static_cast<std::size_t>(it - methods_.begin()));
 }
 
-viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                        const MethodColors& colors, const std::string& subtitle) {
   checkTrajectory(reference);
   timeOrigin(reference);
@@ -235,7 +235,7 @@ viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory
     chart.equal_aspect = vertical == 1;
     chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, vertical),
                                 viz::referenceColor(), kReferenceWidth));
-    for (const Trajectory& e : estimates)
+    for (const PoseSeries& e : estimates)
       chart.series.push_back(
           line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name), kEstimateWidth));
     chart.series.push_back(marker(start.x(), start[vertical], viz::referenceColor(), viz::MarkerStyle::Circle));
@@ -244,7 +244,7 @@ viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory
   return figure;
 }
 
-viz::Figure positionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure positionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                            const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Position over time", reference, estimates, colors, subtitle,
                     {{"x", "x [m]", positionComponent(0)},
@@ -253,7 +253,7 @@ viz::Figure positionFigure(const Trajectory& reference, const std::vector<Trajec
                     1);
 }
 
-viz::Figure orientationFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure orientationFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                               const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Orientation over time (roll, pitch, yaw)", reference, estimates, colors, subtitle,
                     {{"roll", "roll [deg]", angleComponent(0)},
@@ -262,7 +262,7 @@ viz::Figure orientationFigure(const Trajectory& reference, const std::vector<Tra
                     1);
 }
 
-viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure quaternionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                              const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Orientation quaternion over time", reference, estimates, colors, subtitle,
                     {{"w", "w", quaternionComponent(0)},
@@ -346,7 +346,7 @@ viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const Me
       [](const MethodErrors& e) { return std::min(e.vehicle_translation.size(), e.rotation.size()); });
 }
 
-viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
+viz::Figure ateFigure(const PoseSeries& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
                       const std::string& subtitle) {
   checkTrajectory(reference);
   if (errors.empty()) throw Error("no method errors to plot");
@@ -505,8 +505,8 @@ std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>&
 }
 
 viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
-                      const std::vector<Eigen::Vector3f>& estimated_map, const Trajectory& reference,
-                      const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle) {
+                      const std::vector<Eigen::Vector3f>& estimated_map, const PoseSeries& reference,
+                      const PoseSeries& estimate, const MethodColors& colors, const std::string& subtitle) {
   if (reference_map.empty() || estimated_map.empty()) throw Error("map figure: a map is empty");
   // Both panels share the region and the height scale, so that they compare at a glance.
   const auto [lo, hi] = boundsOfPaths(reference, estimate, 25.0);
@@ -592,7 +592,7 @@ std::vector<Eigen::Vector3f> topSurface(const PointCloud& map, double cell_size,
 }
 
 viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, double cell_size,
-                           const Trajectory& reference, const Trajectory& estimate,
+                           const PoseSeries& reference, const PoseSeries& estimate,
                            const std::vector<Eigen::Vector3d>& flagged, const MethodColors& colors,
                            const std::string& subtitle) {
   if (map_points.empty()) throw Error("prior map figure: no map points in the region of the path");

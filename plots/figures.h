@@ -17,7 +17,7 @@
 namespace lidarloc::plots {
 
 // A trajectory with a time per pose [s] (any origin: figures share the reference's).
-struct Trajectory {
+struct PoseSeries {
   std::string name;
   std::vector<double> times;
   std::vector<Pose> poses;
@@ -71,23 +71,23 @@ struct ColoredMesh {
 };
 
 // 1. The path in the x-y plane and in the x-z plane, reference and each estimate.
-viz::Figure pathFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                        const MethodColors& colors, const std::string& subtitle);
 // 2. x, y, z over time.
-viz::Figure positionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure positionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                            const MethodColors& colors, const std::string& subtitle);
 // 3. Roll, pitch, yaw over time (yaw unwrapped so that it does not jump at +-180 deg).
-viz::Figure orientationFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure orientationFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                               const MethodColors& colors, const std::string& subtitle);
 // 4. The orientation quaternion w, x, y, z over time (sign kept continuous).
-viz::Figure quaternionFigure(const Trajectory& reference, const std::vector<Trajectory>& estimates,
+viz::Figure quaternionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                              const MethodColors& colors, const std::string& subtitle);
 // 5. Per-axis translation and rotation errors over time.
 viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const MethodColors& colors,
                             const std::string& subtitle);
 // 6. Each method's aligned path coloured by its translation error, over the reference;
 // each panel with its own colour scale, zero to that method's largest error.
-viz::Figure ateFigure(const Trajectory& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
+viz::Figure ateFigure(const PoseSeries& reference, const std::vector<MethodErrors>& errors, const MethodColors& colors,
                       const std::string& subtitle);
 // 7. KITTI-style drift against segment length, translation and rotation.
 viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColors& colors, const std::string& subtitle);
@@ -116,8 +116,8 @@ std::vector<Eigen::Vector3f> accumulateMap(const std::vector<const PointCloud*>&
 // 10. The map accumulated from the estimated poses beside the one from the reference
 // poses, each with both trajectories drawn in, coloured by height on one scale.
 viz::Figure mapFigure(const std::vector<Eigen::Vector3f>& reference_map,
-                      const std::vector<Eigen::Vector3f>& estimated_map, const Trajectory& reference,
-                      const Trajectory& estimate, const MethodColors& colors, const std::string& subtitle);
+                      const std::vector<Eigen::Vector3f>& estimated_map, const PoseSeries& reference,
+                      const PoseSeries& estimate, const MethodColors& colors, const std::string& subtitle);
 
 // 11. A bird's-eye view of a whole town with the route driven.
 viz::Figure townFigure(const ColoredMesh& town, const std::vector<Eigen::Vector3d>& route, const std::string& town_name,
@@ -136,7 +136,7 @@ std::vector<Eigen::Vector3f> topSurface(const PointCloud& map, double cell_size,
 // height, with the path a localization tracked in it (map frame, not aligned), the
 // reference path and the frames it flagged.
 viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, double cell_size,
-                           const Trajectory& reference, const Trajectory& estimate,
+                           const PoseSeries& reference, const PoseSeries& estimate,
                            const std::vector<Eigen::Vector3d>& flagged, const MethodColors& colors,
                            const std::string& subtitle);
 

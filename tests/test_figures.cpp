@@ -16,7 +16,7 @@
 namespace lidarloc {
 namespace {
 
-using plots::Trajectory;
+using plots::PoseSeries;
 using viz::Color;
 using viz::FigureLayout;
 using viz::Image;
@@ -82,8 +82,8 @@ void expectNotBlank(const Image& image) {
 }
 
 // A 30 s drive at 10 Hz: gentle S-curves and a hill, so that every component moves.
-Trajectory referenceDrive() {
-  Trajectory t;
+PoseSeries referenceDrive() {
+  PoseSeries t;
   t.name = "reference";
   Eigen::Vector3d position(5, -3, 0);
   double yaw = 0.3;
@@ -101,9 +101,9 @@ Trajectory referenceDrive() {
 
 // The reference moved by a fixed offset and turned by a fixed rotation (degrees), as
 // a method's estimate: far enough apart that every curve shows in every panel.
-Trajectory offsetCopy(const Trajectory& reference, const std::string& name, const Eigen::Vector3d& offset,
+PoseSeries offsetCopy(const PoseSeries& reference, const std::string& name, const Eigen::Vector3d& offset,
                       const Eigen::Vector3d& rpy_deg) {
-  Trajectory t = reference;
+  PoseSeries t = reference;
   t.name = name;
   const Eigen::Matrix3d turn =
       rotationFromRPY({rpy_deg.x() * M_PI / 180, rpy_deg.y() * M_PI / 180, rpy_deg.z() * M_PI / 180});
@@ -144,11 +144,11 @@ void expectCurveColors(const Image& image, const std::vector<std::vector<Eigen::
 
 class Figures : public ::testing::Test {
  protected:
-  Trajectory reference = referenceDrive();
-  Trajectory icp = offsetCopy(reference, "icp", {22, -28, 1.2}, {2.5, 2.5, 12});
-  Trajectory gicp = offsetCopy(reference, "gicp", {-22, 28, -1.2}, {-2.5, -2.5, -12});
+  PoseSeries reference = referenceDrive();
+  PoseSeries icp = offsetCopy(reference, "icp", {22, -28, 1.2}, {2.5, 2.5, 12});
+  PoseSeries gicp = offsetCopy(reference, "gicp", {-22, 28, -1.2}, {-2.5, -2.5, -12});
   plots::MethodColors colors{{"icp", "gicp"}};
-  std::vector<Trajectory> estimates{icp, gicp};
+  std::vector<PoseSeries> estimates{icp, gicp};
   Color ref_color = viz::referenceColor();
   Color icp_color = viz::methodColor(0);
   Color gicp_color = viz::methodColor(1);
@@ -167,7 +167,7 @@ TEST_F(Figures, PathInThePlanes) {
     const int vertical = panel == 0 ? 1 : 2;
     const viz::PlotArea& area = *layout.panels[panel].plot;
     std::vector<std::vector<Eigen::Vector2d>> curves;
-    for (const Trajectory* t : {&reference, &icp, &gicp}) {
+    for (const PoseSeries* t : {&reference, &icp, &gicp}) {
       curves.emplace_back();
       for (const Pose& p : t->poses)
         curves.back().push_back(area.toPixel(p.translation().x(), p.translation()[vertical]));
@@ -206,7 +206,7 @@ TEST_F(Figures, TimeSeriesFigures) {
     for (std::size_t panel = 0; panel < layout.panels.size(); ++panel) {
       const viz::PlotArea& area = *layout.panels[panel].plot;
       std::vector<std::vector<Eigen::Vector2d>> curves;
-      for (const Trajectory* t : {&reference, &icp, &gicp}) {
+      for (const PoseSeries* t : {&reference, &icp, &gicp}) {
         curves.emplace_back();
         for (std::size_t i = 0; i < t->poses.size(); ++i)
           curves.back().push_back(area.toPixel(t->times[i] - reference.times[0], c.component(t->poses[i], panel)));
@@ -456,7 +456,7 @@ std::vector<PointCloud> pillarScans(const std::vector<Pose>& poses) {
 
 TEST_F(Figures, MapsFromReferenceAndEstimatedPoses) {
   std::vector<Pose> every_tenth;
-  Trajectory ref_sub, est_sub;
+  PoseSeries ref_sub, est_sub;
   ref_sub.name = "reference";
   est_sub.name = "icp";
   for (std::size_t i = 0; i < reference.poses.size(); i += 10) {
@@ -560,7 +560,7 @@ TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
   EXPECT_EQ(roof, 40u * 40u);
 
   // The estimate leaves the reference 4 m to the left halfway; one frame was flagged.
-  Trajectory truth, localized;
+  PoseSeries truth, localized;
   truth.name = "reference";
   localized.name = "icp";
   for (int i = 0; i <= 100; ++i) {
@@ -591,7 +591,7 @@ TEST_F(Figures, PriorMapFromAboveWithTheLocalizedPath) {
 TEST(RealData, MapOfMulranKeyframes) {
   LIDARLOC_REQUIRE_SHARED(root, "mulran-kaist03");
   const Recording recording = Recording::open(root);
-  Trajectory reference, drifted;
+  PoseSeries reference, drifted;
   reference.name = "reference";
   drifted.name = "icp";
   std::vector<PointCloud> scans;

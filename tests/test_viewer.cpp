@@ -118,7 +118,7 @@ double share(const Png& png, const Rect& r, std::array<int, 3> color, int tolera
   return total ? static_cast<double>(hits) / total : 0.0;
 }
 
-std::array<int, 3> bytes(viewer::Rgb c) {
+std::array<int, 3> bytes(viz::Color c) {
   return {static_cast<int>(c.r * 255 + 0.5f), static_cast<int>(c.g * 255 + 0.5f), static_cast<int>(c.b * 255 + 0.5f)};
 }
 

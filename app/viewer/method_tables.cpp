@@ -26,15 +26,15 @@ bool beginMethodTable(const char* id, std::size_t methods, std::size_t rows) {
 
 }  // namespace
 
-void frameReportTable(const std::vector<MethodRun>& methods, std::size_t frame) {
+void frameReportTable(const std::vector<MethodResults>& methods, std::size_t frame) {
   if (!beginMethodTable("report", methods.size(), 6)) return;
-  for (const MethodRun& m : methods) ImGui::TableSetupColumn(m.name.c_str());
+  for (const MethodResults& m : methods) ImGui::TableSetupColumn(m.name.c_str());
   ImGui::TableHeadersRow();
   auto row = [&](const char* label, auto&& cell) {
     ImGui::TableNextRow();
     ImGui::TableNextColumn();
     ImGui::TextUnformatted(label);
-    for (const MethodRun& m : methods) {
+    for (const MethodResults& m : methods) {
       ImGui::TableNextColumn();
       if (frame >= m.reports.size())
         ImGui::TextDisabled("-");

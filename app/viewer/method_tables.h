@@ -9,7 +9,7 @@
 
 namespace lidarloc::viewer {
 
-void frameReportTable(const std::vector<MethodRun>& methods, std::size_t frame);
+void frameReportTable(const std::vector<MethodResults>& methods, std::size_t frame);
 // The best value of each row in green.
 void metricsTableView(const MetricsTable& table);
 

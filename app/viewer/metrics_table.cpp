@@ -76,13 +76,13 @@ void addRow(MetricsTable& table, const std::string& label, std::vector<std::stri
 
 MetricsTable metricsTable(const ViewerData& data) {
   MetricsTable table;
-  for (const MethodRun& m : data.methods) table.methods.push_back(m.name);
+  for (const MethodResults& m : data.methods) table.methods.push_back(m.name);
   const bool evaluated = data.metrics.is_object() && data.metrics.contains("methods");
   if (evaluated) {
     table.source = data.metrics_source;
     for (const Row& row : kEvaluationRows) {
       std::vector<std::string> cells;
-      for (const MethodRun& run : data.methods) {
+      for (const MethodResults& run : data.methods) {
         const auto& entries = data.metrics["methods"];
         const auto entry = std::find_if(entries.begin(), entries.end(),
                                         [&](const nlohmann::json& e) { return e.value("method", "") == run.name; });
@@ -97,12 +97,12 @@ MetricsTable metricsTable(const ViewerData& data) {
                      : "from run.json and frames.csv (evaluation failed: " + data.evaluation_error + ")";
   for (const Row& row : kRunRows) {
     std::vector<std::string> cells;
-    for (const MethodRun& run : data.methods)
+    for (const MethodResults& run : data.methods)
       cells.push_back(run.run_info.is_object() ? number(at(run.run_info, row.pointer), row.format) : "-");
     addRow(table, row.label, std::move(cells), row.best);
   }
   std::vector<std::string> flagged;
-  for (const MethodRun& run : data.methods)
+  for (const MethodResults& run : data.methods)
     flagged.push_back(run.reports.empty()
                           ? "-"
                           : std::to_string(std::count_if(run.reports.begin(), run.reports.end(),

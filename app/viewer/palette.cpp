@@ -5,7 +5,7 @@
 
 namespace lidarloc::viewer {
 
-Rgb mapColor() { return {0.62f, 0.62f, 0.62f}; }
+viz::Color mapColor() { return {0.62f, 0.62f, 0.62f}; }
 
 std::pair<float, float> robustRange(const std::vector<float>& values) {
   if (values.empty()) return {0.f, 1.f};

@@ -10,12 +10,11 @@
 
 namespace lidarloc::viewer {
 
-using Rgb = viz::Color;
 using viz::methodColor;
 using viz::referenceColor;
 using viz::scanColor;  // 0 = target (the later scan), 1 = source (moved onto it)
 
-Rgb mapColor();  // the accumulated map when clouds are coloured by scan
+viz::Color mapColor();  // the accumulated map when clouds are coloured by scan
 
 enum class PointColoring { Height, Intensity, Scan };
 

@@ -20,8 +20,8 @@ nlohmann::json readJsonIfPresent(const fs::path& path) {
 
 bool isMethodFolder(const fs::path& dir) { return fs::is_regular_file(dir / "poses_kitti.txt"); }
 
-MethodRun readMethod(const fs::path& folder) {
-  MethodRun run;
+MethodResults readMethod(const fs::path& folder) {
+  MethodResults run;
   run.folder = folder;
   run.name = fs::absolute(folder).lexically_normal().filename().string();
   run.poses = readKittiPoses(folder / "poses_kitti.txt");
@@ -38,7 +38,7 @@ MethodRun readMethod(const fs::path& folder) {
 }
 
 // The recording a run was made on, as run.json names it, when that folder exists.
-fs::path recordingOfRun(const MethodRun& run) {
+fs::path recordingOfRun(const MethodResults& run) {
   if (!run.run_info.is_object()) return {};
   const auto rec = run.run_info.find("recording");
   if (rec == run.run_info.end() || !rec->is_object() || !rec->contains("path") || !(*rec)["path"].is_string())
@@ -70,7 +70,7 @@ void evaluateHere(ViewerData& data, const fs::path& results, bool table_from_fil
       data.metrics_source = "computed here with lidarloc eval's defaults (alignment " +
                             std::string(evaluation::alignmentModeName(e.options.alignment)) + ")";
     }
-    for (const MethodRun& run : data.methods) {
+    for (const MethodResults& run : data.methods) {
       std::vector<double> errors(data.frameCount(), std::nan(""));
       for (const evaluation::MethodEvaluation& m : e.methods) {
         if (m.method != run.name) continue;
@@ -124,7 +124,7 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
     }
   }
   if (recording_path.empty())
-    for (const MethodRun& m : data.methods)
+    for (const MethodResults& m : data.methods)
       if (recording_path.empty()) recording_path = recordingOfRun(m);
   if (!recording_path.empty()) data.recording = Recording::open(recording_path);
 
@@ -133,7 +133,7 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
     if (data.recording->hasGroundTruth())
       for (const FrameInfo& f : data.recording->frames()) data.reference.push_back(*f.ground_truth);
   } else if (!data.methods.empty()) {
-    const MethodRun& first = data.methods.front();
+    const MethodResults& first = data.methods.front();
     const fs::path tum = first.folder / "poses_tum.txt";
     if (fs::exists(tum)) {
       for (const StampedPose& s : readTumPoses(tum)) data.timestamps.push_back(s.timestamp);
@@ -146,7 +146,7 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
       throw InputError(tum, "has " + std::to_string(data.timestamps.size()) + " poses but poses_kitti.txt has " +
                                 std::to_string(first.poses.size()));
   }
-  for (const MethodRun& m : data.methods)
+  for (const MethodResults& m : data.methods)
     if (m.poses.size() != data.frameCount())
       throw InputError(m.folder / "poses_kitti.txt",
                        "has " + std::to_string(m.poses.size()) + " poses but " +
@@ -160,7 +160,7 @@ ViewerData loadViewerData(const fs::path& results, const fs::path& recording, co
     readPriorMapInfo(prior_map);  // InputError naming the file when it is no map
     data.prior_map = prior_map;
   } else {
-    for (const MethodRun& m : data.methods) {
+    for (const MethodResults& m : data.methods) {
       const std::optional<fs::path> named = priorMapOfRun(m.run_info);
       if (data.prior_map.empty() && named && isPriorMapFolder(*named)) data.prior_map = *named;
     }

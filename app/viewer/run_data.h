@@ -24,7 +24,7 @@ using FrameReport = results::FrameRow;
 // viewer shows; throws InputError with file and line.
 std::vector<FrameReport> readFrameReports(const std::filesystem::path& path);
 
-struct MethodRun {
+struct MethodResults {
   std::string name;
   std::filesystem::path folder;
   std::vector<Pose> poses;           // sensor poses, one per frame (poses_kitti.txt)
@@ -34,7 +34,7 @@ struct MethodRun {
 
 struct ViewerData {
   std::optional<Recording> recording;
-  std::vector<MethodRun> methods;
+  std::vector<MethodResults> methods;
   std::vector<Pose> reference;     // ground truth sensor poses, empty when there is none
   std::vector<double> timestamps;  // one per frame
   // A prior map folder to show (`view --prior-map`, else the one a `lidarloc localize`

@@ -83,7 +83,7 @@ void ViewerUi::State::pollMap() {
 }
 
 viz::ScenePanel ViewerUi::State::cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity,
-                                            Rgb scan_color, float size, PointColoring mode) const {
+                                            viz::Color scan_color, float size, PointColoring mode) const {
   viz::ScenePanel panel;
   viz::CloudLayer cloud;
   cloud.points = std::move(points);
@@ -114,7 +114,7 @@ void ViewerUi::State::updateMapLayer() {
                            : viz::ScenePanel{});
 }
 
-viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, Rgb color, float size) {
+viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, viz::Color color, float size) {
   viz::ScenePanel panel;
   panel.markers.push_back({{position}, color, size});
   return panel;
@@ -128,7 +128,7 @@ void ViewerUi::State::updateScene() {
   if (!scene_dirty) return;
   scene_dirty = false;
 
-  const Rgb chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
+  const viz::Color chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
   if (data.hasScans()) {
     const auto cloud = scans->get(current);
     const auto world = transformed(*cloud, placingPose());
@@ -192,7 +192,7 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> ViewerUi::State::trajectoryBounds() 
     for (const Pose& p : poses) lo = lo.cwiseMin(p.translation()), hi = hi.cwiseMax(p.translation());
   };
   grow(data.reference);
-  for (const MethodRun& m : data.methods) grow(m.poses);
+  for (const MethodResults& m : data.methods) grow(m.poses);
   if (lo.x() > hi.x()) lo = hi = Eigen::Vector3d::Zero();
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(20.0);
   return {lo - margin, hi + margin};

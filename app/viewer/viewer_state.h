@@ -137,11 +137,11 @@ struct ViewerUi::State {
 
   // A cloud coloured by height or intensity on the map's ranges (so that scan and map
   // agree), or in one colour per scan.
-  viz::ScenePanel cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity, Rgb scan_color,
+  viz::ScenePanel cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity, viz::Color scan_color,
                              float size, PointColoring mode) const;
 
   void updateMapLayer();
-  static viz::ScenePanel markerPanel(const Eigen::Vector3d& position, Rgb color, float size);
+  static viz::ScenePanel markerPanel(const Eigen::Vector3d& position, viz::Color color, float size);
   // The scan, paths and markers of the current frame, when something changed.
   void updateScene();
 

@@ -34,7 +34,7 @@ constexpr const char* kSpeedNames[] = {"0.25x", "0.5x", "1x", "2x", "4x", "8x"};
 constexpr const char* kColoringNames[] = {"height", "intensity", "scan"};
 
 // The time plots sit on a dark panel, where the reference's near-black would vanish.
-constexpr Rgb kPlotReference{0.92f, 0.92f, 0.92f};
+constexpr viz::Color kPlotReference{0.92f, 0.92f, 0.92f};
 constexpr const char* kShortcuts =
     "Space      play / pause\n"
     "Left/Right step one frame (Shift: ten)\n"
@@ -89,7 +89,7 @@ TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose
   return s;
 }
 
-ImVec4 imColor(Rgb c) { return ImVec4(c.r, c.g, c.b, 1.f); }
+ImVec4 imColor(viz::Color c) { return ImVec4(c.r, c.g, c.b, 1.f); }
 
 // Dark text on a translucent white box: readable over any points.
 void caption(ImVec2 at, const char* text) {
@@ -113,7 +113,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   main->SetBackground(kViewBackground[0], kViewBackground[1], kViewBackground[2]);
   main->SetBackgroundAlpha(1.0);
 
-  auto pathPanel = [](const std::vector<Pose>& poses, Rgb color, float width) {
+  auto pathPanel = [](const std::vector<Pose>& poses, viz::Color color, float width) {
     viz::ScenePanel panel;
     viz::PolylineLayer line{{}, color, width};
     for (const Pose& p : poses) line.points.push_back(p.translation());
@@ -505,7 +505,7 @@ void ViewerUi::frame(int window_width, int window_height) {
     }
     for (std::size_t m = 0; m < s.data.methods.size(); ++m)
       if (s.method_visible[m]) {
-        const Rgb c = methodColor(m);
+        const viz::Color c = methodColor(m);
         series.push_back({&(s.method_series[m].*plot.member), c.r, c.g, c.b});
       }
     if (index % columns) ImGui::SameLine();
