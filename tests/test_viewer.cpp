@@ -243,6 +243,28 @@ TEST(ViewerMap, VoxelGridKeepsOnePointPerVoxel) {
   EXPECT_FLOAT_EQ(map.intensity[3], 2.f);
 }
 
+// What the pair view and the playing scan draw: the first point of each voxel, with
+// its own intensity and time.
+TEST(ViewerMap, ThinnedCloudKeepsTheFirstPointOfEveryVoxel) {
+  PointCloud cloud;
+  const Eigen::Vector3f points[] = {{0.1f, 0.1f, 0.1f},  {0.4f, 0.2f, 0.3f},  {0.6f, 0.1f, 0.1f},
+                                    {0.15f, 0.1f, 0.1f}, {-0.1f, 0.1f, 0.1f}, {0.7f, 0.4f, 0.2f}};
+  for (int i = 0; i < 6; ++i) {
+    cloud.points.push_back(points[i]);
+    cloud.intensity.push_back(static_cast<float>(i));
+    cloud.time.push_back(-0.01f * static_cast<float>(i));
+  }
+  const PointCloud kept = viewer::thinned(cloud, 0.5);
+  ASSERT_EQ(kept.size(), 3u);  // voxels (0,0,0), (1,0,0), (-1,0,0)
+  const int first[] = {0, 2, 4};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(kept.points[k], points[first[k]]) << k;
+    EXPECT_EQ(kept.intensity[k], static_cast<float>(first[k])) << k;
+    EXPECT_EQ(kept.time[k], -0.01f * static_cast<float>(first[k])) << k;
+  }
+  EXPECT_TRUE(viewer::thinned(PointCloud{}, 0.5).empty());
+}
+
 TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {
   const fs::path dir = test::scratchDir();
   writeRecording(dir / "rec");

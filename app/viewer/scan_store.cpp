@@ -66,6 +66,20 @@ std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, Map
   return added;
 }
 
+PointCloud thinned(const PointCloud& cloud, double voxel_size) {
+  const auto inverse_size = static_cast<float>(1.0 / voxel_size);
+  odometry::VoxelIndex occupied;
+  occupied.clear(cloud.size() / 4);
+  PointCloud out;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (occupied.findOrInsert(keyOf(cloud.points[i], inverse_size), 0) != odometry::VoxelIndex::kAbsent) continue;
+    out.points.push_back(cloud.points[i]);
+    out.intensity.push_back(cloud.intensity[i]);
+    if (cloud.hasTime()) out.time.push_back(cloud.time[i]);
+  }
+  return out;
+}
+
 MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options)
     : recording_(&recording), poses_(std::move(poses)), options_(options) {
   const std::size_t n = std::min(poses_.size(), recording.size());

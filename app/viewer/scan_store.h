@@ -68,6 +68,10 @@ class VoxelDownsampler {
   odometry::VoxelIndex occupied_;  // the voxels that hold a point (values unused)
 };
 
+// The first point of every voxel of cloud, with its intensity (and time): all that a
+// view whose pixels are voxel-sized can show of it.
+PointCloud thinned(const PointCloud& cloud, double voxel_size);
+
 // What of a prior map the viewer shows: the part within this distance of the path [m].
 inline constexpr double kPriorMapViewRadius = 80.0;
 

@@ -125,12 +125,18 @@ void ViewerUi::State::updateScene() {
   map_layer->setVisible(show_map);
   scan_layer->setPointSize(point_size + 1.f);
   scan_layer->setVisible(show_scan);
+  // During playback the scan is drawn at the map's resolution (level of detail: each
+  // frame is on screen for a tenth of a second); stopped, in full.
+  if (scan_thinned != playing) scene_dirty = true;
   if (!scene_dirty) return;
   scene_dirty = false;
 
   const viz::Color chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
   if (data.hasScans()) {
-    const auto cloud = scans->get(current);
+    scan_thinned = playing;
+    const auto cloud = playing
+                           ? std::make_shared<const PointCloud>(thinned(*scans->get(current), options.map.voxel_size))
+                           : scans->get(current);
     const auto world = transformed(*cloud, placingPose());
     // Before the map has points, the ranges come from the scan itself.
     if (!map_cloud || map_cloud->points.empty()) {
@@ -161,11 +167,14 @@ void ViewerUi::State::rebuildPair() {
   const int half = std::max(1, pair_size.height / 2);
   const bool has_pair = current > 0 && hasPairPoses() && data.hasScans();
   if (has_pair) {
-    const auto target = scans->get(current);
-    const auto source = scans->get(current - 1);
+    // Each panel shows 2 kPairRadius across its width or half height: a point per pixel
+    // is all it can show, and software rendering pays for every point drawn.
+    const double pixel = 2 * kPairRadius / std::max(1, std::min(pair_size.width, half));
+    const PointCloud target = thinned(*scans->get(current), pixel);
+    const PointCloud source = thinned(*scans->get(current - 1), pixel);
     const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
     const Pose source_to_target = poses[current].inverse() * poses[current - 1];
-    const viz::Figure figure = plots::alignmentFigure(*target, *source, source_to_target, placedBy(), "", kPairRadius);
+    const viz::Figure figure = plots::alignmentFigure(target, source, source_to_target, placedBy(), "", kPairRadius);
     for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
       auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
       renderer->SetViewport(0, panel == 0 ? 0.5 : 0.0, 1, panel == 0 ? 1.0 : 0.5);
@@ -263,8 +272,8 @@ void ViewerUi::State::applyPairCamera(int width, int height) {
   if (pair_dirty && due) {
     rebuildPair();
     last_pair_rebuild = now;
+    for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
   }
-  for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
 }
 
 void ViewerUi::State::setCameraMode(CameraMode mode) {

@@ -68,6 +68,7 @@ struct ViewerUi::State {
 
   std::size_t current = 0;
   bool playing = false;
+  bool scan_thinned = false;  // the scan on screen is the thinned one of playback
   int speed_index = 2;
   double play_time = 0;
   std::chrono::steady_clock::time_point last_tick = std::chrono::steady_clock::now();
