@@ -23,6 +23,8 @@ std::vector<Eigen::Vector3f> transformed(const PointCloud& cloud, const Pose& po
 
 // How often the pair view follows playback [Hz]: each rebuild uploads two scans.
 constexpr double kPairRateHz = 4.0;
+// While playing, the map is drawn on a grid this many map voxels wide (level of detail).
+constexpr double kPlayingMapVoxels = 2.0;
 
 // The pair view shows the scans within this radius of the later one's sensor, as the
 // alignment figure of `lidarloc render` does.
@@ -110,8 +112,17 @@ viz::ScenePanel ViewerUi::State::cloudPanel(std::vector<Eigen::Vector3f> points,
 void ViewerUi::State::updateMapLayer() {
   if (!map_colors_dirty) return;
   map_colors_dirty = false;
-  map_layer->set(map_cloud ? cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring)
-                           : viz::ScenePanel{});
+  if (!map_cloud) {
+    map_layer->set({});
+    playing_map_layer->set({});
+    return;
+  }
+  map_layer->set(cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring));
+  PointCloud map;
+  map.points = map_cloud->points;
+  map.intensity = map_cloud->intensity;
+  const PointCloud coarse = thinned(map, kPlayingMapVoxels * options.map.voxel_size);
+  playing_map_layer->set(cloudPanel(coarse.points, coarse.intensity, mapColor(), point_size, coloring));
 }
 
 viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, viz::Color color, float size) {
@@ -122,7 +133,9 @@ viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, vi
 
 void ViewerUi::State::updateScene() {
   map_layer->setPointSize(point_size);
-  map_layer->setVisible(show_map);
+  map_layer->setVisible(show_map && !playing);
+  playing_map_layer->setPointSize(point_size);
+  playing_map_layer->setVisible(show_map && playing);
   scan_layer->setPointSize(point_size + 1.f);
   scan_layer->setVisible(show_scan);
   // During playback the scan is drawn at the map's resolution (level of detail: each

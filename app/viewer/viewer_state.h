@@ -82,6 +82,7 @@ struct ViewerUi::State {
   std::unique_ptr<VtkView> main_view, pair_view;
   // Layers of the main view (each rebuilt by viz when its data changes).
   std::unique_ptr<SceneLayer> map_layer, scan_layer, reference_path, reference_marker;
+  std::unique_ptr<SceneLayer> playing_map_layer;  // the map, coarser, shown while playing
   std::vector<std::unique_ptr<SceneLayer>> method_paths, method_markers;
   vtkNew<vtkCamera> pair_camera;
   viz::ImageSize pair_size{0, 0};

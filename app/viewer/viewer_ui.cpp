@@ -121,6 +121,7 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
     return panel;
   };
   s.map_layer = std::make_unique<SceneLayer>(main);
+  s.playing_map_layer = std::make_unique<SceneLayer>(main);
   s.scan_layer = std::make_unique<SceneLayer>(main);
   s.reference_path = std::make_unique<SceneLayer>(main);
   s.reference_marker = std::make_unique<SceneLayer>(main);
