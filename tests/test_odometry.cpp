@@ -263,6 +263,8 @@ TEST(LidarlocOdometry, ParametersAreValidatedAndReported) {
   EXPECT_THROW(createLidarlocOdometry({{"max_range", -1}}), Error);
   EXPECT_THROW(createLidarlocOdometry({{"max_range", 10}, {"min_range", 20}}), Error);
   EXPECT_THROW(createLidarlocOdometry({{"deskew", "yes"}}), Error);
+  EXPECT_THROW(createLidarlocOdometry({{"threads", 1.5}}), Error);
+  EXPECT_THROW(createLidarlocOdometry({{"convergence", "small"}}), Error);
   EXPECT_THROW(createLidarlocOdometry({{"max_points_per_voxel", 1000}}), Error);
 
   const auto odometry = createLidarlocOdometry({{"max_range", 80.0}, {"threads", 1}});

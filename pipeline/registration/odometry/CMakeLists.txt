@@ -8,4 +8,4 @@ add_library(lidarloc_odometry STATIC
   lidarloc_odometry.cpp)
 target_link_libraries(lidarloc_odometry
   PUBLIC lidarloc_geometry nlohmann_json::nlohmann_json
-  PRIVATE TBB::tbb)
+  PRIVATE lidarloc_parameters TBB::tbb)

@@ -17,6 +17,7 @@
 #include "pipeline/registration/odometry/local_map.h"
 #include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/scan_to_map.h"
+#include "pipeline/registration/parameters.h"
 
 namespace lidarloc {
 namespace {
@@ -340,38 +341,29 @@ class LidarlocOdometry final : public Registration {
 }  // namespace
 
 LidarlocOdometryParams LidarlocOdometryParams::fromJson(const nlohmann::json& params) {
-  LidarlocOdometryParams p;
-  if (params.is_null()) return p;
-  if (!params.is_object())
+  if (!params.is_null() && !params.is_object())
     throw Error("lidarloc odometry parameters must be a JSON object, got " + jsonForMessage(params));
+  // The given keys over the defaults as declared (voxel_size 0 stays "derived"), read
+  // with the checks every method's parameters go through.
   const ParamFields& fields = paramFields();
-  for (const auto& [key, value] : params.items()) {
-    bool known = false;
-    for (const auto& [name, field] : fields.numbers)
-      if (key == name) {
-        if (!value.is_number()) badParameter(key, "must be a number, got " + jsonForMessage(value));
-        p.*field = value.get<double>();
-        known = true;
+  LidarlocOdometryParams p;
+  nlohmann::json merged = nlohmann::json::object();
+  for (const auto& [name, field] : fields.numbers) merged[name] = p.*field;
+  for (const auto& [name, field] : fields.integers) merged[name] = p.*field;
+  for (const auto& [name, field] : fields.flags) merged[name] = p.*field;
+  if (params.is_object())
+    for (const auto& [key, value] : params.items()) {
+      if (!merged.contains(key)) {
+        std::string names;
+        for (const auto& item : merged.items()) names += (names.empty() ? "" : ", ") + item.key();
+        badParameter(key, "unknown (known: " + names + ")");
       }
-    for (const auto& [name, field] : fields.integers)
-      if (key == name) {
-        if (!value.is_number_integer()) badParameter(key, "must be an integer, got " + jsonForMessage(value));
-        p.*field = value.get<int>();
-        known = true;
-      }
-    for (const auto& [name, field] : fields.flags)
-      if (key == name) {
-        if (!value.is_boolean()) badParameter(key, "must be true or false, got " + jsonForMessage(value));
-        p.*field = value.get<bool>();
-        known = true;
-      }
-    if (!known) {
-      const nlohmann::json known_keys = p.toJson();
-      std::string names;
-      for (const auto& item : known_keys.items()) names += (names.empty() ? "" : ", ") + item.key();
-      badParameter(key, "unknown (known: " + names + ")");
+      merged[key] = value;
     }
-  }
+  const ParameterReader reader("lidarloc", merged);
+  for (const auto& [name, field] : fields.numbers) p.*field = reader.number(name);
+  for (const auto& [name, field] : fields.integers) p.*field = reader.integer(name);
+  for (const auto& [name, field] : fields.flags) p.*field = reader.flag(name);
   validate(p);
   return p;
 }
