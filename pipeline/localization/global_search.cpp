@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 
@@ -11,9 +12,8 @@ namespace lidarloc {
 namespace {
 
 constexpr float kCell = 1.0f;           // [m] grid cell
-constexpr int kPlaceStride = 2;         // places every this many cells
 constexpr int kSectors = 120;           // 3 degrees each
-constexpr float kProfileRange = 40.0f;  // [m]
+constexpr float kProfileRange = 40.0f;  // [m], a whole number of cells (profiles hold bytes)
 // [m] above the ground: the band just above a roof LIDAR (above most cars), where
 // every preset sees a wall from a few metres on (the HDL-64's +2 degrees reach 2.4 m
 // at about 14 m; higher bands are seen only far away, so near structure differs).
@@ -21,10 +21,14 @@ constexpr float kBandLow = 1.9f;
 constexpr float kBandHigh = 2.4f;
 constexpr int kHistogramBins = 8;
 constexpr float kMismatchCap = 10.0f;     // [m] per sector: traffic may hide a wall
-constexpr std::size_t kShortlist = 3000;  // places compared under every shift
+constexpr std::size_t kShortlist = 8000;  // places compared under every shift
 // The scan's ground: this quantile of the heights of its points within this ring.
 constexpr double kGroundQuantile = 0.1;
 constexpr float kGroundRingMin = 3.0f, kGroundRingMax = 15.0f;
+// The LIDAR's top beam: this quantile of the elevations of the scan's points, and the
+// points within this angle below it [rad] (a third of the HDL-64's spacing up there).
+constexpr double kTopBeamQuantile = 0.999;
+constexpr float kTopBeamWidth = 0.1f * static_cast<float>(M_PI) / 180.0f;
 
 constexpr double kTwoPi = 2.0 * M_PI;
 
@@ -34,28 +38,36 @@ int sectorOf(float x, float y) {
   return std::min(kSectors - 1, static_cast<int>(a / kTwoPi * kSectors));
 }
 
-std::vector<float> histogramOf(const std::vector<float>& profile) {
-  std::vector<float> h(kHistogramBins, 0.0f);
-  for (float r : profile) h[std::min(kHistogramBins - 1, static_cast<int>(r / kProfileRange * kHistogramBins))] += 1.0f;
-  for (float& v : h) v /= static_cast<float>(profile.size());
-  return h;
+// The share of sectors per range bin. The nearest bin is left out: there the query has
+// its unknown sectors, whose places mostly hold near structure.
+template <class Range>
+void histogramOf(const Range* profile, float* h) {
+  std::fill(h, h + kHistogramBins, 0.0f);
+  for (int s = 0; s < kSectors; ++s) {
+    const int bin =
+        std::min(kHistogramBins - 1, static_cast<int>(static_cast<float>(profile[s]) / kProfileRange * kHistogramBins));
+    if (bin > 0) h[bin] += 1.0f / kSectors;
+  }
 }
 
-float histogramDistance(const std::vector<float>& a, const std::vector<float>& b) {
+float histogramDistance(const float* a, const float* b) {
   float d = 0;
   for (int i = 0; i < kHistogramBins; ++i) d += std::abs(a[i] - b[i]);
   return d;
 }
 
-// The mismatch of two profiles with b turned by `shift` sectors, and the best shift.
-std::pair<float, int> bestShift(const std::vector<float>& query, const std::vector<float>& place) {
+// The mean mismatch over the query's known sectors, with the place turned by the best
+// shift, and that shift.
+std::pair<float, int> bestShift(const std::vector<float>& query, const std::uint8_t* place) {
+  const auto known = static_cast<float>(std::count_if(query.begin(), query.end(), [](float r) { return r > 0; }));
   float best = std::numeric_limits<float>::infinity();
   int best_shift = 0;
   for (int shift = 0; shift < kSectors; ++shift) {
     float sum = 0;
-    for (int i = 0; i < kSectors && sum < best * kSectors; ++i)
-      sum += std::min(kMismatchCap, std::abs(query[i] - place[(i + shift) % kSectors]));
-    const float mean = sum / kSectors;
+    for (int i = 0; i < kSectors && sum < best * known; ++i)
+      if (query[i] > 0)
+        sum += std::min(kMismatchCap, std::abs(query[i] - static_cast<float>(place[(i + shift) % kSectors])));
+    const float mean = sum / known;
     if (mean < best) best = mean, best_shift = shift;
   }
   return {best, best_shift};
@@ -109,25 +121,24 @@ GlobalSearch::GlobalSearch(const PriorMap& map) {
     // On the ground, not on a roof: as low as the ground around it.
     return std::isfinite(g) && g <= local[static_cast<std::size_t>(y) * width_ + x] + 0.5f;
   };
-  for (int y = 1; y < height_ - 1; y += kPlaceStride)
-    for (int x = 1; x < width_ - 1; x += kPlaceStride)
+  for (int y = 1; y < height_ - 1; ++y)
+    for (int x = 1; x < width_ - 1; ++x)
       if (free(x, y))
-        places_.push_back({origin_x_ + (x + 0.5f) * kCell,
-                           origin_y_ + (y + 0.5f) * kCell,
-                           ground_[static_cast<std::size_t>(y) * width_ + x],
-                           {},
-                           {}});
+        places_.push_back({origin_x_ + (x + 0.5f) * kCell, origin_y_ + (y + 0.5f) * kCell,
+                           ground_[static_cast<std::size_t>(y) * width_ + x]});
+  profiles_.resize(places_.size() * kSectors);
+  histograms_.resize(places_.size() * kHistogramBins);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, places_.size(), 256), [&](const auto& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      places_[i].profile = profileAt(places_[i].x, places_[i].y);
-      places_[i].histogram = histogramOf(places_[i].profile);
+      profileAt(places_[i].x, places_[i].y, &profiles_[i * kSectors]);
+      histogramOf(&profiles_[i * kSectors], &histograms_[i * kHistogramBins]);
     }
   });
 }
 
-std::vector<float> GlobalSearch::profileAt(float x, float y) const {
-  std::vector<float> profile(kSectors, kProfileRange);
+void GlobalSearch::profileAt(float x, float y, std::uint8_t* profile) const {
   for (int s = 0; s < kSectors; ++s) {
+    profile[s] = static_cast<std::uint8_t>(kProfileRange);
     const double angle = (s + 0.5) * kTwoPi / kSectors;
     const auto dx = static_cast<float>(std::cos(angle)), dy = static_cast<float>(std::sin(angle));
     for (float r = kCell; r < kProfileRange; r += kCell) {
@@ -135,12 +146,11 @@ std::vector<float> GlobalSearch::profileAt(float x, float y) const {
       const int cy = static_cast<int>((y + r * dy - origin_y_) / kCell);
       if (cx < 0 || cy < 0 || cx >= width_ || cy >= height_) break;
       if (structure_[static_cast<std::size_t>(cy) * width_ + cx]) {
-        profile[s] = r;
+        profile[s] = static_cast<std::uint8_t>(r);
         break;
       }
     }
   }
-  return profile;
 }
 
 std::vector<GlobalSearch::Candidate> GlobalSearch::candidates(const PointCloud& scan, std::size_t count) const {
@@ -155,27 +165,53 @@ std::vector<GlobalSearch::Candidate> GlobalSearch::candidates(const PointCloud& 
   std::nth_element(heights.begin(), heights.begin() + static_cast<std::ptrdiff_t>(quantile), heights.end());
   const float ground = heights[quantile];
 
+  // Near the car the band lies above the LIDAR's top beam (the HDL-64's +2 degrees reach
+  // it from 4 m out only), so structure there is unseen. A sector whose top beam ends on
+  // something within that range, with no point in the band, tells nothing: unknown (-1).
+  std::vector<float> elevations;
+  for (const Eigen::Vector3f& p : scan.points) {
+    const float r = p.head<2>().norm();
+    if (r >= kGroundRingMin) elevations.push_back(std::atan2(p.z(), r));
+  }
+  const auto top = static_cast<std::size_t>(kTopBeamQuantile * static_cast<double>(elevations.size()));
+  std::nth_element(elevations.begin(), elevations.begin() + static_cast<std::ptrdiff_t>(top), elevations.end());
+  const float top_elevation = elevations[top];
+  const float band_above_sensor = kBandLow + ground;
+  const float band_unseen_within = band_above_sensor <= 0 ? 0
+                                   : top_elevation > 0    ? band_above_sensor / std::tan(top_elevation)
+                                                          : kProfileRange;
   std::vector<float> query(kSectors, kProfileRange);
+  std::vector<float> top_beam_end(kSectors, 0.0f);
+  std::vector<bool> top_beam_seen(kSectors, false);
   bool any = false;
   for (const Eigen::Vector3f& p : scan.points) {
     const float above = p.z() - ground;
     const float r = p.head<2>().norm();
-    if (above < kBandLow || above > kBandHigh || r < kCell || r >= kProfileRange) continue;
-    float& slot = query[sectorOf(p.x(), p.y())];
-    slot = std::min(slot, r);
+    if (r < kCell) continue;
+    const int sector = sectorOf(p.x(), p.y());
+    if (std::atan2(p.z(), r) >= top_elevation - kTopBeamWidth) {
+      top_beam_seen[sector] = true;
+      top_beam_end[sector] = std::max(top_beam_end[sector], r);
+    }
+    if (above < kBandLow || above > kBandHigh || r >= kProfileRange) continue;
+    query[sector] = std::min(query[sector], r);
     any = true;
   }
   if (!any) return {};
-  const std::vector<float> histogram = histogramOf(query);
+  for (int s = 0; s < kSectors; ++s)
+    if (query[s] == kProfileRange && top_beam_seen[s] && top_beam_end[s] < band_unseen_within) query[s] = -1;
+  float histogram[kHistogramBins];
+  histogramOf(query.data(), histogram);
 
   std::vector<std::pair<float, std::size_t>> ranked(places_.size());
-  for (std::size_t i = 0; i < places_.size(); ++i) ranked[i] = {histogramDistance(histogram, places_[i].histogram), i};
+  for (std::size_t i = 0; i < places_.size(); ++i)
+    ranked[i] = {histogramDistance(histogram, &histograms_[i * kHistogramBins]), i};
   const std::size_t shortlist = std::min(kShortlist, ranked.size());
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(shortlist), ranked.end());
 
   std::vector<std::pair<std::pair<float, int>, std::size_t>> matched(shortlist);
   tbb::parallel_for(std::size_t{0}, shortlist, [&](std::size_t k) {
-    matched[k] = {bestShift(query, places_[ranked[k].second].profile), ranked[k].second};
+    matched[k] = {bestShift(query, &profiles_[ranked[k].second * kSectors]), ranked[k].second};
   });
   std::sort(matched.begin(), matched.end(), [](const auto& a, const auto& b) { return a.first.first < b.first.first; });
 
