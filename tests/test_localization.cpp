@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <optional>
@@ -257,6 +258,70 @@ TEST(Localize, GlobalStartFindsTheDriveWithoutAPrior) {
   EXPECT_GT(report.inlier_ratio - report.runner_up_inlier_ratio, 0.15);
 }
 
+// Two rooms alike, but in the first a van-sized box is parked 2 m to the right of the
+// place the scan is taken from. The box's top (2.1 m) lies in the place search's band,
+// but an HDL-64's top beam (+2 degrees) passes below it there, and the box hides what
+// lies behind it (nothing: the room is longer than the search looks). The search must
+// not count that as "no structure", or the room without the box wins.
+TEST(GlobalSearch, NearStructureAboveTheTopBeamIsNotCountedAgainstThePlace) {
+  const Eigen::AlignedBox3f room(Eigen::Vector3f(-12, -45, 0), Eigen::Vector3f(20, 14, 6));
+  const Eigen::AlignedBox3f van(Eigen::Vector3f(-6, -3.5f, 0), Eigen::Vector3f(6, -2, 2.1f));
+  const float twin_offset = 100;
+  PriorMap map;
+  map.resolution = 0.25;
+  auto add = [&](float x, float y, float z) {
+    for (float offset : {0.0f, twin_offset}) {
+      map.cloud.points.emplace_back(x + offset, y, z);
+      map.cloud.intensity.push_back(0);
+    }
+  };
+  for (float x = room.min().x(); x <= room.max().x(); x += 0.25f)
+    for (float y = room.min().y(); y <= room.max().y(); y += 0.25f) {
+      const bool on_wall =
+          x == room.min().x() || x + 0.25f > room.max().x() || y == room.min().y() || y + 0.25f > room.max().y();
+      add(x, y, 0);
+      if (on_wall)
+        for (float z = 0.25f; z <= room.max().z(); z += 0.25f) add(x, y, z);
+      if (van.min().x() <= x && x <= van.max().x() && van.min().y() <= y && y <= van.max().y())
+        for (float z = 0.25f; z <= van.max().z(); z += 0.25f) {
+          map.cloud.points.emplace_back(x, y, z);
+          map.cloud.intensity.push_back(0);
+        }
+    }
+  // The scan from (0, 0), 1.75 m up, heading +x: 64 beams from -24.8 to +2 degrees.
+  const Eigen::Vector3f sensor(0, 0, 1.75f);
+  PointCloud scan;
+  for (int beam = 0; beam < 64; ++beam) {
+    const double elevation = (-24.8 + 26.8 * beam / 63.0) * kDegree;
+    for (int step = 0; step < 1800; ++step) {
+      const double azimuth = step * 0.2 * kDegree;
+      const Eigen::Vector3f d = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                                std::cos(elevation) * std::sin(azimuth), std::sin(elevation))
+                                    .cast<float>();
+      float range = std::numeric_limits<float>::infinity();
+      // Leaving the room: the exit distance of the ray from inside the box `room`.
+      for (int axis = 0; axis < 3; ++axis)
+        if (d[axis] != 0)
+          range = std::min(range, ((d[axis] > 0 ? room.max()[axis] : room.min()[axis]) - sensor[axis]) / d[axis]);
+      // Entering the van: the slab method.
+      float enter = 0, leave = range;
+      for (int axis = 0; axis < 3; ++axis) {
+        const float a = (van.min()[axis] - sensor[axis]) / d[axis], b = (van.max()[axis] - sensor[axis]) / d[axis];
+        enter = std::max(enter, std::min(a, b));
+        leave = std::min(leave, std::max(a, b));
+      }
+      if (enter <= leave) range = enter;
+      scan.points.push_back(range * d);
+      scan.intensity.push_back(0);
+    }
+  }
+  const GlobalSearch search(map);
+  const std::vector<GlobalSearch::Candidate> best = search.candidates(scan, 1);
+  ASSERT_EQ(best.size(), 1u);
+  EXPECT_LT(best[0].pose.translation().head<2>().norm(), 1.5) << best[0].pose.translation().transpose();
+  EXPECT_LT(yawError(best[0].pose, Pose::Identity()), 4.0);
+}
+
 // A start is taken only when it matches clearly better than any other place: in a map
 // of two identical towns side by side, the scan fits both, and the start is refused.
 TEST(Localize, AStartThatFitsTwoPlacesAlikeIsRefused) {
@@ -295,26 +360,41 @@ TEST(Localize, StartFarFromTheMapFailsWithAClearMessage) {
   EXPECT_NE(message.find("does not match the map around the start pose"), std::string::npos) << message;
 }
 
-// Road-only scans (made so from the truth: the points on the road surface) fit the
-// map under any horizontal shift: they are not accepted but bridged.
+// The points of scan k on the road surface (found from the truth).
+PointCloud roadOnly(const sim::Simulation& drive, std::size_t k, const PointCloud& scan) {
+  const Eigen::Isometry3f pose = drive.sensorPose(drive.frameTimestamp(k)).cast<float>();
+  PointCloud road;
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector3f w = pose * scan.points[i];
+    if (std::abs(w.z() - tinyTown()->groundHeight(w.x(), w.y())) > 0.08) continue;
+    road.points.push_back(scan.points[i]);
+    road.intensity.push_back(scan.intensity[i]);
+    road.time.push_back(scan.time[i]);
+  }
+  return road;
+}
+
+// A first scan of the road alone lies on the map at the start, but pins nothing down.
+TEST(Localize, StartOnTheRoadAloneIsRefusedAsUnconstrained) {
+  const sim::Simulation& drive = tinyDrive();
+  auto localizer = makeLocalizer(tinySurvey());
+  const std::string message = test::errorOf([&] {
+    localizer->localize(roadOnly(drive, 0, drive.scan(0)), drive.frameTimestamp(0),
+                        drive.sensorPose(drive.frameTimestamp(0)));
+  });
+  EXPECT_NE(message.find("pins its position down too weakly"), std::string::npos) << message;
+}
+
+// Road-only scans fit the map under any horizontal shift: they are not accepted but
+// bridged.
 TEST(Localize, DoesNotAcceptScansOfTheRoadAlone) {
   const sim::Simulation& drive = tinyDrive();
   auto localizer = makeLocalizer(tinySurvey());
   const std::size_t first_road_only = 20, road_only = 5;
-  const sim::Town& town = *tinyTown();
   const Track track =
       trackDrive(drive, *localizer, drive.sensorPose(drive.frameTimestamp(0)), [&](std::size_t k, PointCloud scan) {
         if (k < first_road_only || k >= first_road_only + road_only) return scan;
-        const Eigen::Isometry3f pose = drive.sensorPose(drive.frameTimestamp(k)).cast<float>();
-        PointCloud road;
-        for (std::size_t i = 0; i < scan.size(); ++i) {
-          const Eigen::Vector3f w = pose * scan.points[i];
-          if (std::abs(w.z() - town.groundHeight(w.x(), w.y())) > 0.08) continue;
-          road.points.push_back(scan.points[i]);
-          road.intensity.push_back(scan.intensity[i]);
-          road.time.push_back(scan.time[i]);
-        }
-        return road;
+        return roadOnly(drive, k, scan);
       });
   for (std::size_t k = 0; k < first_road_only; ++k) EXPECT_EQ(track.flags[k], "") << k;
   for (std::size_t k = first_road_only; k < first_road_only + road_only; ++k) EXPECT_EQ(track.flags[k], "bridged") << k;

@@ -5,6 +5,7 @@
 #include <numeric>
 #include <charconv>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <unordered_map>
 #include <unordered_set>
@@ -522,6 +523,14 @@ struct MapLocalizer::Impl {
       for (const Match& m : matches)
         if ((m.aligned.motion.translation() - match.aligned.motion.translation()).norm() > kDistinctPlaces)
           start_report.runner_up_inlier_ratio = std::max(start_report.runner_up_inlier_ratio, m.inlier_ratio);
+      if (!accepted && match.aligned.converged && match.inlier_ratio >= params.min_inlier_ratio) {
+        char message[256];
+        std::snprintf(message, sizeof message,
+                      "localize: the first scan lies on the map, but what it sees pins its position down too "
+                      "weakly (constraint %.2f, %.2f needed: walls of one direction only, or the road alone)",
+                      match.constraint, params.min_constraint);
+        throw Error(message);
+      }
       if (!accepted)
         throw Error("localize: the first scan does not match the map around the start pose (best: " +
                     std::to_string(static_cast<int>(100 * match.inlier_ratio)) + " % of its points on the map, " +
