@@ -31,26 +31,27 @@
 
 namespace lidarloc {
 
-// The "localize" section of assets/config/registration.json, where each is documented.
+// The "localize" section of assets/config/registration.json, where each is documented
+// and its default is given (the only place it is: fill this from there).
 struct LocalizationParams {
-  double min_range = 0;
-  double max_range = 100;
-  double map_voxel = 1.0;
-  int map_points_per_voxel = 12;
-  double source_voxel = 1.5;
-  double tracking_distance = 1.0;
-  double fine_distance = 0.5;
-  int max_iterations = 50;
-  double convergence = 1e-4;
-  double inlier_distance = 0.2;
-  double min_inlier_ratio = 0.3;
-  double min_constraint = 0.12;
-  double max_correction_m = 0.25;
-  double max_correction_deg = 1.0;
-  int lost_after = 10;
-  double acquire_voxel = 2.0;
-  double acquire_distance = 4.0;
-  double acquire_yaw_deg = 15.0;
+  double min_range{};
+  double max_range{};
+  double map_voxel{};
+  int map_points_per_voxel{};
+  double source_voxel{};
+  double tracking_distance{};
+  double fine_distance{};
+  int max_iterations{};
+  double convergence{};
+  double inlier_distance{};
+  double min_inlier_ratio{};
+  double min_constraint{};
+  double max_correction_m{};
+  double max_correction_deg{};
+  int lost_after{};
+  double acquire_voxel{};
+  double acquire_distance{};
+  double acquire_yaw_deg{};
 
   // From the merged parameters; errors name the key.
   static LocalizationParams fromParameters(const nlohmann::json& params);

@@ -71,6 +71,8 @@ nlohmann::json readJsonOrYaml(const std::filesystem::path& file);
 class ParameterReader {
  public:
   ParameterReader(std::string owner, const nlohmann::json& params);
+  // It keeps a reference: a temporary would be gone before the first read.
+  ParameterReader(std::string owner, nlohmann::json&& params) = delete;
   double number(const std::string& key) const;
   // A number that must be > 0 (or >= 0 when zero_allowed).
   double positive(const std::string& key, bool zero_allowed = false) const;

@@ -341,26 +341,12 @@ class LidarlocOdometry final : public Registration {
 }  // namespace
 
 LidarlocOdometryParams LidarlocOdometryParams::fromJson(const nlohmann::json& params) {
-  if (!params.is_null() && !params.is_object())
-    throw Error("lidarloc odometry parameters must be a JSON object, got " + jsonForMessage(params));
-  // The given keys over the defaults as declared (voxel_size 0 stays "derived"), read
+  // The given keys over the documented defaults (voxel_size 0 stays "derived"), read
   // with the checks every method's parameters go through.
+  const nlohmann::json merged = ParameterDefaults::builtin().merged("lidarloc", params);
+  const ParameterReader reader("lidarloc", merged);
   const ParamFields& fields = paramFields();
   LidarlocOdometryParams p;
-  nlohmann::json merged = nlohmann::json::object();
-  for (const auto& [name, field] : fields.numbers) merged[name] = p.*field;
-  for (const auto& [name, field] : fields.integers) merged[name] = p.*field;
-  for (const auto& [name, field] : fields.flags) merged[name] = p.*field;
-  if (params.is_object())
-    for (const auto& [key, value] : params.items()) {
-      if (!merged.contains(key)) {
-        std::string names;
-        for (const auto& item : merged.items()) names += (names.empty() ? "" : ", ") + item.key();
-        badParameter(key, "unknown (known: " + names + ")");
-      }
-      merged[key] = value;
-    }
-  const ParameterReader reader("lidarloc", merged);
   for (const auto& [name, field] : fields.numbers) p.*field = reader.number(name);
   for (const auto& [name, field] : fields.integers) p.*field = reader.integer(name);
   for (const auto& [name, field] : fields.flags) p.*field = reader.flag(name);

@@ -15,28 +15,30 @@
 
 namespace lidarloc {
 
+// The defaults are those of the "lidarloc" section of assets/config/registration.json,
+// where each is documented, and only there: fromJson() fills this from them.
 struct LidarlocOdometryParams {
-  double max_range = 100.0;  // [m] points farther away are dropped; the map keeps this radius
-  double min_range = 0.0;    // [m] points closer are dropped (vehicle body)
+  double max_range{};  // [m] points farther away are dropped; the map keeps this radius
+  double min_range{};  // [m] points closer are dropped (vehicle body)
   // [m] map voxel; the map stores points at 1/2 of it and registers points at 3/2 of
   // it. 0 derives it from the range: max_range / 100.
-  double voxel_size = 0.0;
-  int max_points_per_voxel = 20;
-  double initial_threshold = 2.0;  // [m] correspondence scale until motion has been observed
-  double min_motion = 0.1;         // [m] prediction errors below this do not adapt the threshold
-  int max_iterations = 100;
-  double convergence = 1e-4;   // stop when the update twist's norm falls below this
-  bool point_to_plane = true;  // planar map voxels give point-to-plane residuals
-  bool deskew = true;          // when scans carry per-point times
+  double voxel_size{};
+  int max_points_per_voxel{};
+  double initial_threshold{};  // [m] correspondence scale until motion has been observed
+  double min_motion{};         // [m] prediction errors below this do not adapt the threshold
+  int max_iterations{};
+  double convergence{};   // stop when the update twist's norm falls below this
+  bool point_to_plane{};  // planar map voxels give point-to-plane residuals
+  bool deskew{};          // when scans carry per-point times
   // Scale the constant-velocity prediction by the frame interval (irregular frames);
   // false repeats the last motion per frame.
-  bool time_scaled_prediction = true;
-  int threads = 0;  // 0 = all cores
+  bool time_scaled_prediction{};
+  int threads{};  // 0 = all cores
 
   double effectiveVoxelSize() const { return voxel_size > 0 ? voxel_size : max_range / 100.0; }
 
-  // Defaults overridden by the keys present; an unknown key or a bad value throws
-  // Error naming it.
+  // The documented defaults overridden by the keys present; an unknown key or a bad
+  // value throws Error naming it.
   static LidarlocOdometryParams fromJson(const nlohmann::json& params);
   nlohmann::json toJson() const;
 };
