@@ -263,6 +263,11 @@ TEST(ViewerMap, ThinnedCloudKeepsTheFirstPointOfEveryVoxel) {
     EXPECT_EQ(kept.time[k], -0.01f * static_cast<float>(first[k])) << k;
   }
   EXPECT_TRUE(viewer::thinned(PointCloud{}, 0.5).empty());
+  // The map's coarser copy for playback, the same way.
+  const viewer::MapCloud map{cloud.points, cloud.intensity};
+  const viewer::MapCloud coarse = viewer::thinned(map, 0.5);
+  EXPECT_EQ(coarse.points, kept.points);
+  EXPECT_EQ(coarse.intensity, kept.intensity);
 }
 
 TEST(ViewerMap, BuildsInTheBackgroundFromTheRecording) {

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <type_traits>
 #include <unordered_set>
 
 #include "pipeline/common/error.h"
@@ -52,13 +53,18 @@ std::shared_ptr<const PointCloud> ScanCache::get(std::size_t index) {
   return cloud;
 }
 
+VoxelDownsampler::VoxelDownsampler(double voxel_size, std::size_t expected_voxels)
+    : inverse_size_(static_cast<float>(1.0 / voxel_size)) {
+  occupied_.clear(expected_voxels);
+}
+
 std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points) {
   const Eigen::Matrix3f rotation = pose.rotation().cast<float>();
   const Eigen::Vector3f translation = pose.translation().cast<float>();
   std::size_t added = 0;
   for (std::size_t i = 0; i < cloud.size() && out.points.size() < max_points; ++i) {
     const Eigen::Vector3f p = rotation * cloud.points[i] + translation;
-    if (occupied_.findOrInsert(keyOf(p, inverse_size_), 0) != odometry::VoxelIndex::kAbsent) continue;
+    if (!claim(p)) continue;
     out.points.push_back(p);
     out.intensity.push_back(cloud.intensity[i]);
     ++added;
@@ -66,19 +72,27 @@ std::size_t VoxelDownsampler::add(const PointCloud& cloud, const Pose& pose, Map
   return added;
 }
 
-PointCloud thinned(const PointCloud& cloud, double voxel_size) {
-  const auto inverse_size = static_cast<float>(1.0 / voxel_size);
-  odometry::VoxelIndex occupied;
-  occupied.clear(cloud.size() / 4);
-  PointCloud out;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    if (occupied.findOrInsert(keyOf(cloud.points[i], inverse_size), 0) != odometry::VoxelIndex::kAbsent) continue;
+namespace {
+
+// PointCloud or MapCloud; a scan's per-point times are kept too.
+template <class Cloud>
+Cloud thinnedCloud(const Cloud& cloud, double voxel_size) {
+  VoxelDownsampler grid(voxel_size, cloud.points.size() / 4);
+  Cloud out;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (!grid.claim(cloud.points[i])) continue;
     out.points.push_back(cloud.points[i]);
     out.intensity.push_back(cloud.intensity[i]);
-    if (cloud.hasTime()) out.time.push_back(cloud.time[i]);
+    if constexpr (std::is_same_v<Cloud, PointCloud>)
+      if (cloud.hasTime()) out.time.push_back(cloud.time[i]);
   }
   return out;
 }
+
+}  // namespace
+
+PointCloud thinned(const PointCloud& cloud, double voxel_size) { return thinnedCloud(cloud, voxel_size); }
+MapCloud thinned(const MapCloud& cloud, double voxel_size) { return thinnedCloud(cloud, voxel_size); }
 
 MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapOptions options)
     : recording_(&recording), poses_(std::move(poses)), options_(options) {

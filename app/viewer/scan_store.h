@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
+#include "pipeline/geometry/voxel_key.h"
 #include "pipeline/recording/point_cloud.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/registration/odometry/voxel_index.h"
@@ -59,9 +60,13 @@ struct MapCloud {
 // Keeps the first point of every voxel of a grid, across calls.
 class VoxelDownsampler {
  public:
-  explicit VoxelDownsampler(double voxel_size) : inverse_size_(static_cast<float>(1.0 / voxel_size)) {}
+  explicit VoxelDownsampler(double voxel_size, std::size_t expected_voxels = 0);
   // Adds the points of cloud placed by pose; returns how many were new voxels.
   std::size_t add(const PointCloud& cloud, const Pose& pose, MapCloud& out, std::size_t max_points);
+  // Whether p is the first point in its voxel (which it then occupies).
+  bool claim(const Eigen::Vector3f& p) {
+    return occupied_.findOrInsert(keyOf(p, inverse_size_), 0) == odometry::VoxelIndex::kAbsent;
+  }
 
  private:
   float inverse_size_;
@@ -71,6 +76,7 @@ class VoxelDownsampler {
 // The first point of every voxel of cloud, with its intensity (and time): all that a
 // view whose pixels are voxel-sized can show of it.
 PointCloud thinned(const PointCloud& cloud, double voxel_size);
+MapCloud thinned(const MapCloud& cloud, double voxel_size);
 
 // What of a prior map the viewer shows: the part within this distance of the path [m].
 inline constexpr double kPriorMapViewRadius = 80.0;

@@ -118,10 +118,7 @@ void ViewerUi::State::updateMapLayer() {
     return;
   }
   map_layer->set(cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring));
-  PointCloud map;
-  map.points = map_cloud->points;
-  map.intensity = map_cloud->intensity;
-  const PointCloud coarse = thinned(map, kPlayingMapVoxels * options.map.voxel_size);
+  const MapCloud coarse = thinned(*map_cloud, kPlayingMapVoxels * options.map.voxel_size);
   playing_map_layer->set(cloudPanel(coarse.points, coarse.intensity, mapColor(), point_size, coloring));
 }
 
