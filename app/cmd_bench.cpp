@@ -18,7 +18,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/registration/parameters.h"
-#include "pipeline/registration/registration.h"
+#include "pipeline/registration/registry.h"
 #include "pipeline/registration/runner.h"
 
 namespace lidarloc::app {

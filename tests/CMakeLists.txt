@@ -71,3 +71,10 @@ lidarloc_add_test(test_odometry_internals PIPELINE SOURCES test_odometry_interna
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)
 target_compile_definitions(test_viewer PRIVATE LIDARLOC_VIEWER="$<TARGET_FILE:lidarloc-view>")
 add_dependencies(test_viewer lidarloc-view lidarloc)
+
+# The layering: each include is of the target itself or of one it links, and the
+# targets form no cycle (check_layering.py, from what CMakeLists.txt wrote to
+# layering.json).
+add_test(NAME Layering.EveryIncludeIsOfALinkedTarget
+  COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py" "${PROJECT_BINARY_DIR}/layering.json"
+          "${PROJECT_SOURCE_DIR}")

@@ -6,7 +6,7 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/registration/parameters.h"
-#include "pipeline/registration/registration.h"
+#include "pipeline/registration/registry.h"
 #include "tests/registration_scene.h"
 
 using namespace lidarloc;

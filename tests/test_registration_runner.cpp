@@ -12,6 +12,7 @@
 #include "pipeline/recording/thesis_pairs.h"
 #include "pipeline/registration/parameters.h"
 #include "pipeline/registration/runner.h"
+#include "pipeline/registration/registry.h"
 #include "tests/registration_scene.h"
 #include "tests/test_support.h"
 

@@ -43,9 +43,4 @@ class Registration {
   virtual void commit(const Pose& motion) = 0;
 };
 
-// Method names accepted by createRegistration, in a stable order.
-std::vector<std::string> registrationMethods();
-// params: method-specific overrides of the documented defaults (see assets/config).
-std::unique_ptr<Registration> createRegistration(const std::string& method, const nlohmann::json& params = {});
-
 }  // namespace lidarloc

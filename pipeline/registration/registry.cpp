@@ -1,11 +1,12 @@
 // The method table behind createRegistration: one line per method.
+#include "pipeline/registration/registry.h"
+
 #include <algorithm>
 
 #include "pipeline/common/error.h"
 #include "pipeline/registration/parameters.h"
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "pipeline/registration/pcl_methods.h"
-#include "pipeline/registration/registration.h"
 
 namespace lidarloc {
 namespace {

@@ -16,6 +16,7 @@
 #include "pipeline/recording/thesis_pairs.h"
 #include "pipeline/results/frames_csv.h"
 #include "pipeline/registration/parameters.h"
+#include "pipeline/registration/registry.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;

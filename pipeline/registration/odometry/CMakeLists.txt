@@ -7,5 +7,5 @@ add_library(lidarloc_odometry STATIC
   scan_to_map.cpp
   lidarloc_odometry.cpp)
 target_link_libraries(lidarloc_odometry
-  PUBLIC lidarloc_geometry nlohmann_json::nlohmann_json
+  PUBLIC lidarloc_registration_interface lidarloc_recording lidarloc_geometry nlohmann_json::nlohmann_json
   PRIVATE lidarloc_parameters TBB::tbb)
