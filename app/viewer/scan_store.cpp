@@ -100,14 +100,14 @@ MapBuilder::MapBuilder(const Recording& recording, std::vector<Pose> poses, MapO
   const std::size_t used = std::min(n, std::max<std::size_t>(options_.max_frames, 1));
   for (std::size_t k = 0; k < used; ++k) frame_indices_.push_back(used > 1 ? k * (n - 1) / (used - 1) : 0);
   published_ = std::make_shared<const MapCloud>();
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] { build(); });
 }
 
 MapBuilder::MapBuilder(std::filesystem::path prior_map, const std::vector<Pose>& path, MapOptions options)
     : poses_(path), prior_map_(std::move(prior_map)), options_(options) {
   frame_indices_ = {0};
   published_ = std::make_shared<const MapCloud>();
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] { build(); });
 }
 
 MapBuilder::~MapBuilder() {
@@ -135,7 +135,7 @@ void MapBuilder::wait() {
   while (!finished_) std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
-void MapBuilder::run() {
+void MapBuilder::build() {
   // Below the UI thread's priority: the map may take a while, the window must not.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   VoxelDownsampler grid(options_.voxel_size);

@@ -108,7 +108,7 @@ class MapBuilder {
   void wait();
 
  private:
-  void run();
+  void build();  // the builder thread
   void accumulateScans(VoxelDownsampler& grid, MapCloud& map, const std::function<void()>& publish);
   void loadPriorMap(VoxelDownsampler& grid, MapCloud& map);
 

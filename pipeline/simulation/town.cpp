@@ -77,7 +77,7 @@ class TownGenerator {
  public:
   TownGenerator(Town& town, const TownSpec& spec) : town_(town), spec_(spec), rng_(spec.layout_seed, 0x70776e) {}
 
-  void run() {
+  void generate() {
     layoutRoads();
     layoutBlocks();
     ground();
@@ -551,7 +551,7 @@ Town Town::generate(const fs::path& source_file, const std::string& json_text,
   town.source_hash_ = fnv1a(json_text);
   town.driving_ = spec.driving;
   town.curb_height_ = spec.curb_height;
-  TownGenerator(town, spec).run();
+  TownGenerator(town, spec).generate();
   return town;
 }
 
