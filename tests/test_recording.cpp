@@ -246,6 +246,32 @@ TEST(ScanIo, PlyBigEndianAndDoubles) {
   EXPECT_EQ(c.intensity[0], 200.0f);
 }
 
+// float32 little endian (the fast path), fields in another order and one of another
+// type between them, a non-finite point dropped.
+TEST(ScanIo, PlyFloat32FieldsInAnyOrder) {
+  const fs::path f = test::scratchDir() / "le.ply";
+  std::string s =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float time\nproperty float z\n"
+      "property uchar ring\nproperty float y\nproperty float x\nproperty float intensity\nend_header\n";
+  auto vertex = [&](float time, float z, unsigned char ring, float y, float x, float intensity) {
+    for (float v : {time, z}) s.append(reinterpret_cast<const char*>(&v), 4);
+    s.push_back(static_cast<char>(ring));
+    for (float v : {y, x, intensity}) s.append(reinterpret_cast<const char*>(&v), 4);
+  };
+  vertex(-0.05f, 3.0f, 7, 2.0f, 1.0f, 0.5f);
+  vertex(-0.04f, std::nanf(""), 8, 0.0f, 0.0f, 0.0f);
+  vertex(-0.03f, 6.0f, 9, 5.0f, 4.0f, 0.25f);
+  writeText(f, s);
+  ScanReadStats stats;
+  const PointCloud c = readScan(f, &stats);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(stats.dropped_nonfinite, 1u);
+  EXPECT_EQ(c.points[0], Eigen::Vector3f(1.0f, 2.0f, 3.0f));
+  EXPECT_EQ(c.points[1], Eigen::Vector3f(4.0f, 5.0f, 6.0f));
+  EXPECT_EQ(c.intensity, (std::vector<float>{0.5f, 0.25f}));
+  EXPECT_EQ(c.time, (std::vector<float>{-0.05f, -0.03f}));
+}
+
 // ------------------------------------------------------------------ NaN, empty
 TEST(ScanIo, NonFinitePointsAreDroppedAndCounted) {
   const fs::path f = test::scratchDir() / "n.ply";

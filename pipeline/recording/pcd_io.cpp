@@ -231,17 +231,36 @@ UsedFields usedFields(const PcdHeader& h) {
 
 // Points stored point by point (binary) or field by field (binary_compressed, after
 // decompression): value of field f of point i at base + soa_offset(f) + i * stride(f).
-void appendStored(PointCloud& cloud, const PcdHeader& h, const char* data, bool field_major, std::size_t& dropped) {
-  const UsedFields u = usedFields(h);
-  auto value = [&](const PcdField* f, std::size_t i) {
-    if (field_major) return binaryValue(data + h.points * f->offset + i * f->size * f->count, *f);
-    return binaryValue(data + i * h.point_bytes + f->offset, *f);
-  };
+template <class Value>
+void appendEach(PointCloud& cloud, const PcdHeader& h, const UsedFields& u, Value value, std::size_t& dropped) {
   cloud.reserve(h.points, u.time != nullptr);
   for (std::size_t i = 0; i < h.points; ++i) {
     const float t = u.time ? value(u.time, i) : 0.0f;
     appendPoint(cloud, value(u.x, i), value(u.y, i), value(u.z, i), u.intensity ? value(u.intensity, i) : 0.0f,
                 u.time ? &t : nullptr, dropped);
+  }
+}
+
+void appendStored(PointCloud& cloud, const PcdHeader& h, const char* data, bool field_major, std::size_t& dropped) {
+  const UsedFields u = usedFields(h);
+  auto at = [&h, data, field_major](const PcdField* f, std::size_t i) {
+    return field_major ? data + h.points * f->offset + i * f->size * f->count : data + i * h.point_bytes + f->offset;
+  };
+  auto isFloat32 = [](const PcdField* f) { return !f || (f->type == 'F' && f->size == 4); };
+  if (isFloat32(u.x) && isFloat32(u.y) && isFloat32(u.z) && isFloat32(u.intensity) && isFloat32(u.time)) {
+    // float32 fields, as PCL and most drivers write: fixed-size loads, without the
+    // per-value dispatch by type.
+    appendEach(
+        cloud, h, u,
+        [&](const PcdField* f, std::size_t i) {
+          float v;
+          std::memcpy(&v, at(f, i), 4);
+          return v;
+        },
+        dropped);
+  } else {
+    appendEach(
+        cloud, h, u, [&](const PcdField* f, std::size_t i) { return binaryValue(at(f, i), *f); }, dropped);
   }
 }
 

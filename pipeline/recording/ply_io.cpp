@@ -253,12 +253,30 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
   } else {
     const bool swap = h.format == "binary_big_endian";
     cloud.reserve(vertices, ti >= 0);
-    std::vector<float> row(props.size());
-    for (std::size_t v = 0; v < vertices; ++v) {
-      const char* base = file.data() + pos + v * stride;
-      for (std::size_t k = 0; k < props.size(); ++k) row[k] = plyBinaryValue(base + offsets[k], props[k], swap);
-      const float t = ti >= 0 ? row[ti] : 0.0f;
-      appendPoint(cloud, row[xi], row[yi], row[zi], ii >= 0 ? row[ii] : 0.0f, ti >= 0 ? &t : nullptr, dropped);
+    const char* body = file.data() + pos;
+    auto isFloat32 = [&](int k) { return k < 0 || (props[k].kind == 'f' && props[k].size == 4); };
+    if (!swap && isFloat32(xi) && isFloat32(yi) && isFloat32(zi) && isFloat32(ii) && isFloat32(ti)) {
+      // float32 little endian, as the simulator and CARLA write: fixed-size loads instead
+      // of decoding each value by its type (a third of the time, see the README).
+      auto load = [&](const char* vertex, int k) {
+        float value;
+        std::memcpy(&value, vertex + offsets[k], 4);
+        return value;
+      };
+      for (std::size_t v = 0; v < vertices; ++v) {
+        const char* vertex = body + v * stride;
+        const float t = ti >= 0 ? load(vertex, ti) : 0.0f;
+        appendPoint(cloud, load(vertex, xi), load(vertex, yi), load(vertex, zi), ii >= 0 ? load(vertex, ii) : 0.0f,
+                    ti >= 0 ? &t : nullptr, dropped);
+      }
+    } else {
+      auto value = [&](const char* vertex, int k) { return plyBinaryValue(vertex + offsets[k], props[k], swap); };
+      for (std::size_t v = 0; v < vertices; ++v) {
+        const char* vertex = body + v * stride;
+        const float t = ti >= 0 ? value(vertex, ti) : 0.0f;
+        appendPoint(cloud, value(vertex, xi), value(vertex, yi), value(vertex, zi), ii >= 0 ? value(vertex, ii) : 0.0f,
+                    ti >= 0 ? &t : nullptr, dropped);
+      }
     }
   }
   return cloud;
