@@ -56,10 +56,9 @@ float histogramDistance(const float* a, const float* b) {
   return d;
 }
 
-// The mean mismatch over the query's known sectors, with the place turned by the best
-// shift, and that shift.
-std::pair<float, int> bestShift(const std::vector<float>& query, const std::uint8_t* place) {
-  const auto known = static_cast<float>(std::count_if(query.begin(), query.end(), [](float r) { return r > 0; }));
+// The mean mismatch over the query's `known` sectors (those > 0), with the place turned
+// by the best shift, and that shift.
+std::pair<float, int> bestShift(const std::vector<float>& query, float known, const std::uint8_t* place) {
   float best = std::numeric_limits<float>::infinity();
   int best_shift = 0;
   for (int shift = 0; shift < kSectors; ++shift) {
@@ -180,26 +179,27 @@ std::vector<GlobalSearch::Candidate> GlobalSearch::candidates(const PointCloud& 
   const float band_unseen_within = band_above_sensor <= 0 ? 0
                                    : top_elevation > 0    ? band_above_sensor / std::tan(top_elevation)
                                                           : kProfileRange;
+  const float top_beam_slope = std::tan(top_elevation - kTopBeamWidth);
   std::vector<float> query(kSectors, kProfileRange);
-  std::vector<float> top_beam_end(kSectors, 0.0f);
-  std::vector<bool> top_beam_seen(kSectors, false);
+  std::vector<float> top_beam_end(kSectors, 0.0f);  // 0 where the top beam hit nothing
   bool any = false;
   for (const Eigen::Vector3f& p : scan.points) {
     const float above = p.z() - ground;
     const float r = p.head<2>().norm();
-    if (r < kCell) continue;
+    const bool in_band = above >= kBandLow && above <= kBandHigh && r < kProfileRange;
+    const bool on_top_beam = p.z() >= r * top_beam_slope;
+    if (r < kCell || !(in_band || on_top_beam)) continue;
     const int sector = sectorOf(p.x(), p.y());
-    if (std::atan2(p.z(), r) >= top_elevation - kTopBeamWidth) {
-      top_beam_seen[sector] = true;
-      top_beam_end[sector] = std::max(top_beam_end[sector], r);
+    if (on_top_beam) top_beam_end[sector] = std::max(top_beam_end[sector], r);
+    if (in_band) {
+      query[sector] = std::min(query[sector], r);
+      any = true;
     }
-    if (above < kBandLow || above > kBandHigh || r >= kProfileRange) continue;
-    query[sector] = std::min(query[sector], r);
-    any = true;
   }
   if (!any) return {};
   for (int s = 0; s < kSectors; ++s)
-    if (query[s] == kProfileRange && top_beam_seen[s] && top_beam_end[s] < band_unseen_within) query[s] = -1;
+    if (query[s] == kProfileRange && top_beam_end[s] > 0 && top_beam_end[s] < band_unseen_within) query[s] = -1;
+  const auto known = static_cast<float>(std::count_if(query.begin(), query.end(), [](float r) { return r > 0; }));
   float histogram[kHistogramBins];
   histogramOf(query.data(), histogram);
 
@@ -211,7 +211,7 @@ std::vector<GlobalSearch::Candidate> GlobalSearch::candidates(const PointCloud& 
 
   std::vector<std::pair<std::pair<float, int>, std::size_t>> matched(shortlist);
   tbb::parallel_for(std::size_t{0}, shortlist, [&](std::size_t k) {
-    matched[k] = {bestShift(query, &profiles_[ranked[k].second * kSectors]), ranked[k].second};
+    matched[k] = {bestShift(query, known, &profiles_[ranked[k].second * kSectors]), ranked[k].second};
   });
   std::sort(matched.begin(), matched.end(), [](const auto& a, const auto& b) { return a.first.first < b.first.first; });
 
