@@ -160,11 +160,14 @@ TEST(ScanIo, LineChunksStartAtLineStartsAndCountEveryLine) {
 }
 
 // Plain decimals take a fast path of our own; every token must read as the correctly
-// rounded double, strtod's, as the library's path reads it.
+// rounded double, strtod's, as the library's path reads it. Tokens are read one after
+// another from one buffer (eight bytes at a time) and alone (the last bytes of a buffer).
 TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<int> digit(0, 9), length(1, 18), sign(0, 3), form(0, 9);
-  for (int i = 0; i < 200000; ++i) {
+  std::vector<std::string> tokens;
+  std::string buffer;
+  while (tokens.size() < 200000) {
     std::string token = sign(rng) == 0 ? "-" : "";
     const int digits = length(rng);
     std::string number;
@@ -174,13 +177,85 @@ TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
     if (kind == 6) number += "e-" + std::to_string(digit(rng));
     token += number;
     if (token == "." || token == "-.") continue;
-    const std::string line = token + (kind == 7 ? "\t" : " ");
+    const char separator = kind == 7 ? '\t' : kind == 8 ? '\n' : ' ';
+    tokens.push_back(token);
+    buffer += token + separator;
+    const std::string line = token + separator;
     const char* p = line.data();
     double value = 0;
     ASSERT_TRUE(scan_parsing::parseNumberToken(p, line.data() + line.size(), value)) << token;
     EXPECT_EQ(p, line.data() + token.size()) << token;
     EXPECT_EQ(value, std::strtod(token.c_str(), nullptr)) << token;
   }
+  const char* p = buffer.data();
+  for (const std::string& token : tokens) {
+    const char* token_begin = p;
+    double value = 0;
+    ASSERT_TRUE(scan_parsing::parseNumberToken(p, buffer.data() + buffer.size(), value)) << token;
+    ASSERT_EQ(std::string(token_begin, p), token);
+    EXPECT_EQ(value, std::strtod(token.c_str(), nullptr)) << token;
+    ++p;
+  }
+}
+
+// A line read at once must give what reading it token by token gives, and refuse (p
+// unmoved) every line that is not `values` plain decimals separated by single spaces.
+TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> digit(0, 9), length(1, 16), count(1, 7), odd(0, 39);
+  const std::string padding(96, '7');  // the reader loads bytes past the line
+  std::size_t accepted = 0, plain = 0;
+  for (int i = 0; i < 50000; ++i) {
+    const int values = count(rng);
+    std::string line;
+    bool is_plain = true;
+    for (int k = 0; k < values; ++k) {
+      if (k) line += ' ';
+      std::string token = digit(rng) < 3 ? "-" : "";
+      const int digits = length(rng);
+      for (int d = 0; d < digits; ++d) token += static_cast<char>('0' + digit(rng));
+      if (digit(rng) < 8) token.insert(token.size() - static_cast<std::size_t>(digit(rng)) % (digits + 1), ".");
+      is_plain = is_plain && digits <= 15;
+      line += token;
+    }
+    // Now and then something the line reader must leave to the token reader, or (a
+    // space, a minus) something that may or may not keep the line plain.
+    static const char* const kOdd[] = {"  ", "\t", "e-5", "+", "..", "\r", "x", " ", "-"};
+    const int oddity = odd(rng);
+    if (oddity < 9) line.insert(static_cast<std::size_t>(digit(rng)) % (line.size() + 1), kOdd[oddity]);
+    const int asked = odd(rng) == 0 ? values + 1 : values;
+    const std::string text = line + "\n" + padding;
+    const char* p = text.data();
+    std::vector<float> row(static_cast<std::size_t>(asked));
+    const bool read = scan_parsing::parsePlainDecimalLine(p, text.data() + text.size(), row.size(), row.data());
+#if defined(__SSE2__)
+    if (oddity >= 9 && asked == values && is_plain && line.size() < 64) {
+      EXPECT_TRUE(read) << line;
+      ++plain;
+    }
+#endif
+    if (oddity < 7 || (oddity >= 9 && asked != values)) {
+      EXPECT_FALSE(read) << line;
+    }
+    if (!read) {
+      EXPECT_EQ(p, text.data()) << line;
+      continue;
+    }
+    ++accepted;
+    EXPECT_EQ(p, text.data() + line.size() + 1) << line;
+    const char* q = line.data();
+    for (std::size_t k = 0; k < row.size(); ++k) {
+      while (*q == ' ') ++q;
+      float value = 0;
+      ASSERT_TRUE(scan_parsing::parseNumberToken(q, line.data() + line.size(), value)) << line;
+      EXPECT_EQ(std::memcmp(&value, &row[k], sizeof value), 0) << line << " value " << k;
+    }
+    EXPECT_EQ(q, line.data() + line.size()) << line;
+  }
+#if defined(__SSE2__)
+  EXPECT_GT(plain, 10000u);
+  EXPECT_GE(accepted, plain);
+#endif
 }
 
 TEST(ScanIo, PlyTruncatedAscii) {

@@ -332,16 +332,20 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
   while (p < end) {
     ++line_no;
     std::size_t n = 0;
-    while (true) {
-      while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
-      if (p >= end || *p == '\n') break;
-      if (n == row.size())
-        throw InputError(path, line_no, "more than " + std::to_string(row.size()) + " values in a row");
-      if (!parseNumberToken(p, end, row[n]))
-        throw InputError(path, line_no, "not a number: value " + std::to_string(n + 1) + " of the row");
-      ++n;
+    if (parsePlainDecimalLine(p, end, row.size(), row.data())) {
+      n = row.size();
+    } else {
+      while (true) {
+        while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+        if (p >= end || *p == '\n') break;
+        if (n == row.size())
+          throw InputError(path, line_no, "more than " + std::to_string(row.size()) + " values in a row");
+        if (!parseNumberToken(p, end, row[n]))
+          throw InputError(path, line_no, "not a number: value " + std::to_string(n + 1) + " of the row");
+        ++n;
+      }
+      if (p < end) ++p;
     }
-    if (p < end) ++p;
     if (n == 0) continue;
     if (n != row.size())
       throw InputError(path, line_no, "expected " + std::to_string(row.size()) + " values, got " + std::to_string(n));

@@ -171,34 +171,42 @@ PlyHeader parsePlyHeader(const fs::path& path, const std::string& file, std::uin
   return h;
 }
 
+// Vertex v's line at p, token by token, into row, naming what is wrong with it; p moves
+// past its newline.
+void parseVertexTokens(const fs::path& path, const PlyHeader& h, const char*& p, const char* end,
+                       std::size_t first_line, std::size_t v, std::vector<float>& row) {
+  const std::size_t values = h.props.size();
+  const std::size_t first_vertex = first_line - h.header_lines;
+  const std::size_t line_no = first_line + v + 1;
+  for (std::size_t k = 0; k < values; ++k) {
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    if (p >= end || *p == '\n' || *p == '\r') {
+      if (p >= end)
+        throw InputError(path, line_no,
+                         "truncated: header says " + std::to_string(h.vertices) + " vertices, data ends at vertex " +
+                             std::to_string(first_vertex + v));
+      throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(k));
+    }
+    if (!parseNumberToken(p, end, row[k]))
+      throw InputError(
+          path, line_no,
+          "not a number: value " + std::to_string(k + 1) + " of vertex " + std::to_string(first_vertex + v));
+  }
+  while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+  if (p < end && *p != '\n') throw InputError(path, line_no, "more than " + std::to_string(values) + " values");
+  if (p < end) ++p;
+}
+
 // Up to `count` vertices, one a line, from p into cloud; returns how many there were
 // before `end`. first_line is the file's line number before p.
 std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* p, const char* end,
                                std::size_t first_line, std::size_t count, PointCloud& cloud, std::size_t& dropped) {
   const std::size_t values = h.props.size();
-  const std::size_t first_vertex = first_line - h.header_lines;
   std::vector<float> row(values);
   cloud.reserve(count, h.time >= 0);
   std::size_t v = 0;
   for (; v < count && p < end; ++v) {
-    const std::size_t line_no = first_line + v + 1;
-    for (std::size_t k = 0; k < values; ++k) {
-      while (p < end && (*p == ' ' || *p == '\t')) ++p;
-      if (p >= end || *p == '\n' || *p == '\r') {
-        if (p >= end)
-          throw InputError(path, line_no,
-                           "truncated: header says " + std::to_string(h.vertices) + " vertices, data ends at vertex " +
-                               std::to_string(first_vertex + v));
-        throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(k));
-      }
-      if (!parseNumberToken(p, end, row[k]))
-        throw InputError(
-            path, line_no,
-            "not a number: value " + std::to_string(k + 1) + " of vertex " + std::to_string(first_vertex + v));
-    }
-    while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
-    if (p < end && *p != '\n') throw InputError(path, line_no, "more than " + std::to_string(values) + " values");
-    if (p < end) ++p;
+    if (!parsePlainDecimalLine(p, end, values, row.data())) parseVertexTokens(path, h, p, end, first_line, v, row);
     const float t = h.time >= 0 ? row[h.time] : 0.0f;
     appendPoint(cloud, row[h.x], row[h.y], row[h.z], h.intensity >= 0 ? row[h.intensity] : 0.0f,
                 h.time >= 0 ? &t : nullptr, dropped);

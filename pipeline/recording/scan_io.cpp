@@ -3,14 +3,18 @@
 
 #include <algorithm>
 #include <atomic>
-#include <system_error>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <string>
+#include <system_error>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <fast_float/fast_float.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -85,13 +89,15 @@ bool endsToken(const char* p, const char* end) {
   return p == end || *p == ' ' || *p == '\t' || *p == '\r' || *p == '\n';
 }
 
+// Exact in a double: 10^15 < 2^53.
+constexpr double kPowersOfTen[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                   1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+
 // [-]digits[.digits] with at most 15 digits, the common token: its digits are exact in
 // a double, and so is 10^k for k <= 15, so one division gives the correctly rounded
 // value, the one fast_float gives (Clinger's fast path), with less work: ASCII PLY
 // reads 15 % faster on one core.
 bool parsePlainDecimal(const char*& p, const char* end, double& value) {
-  static constexpr double kPowersOfTen[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                            1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
   const char* q = p;
   const bool negative = q < end && *q == '-';
   if (negative) ++q;
@@ -131,6 +137,116 @@ bool parseNumberToken(const char*& p, const char* end, float& value) {
   if (!parseNumberToken(p, end, v)) return false;
   value = static_cast<float>(v);  // beyond float's range: +-inf
   return true;
+}
+
+#if defined(__SSE2__)
+namespace {
+
+// Bit i set where byte i of the 64 at p is of the class.
+struct ByteClasses {
+  std::uint64_t space = 0, newline = 0, dot = 0, minus = 0, digit = 0;
+};
+
+ByteClasses classifySixtyFourBytes(const char* p) {
+  ByteClasses c;
+  const __m128i space = _mm_set1_epi8(' '), newline = _mm_set1_epi8('\n'), dot = _mm_set1_epi8('.'),
+                minus = _mm_set1_epi8('-'), below_zero = _mm_set1_epi8('0' - 1), above_nine = _mm_set1_epi8('9' + 1);
+  for (int block = 0; block < 4; ++block) {
+    const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * block));
+    auto bits = [&](__m128i matches) {
+      return std::uint64_t{static_cast<std::uint16_t>(_mm_movemask_epi8(matches))} << (16 * block);
+    };
+    c.space |= bits(_mm_cmpeq_epi8(bytes, space));
+    c.newline |= bits(_mm_cmpeq_epi8(bytes, newline));
+    c.dot |= bits(_mm_cmpeq_epi8(bytes, dot));
+    c.minus |= bits(_mm_cmpeq_epi8(bytes, minus));
+    c.digit |= bits(_mm_and_si128(_mm_cmpgt_epi8(bytes, below_zero), _mm_cmplt_epi8(bytes, above_nine)));
+  }
+  return c;
+}
+
+__extension__ typedef unsigned __int128 SixteenBytes;  // GCC and Clang have it on 64-bit targets
+
+SixteenBytes loadSixteenBytes(const char* q) {
+  std::uint64_t low, high;
+  std::memcpy(&low, q, 8);
+  std::memcpy(&high, q + 8, 8);
+#if __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+  low = __builtin_bswap64(low), high = __builtin_bswap64(high);  // the first character in the low byte
+#endif
+  return (SixteenBytes{high} << 64) | low;
+}
+
+// The number written by eight digit values (0-9, the first in the low byte): added up
+// in pairs, quads and halves by three multiplications.
+std::uint64_t valueOfEightDigits(std::uint64_t v) {
+  v = v * 10 + (v >> 8);
+  constexpr std::uint64_t kPairs = 0x000000FF000000FF;
+  return (((v & kPairs) * (100 + (1000000ULL << 32))) + (((v >> 16) & kPairs) * (1 + (10000ULL << 32)))) >> 32;
+}
+
+// The digits of the `length` (at most 16) characters at q, as one integer: all digits
+// but for a dot at `dot` (`length` when there is none), at most 15 of them.
+std::uint64_t mantissaOfToken(const char* q, int length, int dot) {
+  const SixteenBytes zeros = (SixteenBytes{0x3030303030303030} << 64) | 0x3030303030303030;
+  SixteenBytes digits = loadSixteenBytes(q) ^ zeros;  // a digit's byte holds its value
+  // The digits before the dot move up a byte onto it, leaving a zero below them.
+  const SixteenBytes before_dot = (SixteenBytes{1} << (8 * dot)) - 1;
+  digits = ((digits & before_dot) << 8) | (digits & ~((before_dot << 8) | 0xFF));
+  // Then the last digit up to the top byte: the bytes below it count as leading zeros.
+  const int digits_end = dot == length ? length + 1 : length;
+  digits <<= 8 * (16 - digits_end);
+  return valueOfEightDigits(static_cast<std::uint64_t>(digits)) * 100000000 +
+         valueOfEightDigits(static_cast<std::uint64_t>(digits >> 64));
+}
+
+}  // namespace
+#endif
+
+bool parsePlainDecimalLine(const char*& p, const char* end, std::size_t values, float* row) {
+#if defined(__SSE2__)
+  // Where the line's bytes are classified at once, every token's bounds are known before
+  // any is read: the tokens are read side by side instead of each waiting for the
+  // previous one's last digit, and nothing branches on a token's length. ASCII PLY
+  // reads about twice as fast (see the README).
+  constexpr std::ptrdiff_t kBytesRead = 64 + 16;  // a token's digits are loaded 16 at a time
+  if (end - p < kBytesRead || values == 0 || values > 32) return false;
+  const ByteClasses c = classifySixtyFourBytes(p);
+  if (c.newline == 0 || (c.newline & 1)) return false;
+  const int length = __builtin_ctzll(c.newline);
+  const std::uint64_t line = (std::uint64_t{1} << length) - 1;
+  const std::uint64_t space = c.space & line, dot = c.dot & line, minus = c.minus & line;
+  const std::uint64_t token_starts = ((space << 1) | 1) & line;
+  if (((c.digit | space | dot | minus) & line) != line || (space & 1) || (space >> (length - 1)) ||
+      (space & (space << 1)) || (minus & ~token_starts))
+    return false;
+  std::uint64_t spaces_left = space;
+  int begin = 0;
+  for (std::size_t k = 0; k < values; ++k) {
+    const bool last = k + 1 == values;
+    if ((spaces_left == 0) != last) return false;  // not `values` tokens
+    const int finish = last ? length : __builtin_ctzll(spaces_left);
+    spaces_left &= spaces_left - 1;
+    const std::uint64_t token_dot = dot & (((std::uint64_t{1} << finish) - 1) & ~((std::uint64_t{1} << begin) - 1));
+    const int negative = static_cast<int>((minus >> begin) & 1);
+    const int dot_at = token_dot ? __builtin_ctzll(token_dot) : finish;
+    const int token_length = finish - begin - negative;
+    const int digits = token_dot ? token_length - 1 : token_length;
+    if ((token_dot & (token_dot - 1)) || digits == 0 || digits > 15) return false;
+    const int fraction_digits = token_dot ? finish - dot_at - 1 : 0;
+    // As parsePlainDecimal: exact digits, one correctly rounded division.
+    const double magnitude =
+        static_cast<double>(mantissaOfToken(p + begin + negative, token_length, dot_at - begin - negative)) /
+        kPowersOfTen[fraction_digits];
+    row[k] = static_cast<float>(negative ? -magnitude : magnitude);
+    begin = finish + 1;
+  }
+  p += length + 1;
+  return true;
+#else
+  (void)p, (void)end, (void)values, (void)row;
+  return false;
+#endif
 }
 
 namespace {
