@@ -203,7 +203,7 @@ TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
 TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
   std::mt19937_64 rng(5);
   std::uniform_int_distribution<int> digit(0, 9), length(1, 16), count(1, 7), odd(0, 39);
-  const std::string padding(96, '7');  // the reader loads bytes past the line
+  const std::string padding(96, '7');  // the reader loads bytes before and past the line
   std::size_t accepted = 0, plain = 0;
   for (int i = 0; i < 50000; ++i) {
     const int values = count(rng);
@@ -224,11 +224,13 @@ TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
     const int oddity = odd(rng);
     if (oddity < 9) line.insert(static_cast<std::size_t>(digit(rng)) % (line.size() + 1), kOdd[oddity]);
     const int asked = odd(rng) == 0 ? values + 1 : values;
-    const std::string text = line + "\n" + padding;
-    const char* p = text.data();
+    const std::string text = padding + line + "\n" + padding;
+    const char* const line_begin = text.data() + padding.size();
+    const char* p = line_begin;
     std::vector<float> row(static_cast<std::size_t>(asked));
-    const bool read = scan_parsing::parsePlainDecimalLine(p, text.data() + text.size(), row.size(), row.data());
-#if defined(__SSE2__)
+    const bool read =
+        scan_parsing::parsePlainDecimalLine(text.data(), p, text.data() + text.size(), row.size(), row.data());
+#if defined(__x86_64__)
     if (oddity >= 9 && asked == values && is_plain && line.size() < 64) {
       EXPECT_TRUE(read) << line;
       ++plain;
@@ -238,11 +240,11 @@ TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
       EXPECT_FALSE(read) << line;
     }
     if (!read) {
-      EXPECT_EQ(p, text.data()) << line;
+      EXPECT_EQ(p, line_begin) << line;
       continue;
     }
     ++accepted;
-    EXPECT_EQ(p, text.data() + line.size() + 1) << line;
+    EXPECT_EQ(p, line_begin + line.size() + 1) << line;
     const char* q = line.data();
     for (std::size_t k = 0; k < row.size(); ++k) {
       while (*q == ' ') ++q;
@@ -252,10 +254,31 @@ TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
     }
     EXPECT_EQ(q, line.data() + line.size()) << line;
   }
-#if defined(__SSE2__)
+#if defined(__x86_64__)
   EXPECT_GT(plain, 10000u);
   EXPECT_GE(accepted, plain);
 #endif
+}
+
+// The line reader loads up to 15 bytes before a line: it takes a line with 15 readable
+// bytes before it (a sanitizer build checks that it reads none before), not one with 14.
+TEST(ScanIo, PlainDecimalLineReadsOnlyWhatItMay) {
+  const std::string line = "1.5 -2.25 3\n";
+  for (const std::size_t before : {15u, 14u}) {
+    std::vector<char> buffer(before + line.size() + 64, ' ');
+    std::copy(line.begin(), line.end(), buffer.begin() + static_cast<std::ptrdiff_t>(before));
+    const char* p = buffer.data() + before;
+    float row[3] = {0, 0, 0};
+    const bool read = scan_parsing::parsePlainDecimalLine(buffer.data(), p, buffer.data() + buffer.size(), 3, row);
+#if defined(__x86_64__)
+    EXPECT_EQ(read, before == 15u) << before;
+#endif
+    if (read) {
+      EXPECT_EQ(row[0], 1.5f);
+      EXPECT_EQ(row[1], -2.25f);
+      EXPECT_EQ(row[2], 3.0f);
+    }
+  }
 }
 
 TEST(ScanIo, PlyTruncatedAscii) {

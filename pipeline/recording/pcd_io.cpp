@@ -320,9 +320,9 @@ PointCloud readCompressed(const fs::path& path, const PcdHeader& h, const std::s
 
 // The rows of [p, end) into cloud (blank lines skipped); returns how many. first_line is
 // the file's line number before p; more rows than max_rows is an error.
-std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedFields& u, const char* p,
-                           const char* end, std::size_t first_line, std::size_t max_rows, PointCloud& cloud,
-                           std::size_t& dropped) {
+std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedFields& u, const char* file,
+                           const char* p, const char* end, std::size_t first_line, std::size_t max_rows,
+                           PointCloud& cloud, std::size_t& dropped) {
   // Reserved for no more rows than the data can hold (a value takes at least one
   // character and a separator).
   const auto available = static_cast<std::size_t>(end - p);
@@ -332,7 +332,7 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
   while (p < end) {
     ++line_no;
     std::size_t n = 0;
-    if (parsePlainDecimalLine(p, end, row.size(), row.data())) {
+    if (parsePlainDecimalLine(file, p, end, row.size(), row.data())) {
       n = row.size();
     } else {
       while (true) {
@@ -368,8 +368,8 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
     std::atomic<std::size_t> rows{0};
     std::optional<PointCloud> parsed =
         parseChunks(chunks, chunk_dropped, [&](const LineChunk& c, PointCloud& part, std::size_t& part_dropped) {
-          rows +=
-              parseAsciiRows(path, h, u, c.begin, c.end, h.header_lines + c.first_line, h.points, part, part_dropped);
+          rows += parseAsciiRows(path, h, u, file.data(), c.begin, c.end, h.header_lines + c.first_line, h.points, part,
+                                 part_dropped);
         });
     if (parsed && rows == h.points) {
       dropped += chunk_dropped;
@@ -377,7 +377,8 @@ PointCloud readAscii(const fs::path& path, const PcdHeader& h, const std::string
     }
   }
   PointCloud cloud;
-  const std::size_t rows = parseAsciiRows(path, h, u, begin, end, h.header_lines, h.points, cloud, dropped);
+  const std::size_t rows =
+      parseAsciiRows(path, h, u, file.data(), begin, end, h.header_lines, h.points, cloud, dropped);
   if (rows != h.points)
     throw InputError(
         path, "header says POINTS " + std::to_string(h.points) + " but the data has " + std::to_string(rows) + " rows");

@@ -199,14 +199,16 @@ void parseVertexTokens(const fs::path& path, const PlyHeader& h, const char*& p,
 
 // Up to `count` vertices, one a line, from p into cloud; returns how many there were
 // before `end`. first_line is the file's line number before p.
-std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* p, const char* end,
-                               std::size_t first_line, std::size_t count, PointCloud& cloud, std::size_t& dropped) {
+std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* file, const char* p,
+                               const char* end, std::size_t first_line, std::size_t count, PointCloud& cloud,
+                               std::size_t& dropped) {
   const std::size_t values = h.props.size();
   std::vector<float> row(values);
   cloud.reserve(count, h.time >= 0);
   std::size_t v = 0;
   for (; v < count && p < end; ++v) {
-    if (!parsePlainDecimalLine(p, end, values, row.data())) parseVertexTokens(path, h, p, end, first_line, v, row);
+    if (!parsePlainDecimalLine(file, p, end, values, row.data()))
+      parseVertexTokens(path, h, p, end, first_line, v, row);
     const float t = h.time >= 0 ? row[h.time] : 0.0f;
     appendPoint(cloud, row[h.x], row[h.y], row[h.z], h.intensity >= 0 ? row[h.intensity] : 0.0f,
                 h.time >= 0 ? &t : nullptr, dropped);
@@ -244,8 +246,8 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
           parseChunks(chunks, chunk_dropped, [&](const LineChunk& c, PointCloud& part, std::size_t& part_dropped) {
             if (c.first_line >= vertices) return;
             const std::size_t wanted = std::min(vertices - c.first_line, &c == &chunks.back() ? vertices : c.lines);
-            if (parseAsciiVertices(path, h, c.begin, c.end, line_no + c.first_line, wanted, part, part_dropped) !=
-                wanted)
+            if (parseAsciiVertices(path, h, file.data(), c.begin, c.end, line_no + c.first_line, wanted, part,
+                                   part_dropped) != wanted)
               throw Error("chunk ends early");
           });
       if (parsed && parsed->size() + chunk_dropped == vertices) {
@@ -253,7 +255,7 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
         return std::move(*parsed);
       }
     }
-    const std::size_t parsed = parseAsciiVertices(path, h, p, end, line_no, vertices, cloud, dropped);
+    const std::size_t parsed = parseAsciiVertices(path, h, file.data(), p, end, line_no, vertices, cloud, dropped);
     if (parsed < vertices)
       throw InputError(path, line_no + parsed + 1,
                        "truncated: header says " + std::to_string(vertices) + " vertices, data ends at vertex " +

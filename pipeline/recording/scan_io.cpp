@@ -12,7 +12,7 @@
 #include <system_error>
 #include <vector>
 
-#if defined(__SSE2__)
+#if defined(__x86_64__)
 #include <emmintrin.h>
 #endif
 #include <fast_float/fast_float.h>
@@ -139,7 +139,7 @@ bool parseNumberToken(const char*& p, const char* end, float& value) {
   return true;
 }
 
-#if defined(__SSE2__)
+#if defined(__x86_64__)
 namespace {
 
 // Bit i set where byte i of the 64 at p is of the class.
@@ -165,52 +165,53 @@ ByteClasses classifySixtyFourBytes(const char* p) {
   return c;
 }
 
-__extension__ typedef unsigned __int128 SixteenBytes;  // GCC and Clang have it on 64-bit targets
-
-SixteenBytes loadSixteenBytes(const char* q) {
-  std::uint64_t low, high;
-  std::memcpy(&low, q, 8);
-  std::memcpy(&high, q + 8, 8);
-#if __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
-  low = __builtin_bswap64(low), high = __builtin_bswap64(high);  // the first character in the low byte
-#endif
-  return (SixteenBytes{high} << 64) | low;
-}
-
 // The number written by eight digit values (0-9, the first in the low byte): added up
-// in pairs, quads and halves by three multiplications.
+// in pairs, quads and halves by three multiplications (SWAR).
 std::uint64_t valueOfEightDigits(std::uint64_t v) {
   v = v * 10 + (v >> 8);
   constexpr std::uint64_t kPairs = 0x000000FF000000FF;
   return (((v & kPairs) * (100 + (1000000ULL << 32))) + (((v >> 16) & kPairs) * (1 + (10000ULL << 32)))) >> 32;
 }
 
-// The digits of the `length` (at most 16) characters at q, as one integer: all digits
-// but for a dot at `dot` (`length` when there is none), at most 15 of them.
-std::uint64_t mantissaOfToken(const char* q, int length, int dot) {
-  const SixteenBytes zeros = (SixteenBytes{0x3030303030303030} << 64) | 0x3030303030303030;
-  SixteenBytes digits = loadSixteenBytes(q) ^ zeros;  // a digit's byte holds its value
-  // The digits before the dot move up a byte onto it, leaving a zero below them.
-  const SixteenBytes before_dot = (SixteenBytes{1} << (8 * dot)) - 1;
-  digits = ((digits & before_dot) << 8) | (digits & ~((before_dot << 8) | 0xFF));
-  // Then the last digit up to the top byte: the bytes below it count as leading zeros.
-  const int digits_end = dot == length ? length + 1 : length;
-  digits <<= 8 * (16 - digits_end);
-  return valueOfEightDigits(static_cast<std::uint64_t>(digits)) * 100000000 +
-         valueOfEightDigits(static_cast<std::uint64_t>(digits >> 64));
+// 16 bytes loaded at kRising + n have their n high bytes set; at kFalling + 16 - n, their
+// n low bytes.
+constexpr unsigned char kRising[32] = {0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,
+                                       0,    0,    0,    0,    0,    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+                                       0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF};
+constexpr unsigned char kFalling[32] = {0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+                                        0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0,    0,    0,    0,    0,    0,
+                                        0,    0,    0,    0,    0,    0,    0,    0,    0,    0};
+
+__m128i loadSixteen(const unsigned char* q) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)); }
+
+// The digits of the `length` (at most 16) characters that end at token_end, as one
+// integer: all but a dot `dot` characters into them (-1: no dot).
+// The 16 bytes that end with the token are loaded, those before it cleared and the
+// digits before the dot moved up a byte onto it, so that the digits end in the top
+// byte with zeros below them; then each half is added up.
+std::uint64_t mantissaOfToken(const char* token_end, int length, int dot) {
+  __m128i digits = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(token_end - 16)), _mm_set1_epi8('0'));
+  digits = _mm_and_si128(digits, loadSixteen(kRising + length));
+  const int dot_byte = dot >= 0 ? 16 - length + dot : 0;  // without a dot, byte 0 holds no digit
+  const __m128i before_dot = loadSixteen(kFalling + 16 - dot_byte);
+  const __m128i through_dot = loadSixteen(kFalling + 15 - dot_byte);
+  digits = _mm_or_si128(_mm_andnot_si128(through_dot, digits), _mm_slli_si128(_mm_and_si128(digits, before_dot), 1));
+  const auto low = static_cast<std::uint64_t>(_mm_cvtsi128_si64(digits));
+  const auto high = static_cast<std::uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(digits, digits)));
+  return valueOfEightDigits(low) * 100000000 + valueOfEightDigits(high);
 }
 
 }  // namespace
 #endif
 
-bool parsePlainDecimalLine(const char*& p, const char* end, std::size_t values, float* row) {
-#if defined(__SSE2__)
+bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row) {
+#if defined(__x86_64__)
   // Where the line's bytes are classified at once, every token's bounds are known before
   // any is read: the tokens are read side by side instead of each waiting for the
   // previous one's last digit, and nothing branches on a token's length. ASCII PLY
   // reads about twice as fast (see the README).
-  constexpr std::ptrdiff_t kBytesRead = 64 + 16;  // a token's digits are loaded 16 at a time
-  if (end - p < kBytesRead || values == 0 || values > 32) return false;
+  // The 16 bytes that end with a token are loaded: up to 15 bytes before the line.
+  if (end - p < 64 || p - readable < 15 || values == 0 || values > 32) return false;
   const ByteClasses c = classifySixtyFourBytes(p);
   if (c.newline == 0 || (c.newline & 1)) return false;
   const int length = __builtin_ctzll(c.newline);
@@ -236,15 +237,22 @@ bool parsePlainDecimalLine(const char*& p, const char* end, std::size_t values, 
     const int fraction_digits = token_dot ? finish - dot_at - 1 : 0;
     // As parsePlainDecimal: exact digits, one correctly rounded division.
     const double magnitude =
-        static_cast<double>(mantissaOfToken(p + begin + negative, token_length, dot_at - begin - negative)) /
+        static_cast<double>(mantissaOfToken(p + finish, token_length, token_dot ? dot_at - begin - negative : -1)) /
         kPowersOfTen[fraction_digits];
-    row[k] = static_cast<float>(negative ? -magnitude : magnitude);
+    // The sign set by its bit: a branch on it (as the compiler made of `negative ? -x : x`)
+    // is mispredicted for about every other token.
+    std::uint64_t bits;
+    std::memcpy(&bits, &magnitude, sizeof bits);
+    bits |= static_cast<std::uint64_t>(negative) << 63;
+    double value;
+    std::memcpy(&value, &bits, sizeof value);
+    row[k] = static_cast<float>(value);
     begin = finish + 1;
   }
   p += length + 1;
   return true;
 #else
-  (void)p, (void)end, (void)values, (void)row;
+  (void)readable, (void)p, (void)end, (void)values, (void)row;
   return false;
 #endif
 }

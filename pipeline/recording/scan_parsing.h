@@ -51,9 +51,10 @@ bool parseNumberToken(const char*& p, const char* end, double& value);
 // A line of exactly `values` plain decimals at p ("-12.5 3 .25\n": single spaces, each
 // [-]digits[.digits] with at most 15 digits, no exponent, at most 63 bytes), read into
 // row in one pass over its bytes, as parseNumberToken would read each; p moves past the
-// newline. False, with nothing moved, for any other line: the caller then reads it
-// token by token, which reports what is wrong with it.
-bool parsePlainDecimalLine(const char*& p, const char* end, std::size_t values, float* row);
+// newline. Bytes from `readable` (15 before p suffice) to `end` may be read. False, with nothing
+// moved, for any other line: the caller then reads it token by token, which reports
+// what is wrong with it.
+bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row);
 
 // ASCII bodies are parsed in parallel, in chunks that start at line starts.
 struct LineChunk {
