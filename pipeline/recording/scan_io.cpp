@@ -165,14 +165,6 @@ ByteClasses classifySixtyFourBytes(const char* p) {
   return c;
 }
 
-// The number written by eight digit values (0-9, the first in the low byte): added up
-// in pairs, quads and halves by three multiplications (SWAR).
-std::uint64_t valueOfEightDigits(std::uint64_t v) {
-  v = v * 10 + (v >> 8);
-  constexpr std::uint64_t kPairs = 0x000000FF000000FF;
-  return (((v & kPairs) * (100 + (1000000ULL << 32))) + (((v >> 16) & kPairs) * (1 + (10000ULL << 32)))) >> 32;
-}
-
 // 16 bytes loaded at kRising + n have their n high bytes set; at kFalling + 16 - n, their
 // n low bytes.
 constexpr unsigned char kRising[32] = {0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,
@@ -188,7 +180,7 @@ __m128i loadSixteen(const unsigned char* q) { return _mm_loadu_si128(reinterpret
 // integer: all but a dot `dot` characters into them (-1: no dot).
 // The 16 bytes that end with the token are loaded, those before it cleared and the
 // digits before the dot moved up a byte onto it, so that the digits end in the top
-// byte with zeros below them; then each half is added up.
+// byte with zeros below them; then they are added up.
 std::uint64_t mantissaOfToken(const char* token_end, int length, int dot) {
   __m128i digits = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(token_end - 16)), _mm_set1_epi8('0'));
   digits = _mm_and_si128(digits, loadSixteen(kRising + length));
@@ -196,9 +188,15 @@ std::uint64_t mantissaOfToken(const char* token_end, int length, int dot) {
   const __m128i before_dot = loadSixteen(kFalling + 16 - dot_byte);
   const __m128i through_dot = loadSixteen(kFalling + 15 - dot_byte);
   digits = _mm_or_si128(_mm_andnot_si128(through_dot, digits), _mm_slli_si128(_mm_and_si128(digits, before_dot), 1));
-  const auto low = static_cast<std::uint64_t>(_mm_cvtsi128_si64(digits));
-  const auto high = static_cast<std::uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(digits, digits)));
-  return valueOfEightDigits(low) * 100000000 + valueOfEightDigits(high);
+  // Digit pairs, quads and halves added up in 16- and 32-bit lanes (the first digit of a
+  // pair is its low byte).
+  const __m128i pairs = _mm_add_epi16(_mm_mullo_epi16(_mm_and_si128(digits, _mm_set1_epi16(0xFF)), _mm_set1_epi16(10)),
+                                      _mm_srli_epi16(digits, 8));
+  const __m128i quads = _mm_madd_epi16(pairs, _mm_set1_epi32(100 | (1 << 16)));
+  const __m128i halves = _mm_madd_epi16(_mm_packs_epi32(quads, quads), _mm_set1_epi32(10000 | (1 << 16)));
+  const auto first = static_cast<std::uint32_t>(_mm_cvtsi128_si32(halves));
+  const auto second = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_srli_si128(halves, 4)));
+  return std::uint64_t{first} * 100000000 + second;
 }
 
 }  // namespace
