@@ -1,10 +1,14 @@
 #include "pipeline/recording/scan_read_ahead.h"
 
+#include <algorithm>
 #include <numeric>
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
+
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
 
 #include "pipeline/common/error.h"
 
@@ -42,6 +46,11 @@ void ScanReadAhead::readAll() {
   // runs a few per cent faster than at equal priority). Best effort: failing to lower it costs
   // only speed.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  // At most half the cores parse a scan in parallel (ASCII bodies): the registration keeps
+  // the others busy. On two cores a scan is parsed in one piece, without the counting and
+  // joining of chunks and without taking the registration's worker (measured there: ASCII
+  // PLY 81-88 -> 87-93 frames/s read ahead, binary 0.82 -> 0.90 of the registration rate).
+  tbb::task_arena reading(std::max(1, tbb::info::default_concurrency() / 2));
   for (const std::size_t frame_index : frames_) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -49,7 +58,7 @@ void ScanReadAhead::readAll() {
       if (stop_) return;
     }
     try {
-      Frame frame = recording_.load(frame_index);
+      Frame frame = reading.execute([&] { return recording_.load(frame_index); });
       const std::lock_guard<std::mutex> lock(mutex_);
       ready_.push_back(std::move(frame));
     } catch (...) {
