@@ -48,8 +48,8 @@ void ScanReadAhead::readAll() {
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   // At most half the cores parse a scan in parallel (ASCII bodies): the registration keeps
   // the others busy. On two cores a scan is parsed in one piece, without the counting and
-  // joining of chunks and without taking the registration's worker (measured there: ASCII
-  // PLY 81-88 -> 87-93 frames/s read ahead, binary 0.82 -> 0.90 of the registration rate).
+  // joining of chunks and without taking the registration's worker (measured there, ASCII
+  // PLY read ahead: 81-88 -> 87-93 frames/s).
   tbb::task_arena reading(std::max(1, tbb::info::default_concurrency() / 2));
   for (const std::size_t frame_index : frames_) {
     {
