@@ -38,7 +38,11 @@ lidarloc_add_test(test_results PIPELINE SOURCES test_results.cpp LIBS lidarloc_r
 lidarloc_add_test(test_recording PIPELINE SOURCES test_recording.cpp LIBS lidarloc_recording ${PCL_LIBRARIES} TBB::tbb)
 # Bags written at test time: ROS1 by python3-rosbag (Debian's ROS1 tools run with
 # /usr/bin/python3), ROS2 by node with the packages scripts/setup installs.
-lidarloc_add_test(test_bags PIPELINE SOURCES test_bags.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
+# The ROS1 chunk test compresses chunks itself, as rosbag_storage does.
+find_package(BZip2 REQUIRED)
+find_library(ROSLZ4_LIBRARY roslz4 REQUIRED)
+lidarloc_add_test(test_bags PIPELINE SOURCES test_bags.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json
+  BZip2::BZip2 ${ROSLZ4_LIBRARY})
 target_compile_definitions(test_bags PRIVATE
   LIDARLOC_ROS1_BAG_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/bag_writers/ros1_bag_from_json.py"
   LIDARLOC_ROS2_BAG_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/bag_writers/ros2_bag_from_json.js")

@@ -3,10 +3,16 @@
 // bags by Foxglove's CDR serializer and the sqlite3 tool (ros2_bag_from_json.js) from
 // the same description. Every PointCloud2 layout the readers claim, ground truth
 // interpolated and moved to the LIDAR, and bad bags.
+#include <bzlib.h>
 #include <gtest/gtest.h>
+#include <roslz4/lz4s.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "pipeline/common/error.h"
@@ -285,6 +291,111 @@ TEST_P(Bags, BadBagsAreRejectedNamingTheFileAndTopic) {
   json all_nan = cloud("/points", 1, "lidar", xyzIntensityFields(), 20, json::array({json::array({nullptr, 0, 0, 0})}));
   const Recording nan_recording = Recording::open(malformed("nan", all_nan));
   expectErrorMentions(errorOf([&] { nan_recording.load(0); }), {"nan", "/points, scan 0", "no finite point"});
+}
+
+// A ROS1 bag with its uncompressed chunks compressed (bz2 or lz4), every position that
+// names a record (the bag header's index_pos, the chunk infos' chunk_pos) moved with it.
+std::string withCompressedChunks(const std::string& bag, const std::string& compression) {
+  struct Record {
+    std::map<std::string, std::string> fields;
+    std::string data;
+  };
+  auto uint32At = [&](std::size_t at) {
+    std::uint32_t value = 0;
+    std::memcpy(&value, bag.data() + at, 4);
+    return value;
+  };
+  std::vector<Record> records;
+  std::map<std::uint64_t, std::uint64_t> moved;  // old record position -> new
+  std::uint64_t position = 13;                   // after "#ROSBAG V2.0\n"
+  for (std::size_t at = 13; at < bag.size();) {
+    Record record;
+    const std::uint32_t header_size = uint32At(at);
+    for (std::size_t f = at + 4; f < at + 4 + header_size;) {
+      const std::string field = bag.substr(f + 4, uint32At(f));
+      const std::size_t equals = field.find('=');
+      record.fields[field.substr(0, equals)] = field.substr(equals + 1);
+      f += 4 + field.size();
+    }
+    const std::size_t data_at = at + 4 + header_size;
+    record.data = bag.substr(data_at + 4, uint32At(data_at));
+    if (record.fields["op"] == std::string(1, '\x05') && record.fields["compression"] == "none") {
+      std::string packed(record.data.size() * 2 + 1024, '\0');
+      unsigned int packed_size = static_cast<unsigned int>(packed.size());
+      const int status =
+          compression == "bz2"
+              ? BZ2_bzBuffToBuffCompress(packed.data(), &packed_size, record.data.data(),
+                                         static_cast<unsigned int>(record.data.size()), 9, 0, 30)
+              : roslz4_buffToBuffCompress(record.data.data(), static_cast<unsigned int>(record.data.size()),
+                                          packed.data(), &packed_size, 6);
+      EXPECT_EQ(status, 0) << compression;
+      record.data = packed.substr(0, packed_size);
+      record.fields["compression"] = compression;
+    }
+    std::size_t header_bytes = 0;
+    for (const auto& [name, value] : record.fields) header_bytes += 4 + name.size() + 1 + value.size();
+    moved[at] = position;
+    position += 4 + header_bytes + 4 + record.data.size();
+    records.push_back(std::move(record));
+    at = data_at + 4 + uint32At(data_at);
+  }
+  auto appendUint32 = [](std::string& out, std::size_t value) {
+    const auto v = static_cast<std::uint32_t>(value);
+    out.append(reinterpret_cast<const char*>(&v), 4);
+  };
+  std::string out = bag.substr(0, 13);
+  for (Record& record : records) {
+    for (const char* name : {"index_pos", "chunk_pos"}) {
+      const auto named = record.fields.find(name);
+      if (named == record.fields.end()) continue;
+      std::uint64_t target = 0;
+      std::memcpy(&target, named->second.data(), 8);
+      if (target != 0) target = moved.at(target);
+      named->second.assign(reinterpret_cast<const char*>(&target), 8);
+    }
+    std::string header;
+    for (const auto& [name, value] : record.fields) {
+      appendUint32(header, name.size() + 1 + value.size());
+      header += name + "=" + value;
+    }
+    appendUint32(out, header.size());
+    out += header;
+    appendUint32(out, record.data.size());
+    out += record.data;
+  }
+  return out;
+}
+
+// rosbag_storage reads the records inside a compressed chunk as unchecked as those of an
+// uncompressed one: they are checked the same way. A bag the fuzzer made, whose chunk
+// holds a damaged record, is refused with the same reason when its chunks are compressed
+// (without the check, rosbag_storage reads past the record's header).
+TEST(Ros1Bag, RecordsInsideCompressedChunksAreChecked) {
+  const fs::path dir = test::scratchDir();
+  const fs::path seed =
+      fs::path(LIDARLOC_TEST_SOURCE_DIR) / "fuzz/seeds/ros1_bag/index-entry-inside-a-chunk-record.bag";
+  const std::string damaged = readText(seed);
+  const std::string seed_error = errorOf([&] { Recording::open(seed); });
+  const std::string reason = seed_error.substr(std::min(seed_error.size(), seed.string().size() + 2));
+  ASSERT_NE(reason.find("damaged ROS1 bag"), std::string::npos) << seed_error;
+  const fs::path good = writeBag(BagFormat::Ros1, dir, "good", scansOnPoints(40, twoPoints()));
+  for (const std::string compression : {"bz2", "lz4"}) {
+    const fs::path repacked = dir / ("good_" + compression + ".bag");
+    std::ofstream(repacked, std::ios::binary) << withCompressedChunks(readText(good), compression);
+    EXPECT_EQ(Recording::open(repacked).size(), 40u) << compression << ": the repacked bag itself reads";
+
+    const fs::path bag = dir / ("damaged_" + compression + ".bag");
+    std::ofstream(bag, std::ios::binary) << withCompressedChunks(damaged, compression);
+    expectErrorMentions(errorOf([&] { Recording::open(bag); }), {bag.string(), reason});
+  }
+  // Compressed bytes that bz2 finds damaged (its blocks carry a CRC).
+  std::string bz2 = withCompressedChunks(readText(good), "bz2");
+  const std::size_t stream = bz2.find("BZh9");
+  ASSERT_NE(stream, std::string::npos);
+  bz2[stream + 40] = static_cast<char>(bz2[stream + 40] ^ 0x5A);
+  const fs::path broken = dir / "broken_bz2.bag";
+  std::ofstream(broken, std::ios::binary) << bz2;
+  expectErrorMentions(errorOf([&] { Recording::open(broken); }), {broken.string(), "bz2 chunk", "does not decompress"});
 }
 
 TEST(Ros1Bag, DamagedBagsAreRejectedNamingTheFile) {

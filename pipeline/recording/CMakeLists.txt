@@ -38,7 +38,10 @@ foreach(ros_header pluginlib/class_loader.hpp class_loader/class_loader.hpp rcpp
   find_path(ROS_${ros_package}_INCLUDE_DIR ${ros_header} PATH_SUFFIXES ${ros_package} REQUIRED)
   list(APPEND ROS_INCLUDE_DIRS ${ROS_${ros_package}_INCLUDE_DIR})
 endforeach()
-foreach(ros_lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge)
+# Compressed chunks are decompressed once more to be checked: bz2 and ROS's own lz4 streams.
+find_package(BZip2 REQUIRED)
+target_link_libraries(lidarloc_recording PRIVATE BZip2::BZip2)
+foreach(ros_lib rosbag_storage roslz4 roscpp_serialization rostime cpp_common console_bridge)
   find_library(ROS_${ros_lib}_LIBRARY ${ros_lib} REQUIRED)
   target_link_libraries(lidarloc_recording PRIVATE ${ROS_${ros_lib}_LIBRARY})
 endforeach()

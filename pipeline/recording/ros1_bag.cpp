@@ -1,9 +1,11 @@
 #include "pipeline/recording/ros1_bag.h"
 
+#include <bzlib.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <roslz4/lz4s.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <algorithm>
@@ -103,6 +105,30 @@ std::set<std::uint32_t> chunkRecordStarts(const fs::path& path, const std::strin
   return starts;
 }
 
+// A compressed chunk's bytes, decompressed here to be checked as an uncompressed chunk's
+// are: rosbag_storage parses the records inside either kind unchecked. `size` is the
+// chunk's claim, already held to kMaxExpansion times the compressed bytes. Nothing for a
+// compression that ROS1 does not have (rosbag_storage refuses those, naming it).
+std::optional<std::string> decompressedChunk(const fs::path& path, const std::string& compression,
+                                             std::string compressed, std::uint32_t size, std::uint64_t offset) {
+  std::string chunk(size, '\0');
+  unsigned int produced = size;
+  const auto compressed_size = static_cast<unsigned int>(compressed.size());
+  bool decompressed = false;
+  if (compression == "bz2")
+    decompressed =
+        BZ2_bzBuffToBuffDecompress(chunk.data(), &produced, compressed.data(), compressed_size, 0, 0) == BZ_OK;
+  else if (compression == "lz4")
+    decompressed =
+        roslz4_buffToBuffDecompress(compressed.data(), compressed_size, chunk.data(), &produced) == ROSLZ4_OK;
+  else
+    return std::nullopt;
+  if (!decompressed || produced != size)
+    throw InputError(path, "damaged ROS1 bag: the " + compression + " chunk at byte " + std::to_string(offset) +
+                               " does not decompress to the " + std::to_string(size) + " bytes it claims");
+  return chunk;
+}
+
 // The chunk offsets an index data record (version 1) lists.
 std::vector<std::uint32_t> indexOffsets(const fs::path& path, const std::map<std::string, std::string>& fields,
                                         const std::string& data) {
@@ -120,8 +146,9 @@ std::vector<std::uint32_t> indexOffsets(const fs::path& path, const std::map<std
 // parses what the bag's header and chunk infos point to: the bag's top-level records
 // (header, chunks, index data, connections, chunk infos) are checked against the file's
 // size first, each chunk's uncompressed size against its compressed size, connection
-// data as a header, and every position the records name must be where a record starts.
-// (The records inside a chunk are rosbag_storage's to check.)
+// data as a header, every position the records name must be where a record starts, and
+// so must every index entry in the chunk it indexes (compressed chunks decompressed to
+// see: a compressed bag is decompressed twice, here and when read).
 void checkRecords(const fs::path& path, std::uintmax_t size) {
   std::ifstream in(path, std::ios::binary);
   const auto readInt = [&](std::uint64_t at) {
@@ -141,8 +168,8 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
   constexpr std::uint64_t kMagicSize = 13;  // "#ROSBAG V2.0\n"
   std::set<std::uint64_t> record_starts;
   std::vector<std::uint64_t> named_positions;  // the index's and the chunks' positions
-  // Where the records inside the last chunk start, when it is uncompressed; rosbag_storage
-  // reads them where the index data after it points, unchecked.
+  // Where the records inside the last chunk start; rosbag_storage reads them where the
+  // index data after it points, unchecked.
   std::optional<std::set<std::uint32_t>> chunk_record_starts;
   for (std::uint64_t offset = kMagicSize; offset < size;) {
     record_starts.insert(offset);
@@ -164,6 +191,7 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
       const auto compression = fields.find("compression");
       const bool compressed = compression == fields.end() || compression->second != "none";
       const auto chunk_size = fields.find("size");
+      chunk_record_starts.reset();
       if (chunk_size != fields.end() && chunk_size->second.size() == 4) {
         std::uint32_t uncompressed = 0;
         std::memcpy(&uncompressed, chunk_size->second.data(), 4);
@@ -171,9 +199,14 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
                        : uncompressed != data_size)
           throw InputError(path, "damaged ROS1 bag: a chunk at byte " + std::to_string(offset) + " claims " +
                                      std::to_string(uncompressed) + " bytes from " + std::to_string(data_size));
+        if (!compressed) {
+          chunk_record_starts = chunkRecordStarts(path, readBytes(data_at + 4, data_size));
+        } else if (compression != fields.end()) {
+          const std::optional<std::string> chunk =
+              decompressedChunk(path, compression->second, readBytes(data_at + 4, data_size), uncompressed, offset);
+          if (chunk) chunk_record_starts = chunkRecordStarts(path, *chunk);
+        }
       }
-      chunk_record_starts.reset();
-      if (!compressed) chunk_record_starts = chunkRecordStarts(path, readBytes(data_at + 4, data_size));
     }
     if (kind == '\x04' && chunk_record_starts)  // index data of the chunk before
       for (const std::uint32_t entry : indexOffsets(path, fields, readBytes(data_at + 4, data_size)))
