@@ -207,7 +207,7 @@ bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end
   // Where the line's bytes are classified at once, every token's bounds are known before
   // any is read: the tokens are read side by side instead of each waiting for the
   // previous one's last digit, and nothing branches on a token's length. ASCII PLY
-  // reads about twice as fast (see the README).
+  // reads about 1.8 times as fast on one core (see the README).
   // The 16 bytes that end with a token are loaded: up to 15 bytes before the line.
   if (end - p < 64 || p - readable < 15 || values == 0 || values > 32) return false;
   const ByteClasses c = classifySixtyFourBytes(p);
@@ -237,14 +237,7 @@ bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end
     const double magnitude =
         static_cast<double>(mantissaOfToken(p + finish, token_length, token_dot ? dot_at - begin - negative : -1)) /
         kPowersOfTen[fraction_digits];
-    // The sign set by its bit: a branch on it (as the compiler made of `negative ? -x : x`)
-    // is mispredicted for about every other token.
-    std::uint64_t bits;
-    std::memcpy(&bits, &magnitude, sizeof bits);
-    bits |= static_cast<std::uint64_t>(negative) << 63;
-    double value;
-    std::memcpy(&value, &bits, sizeof value);
-    row[k] = static_cast<float>(value);
+    row[k] = static_cast<float>(negative ? -magnitude : magnitude);
     begin = finish + 1;
   }
   p += length + 1;
