@@ -142,6 +142,8 @@ bool parseNumberToken(const char*& p, const char* end, float& value) {
 #if defined(__x86_64__)
 namespace {
 
+__m128i loadSixteen(const void* q) { return _mm_loadu_si128(static_cast<const __m128i*>(q)); }
+
 // Bit i set where byte i of the 64 at p is of the class.
 struct ByteClasses {
   std::uint64_t space = 0, newline = 0, dot = 0, minus = 0, digit = 0;
@@ -152,7 +154,7 @@ ByteClasses classifySixtyFourBytes(const char* p) {
   const __m128i space = _mm_set1_epi8(' '), newline = _mm_set1_epi8('\n'), dot = _mm_set1_epi8('.'),
                 minus = _mm_set1_epi8('-'), below_zero = _mm_set1_epi8('0' - 1), above_nine = _mm_set1_epi8('9' + 1);
   for (int block = 0; block < 4; ++block) {
-    const __m128i bytes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * block));
+    const __m128i bytes = loadSixteen(p + 16 * block);
     auto bits = [&](__m128i matches) {
       return std::uint64_t{static_cast<std::uint16_t>(_mm_movemask_epi8(matches))} << (16 * block);
     };
@@ -174,15 +176,13 @@ constexpr unsigned char kFalling[32] = {0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF
                                         0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0,    0,    0,    0,    0,    0,
                                         0,    0,    0,    0,    0,    0,    0,    0,    0,    0};
 
-__m128i loadSixteen(const unsigned char* q) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)); }
-
 // The digits of the `length` (at most 16) characters that end at token_end, as one
 // integer: all but a dot `dot` characters into them (-1: no dot).
 // The 16 bytes that end with the token are loaded, those before it cleared and the
 // digits before the dot moved up a byte onto it, so that the digits end in the top
 // byte with zeros below them; then they are added up.
 std::uint64_t mantissaOfToken(const char* token_end, int length, int dot) {
-  __m128i digits = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(token_end - 16)), _mm_set1_epi8('0'));
+  __m128i digits = _mm_xor_si128(loadSixteen(token_end - 16), _mm_set1_epi8('0'));
   digits = _mm_and_si128(digits, loadSixteen(kRising + length));
   const int dot_byte = dot >= 0 ? 16 - length + dot : 0;  // without a dot, byte 0 holds no digit
   const __m128i before_dot = loadSixteen(kFalling + 16 - dot_byte);
