@@ -10,6 +10,7 @@
 #include <random>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/carla.h"
@@ -198,11 +199,13 @@ TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
   }
 }
 
-// A line read at once must give what reading it token by token gives, and refuse (p
-// unmoved) every line that is not `values` plain decimals separated by single spaces.
-TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
+// A line read at once, by each line reader this CPU has, must give what reading it token
+// by token gives, and refuse (p unmoved) every line that is not `values` plain decimals
+// separated by single spaces.
+namespace {
+void expectLinesReadAsTheirTokens(scan_parsing::LineReader reader) {
   std::mt19937_64 rng(5);
-  std::uniform_int_distribution<int> digit(0, 9), length(1, 16), count(1, 7), odd(0, 39);
+  std::uniform_int_distribution<int> digit(0, 9), length(1, 16), count(1, 9), odd(0, 39);
   const std::string padding(96, '7');  // the reader loads bytes before and past the line
   std::size_t plain = 0;
   for (int i = 0; i < 50000; ++i) {
@@ -229,7 +232,7 @@ TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
     const char* p = line_begin;
     std::vector<float> row(static_cast<std::size_t>(asked));
     const bool read =
-        scan_parsing::parsePlainDecimalLine(text.data(), p, text.data() + text.size(), row.size(), row.data());
+        scan_parsing::parsePlainDecimalLine(reader, text.data(), p, text.data() + text.size(), row.size(), row.data());
 #if defined(__x86_64__)
     if (oddity >= 9 && asked == values && is_plain && line.size() < 64) {
       EXPECT_TRUE(read) << line;
@@ -256,6 +259,19 @@ TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
 #if defined(__x86_64__)
   EXPECT_GT(plain, 10000u);  // the line reader was tried on many lines it must take
 #endif
+}
+}  // namespace
+
+TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
+  using scan_parsing::LineReader;
+  for (const LineReader reader : {LineReader::kSse2, LineReader::kAvx512}) {
+    if (!scan_parsing::lineReaderAvailable(reader)) {
+      std::cout << "line reader " << static_cast<int>(reader) << " not on this CPU: not tested\n";
+      continue;
+    }
+    SCOPED_TRACE(static_cast<int>(reader));
+    expectLinesReadAsTheirTokens(reader);
+  }
 }
 
 // The line reader loads up to 15 bytes before a line: it takes a line with 15 readable
@@ -378,6 +394,45 @@ TEST(ScanIo, NonFinitePointsAreDroppedAndCounted) {
   const PointCloud c = readScan(f, &stats);
   EXPECT_EQ(c.size(), 2u);
   EXPECT_EQ(stats.dropped_nonfinite, 2u);
+}
+
+// ASCII rows are appended to the cloud a batch at a time: points dropped anywhere, a
+// batch boundary included, leave every other point with its own intensity and time.
+TEST(ScanIo, NonFinitePointsAreDroppedAcrossRowBatches) {
+  const fs::path dir = test::scratchDir();
+  const std::size_t n = 1000;
+  std::string ply = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(n) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\n"
+                    "property float time\nend_header\n";
+  std::string pcd = pcdHeader("ascii", n);
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool dropped = i % 7 == 3 || (i >= 250 && i < 262);
+    const std::string x = dropped ? (i % 2 ? "nan" : "-inf") : std::to_string(i);
+    const std::string point =
+        x + " " + std::to_string(i) + ".5 -" + std::to_string(i) + " " + (i % 11 == 0 ? "nan" : "0.25");
+    ply += point + " " + std::to_string(static_cast<double>(i) / 1000) + "\n";
+    pcd += point + "\n";
+    if (!dropped) kept.push_back(i);
+  }
+  writeText(dir / "d.ply", ply);
+  writeText(dir / "d.pcd", pcd);
+  for (const char* name : {"d.ply", "d.pcd"}) {
+    SCOPED_TRACE(name);
+    ScanReadStats stats;
+    const PointCloud cloud = readScan(dir / name, &stats);
+    EXPECT_EQ(stats.dropped_nonfinite, n - kept.size());
+    ASSERT_EQ(cloud.size(), kept.size());
+    ASSERT_EQ(cloud.hasTime(), std::string(name) == "d.ply");
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      const auto i = static_cast<float>(kept[k]);
+      ASSERT_EQ(cloud.points[k], Eigen::Vector3f(i, i + 0.5f, -i)) << k;
+      EXPECT_EQ(cloud.intensity[k], kept[k] % 11 == 0 ? 0.0f : 0.25f) << k;
+      if (cloud.hasTime()) {
+        EXPECT_EQ(cloud.time[k], static_cast<float>(static_cast<double>(kept[k]) / 1000)) << k;
+      }
+    }
+  }
 }
 
 TEST(ScanIo, EmptyScansAreErrors) {

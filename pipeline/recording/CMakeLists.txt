@@ -1,4 +1,5 @@
 add_library(lidarloc_recording STATIC
+  plain_decimal_lines.cpp
   scan_io.cpp
   pcd_io.cpp
   ply_io.cpp

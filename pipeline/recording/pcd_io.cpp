@@ -327,19 +327,25 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
   // character and a separator).
   const auto available = static_cast<std::size_t>(end - p);
   cloud.reserve(std::min(max_rows, (available + 1) / 2 / h.values_per_point), u.time != nullptr);
-  std::vector<float> row(h.values_per_point);
-  std::size_t rows = 0, line_no = first_line;
+  // Rows are read a batch at a time and then appended (see parseAsciiVertices in ply_io.cpp).
+  constexpr std::size_t kBatchRows = 256;
+  const std::size_t values = h.values_per_point;
+  auto index = [](const PcdField* f) { return f ? static_cast<int>(f->value_index) : -1; };
+  const RowLayout layout{values, index(u.x), index(u.y), index(u.z), index(u.intensity), index(u.time)};
+  std::vector<float> batch(kBatchRows * values);
+  std::size_t in_batch = 0, rows = 0, line_no = first_line;
   while (p < end) {
     ++line_no;
+    float* row = batch.data() + in_batch * values;
     std::size_t n = 0;
-    if (parsePlainDecimalLine(file, p, end, row.size(), row.data())) {
-      n = row.size();
+    __builtin_prefetch(p + 1024);  // a line 1 KB on: 2-5 % faster on one core here
+    if (parsePlainDecimalLine(file, p, end, values, row)) {
+      n = values;
     } else {
       while (true) {
         while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
         if (p >= end || *p == '\n') break;
-        if (n == row.size())
-          throw InputError(path, line_no, "more than " + std::to_string(row.size()) + " values in a row");
+        if (n == values) throw InputError(path, line_no, "more than " + std::to_string(values) + " values in a row");
         if (!parseNumberToken(p, end, row[n]))
           throw InputError(path, line_no, "not a number: value " + std::to_string(n + 1) + " of the row");
         ++n;
@@ -347,14 +353,16 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
       if (p < end) ++p;
     }
     if (n == 0) continue;
-    if (n != row.size())
-      throw InputError(path, line_no, "expected " + std::to_string(row.size()) + " values, got " + std::to_string(n));
+    if (n != values)
+      throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(n));
     if (++rows > max_rows)
       throw InputError(path, line_no, "more rows than the header's POINTS " + std::to_string(h.points));
-    const float t = u.time ? row[u.time->value_index] : 0.0f;
-    appendPoint(cloud, row[u.x->value_index], row[u.y->value_index], row[u.z->value_index],
-                u.intensity ? row[u.intensity->value_index] : 0.0f, u.time ? &t : nullptr, dropped);
+    if (++in_batch == kBatchRows) {
+      appendRows(cloud, batch.data(), in_batch, layout, dropped);
+      in_batch = 0;
+    }
   }
+  appendRows(cloud, batch.data(), in_batch, layout, dropped);
   return rows;
 }
 

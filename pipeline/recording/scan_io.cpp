@@ -12,9 +12,6 @@
 #include <system_error>
 #include <vector>
 
-#if defined(__x86_64__)
-#include <emmintrin.h>
-#endif
 #include <fast_float/fast_float.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -89,10 +86,6 @@ bool endsToken(const char* p, const char* end) {
   return p == end || *p == ' ' || *p == '\t' || *p == '\r' || *p == '\n';
 }
 
-// Exact in a double: 10^15 < 2^53.
-constexpr double kPowersOfTen[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                   1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
-
 // [-]digits[.digits] with at most 15 digits, the common token: its digits are exact in
 // a double, and so is 10^k for k <= 15, so one division gives the correctly rounded
 // value, the one fast_float gives (Clinger's fast path), with less work: ASCII PLY
@@ -137,115 +130,6 @@ bool parseNumberToken(const char*& p, const char* end, float& value) {
   if (!parseNumberToken(p, end, v)) return false;
   value = static_cast<float>(v);  // beyond float's range: +-inf
   return true;
-}
-
-#if defined(__x86_64__)
-namespace {
-
-__m128i loadSixteen(const void* q) { return _mm_loadu_si128(static_cast<const __m128i*>(q)); }
-
-// Bit i set where byte i of the 64 at p is of the class.
-struct ByteClasses {
-  std::uint64_t space = 0, newline = 0, dot = 0, minus = 0, digit = 0;
-};
-
-ByteClasses classifySixtyFourBytes(const char* p) {
-  ByteClasses c;
-  const __m128i space = _mm_set1_epi8(' '), newline = _mm_set1_epi8('\n'), dot = _mm_set1_epi8('.'),
-                minus = _mm_set1_epi8('-'), below_zero = _mm_set1_epi8('0' - 1), above_nine = _mm_set1_epi8('9' + 1);
-  for (int block = 0; block < 4; ++block) {
-    const __m128i bytes = loadSixteen(p + 16 * block);
-    auto bits = [&](__m128i matches) {
-      return std::uint64_t{static_cast<std::uint16_t>(_mm_movemask_epi8(matches))} << (16 * block);
-    };
-    c.space |= bits(_mm_cmpeq_epi8(bytes, space));
-    c.newline |= bits(_mm_cmpeq_epi8(bytes, newline));
-    c.dot |= bits(_mm_cmpeq_epi8(bytes, dot));
-    c.minus |= bits(_mm_cmpeq_epi8(bytes, minus));
-    c.digit |= bits(_mm_and_si128(_mm_cmpgt_epi8(bytes, below_zero), _mm_cmplt_epi8(bytes, above_nine)));
-  }
-  return c;
-}
-
-// 16 bytes loaded at kRising + n have their n high bytes set; at kFalling + 16 - n, their
-// n low bytes.
-constexpr unsigned char kRising[32] = {0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,
-                                       0,    0,    0,    0,    0,    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
-                                       0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF};
-constexpr unsigned char kFalling[32] = {0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
-                                        0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0,    0,    0,    0,    0,    0,
-                                        0,    0,    0,    0,    0,    0,    0,    0,    0,    0};
-
-// The digits of the `length` (at most 16) characters that end at token_end, as one
-// integer: all but a dot `dot` characters into them (-1: no dot).
-// The 16 bytes that end with the token are loaded, those before it cleared and the
-// digits before the dot moved up a byte onto it, so that the digits end in the top
-// byte with zeros below them; then they are added up.
-std::uint64_t mantissaOfToken(const char* token_end, int length, int dot) {
-  __m128i digits = _mm_xor_si128(loadSixteen(token_end - 16), _mm_set1_epi8('0'));
-  digits = _mm_and_si128(digits, loadSixteen(kRising + length));
-  const int dot_byte = dot >= 0 ? 16 - length + dot : 0;  // without a dot, byte 0 holds no digit
-  const __m128i before_dot = loadSixteen(kFalling + 16 - dot_byte);
-  const __m128i through_dot = loadSixteen(kFalling + 15 - dot_byte);
-  digits = _mm_or_si128(_mm_andnot_si128(through_dot, digits), _mm_slli_si128(_mm_and_si128(digits, before_dot), 1));
-  // Digit pairs, quads and halves added up in 16- and 32-bit lanes (the first digit of a
-  // pair is its low byte).
-  const __m128i pairs = _mm_add_epi16(_mm_mullo_epi16(_mm_and_si128(digits, _mm_set1_epi16(0xFF)), _mm_set1_epi16(10)),
-                                      _mm_srli_epi16(digits, 8));
-  const __m128i quads = _mm_madd_epi16(pairs, _mm_set1_epi32(100 | (1 << 16)));
-  const __m128i halves = _mm_madd_epi16(_mm_packs_epi32(quads, quads), _mm_set1_epi32(10000 | (1 << 16)));
-  const auto first = static_cast<std::uint32_t>(_mm_cvtsi128_si32(halves));
-  const auto second = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_srli_si128(halves, 4)));
-  return std::uint64_t{first} * 100000000 + second;
-}
-
-}  // namespace
-#endif
-
-bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row) {
-#if defined(__x86_64__)
-  // Where the line's bytes are classified at once, every token's bounds are known before
-  // any is read: the tokens are read side by side instead of each waiting for the
-  // previous one's last digit, and nothing branches on a token's length. ASCII PLY
-  // reads about 1.8 times as fast on one core (see the README).
-  // The 16 bytes that end with a token are loaded: up to 15 bytes before the line.
-  if (end - p < 64 || p - readable < 15 || values == 0 || values > 32) return false;
-  const ByteClasses c = classifySixtyFourBytes(p);
-  if (c.newline == 0 || (c.newline & 1)) return false;
-  const int length = __builtin_ctzll(c.newline);
-  const std::uint64_t line = (std::uint64_t{1} << length) - 1;
-  const std::uint64_t space = c.space & line, dot = c.dot & line, minus = c.minus & line;
-  const std::uint64_t token_starts = ((space << 1) | 1) & line;
-  if (((c.digit | space | dot | minus) & line) != line || (space & 1) || (space >> (length - 1)) ||
-      (space & (space << 1)) || (minus & ~token_starts))
-    return false;
-  std::uint64_t spaces_left = space;
-  int begin = 0;
-  for (std::size_t k = 0; k < values; ++k) {
-    const bool last = k + 1 == values;
-    if ((spaces_left == 0) != last) return false;  // not `values` tokens
-    const int finish = last ? length : __builtin_ctzll(spaces_left);
-    spaces_left &= spaces_left - 1;
-    const std::uint64_t token_dot = dot & (((std::uint64_t{1} << finish) - 1) & ~((std::uint64_t{1} << begin) - 1));
-    const int negative = static_cast<int>((minus >> begin) & 1);
-    const int dot_at = token_dot ? __builtin_ctzll(token_dot) : finish;
-    const int token_length = finish - begin - negative;
-    const int digits = token_dot ? token_length - 1 : token_length;
-    if ((token_dot & (token_dot - 1)) || digits == 0 || digits > 15) return false;
-    const int fraction_digits = token_dot ? finish - dot_at - 1 : 0;
-    // As parsePlainDecimal: exact digits, one correctly rounded division.
-    const double magnitude =
-        static_cast<double>(mantissaOfToken(p + finish, token_length, token_dot ? dot_at - begin - negative : -1)) /
-        kPowersOfTen[fraction_digits];
-    row[k] = static_cast<float>(negative ? -magnitude : magnitude);
-    begin = finish + 1;
-  }
-  p += length + 1;
-  return true;
-#else
-  (void)readable, (void)p, (void)end, (void)values, (void)row;
-  return false;
-#endif
 }
 
 namespace {
@@ -322,6 +206,29 @@ void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, 
   cloud.points.emplace_back(x, y, z);
   cloud.intensity.push_back(std::isfinite(intensity) ? intensity : 0.0f);
   if (time) cloud.time.push_back(*time);
+}
+
+void appendRows(PointCloud& cloud, const float* rows, std::size_t count, const RowLayout& layout,
+                std::size_t& dropped) {
+  // Every row is written at the end, which moves on past finite points only: no
+  // push_back's capacity check and no branch a point.
+  const std::size_t first = cloud.size();
+  cloud.points.resize(first + count);
+  cloud.intensity.resize(first + count);
+  if (layout.time >= 0) cloud.time.resize(first + count);
+  std::size_t kept = first;
+  for (const float* row = rows; row < rows + count * layout.values; row += layout.values) {
+    const float x = row[layout.x], y = row[layout.y], z = row[layout.z];
+    const float intensity = layout.intensity >= 0 ? row[layout.intensity] : 0.0f;
+    cloud.points[kept] = {x, y, z};
+    cloud.intensity[kept] = std::isfinite(intensity) ? intensity : 0.0f;
+    if (layout.time >= 0) cloud.time[kept] = row[layout.time];
+    kept += std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
+  }
+  dropped += first + count - kept;
+  cloud.points.resize(kept);
+  cloud.intensity.resize(kept);
+  if (layout.time >= 0) cloud.time.resize(kept);
 }
 
 std::size_t checkedProduct(std::size_t a, std::size_t b, const fs::path& path, const char* what) {

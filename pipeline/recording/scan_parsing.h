@@ -41,6 +41,10 @@ std::uintmax_t fileSize(const std::filesystem::path& path);
 // Scan headers are far shorter than this.
 inline constexpr std::size_t kHeaderBytes = 1 << 20;
 
+// Exact in a double: 10^15 < 2^53.
+inline constexpr double kPowersOfTen[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                          1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+
 // Parses the number at p (a decimal, "nan" or "inf", optionally signed) that ends at
 // whitespace or `end`, and moves p past it. False when the token is not a number.
 // Values beyond float's range become +-inf (dropped later as non-finite).
@@ -55,6 +59,14 @@ bool parseNumberToken(const char*& p, const char* end, double& value);
 // moved, for any other line: the caller then reads it token by token, which reports
 // what is wrong with it.
 bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row);
+// It reads with the fastest of these the CPU has (x86-64 only; tests read with each):
+// SSE2, and AVX-512 with VBMI2 and VPOPCNTDQ (Ice Lake, Zen 4 and later) for lines of up
+// to 8 values. All in plain_decimal_lines.cpp.
+enum class LineReader { kSse2, kAvx512 };
+bool lineReaderAvailable(LineReader reader);
+// With a reader lineReaderAvailable() names.
+bool parsePlainDecimalLine(LineReader reader, const char* readable, const char*& p, const char* end, std::size_t values,
+                           float* row);
 
 // ASCII bodies are parsed in parallel, in chunks that start at line starts.
 struct LineChunk {
@@ -76,6 +88,13 @@ std::optional<PointCloud> parseChunks(const std::vector<LineChunk>& chunks, std:
 // Appends a point unless it is non-finite (then counts it).
 void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, const float* time,
                  std::size_t& dropped);
+// The same for `count` rows of `values` floats: x, y and z at those indices, intensity and
+// time where their index is not negative.
+struct RowLayout {
+  std::size_t values;
+  int x, y, z, intensity, time;
+};
+void appendRows(PointCloud& cloud, const float* rows, std::size_t count, const RowLayout& layout, std::size_t& dropped);
 
 // a * b, or InputError naming the file and what overflowed.
 std::size_t checkedProduct(std::size_t a, std::size_t b, const std::filesystem::path& path, const char* what);
