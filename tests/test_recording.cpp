@@ -264,7 +264,7 @@ void expectLinesReadAsTheirTokens(scan_parsing::LineReader reader) {
 
 TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
   using scan_parsing::LineReader;
-  for (const LineReader reader : {LineReader::kSse2, LineReader::kAvx512}) {
+  for (const LineReader reader : {LineReader::kSse2, LineReader::kAvx2, LineReader::kAvx512}) {
     if (!scan_parsing::lineReaderAvailable(reader)) {
       std::cout << "line reader " << static_cast<int>(reader) << " not on this CPU: not tested\n";
       continue;

@@ -1,5 +1,6 @@
 // Reading a line of plain decimals in one pass over its bytes: SSE2 on every x86-64
 // CPU, AVX-512 where the CPU has it (see scan_parsing.h).
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -110,6 +111,134 @@ bool parseLineSse2(const char*& p, std::size_t values, float* row) {
   return true;
 }
 
+// ---------------------------------------------------------------- AVX2
+#define LIDARLOC_AVX2_LINE_READER __attribute__((target("avx2,bmi,bmi2,popcnt")))
+
+// pshufb controls that take a token's digits out of the 16 bytes ending with it, right-
+// aligned with zeros before them: [digits][f][byte], f the digits after its dot (all of
+// them without a dot), those before the dot moved up a byte over it.
+struct DigitShuffles {
+  alignas(16) std::uint8_t control[16][16][16];
+};
+constexpr DigitShuffles makeDigitShuffles() {
+  DigitShuffles shuffles{};
+  for (int digits = 0; digits < 16; ++digits)
+    for (int after_dot = 0; after_dot < 16; ++after_dot)
+      for (int byte = 0; byte < 16; ++byte)
+        shuffles.control[digits][after_dot][byte] = static_cast<std::uint8_t>(after_dot > digits       ? 0x80
+                                                                              : byte >= 16 - after_dot ? byte
+                                                                              : byte >= 16 - digits    ? byte - 1
+                                                                                                       : 0x80);
+  return shuffles;
+}
+constexpr DigitShuffles kDigitShuffles = makeDigitShuffles();
+
+// 10^k, and -10^k at k + 16: a division by it gives the token's sign too.
+constexpr double kSignedPowersOfTen[32] = {1e0,  1e1,  1e2,  1e3,  1e4,   1e5,   1e6,   1e7,   1e8,   1e9,  1e10,
+                                           1e11, 1e12, 1e13, 1e14, 1e15,  -1e0,  -1e1,  -1e2,  -1e3,  -1e4, -1e5,
+                                           -1e6, -1e7, -1e8, -1e9, -1e10, -1e11, -1e12, -1e13, -1e14, -1e15};
+
+// Bit i set where byte i of the 64 in (low, high) equals c.
+LIDARLOC_AVX2_LINE_READER std::uint64_t bytesEqual(__m256i low, __m256i high, char c) {
+  const __m256i wanted = _mm256_set1_epi8(c);
+  return std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(low, wanted)))} |
+         std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(high, wanted)))} << 32;
+}
+
+// Where a token ends and which shuffle and power of ten read it.
+struct TokenPlan {
+  unsigned end;
+  const std::uint8_t* shuffle;
+  unsigned power;
+};
+
+// Tokens k and k + 1, one in each 128-bit lane: the first 8 of their 16 right-aligned
+// digits as an integer in 32-bit element 0 of the lane, the last 8 in element 1.
+LIDARLOC_AVX2_LINE_READER __m256i tokenPairOctets(const char* line, const TokenPlan* plan) {
+  const __m256i bytes = _mm256_set_m128i(_mm_loadu_si128(reinterpret_cast<const __m128i*>(line + plan[1].end - 16)),
+                                         _mm_loadu_si128(reinterpret_cast<const __m128i*>(line + plan[0].end - 16)));
+  const __m256i control = _mm256_set_m128i(_mm_load_si128(reinterpret_cast<const __m128i*>(plan[1].shuffle)),
+                                           _mm_load_si128(reinterpret_cast<const __m128i*>(plan[0].shuffle)));
+  const __m256i digits = _mm256_shuffle_epi8(_mm256_sub_epi8(bytes, _mm256_set1_epi8('0')), control);
+  const __m256i pairs = _mm256_maddubs_epi16(digits, _mm256_set1_epi16(10 | (1 << 8)));
+  const __m256i quads = _mm256_madd_epi16(pairs, _mm256_set1_epi32(100 | (1 << 16)));
+  return _mm256_madd_epi16(_mm256_packus_epi32(quads, quads), _mm256_set1_epi32(10000 | (1 << 16)));
+}
+
+// The tokens' bounds, digit counts and signs from the line's byte masks, one bit scan
+// a token; then four tokens at a time: digits by a shuffle a token, added up side by
+// side, one division for the four.
+LIDARLOC_AVX2_LINE_READER bool parseLineAvx2(const char*& p, std::size_t values, float* row) {
+  const __m256i low = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  const __m256i high = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32));
+  const std::uint64_t newline = bytesEqual(low, high, '\n');
+  if (newline == 0 || (newline & 1)) return false;
+  const auto length = static_cast<unsigned>(_tzcnt_u64(newline));
+  const std::uint64_t line = _bzhi_u64(~std::uint64_t{0}, length);
+  const __m256i nine = _mm256_set1_epi8(9);
+  const __m256i low_digits = _mm256_sub_epi8(low, _mm256_set1_epi8('0'));
+  const __m256i high_digits = _mm256_sub_epi8(high, _mm256_set1_epi8('0'));
+  const std::uint64_t digit =
+      (std::uint64_t{static_cast<std::uint32_t>(
+           _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(low_digits, nine), low_digits)))} |
+       std::uint64_t{static_cast<std::uint32_t>(
+           _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(high_digits, nine), high_digits)))}
+           << 32) &
+      line;
+  const std::uint64_t space = bytesEqual(low, high, ' ') & line, dot = bytesEqual(low, high, '.') & line;
+  const std::uint64_t minus = bytesEqual(low, high, '-') & line;
+  const std::uint64_t token_ends = space | (std::uint64_t{1} << length);
+  const std::uint64_t from_dots = token_ends - dot;  // as in parseLineAvx512
+  const std::uint64_t after_dot = from_dots & digit;
+  if ((digit | space | dot | minus) != line || (minus & ~((space << 1) | 1)) || (from_dots & dot) != dot ||
+      static_cast<std::size_t>(_mm_popcnt_u64(space)) + 1 != values)
+    return false;
+
+  // Past the last token: the line's first 16 bytes, read as no digits.
+  TokenPlan plan[8];
+  for (TokenPlan& token : plan) token = {16, &kDigitShuffles.control[0][0][0], 0};
+  std::uint64_t ends_left = token_ends;
+  unsigned start = 0;
+  for (std::size_t k = 0; k < values; ++k) {
+    const auto end = static_cast<unsigned>(_tzcnt_u64(ends_left));
+    ends_left = _blsr_u64(ends_left);
+    const std::uint64_t token = _bzhi_u64(~std::uint64_t{0}, end) & ~_bzhi_u64(~std::uint64_t{0}, start);
+    const auto digits = static_cast<unsigned>(_mm_popcnt_u64(digit & token));
+    const auto fraction = static_cast<unsigned>(_mm_popcnt_u64(after_dot & token));
+    // 1 to 15 digits: exact in a double, and so is 10^15.
+    if (digits - 1 > 14) return false;
+    const unsigned shifted = (dot & token) ? fraction : digits;
+    plan[k] = {end, &kDigitShuffles.control[digits][shifted][0],
+               fraction + 16 * static_cast<unsigned>((minus >> start) & 1)};
+    start = end + 1;
+  }
+
+  for (std::size_t first = 0; first < values; first += 4) {
+    const TokenPlan* four = plan + first;
+    const std::size_t count = std::min<std::size_t>(4, values - first);
+    const __m256i second_pair = count > 2 ? tokenPairOctets(p, four + 2) : _mm256_setzero_si256();
+    // Elements 0-3: each token's first 8 digits; 4-7: its last 8.
+    const __m256i octets = _mm256_permutevar8x32_epi32(_mm256_unpacklo_epi64(tokenPairOctets(p, four), second_pair),
+                                                       _mm256_set_epi32(7, 3, 5, 1, 6, 2, 4, 0));
+    // Exact: fewer than 16 digits in all.
+    const __m256d mantissas =
+        _mm256_add_pd(_mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(octets)), _mm256_set1_pd(1e8)),
+                      _mm256_cvtepi32_pd(_mm256_extracti128_si256(octets, 1)));
+    const __m256d powers = _mm256_set_pd(kSignedPowersOfTen[four[3].power], kSignedPowersOfTen[four[2].power],
+                                         kSignedPowersOfTen[four[1].power], kSignedPowersOfTen[four[0].power]);
+    const __m128 read = _mm256_cvtpd_ps(_mm256_div_pd(mantissas, powers));
+    if (count == 4) {
+      _mm_storeu_ps(row + first, read);
+    } else {
+      const __m128i lanes = _mm_cmpgt_epi32(_mm_set1_epi32(static_cast<int>(count)), _mm_set_epi32(3, 2, 1, 0));
+      _mm_maskstore_ps(row + first, lanes, read);
+    }
+  }
+  p += length + 1;
+  return true;
+}
+
+// ---------------------------------------------------------------- AVX-512
 // GCC 12.0-12.2's AVX-512 intrinsics pass a deliberately uninitialized operand where
 // every lane is written, which -Wmaybe-uninitialized reports where they are inlined.
 #pragma GCC diagnostic push
@@ -212,6 +341,9 @@ LIDARLOC_AVX512_LINE_READER bool parseLineAvx512(const char*& p, std::size_t val
 bool lineReaderAvailable(LineReader reader) {
   if (reader == LineReader::kSse2) return true;
   __builtin_cpu_init();
+  if (reader == LineReader::kAvx2)
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2") &&
+           __builtin_cpu_supports("popcnt");
   return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
          __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") &&
          __builtin_cpu_supports("avx512vbmi2") && __builtin_cpu_supports("avx512vpopcntdq") &&
@@ -223,12 +355,14 @@ bool parsePlainDecimalLine(LineReader reader, const char* readable, const char*&
   // The SSE2 reader loads the 16 bytes that end with a token: up to 15 before the line.
   if (end - p < 64 || p - readable < 15 || values == 0 || values > 32) return false;
   if (reader == LineReader::kAvx512 && values <= 8) return parseLineAvx512(p, values, row);
+  if (reader == LineReader::kAvx2 && values <= 8) return parseLineAvx2(p, values, row);
   return parseLineSse2(p, values, row);
 }
 
 namespace {
-const LineReader kFastestLineReader =
-    lineReaderAvailable(LineReader::kAvx512) ? LineReader::kAvx512 : LineReader::kSse2;
+const LineReader kFastestLineReader = lineReaderAvailable(LineReader::kAvx512) ? LineReader::kAvx512
+                                      : lineReaderAvailable(LineReader::kAvx2) ? LineReader::kAvx2
+                                                                               : LineReader::kSse2;
 }  // namespace
 
 bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row) {

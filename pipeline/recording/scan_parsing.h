@@ -60,9 +60,9 @@ bool parseNumberToken(const char*& p, const char* end, double& value);
 // what is wrong with it.
 bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row);
 // It reads with the fastest of these the CPU has (x86-64 only; tests read with each):
-// SSE2, and AVX-512 with VBMI2 and VPOPCNTDQ (Ice Lake, Zen 4 and later) for lines of up
-// to 8 values. All in plain_decimal_lines.cpp.
-enum class LineReader { kSse2, kAvx512 };
+// SSE2; for lines of up to 8 values AVX2 (Haswell, Zen and later) and AVX-512 with VBMI2
+// and VPOPCNTDQ (Ice Lake, Zen 4 and later). All in plain_decimal_lines.cpp.
+enum class LineReader { kSse2, kAvx2, kAvx512 };
 bool lineReaderAvailable(LineReader reader);
 // With a reader lineReaderAvailable() names.
 bool parsePlainDecimalLine(LineReader reader, const char* readable, const char*& p, const char* end, std::size_t values,
