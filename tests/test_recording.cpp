@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/carla.h"
@@ -430,6 +431,59 @@ TEST(ScanIo, NonFinitePointsAreDroppedAcrossRowBatches) {
       EXPECT_EQ(cloud.intensity[k], kept[k] % 11 == 0 ? 0.0f : 0.25f) << k;
       if (cloud.hasTime()) {
         EXPECT_EQ(cloud.time[k], static_cast<float>(static_cast<double>(kept[k]) / 1000)) << k;
+      }
+    }
+  }
+}
+
+// Every binary reader writes points in place: a point with a non-finite coordinate
+// anywhere is dropped, and every other keeps its own intensity (0 where non-finite) and time.
+TEST(ScanIo, NonFinitePointsAreDroppedByEveryBinaryReader) {
+  const fs::path dir = test::scratchDir();
+  PointCloud written = makeCloud(1000, true), expected;
+  for (std::size_t i = 0; i < written.size(); ++i) {
+    if (i % 7 == 3) written.points[i].x() = std::nanf("");
+    if (i % 13 == 5) written.points[i].z() = -std::numeric_limits<float>::infinity();
+    if (i % 11 == 0) written.intensity[i] = std::nanf("");
+    if (!written.points[i].allFinite()) continue;
+    expected.points.push_back(written.points[i]);
+    expected.intensity.push_back(std::isfinite(written.intensity[i]) ? written.intensity[i] : 0.0f);
+    expected.time.push_back(written.time[i]);
+  }
+  writePly(dir / "float32.ply", written, PlyFormat::BinaryLittleEndian);
+  writePcd(dir / "float32.pcd", written);
+  std::string doubles = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(written.size()) +
+                        "\nproperty double x\nproperty double y\nproperty double z\nproperty double intensity\n"
+                        "property double time\nend_header\n";
+  std::string bin;
+  pcl::PointCloud<pcl::PointXYZI> pcl_cloud;
+  for (std::size_t i = 0; i < written.size(); ++i) {
+    const Eigen::Vector3f& q = written.points[i];
+    for (const double v :
+         {double{q.x()}, double{q.y()}, double{q.z()}, double{written.intensity[i]}, double{written.time[i]}})
+      doubles.append(reinterpret_cast<const char*>(&v), sizeof v);
+    const float kitti[4] = {q.x(), q.y(), q.z(), written.intensity[i]};
+    bin.append(reinterpret_cast<const char*>(kitti), sizeof kitti);
+    pcl::PointXYZI point;
+    point.x = q.x(), point.y = q.y(), point.z = q.z(), point.intensity = written.intensity[i];
+    pcl_cloud.push_back(point);
+  }
+  writeText(dir / "doubles.ply", doubles);
+  writeText(dir / "kitti.bin", bin);
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed((dir / "compressed.pcd").string(), pcl_cloud), 0);
+  for (const char* name : {"float32.ply", "float32.pcd", "doubles.ply", "kitti.bin", "compressed.pcd"}) {
+    SCOPED_TRACE(name);
+    ScanReadStats stats;
+    const PointCloud cloud = readScan(dir / name, &stats);
+    EXPECT_EQ(stats.dropped_nonfinite, written.size() - expected.size());
+    ASSERT_EQ(cloud.size(), expected.size());
+    const bool with_time = cloud.hasTime();
+    EXPECT_EQ(with_time, std::string(name).find("ply") != std::string::npos || std::string(name) == "float32.pcd");
+    for (std::size_t k = 0; k < cloud.size(); ++k) {
+      ASSERT_EQ(cloud.points[k], expected.points[k]) << k;
+      ASSERT_EQ(cloud.intensity[k], expected.intensity[k]) << k;
+      if (with_time) {
+        ASSERT_EQ(cloud.time[k], expected.time[k]) << k;
       }
     }
   }

@@ -233,12 +233,11 @@ UsedFields usedFields(const PcdHeader& h) {
 // decompression): value of field f of point i at base + soa_offset(f) + i * stride(f).
 template <class Value>
 void appendEach(PointCloud& cloud, const PcdHeader& h, const UsedFields& u, Value value, std::size_t& dropped) {
-  cloud.reserve(h.points, u.time != nullptr);
-  for (std::size_t i = 0; i < h.points; ++i) {
-    const float t = u.time ? value(u.time, i) : 0.0f;
-    appendPoint(cloud, value(u.x, i), value(u.y, i), value(u.z, i), u.intensity ? value(u.intensity, i) : 0.0f,
-                u.time ? &t : nullptr, dropped);
-  }
+  PointAppender append(cloud, h.points, u.time != nullptr);
+  for (std::size_t i = 0; i < h.points; ++i)
+    append.add(value(u.x, i), value(u.y, i), value(u.z, i), u.intensity ? value(u.intensity, i) : 0.0f,
+               u.time ? value(u.time, i) : 0.0f);
+  append.finish(dropped);
 }
 
 void appendStored(PointCloud& cloud, const PcdHeader& h, const char* data, bool field_major, std::size_t& dropped) {

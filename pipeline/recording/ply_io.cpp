@@ -202,8 +202,7 @@ void parseVertexTokens(const fs::path& path, const PlyHeader& h, const char*& p,
 std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* file, const char* p,
                                const char* end, std::size_t first_line, std::size_t count, PointCloud& cloud,
                                std::size_t& dropped) {
-  // Lines are read into rows a batch at a time and the batch appended in one pass
-  // (appendRows), with no push_back a point: ASCII PLY reads about a tenth faster.
+  // Lines are read into rows a batch at a time and the batch appended in one pass.
   constexpr std::size_t kBatchRows = 256;
   const std::size_t values = h.props.size();
   std::vector<float> rows(kBatchRows * values);
@@ -268,7 +267,6 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
                            std::to_string(parsed));
   } else {
     const bool swap = h.format == "binary_big_endian";
-    cloud.reserve(vertices, ti >= 0);
     const char* body = file.data() + pos;
     auto isFloat32 = [&](int k) { return k < 0 || (props[k].kind == 'f' && props[k].size == 4); };
     if (!swap && isFloat32(xi) && isFloat32(yi) && isFloat32(zi) && isFloat32(ii) && isFloat32(ti)) {
@@ -279,20 +277,22 @@ PointCloud readPly(const fs::path& path, std::size_t& dropped) {
         std::memcpy(&value, vertex + offsets[k], 4);
         return value;
       };
+      PointAppender append(cloud, vertices, ti >= 0);
       for (std::size_t v = 0; v < vertices; ++v) {
         const char* vertex = body + v * stride;
-        const float t = ti >= 0 ? load(vertex, ti) : 0.0f;
-        appendPoint(cloud, load(vertex, xi), load(vertex, yi), load(vertex, zi), ii >= 0 ? load(vertex, ii) : 0.0f,
-                    ti >= 0 ? &t : nullptr, dropped);
+        append.add(load(vertex, xi), load(vertex, yi), load(vertex, zi), ii >= 0 ? load(vertex, ii) : 0.0f,
+                   ti >= 0 ? load(vertex, ti) : 0.0f);
       }
+      append.finish(dropped);
     } else {
       auto value = [&](const char* vertex, int k) { return plyBinaryValue(vertex + offsets[k], props[k], swap); };
+      PointAppender append(cloud, vertices, ti >= 0);
       for (std::size_t v = 0; v < vertices; ++v) {
         const char* vertex = body + v * stride;
-        const float t = ti >= 0 ? value(vertex, ti) : 0.0f;
-        appendPoint(cloud, value(vertex, xi), value(vertex, yi), value(vertex, zi), ii >= 0 ? value(vertex, ii) : 0.0f,
-                    ti >= 0 ? &t : nullptr, dropped);
+        append.add(value(vertex, xi), value(vertex, yi), value(vertex, zi), ii >= 0 ? value(vertex, ii) : 0.0f,
+                   ti >= 0 ? value(vertex, ti) : 0.0f);
       }
+      append.finish(dropped);
     }
   }
   return cloud;

@@ -197,38 +197,13 @@ std::optional<PointCloud> parseChunks(const std::vector<LineChunk>& chunks, std:
   return cloud;
 }
 
-void appendPoint(PointCloud& cloud, float x, float y, float z, float intensity, const float* time,
-                 std::size_t& dropped) {
-  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
-    ++dropped;
-    return;
-  }
-  cloud.points.emplace_back(x, y, z);
-  cloud.intensity.push_back(std::isfinite(intensity) ? intensity : 0.0f);
-  if (time) cloud.time.push_back(*time);
-}
-
 void appendRows(PointCloud& cloud, const float* rows, std::size_t count, const RowLayout& layout,
                 std::size_t& dropped) {
-  // Every row is written at the end, which moves on past finite points only: no
-  // push_back's capacity check and no branch a point.
-  const std::size_t first = cloud.size();
-  cloud.points.resize(first + count);
-  cloud.intensity.resize(first + count);
-  if (layout.time >= 0) cloud.time.resize(first + count);
-  std::size_t kept = first;
-  for (const float* row = rows; row < rows + count * layout.values; row += layout.values) {
-    const float x = row[layout.x], y = row[layout.y], z = row[layout.z];
-    const float intensity = layout.intensity >= 0 ? row[layout.intensity] : 0.0f;
-    cloud.points[kept] = {x, y, z};
-    cloud.intensity[kept] = std::isfinite(intensity) ? intensity : 0.0f;
-    if (layout.time >= 0) cloud.time[kept] = row[layout.time];
-    kept += std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
-  }
-  dropped += first + count - kept;
-  cloud.points.resize(kept);
-  cloud.intensity.resize(kept);
-  if (layout.time >= 0) cloud.time.resize(kept);
+  PointAppender append(cloud, count, layout.time >= 0);
+  for (const float* row = rows; row < rows + count * layout.values; row += layout.values)
+    append.add(row[layout.x], row[layout.y], row[layout.z], layout.intensity >= 0 ? row[layout.intensity] : 0.0f,
+               layout.time >= 0 ? row[layout.time] : 0.0f);
+  append.finish(dropped);
 }
 
 std::size_t checkedProduct(std::size_t a, std::size_t b, const fs::path& path, const char* what) {
@@ -256,12 +231,13 @@ PointCloud readBin(const fs::path& path, std::size_t& dropped) {
   const std::string& data = file.bytes();
   const std::size_t n = binPoints(path, data.size());
   PointCloud cloud;
-  cloud.reserve(n, false);
+  scan_parsing::PointAppender append(cloud, n, false);
   for (std::size_t i = 0; i < n; ++i) {
     float v[4];
     std::memcpy(v, data.data() + 16 * i, 16);
-    scan_parsing::appendPoint(cloud, v[0], v[1], v[2], v[3], nullptr, dropped);
+    append.add(v[0], v[1], v[2], v[3], 0.0f);
   }
+  append.finish(dropped);
   return cloud;
 }
 
