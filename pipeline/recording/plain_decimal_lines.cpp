@@ -241,8 +241,10 @@ LIDARLOC_AVX2_LINE_READER bool parseLineAvx2(const char*& p, std::size_t values,
 // ---------------------------------------------------------------- AVX-512
 // GCC 12.0-12.2's AVX-512 intrinsics pass a deliberately uninitialized operand where
 // every lane is written, which -Wmaybe-uninitialized reports where they are inlined.
+#if !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #define LIDARLOC_AVX512_LINE_READER \
   __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,avx512vbmi2,avx512vpopcntdq,bmi,bmi2,popcnt")))
 
@@ -334,7 +336,9 @@ LIDARLOC_AVX512_LINE_READER bool parseLineAvx512(const char*& p, std::size_t val
   p += length + 1;
   return true;
 }
+#if !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 }  // namespace
 
