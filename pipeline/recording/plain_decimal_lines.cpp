@@ -1,5 +1,5 @@
 // Reading a line of plain decimals in one pass over its bytes: SSE2 on every x86-64
-// CPU, AVX-512 where the CPU has it (see scan_parsing.h).
+// CPU, AVX2 or AVX-512 where the CPU has it (see scan_parsing.h).
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +21,33 @@ __m128i loadSixteen(const void* q) { return _mm_loadu_si128(static_cast<const __
 struct ByteClasses {
   std::uint64_t space = 0, newline = 0, dot = 0, minus = 0, digit = 0;
 };
+
+// A line's byte classes, limited to it, where it is `values` tokens of digits with at most
+// one dot and a leading minus each and single spaces between them; the readers check each
+// token's digit count (an empty token has none).
+struct PlainLine {
+  unsigned length;  // bytes before the newline
+  std::uint64_t digit, dot, minus;
+  std::uint64_t token_ends;       // the space or newline after each token
+  std::uint64_t fraction_digits;  // the digits after a dot
+};
+
+// What the three readers accept, from the classes of the 64 bytes at the line's start.
+inline bool plainLine(const ByteClasses& c, std::size_t values, PlainLine& out) {
+  if (c.newline == 0 || (c.newline & 1)) return false;
+  const auto length = static_cast<unsigned>(__builtin_ctzll(c.newline));
+  const std::uint64_t line = (std::uint64_t{1} << length) - 1;
+  const std::uint64_t digit = c.digit & line, space = c.space & line, dot = c.dot & line, minus = c.minus & line;
+  const std::uint64_t token_ends = space | (std::uint64_t{1} << length);
+  // With at most one dot a token, ends - dots sets each dot's bits up to its token's end
+  // (and the lone end bit of a token without one); a second dot in a token clears its bit.
+  const std::uint64_t from_dots = token_ends - dot;
+  if ((digit | space | dot | minus) != line || (minus & ~((space << 1) | 1)) || (from_dots & dot) != dot ||
+      static_cast<std::size_t>(__builtin_popcountll(space)) + 1 != values)
+    return false;
+  out = {length, digit, dot, minus, token_ends, from_dots & digit};
+  return true;
+}
 
 ByteClasses classifySixtyFourBytes(const char* p) {
   ByteClasses c;
@@ -77,28 +104,19 @@ bool parseLineSse2(const char*& p, std::size_t values, float* row) {
   // any is read: the tokens are read side by side instead of each waiting for the
   // previous one's last digit, and nothing branches on a token's length. ASCII PLY
   // reads about 1.8 times as fast on one core (see the README).
-  const ByteClasses c = classifySixtyFourBytes(p);
-  if (c.newline == 0 || (c.newline & 1)) return false;
-  const int length = __builtin_ctzll(c.newline);
-  const std::uint64_t line = (std::uint64_t{1} << length) - 1;
-  const std::uint64_t space = c.space & line, dot = c.dot & line, minus = c.minus & line;
-  const std::uint64_t token_starts = ((space << 1) | 1) & line;
-  if (((c.digit | space | dot | minus) & line) != line || (space & 1) || (space >> (length - 1)) ||
-      (space & (space << 1)) || (minus & ~token_starts))
-    return false;
-  std::uint64_t spaces_left = space;
+  PlainLine l;
+  if (!plainLine(classifySixtyFourBytes(p), values, l)) return false;
+  std::uint64_t ends_left = l.token_ends;
   int begin = 0;
   for (std::size_t k = 0; k < values; ++k) {
-    const bool last = k + 1 == values;
-    if ((spaces_left == 0) != last) return false;  // not `values` tokens
-    const int finish = last ? length : __builtin_ctzll(spaces_left);
-    spaces_left &= spaces_left - 1;
-    const std::uint64_t token_dot = dot & (((std::uint64_t{1} << finish) - 1) & ~((std::uint64_t{1} << begin) - 1));
-    const int negative = static_cast<int>((minus >> begin) & 1);
+    const int finish = __builtin_ctzll(ends_left);
+    ends_left &= ends_left - 1;
+    const std::uint64_t token_dot = l.dot & (((std::uint64_t{1} << finish) - 1) & ~((std::uint64_t{1} << begin) - 1));
+    const int negative = static_cast<int>((l.minus >> begin) & 1);
     const int dot_at = token_dot ? __builtin_ctzll(token_dot) : finish;
     const int token_length = finish - begin - negative;
     const int digits = token_dot ? token_length - 1 : token_length;
-    if ((token_dot & (token_dot - 1)) || digits == 0 || digits > 15) return false;
+    if (digits == 0 || digits > 15) return false;
     const int fraction_digits = token_dot ? finish - dot_at - 1 : 0;
     // As parsePlainDecimal: exact digits, one correctly rounded division.
     const double magnitude =
@@ -107,7 +125,7 @@ bool parseLineSse2(const char*& p, std::size_t values, float* row) {
     row[k] = static_cast<float>(negative ? -magnitude : magnitude);
     begin = finish + 1;
   }
-  p += length + 1;
+  p += l.length + 1;
   return true;
 }
 
@@ -134,9 +152,18 @@ constexpr DigitShuffles makeDigitShuffles() {
 constexpr DigitShuffles kDigitShuffles = makeDigitShuffles();
 
 // 10^k, and -10^k at k + 16: a division by it gives the token's sign too.
-constexpr double kSignedPowersOfTen[32] = {1e0,  1e1,  1e2,  1e3,  1e4,   1e5,   1e6,   1e7,   1e8,   1e9,  1e10,
-                                           1e11, 1e12, 1e13, 1e14, 1e15,  -1e0,  -1e1,  -1e2,  -1e3,  -1e4, -1e5,
-                                           -1e6, -1e7, -1e8, -1e9, -1e10, -1e11, -1e12, -1e13, -1e14, -1e15};
+struct SignedPowersOfTen {
+  double value[32];
+};
+constexpr SignedPowersOfTen makeSignedPowersOfTen() {
+  SignedPowersOfTen powers{};
+  for (int k = 0; k < 16; ++k) {
+    powers.value[k] = kPowersOfTen[k];
+    powers.value[k + 16] = -kPowersOfTen[k];
+  }
+  return powers;
+}
+constexpr SignedPowersOfTen kSignedPowersOfTen = makeSignedPowersOfTen();
 
 // Bit i set where byte i of the 64 in (low, high) equals c.
 LIDARLOC_AVX2_LINE_READER std::uint64_t bytesEqual(__m256i low, __m256i high, char c) {
@@ -171,45 +198,38 @@ LIDARLOC_AVX2_LINE_READER __m256i tokenPairOctets(const char* line, const TokenP
 LIDARLOC_AVX2_LINE_READER bool parseLineAvx2(const char*& p, std::size_t values, float* row) {
   const __m256i low = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
   const __m256i high = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32));
-  const std::uint64_t newline = bytesEqual(low, high, '\n');
-  if (newline == 0 || (newline & 1)) return false;
-  const auto length = static_cast<unsigned>(_tzcnt_u64(newline));
-  const std::uint64_t line = _bzhi_u64(~std::uint64_t{0}, length);
   const __m256i nine = _mm256_set1_epi8(9);
   const __m256i low_digits = _mm256_sub_epi8(low, _mm256_set1_epi8('0'));
   const __m256i high_digits = _mm256_sub_epi8(high, _mm256_set1_epi8('0'));
-  const std::uint64_t digit =
-      (std::uint64_t{static_cast<std::uint32_t>(
-           _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(low_digits, nine), low_digits)))} |
-       std::uint64_t{static_cast<std::uint32_t>(
-           _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(high_digits, nine), high_digits)))}
-           << 32) &
-      line;
-  const std::uint64_t space = bytesEqual(low, high, ' ') & line, dot = bytesEqual(low, high, '.') & line;
-  const std::uint64_t minus = bytesEqual(low, high, '-') & line;
-  const std::uint64_t token_ends = space | (std::uint64_t{1} << length);
-  const std::uint64_t from_dots = token_ends - dot;  // as in parseLineAvx512
-  const std::uint64_t after_dot = from_dots & digit;
-  if ((digit | space | dot | minus) != line || (minus & ~((space << 1) | 1)) || (from_dots & dot) != dot ||
-      static_cast<std::size_t>(_mm_popcnt_u64(space)) + 1 != values)
-    return false;
+  ByteClasses c;
+  c.newline = bytesEqual(low, high, '\n');
+  c.space = bytesEqual(low, high, ' ');
+  c.dot = bytesEqual(low, high, '.');
+  c.minus = bytesEqual(low, high, '-');
+  c.digit = std::uint64_t{static_cast<std::uint32_t>(
+                _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(low_digits, nine), low_digits)))} |
+            std::uint64_t{static_cast<std::uint32_t>(
+                _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_min_epu8(high_digits, nine), high_digits)))}
+                << 32;
+  PlainLine l;
+  if (!plainLine(c, values, l)) return false;
 
   // Past the last token: the line's first 16 bytes, read as no digits.
   TokenPlan plan[8];
   for (TokenPlan& token : plan) token = {16, &kDigitShuffles.control[0][0][0], 0};
-  std::uint64_t ends_left = token_ends;
+  std::uint64_t ends_left = l.token_ends;
   unsigned start = 0;
   for (std::size_t k = 0; k < values; ++k) {
     const auto end = static_cast<unsigned>(_tzcnt_u64(ends_left));
     ends_left = _blsr_u64(ends_left);
     const std::uint64_t token = _bzhi_u64(~std::uint64_t{0}, end) & ~_bzhi_u64(~std::uint64_t{0}, start);
-    const auto digits = static_cast<unsigned>(_mm_popcnt_u64(digit & token));
-    const auto fraction = static_cast<unsigned>(_mm_popcnt_u64(after_dot & token));
+    const auto digits = static_cast<unsigned>(_mm_popcnt_u64(l.digit & token));
+    const auto fraction = static_cast<unsigned>(_mm_popcnt_u64(l.fraction_digits & token));
     // 1 to 15 digits: exact in a double, and so is 10^15.
     if (digits - 1 > 14) return false;
-    const unsigned shifted = (dot & token) ? fraction : digits;
+    const unsigned shifted = (l.dot & token) ? fraction : digits;
     plan[k] = {end, &kDigitShuffles.control[digits][shifted][0],
-               fraction + 16 * static_cast<unsigned>((minus >> start) & 1)};
+               fraction + 16 * static_cast<unsigned>((l.minus >> start) & 1)};
     start = end + 1;
   }
 
@@ -224,8 +244,9 @@ LIDARLOC_AVX2_LINE_READER bool parseLineAvx2(const char*& p, std::size_t values,
     const __m256d mantissas =
         _mm256_add_pd(_mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(octets)), _mm256_set1_pd(1e8)),
                       _mm256_cvtepi32_pd(_mm256_extracti128_si256(octets, 1)));
-    const __m256d powers = _mm256_set_pd(kSignedPowersOfTen[four[3].power], kSignedPowersOfTen[four[2].power],
-                                         kSignedPowersOfTen[four[1].power], kSignedPowersOfTen[four[0].power]);
+    const __m256d powers =
+        _mm256_set_pd(kSignedPowersOfTen.value[four[3].power], kSignedPowersOfTen.value[four[2].power],
+                      kSignedPowersOfTen.value[four[1].power], kSignedPowersOfTen.value[four[0].power]);
     const __m128 read = _mm256_cvtpd_ps(_mm256_div_pd(mantissas, powers));
     if (count == 4) {
       _mm_storeu_ps(row + first, read);
@@ -234,7 +255,7 @@ LIDARLOC_AVX2_LINE_READER bool parseLineAvx2(const char*& p, std::size_t values,
       _mm_maskstore_ps(row + first, lanes, read);
     }
   }
-  p += length + 1;
+  p += l.length + 1;
   return true;
 }
 
@@ -288,41 +309,34 @@ alignas(64) constexpr std::uint8_t kByteIndex[64] = {0,  1,  2,  3,  4,  5,  6, 
 // (compress and expand), added up there, and one division for all of them.
 LIDARLOC_AVX512_LINE_READER bool parseLineAvx512(const char*& p, std::size_t values, float* row) {
   const __m512i bytes = _mm512_loadu_si512(p);
-  const std::uint64_t newline = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('\n'));
-  if (newline == 0 || (newline & 1)) return false;
-  const auto length = static_cast<unsigned>(_tzcnt_u64(newline));
-  const std::uint64_t line = _bzhi_u64(~std::uint64_t{0}, length);
   const __m512i digit_values = _mm512_sub_epi8(bytes, _mm512_set1_epi8('0'));
-  const std::uint64_t digit = _mm512_cmplt_epu8_mask(digit_values, _mm512_set1_epi8(10)) & line;
-  const std::uint64_t space = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8(' ')) & line;
-  const std::uint64_t dot = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('.')) & line;
-  const std::uint64_t minus = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('-')) & line;
-  const std::uint64_t token_ends = space | (std::uint64_t{1} << length);
-  // With at most one dot a token, ends - dots sets each dot's bits up to its token's end
-  // (and the lone end bit of a token without one); a second dot in a token clears its bit.
-  const std::uint64_t from_dots = token_ends - dot;
-  if ((digit | space | dot | minus) != line || (minus & ~((space << 1) | 1)) || (from_dots & dot) != dot ||
-      static_cast<std::size_t>(_mm_popcnt_u64(space)) + 1 != values)
-    return false;
+  ByteClasses c;
+  c.newline = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('\n'));
+  c.space = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8(' '));
+  c.dot = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('.'));
+  c.minus = _mm512_cmpeq_epi8_mask(bytes, _mm512_set1_epi8('-'));
+  c.digit = _mm512_cmplt_epu8_mask(digit_values, _mm512_set1_epi8(10));
+  PlainLine l;
+  if (!plainLine(c, values, l)) return false;
 
   const __mmask8 tokens = static_cast<__mmask8>(_bzhi_u32(0xFF, static_cast<unsigned>(values)));
   const __m512i one = _mm512_set1_epi64(1);
   const __m512i end_at = _mm512_cvtepu8_epi64(
-      _mm512_castsi512_si128(_mm512_maskz_compress_epi8(token_ends, _mm512_load_si512(kByteIndex))));
+      _mm512_castsi512_si128(_mm512_maskz_compress_epi8(l.token_ends, _mm512_load_si512(kByteIndex))));
   const __m512i below_ends = _mm512_sub_epi64(_mm512_sllv_epi64(one, end_at), one);
-  const __m512i digit_count = _mm512_maskz_mov_epi64(tokens, bitsPerToken(below_ends, digit));
+  const __m512i digit_count = _mm512_maskz_mov_epi64(tokens, bitsPerToken(below_ends, l.digit));
   // 1 to 15 digits: exact in a double, and so is 10^15.
   if (_mm512_mask_cmple_epu64_mask(tokens, _mm512_sub_epi64(digit_count, one), _mm512_set1_epi64(14)) != tokens)
     return false;
-  const __m512i fraction_digits = bitsPerToken(below_ends, from_dots & digit);
-  const __m512i negative = bitsPerToken(below_ends, minus);
+  const __m512i fraction_digits = bitsPerToken(below_ends, l.fraction_digits);
+  const __m512i negative = bitsPerToken(below_ends, l.minus);
 
   const __m128i counts = _mm512_cvtepi64_epi8(digit_count);
-  __m512i mantissas = laneMantissas(tokenLanes(_mm512_maskz_compress_epi8(digit, digit_values), counts, 0));
+  __m512i mantissas = laneMantissas(tokenLanes(_mm512_maskz_compress_epi8(l.digit, digit_values), counts, 0));
   __m512i later = _mm512_setzero_si512();
   if (values > 4) {
-    const auto fourth_end = static_cast<unsigned>(_tzcnt_u64(_pdep_u64(std::uint64_t{1} << 3, token_ends)));
-    const std::uint64_t later_digits = digit & (~std::uint64_t{0} << fourth_end);
+    const auto fourth_end = static_cast<unsigned>(_tzcnt_u64(_pdep_u64(std::uint64_t{1} << 3, l.token_ends)));
+    const std::uint64_t later_digits = l.digit & (~std::uint64_t{0} << fourth_end);
     later = laneMantissas(tokenLanes(_mm512_maskz_compress_epi8(later_digits, digit_values), counts, 1));
   }
   mantissas = _mm512_permutex2var_epi64(mantissas, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), later);
@@ -333,7 +347,7 @@ LIDARLOC_AVX512_LINE_READER bool parseLineAvx512(const char*& p, std::size_t val
   const __m512d values_read =
       _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(magnitudes), _mm512_slli_epi64(negative, 63)));
   _mm256_mask_storeu_ps(row, tokens, _mm512_cvtpd_ps(values_read));
-  p += length + 1;
+  p += l.length + 1;
   return true;
 }
 #if !defined(__clang__)
