@@ -537,16 +537,28 @@ TEST_P(BagsCli, MulranBagGivesTheFolderResults) {
                    dir / "eval2"),
       0)
       << readText(dir / "eval2.err");
-  // Every row but the measured rate.
-  const auto metrics = [](const fs::path& csv) {
-    std::string text = readText(csv);
-    const std::size_t hz = text.find("\nHz,");
-    if (hz != std::string::npos) text.erase(hz, text.find('\n', hz + 1) - hz);
+  // Every row but the measured rate and the drift's rotation: the folder's drift reads
+  // poses.txt's own matrices (rotations ~1e-6 from exact), the bag's its quaternions.
+  const auto row = [](const std::string& text, const std::string& label) {
+    const std::size_t at = text.find("\n" + label + ",");
+    return at == std::string::npos ? std::string() : text.substr(at + 1, text.find('\n', at + 1) - at - 1);
+  };
+  const auto metrics = [&](const std::string& csv) {
+    std::string text = csv;
+    for (const char* label : {"Hz", "KITTI drift rotation"})
+      if (const std::string r = row(text, label); !r.empty()) text.erase(text.find(r), r.size() + 1);
     return text;
   };
-  const std::string from_bag_metrics = metrics(dir / "eval_bag/metrics.csv");
-  EXPECT_NE(from_bag_metrics.find("ATE RMSE"), std::string::npos);
-  EXPECT_EQ(from_bag_metrics, metrics(dir / "eval_folder/metrics.csv"));
+  const std::string bag_metrics = readText(dir / "eval_bag/metrics.csv");
+  const std::string folder_metrics = readText(dir / "eval_folder/metrics.csv");
+  EXPECT_NE(bag_metrics.find("ATE RMSE"), std::string::npos);
+  EXPECT_EQ(metrics(bag_metrics), metrics(folder_metrics));
+  const auto drift_rotation = [&](const std::string& csv) {
+    const std::string r = row(csv, "KITTI drift rotation");
+    return r.empty() ? 0.0 : std::stod(r.substr(r.rfind(',') + 1));
+  };
+  EXPECT_GT(drift_rotation(bag_metrics), 0);
+  EXPECT_NEAR(drift_rotation(bag_metrics), drift_rotation(folder_metrics), 2e-3 * drift_rotation(folder_metrics));
 }
 
 std::string formatName(const ::testing::TestParamInfo<BagFormat>& info) {

@@ -123,7 +123,7 @@ TEST(EvaluationMetrics, PureOffset) {
     EXPECT_NEAR(a.scale, 1, 1e-9);
   }
   EXPECT_LT(computeRpe(gt, est, {}).translation.max, 1e-12);
-  const DriftResult drift = computeKittiDrift(gt, est, DriftOptions{{2, 5}, 10});
+  const DriftResult drift = computeKittiDrift(matricesOf(gt), matricesOf(est), DriftOptions{{2, 5}, 10});
   ASSERT_TRUE(drift.available());
   EXPECT_NEAR(drift.translation_percent, 0, 1e-9);
   // The devkit's acos((trace - 1) / 2) resolves no less than ~1e-8 rad.
@@ -172,7 +172,7 @@ TEST(EvaluationMetrics, PureYawDrift) {
   // Drift over 5 m: the devkit's last frame is the first strictly beyond 5 m (b = a + 11),
   // r_err = 11 omega / 5, t_err = 5.5 * 2 |sin(a omega / 2)| / 5; starts a = 0, 10, 20.
   // In the devkit's float precision: acos of a float cosine resolves ~5e-7 rad here.
-  const DriftResult drift = computeKittiDrift(gt, est, DriftOptions{{5}, 10});
+  const DriftResult drift = computeKittiDrift(matricesOf(gt), matricesOf(est), DriftOptions{{5}, 10});
   ASSERT_EQ(drift.segments.size(), 3u);
   double t_sum = 0;
   for (const DriftSegment& s : drift.segments) {

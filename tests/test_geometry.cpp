@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pipeline/geometry/carla.h"
@@ -69,6 +70,25 @@ TEST(Pose, TumLineRoundTrip) {
   EXPECT_TRUE(s.pose.isApprox(p, 1e-7));
   EXPECT_THROW(parseTumLine("1 2 3 4 0 0 0"), std::invalid_argument);
   EXPECT_THROW(parseTumLine("1 2 3 4 0 0 0 2"), std::invalid_argument);
+}
+
+// The TUM format's order, "timestamp tx ty tz qx qy qz qw", against values written by
+// hand: a 45 degree yaw is qz = sin(22.5 deg), qw = cos(22.5 deg). A round trip alone
+// would pass with the reader and the writer both in another order.
+TEST(Pose, TumLineIsXyzwAsTheFormatDefines) {
+  const StampedPose s = parseTumLine("7.25 1 2 3 0 0 0.3826834 0.9238795");
+  EXPECT_DOUBLE_EQ(s.timestamp, 7.25);
+  EXPECT_TRUE(s.pose.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+  EXPECT_NEAR(s.pose.linear()(0, 0), std::sqrt(0.5), 1e-6);
+  EXPECT_NEAR(s.pose.linear()(1, 0), std::sqrt(0.5), 1e-6);  // x axis turned towards +y
+  EXPECT_NEAR(s.pose.linear()(2, 2), 1, 1e-6);
+  double t, x, y, z, qx, qy, qz, qw;
+  const std::string line = toTumLine(7.25, makePose({1, 2, 3}, RollPitchYaw{0, 0, M_PI / 4}));
+  ASSERT_EQ(std::sscanf(line.c_str(), "%lf %lf %lf %lf %lf %lf %lf %lf", &t, &x, &y, &z, &qx, &qy, &qz, &qw), 8);
+  EXPECT_NEAR(qx, 0, 1e-9);
+  EXPECT_NEAR(qy, 0, 1e-9);
+  EXPECT_NEAR(qz, 0.3826834, 1e-7);
+  EXPECT_NEAR(qw, 0.9238795, 1e-7);
 }
 
 TEST(Pose, QuaternionHasNonNegativeW) {

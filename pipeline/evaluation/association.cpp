@@ -166,6 +166,8 @@ MatchedPoses matchedPoses(const Trajectory& est, const Trajectory& gt, const Ass
     const std::size_t g = a.ground_truth_index[k], e = a.estimate_index[k];
     m.ground_truth.push_back(gt.poses[g]);
     m.estimate.push_back(est.poses[e]);
+    m.ground_truth_as_written.push_back(gt.matrixAsWritten(g));
+    m.estimate_as_written.push_back(est.matrixAsWritten(e));
     m.ids.push_back(gt.hasIds() ? gt.ids[g] : est.hasIds() ? est.ids[e] : static_cast<std::int64_t>(g));
     if (times) m.timestamps.push_back(gt.hasTimestamps() ? gt.timestamps[g] : est.timestamps[e]);
   }

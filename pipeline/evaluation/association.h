@@ -42,6 +42,9 @@ Association associate(const Trajectory& estimate, const Trajectory& ground_truth
 struct MatchedPoses {
   std::vector<Pose> ground_truth;
   std::vector<Pose> estimate;
+  // The same poses as their sources wrote them (Trajectory::matrixAsWritten).
+  std::vector<Eigen::Matrix4d> ground_truth_as_written;
+  std::vector<Eigen::Matrix4d> estimate_as_written;
   std::vector<std::int64_t> ids;   // the ground truth's ids, else the estimate's, else the GT index
   std::vector<double> timestamps;  // the ground truth's, else the estimate's; empty when neither has times
   std::size_t size() const { return ground_truth.size(); }

@@ -41,7 +41,7 @@ MethodEvaluation evaluateMethod(const MethodEstimate& estimate, const GroundTrut
   m.thesis = computeThesisMetrics(m.matched.ground_truth, m.aligned_estimate);
   m.ate = computeAte(m.matched.ground_truth, m.aligned_estimate);
   m.rpe = computeRpe(m.matched.ground_truth, m.aligned_estimate, options.rpe);
-  m.drift = computeKittiDrift(m.matched.ground_truth, m.matched.estimate, options.drift);
+  m.drift = computeKittiDrift(m.matched.ground_truth_as_written, m.matched.estimate_as_written, options.drift);
 
   const Association& a = m.association;
   if (a.size() < a.estimate_poses)

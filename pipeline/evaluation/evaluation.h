@@ -33,7 +33,7 @@ struct MethodEvaluation {
   ThesisMetrics thesis;                // aligned estimate
   AteResult ate;                       // aligned estimate
   RpeResult rpe;                       // aligned estimate (with the Sim3 scale when --align sim3)
-  DriftResult drift;                   // unaligned estimate
+  DriftResult drift;                   // unaligned estimate, as written (matched.*_as_written)
   std::vector<std::string> warnings;
 };
 

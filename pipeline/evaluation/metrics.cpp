@@ -13,14 +13,22 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 
-void checkSameSize(const std::vector<Pose>& ground_truth, const std::vector<Pose>& estimate, const char* what) {
+template <typename PoseType>
+void checkSameSize(const std::vector<PoseType>& ground_truth, const std::vector<PoseType>& estimate,
+                   const char* what) {
   if (ground_truth.size() != estimate.size())
     throw Error(std::string(what) + ": " + std::to_string(ground_truth.size()) + " ground-truth poses but " +
                 std::to_string(estimate.size()) + " estimated poses (associate them first)");
 }
 
-// The relative pose error of the devkit, E = inv(inv(E_a) E_b) * (inv(G_a) G_b).
+// The relative pose error of the devkit, E = inv(inv(E_a) E_b) * (inv(G_a) G_b), of rigid
+// poses (RPE).
 Pose relativeError(const Pose& gt_a, const Pose& gt_b, const Pose& est_a, const Pose& est_b) {
+  return (est_a.inverse() * est_b).inverse() * (gt_a.inverse() * gt_b);
+}
+// The same of matrices as written, with the general inverse of the devkit's Matrix::inv.
+Eigen::Matrix4d relativeErrorAsWritten(const Eigen::Matrix4d& gt_a, const Eigen::Matrix4d& gt_b,
+                                       const Eigen::Matrix4d& est_a, const Eigen::Matrix4d& est_b) {
   return (est_a.inverse() * est_b).inverse() * (gt_a.inverse() * gt_b);
 }
 
@@ -243,10 +251,10 @@ std::vector<double> kittiSegmentLengths() { return {100, 200, 300, 400, 500, 600
 namespace {
 // The devkit's trajectoryDistances: float steps (differences of the double poses
 // rounded to float) accumulated in float.
-std::vector<float> devkitDistances(const std::vector<Pose>& poses) {
+std::vector<float> devkitDistances(const std::vector<Eigen::Matrix4d>& poses) {
   std::vector<float> d(poses.size(), 0.0f);
   for (std::size_t i = 1; i < poses.size(); ++i) {
-    const Eigen::Vector3d delta = poses[i - 1].translation() - poses[i].translation();
+    const Eigen::Vector3d delta = poses[i - 1].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>();
     const float dx = static_cast<float>(delta.x()), dy = static_cast<float>(delta.y()),
                 dz = static_cast<float>(delta.z());
     d[i] = d[i - 1] + std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -256,21 +264,19 @@ std::vector<float> devkitDistances(const std::vector<Pose>& poses) {
 
 // The devkit's rotationError and translationError of E (computed in double): float
 // diagonal, d = 0.5 (a + b + c - 1) in double stored as float, acos of the clamped float.
-float devkitRotationError(const Pose& e) {
-  const float a = static_cast<float>(e.matrix()(0, 0)), b = static_cast<float>(e.matrix()(1, 1)),
-              c = static_cast<float>(e.matrix()(2, 2));
+float devkitRotationError(const Eigen::Matrix4d& e) {
+  const float a = static_cast<float>(e(0, 0)), b = static_cast<float>(e(1, 1)), c = static_cast<float>(e(2, 2));
   const float d = static_cast<float>(0.5 * (a + b + c - 1.0));
   return std::acos(std::max(std::min(d, 1.0f), -1.0f));
 }
-float devkitTranslationError(const Pose& e) {
-  const float dx = static_cast<float>(e.translation().x()), dy = static_cast<float>(e.translation().y()),
-              dz = static_cast<float>(e.translation().z());
+float devkitTranslationError(const Eigen::Matrix4d& e) {
+  const float dx = static_cast<float>(e(0, 3)), dy = static_cast<float>(e(1, 3)), dz = static_cast<float>(e(2, 3));
   return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
 }  // namespace
 
-DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::vector<Pose>& estimate,
-                              const DriftOptions& options) {
+DriftResult computeKittiDrift(const std::vector<Eigen::Matrix4d>& ground_truth,
+                              const std::vector<Eigen::Matrix4d>& estimate, const DriftOptions& options) {
   checkSameSize(ground_truth, estimate, "KITTI drift");
   if (options.step == 0) throw Error("KITTI drift: the start-frame step must be >= 1");
   if (options.lengths.empty()) throw Error("KITTI drift: no segment lengths");
@@ -293,7 +299,8 @@ DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::
       const auto it = std::upper_bound(d.begin() + first, d.end(), end);
       if (it == d.end()) continue;
       const std::size_t last = static_cast<std::size_t>(it - d.begin());
-      const Pose e = relativeError(ground_truth[first], ground_truth[last], estimate[first], estimate[last]);
+      const Eigen::Matrix4d e =
+          relativeErrorAsWritten(ground_truth[first], ground_truth[last], estimate[first], estimate[last]);
       const float t_err = devkitTranslationError(e) / len, r_err = devkitRotationError(e) / len;
       t_sum += t_err;
       r_sum += r_err;

@@ -6,6 +6,8 @@
 //   - RPE over a delta in frames or metres of ground-truth path;
 //   - the KITTI odometry devkit's drift (evaluate_odometry.cpp, calcSequenceErrors).
 // Units: metres and radians throughout; reports convert rotations to degrees.
+// The thesis metrics, ATE and RPE read rigid poses (rotations exact); the drift reads
+// the files' own matrices, as the devkit does.
 #include <Eigen/Core>
 #include <array>
 #include <cstddef>
@@ -128,14 +130,16 @@ struct DriftResult {
   std::string unavailable;  // why there is no segment (empty when there are)
   bool available() const { return unavailable.empty(); }
 };
-// Exactly the devkit: cumulative ground-truth path d; starts at every step-th pose;
-// for each length L the last pose is the first i >= start with d[i] > d[start] + L;
-// E = inv(inv(P_est[a]) P_est[b]) * (inv(P_gt[a]) P_gt[b]); rotation angle
-// acos(clamp(0.5 (trace(R(E)) - 1), -1, 1)). In the devkit's precision: distances,
-// per-segment errors and their sums in single precision (float), E in double. On
-// short or accurate runs float's acos near 1 changes the rotation error by up to ~1 %.
-DriftResult computeKittiDrift(const std::vector<Pose>& ground_truth, const std::vector<Pose>& estimate,
-                              const DriftOptions& options);
+// Exactly the devkit, on the poses as their files wrote them (MatchedPoses::*_as_written:
+// a KITTI file's 3x4 values, rotations not corrected): cumulative ground-truth path d;
+// starts at every step-th pose; for each length L the last pose is the first i >= start
+// with d[i] > d[start] + L; E = inv(inv(P_est[a]) P_est[b]) * (inv(P_gt[a]) P_gt[b]) with
+// general 4x4 inverses; rotation angle acos(clamp(0.5 (trace(R(E)) - 1), -1, 1)). In the
+// devkit's precision: distances, per-segment errors and their sums in single precision
+// (float), E in double. On short or accurate runs float's acos near 1 changes the
+// rotation error by up to ~1 %, and so does a rotation 1e-5 from exact.
+DriftResult computeKittiDrift(const std::vector<Eigen::Matrix4d>& ground_truth,
+                              const std::vector<Eigen::Matrix4d>& estimate, const DriftOptions& options);
 
 // Cumulative ground-truth path length at each pose (d[0] = 0).
 std::vector<double> pathDistances(const std::vector<Pose>& poses);

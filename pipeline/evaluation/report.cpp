@@ -149,6 +149,18 @@ nlohmann::json statisticsJson(const Statistics& s, double scale) {
           {"std", s.std * scale}, {"min", s.min * scale},   {"max", s.max * scale}};
 }
 
+constexpr const char* kRigidPosesStatement =
+    "rigid poses: a KITTI file's rotations replaced by the nearest rotation (SVD), TUM quaternions normalized";
+
+double largestRotationDeviation(const std::vector<Eigen::Matrix4d>& matrices) {
+  double largest = 0;
+  for (const Eigen::Matrix4d& m : matrices) {
+    const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+    largest = std::max(largest, (r.transpose() * r - Eigen::Matrix3d::Identity()).norm());
+  }
+  return largest;
+}
+
 nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
   const MethodEvaluation& m = e.methods[index];
   nlohmann::json j;
@@ -174,6 +186,7 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
                     {"warnings", al.warnings}};
 
   nlohmann::json thesis = {{"poses", m.matched.size()},
+                           {"reads", kRigidPosesStatement},
                            {"alignment", alignmentModeName(al.mode)},
                            {"formulas", "AM = 1/n sum |e_i|, MSE = 1/n sum e_i^2 over all associated absolute poses"},
                            {"angle_wrap", kAngleWrapStatement}};
@@ -185,11 +198,13 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
   j["thesis"] = thesis;
 
   j["ate"] = {{"alignment", alignmentModeName(al.mode)},
+              {"reads", kRigidPosesStatement},
               {"translation_m", statisticsJson(m.ate.translation, 1.0)},
               {"rotation_deg", statisticsJson(m.ate.rotation, kRadToDeg)}};
 
   nlohmann::json rpe = {{"delta", m.rpe.options.delta},
                         {"delta_unit", deltaUnitName(m.rpe.options.unit)},
+                        {"reads", kRigidPosesStatement},
                         {"available", m.rpe.available()}};
   if (m.rpe.available()) {
     rpe["pairs"] = m.rpe.first.size();
@@ -218,6 +233,14 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
                           {"precision",
                            "float32 as the devkit: path distances, per-segment errors (acos of a "
                            "clamped float) and their means; E in float64"},
+                          {"reads",
+                           "the poses as their files wrote them: a KITTI file's 3x4 values with their rotations "
+                           "not corrected, inverted with a general 4x4 inverse, as the devkit does (other "
+                           "sources hold exact rotations)"},
+                          {"largest_rotation_deviation_as_written",
+                           {{"ground_truth", largestRotationDeviation(m.matched.ground_truth_as_written)},
+                            {"estimate", largestRotationDeviation(m.matched.estimate_as_written)},
+                            {"measure", "max over poses of the Frobenius norm of R^T R - I"}}},
                           {"step_frames", d.options.step},
                           {"segment_lengths_requested_m", d.options.lengths},
                           {"segment_lengths_used_m", used},
@@ -366,7 +389,8 @@ std::string metricsMarkdown(const Evaluation& e) {
   md += "- AM and MSE are over all associated absolute poses (the first included).\n";
   md +=
       "- KITTI drift: devkit definition and precision (float32 distances, errors and means, as "
-      "evaluate_odometry.cpp), a segment starts every " +
+      "evaluate_odometry.cpp), on the poses as their files wrote them (rotations not corrected, general "
+      "inverse); the other metrics on rigid poses (rotations made exact); a segment starts every " +
       std::to_string(e.options.drift.step) + "th frame; lengths requested " + lengthsText(e.options.drift.lengths) +
       " m.\n";
   for (const MethodEvaluation& m : e.methods) {
@@ -419,12 +443,14 @@ void writeEvaluation(const Evaluation& e, const fs::path& dir, const OutputPolic
     fs::create_directories(method_dir);
     writeFileAtomically(method_dir / "per_frame.csv", perFrameCsv(m));
     writeFileAtomically(method_dir / "drift_segments.csv", driftSegmentsCsv(m));
-    Trajectory estimate{m.method,           m.estimate.source, "associated estimate",
-                        m.matched.estimate, m.matched.ids,     m.matched.timestamps};
+    Trajectory estimate{m.method,           m.estimate.source,           "associated estimate",
+                        m.matched.estimate, m.matched.estimate_as_written, m.matched.ids,
+                        m.matched.timestamps};
     Trajectory ground_truth{"ground truth",
                             e.ground_truth.trajectory.source,
                             "associated ground truth",
                             m.matched.ground_truth,
+                            m.matched.ground_truth_as_written,
                             m.matched.ids,
                             m.matched.timestamps};
     writeKittiTrajectory(method_dir / "estimate_kitti.txt", estimate);

@@ -94,7 +94,8 @@ MethodEstimate loadMethodFolder(const fs::path& folder, const GroundTruth& groun
   if (fs::exists(kitti)) {
     if (detectTrajectoryFormat(kitti) != TrajectoryFormat::Kitti)
       throw InputError(kitti, "expected KITTI lines (12 numbers, row-major 3x4)");
-    t.poses = readKittiPoses(kitti);
+    t.as_written = readKittiMatrices(kitti);
+    t.poses = rigidPosesOf(t.as_written);
     if (frames) {
       checkCount(csv, frames->ids.size(), kitti);
       t.ids = frames->ids;
@@ -134,7 +135,8 @@ Trajectory loadTrajectoryFile(const fs::path& file) {
   t.name = file.stem().string();
   t.source = file;
   if (detectTrajectoryFormat(file) == TrajectoryFormat::Kitti) {
-    t.poses = readKittiPoses(file);
+    t.as_written = readKittiMatrices(file);
+    t.poses = rigidPosesOf(t.as_written);
     t.description = "KITTI 3x4 file (no frame ids or times: associated by line index)";
   } else {
     for (const StampedPose& s : readTumPoses(file)) {
@@ -177,8 +179,11 @@ GroundTruth groundTruthOf(const Recording& rec) {
   t.name = "ground truth";
   t.source = path;
   t.description = std::string("recording (") + gt.layout + "): ground-truth sensor poses";
+  const bool as_written = std::all_of(rec.frames().begin(), rec.frames().end(),
+                                      [](const FrameInfo& f) { return f.ground_truth_as_written.has_value(); });
   for (const FrameInfo& f : rec.frames()) {
     t.poses.push_back(*f.ground_truth);
+    if (as_written) t.as_written.push_back(*f.ground_truth_as_written);
     t.ids.push_back(f.id);
     t.timestamps.push_back(f.timestamp);
   }
@@ -317,7 +322,10 @@ void writeTumTrajectory(const fs::path& file, const Trajectory& trajectory) {
 }
 
 void writeKittiTrajectory(const fs::path& file, const Trajectory& trajectory) {
-  writeKittiPoses(file, trajectory.poses);
+  if (trajectory.as_written.empty())
+    writeKittiPoses(file, trajectory.poses);
+  else
+    writeKittiMatrices(file, trajectory.as_written);
 }
 
 }  // namespace lidarloc::evaluation

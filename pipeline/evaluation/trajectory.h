@@ -28,11 +28,16 @@ struct Trajectory {
   std::string name;              // method name or file stem
   std::filesystem::path source;  // the file or folder it was read from
   std::string description;       // how it was read, for the report
-  std::vector<Pose> poses;
+  std::vector<Pose> poses;  // rigid: rotations exact (a KITTI file's made so by rigidPoseOf)
+  // A KITTI file's own 3x4 values, parallel to poses; empty when the source has none
+  // (TUM quaternions, pair chains, ground truth without a KITTI pose file).
+  std::vector<Eigen::Matrix4d> as_written;
   std::vector<std::int64_t> ids;
   std::vector<double> timestamps;  // seconds
 
   std::size_t size() const { return poses.size(); }
+  // Pose i as its source wrote it: what the KITTI drift reads.
+  Eigen::Matrix4d matrixAsWritten(std::size_t i) const { return as_written.empty() ? poses[i].matrix() : as_written[i]; }
   bool hasIds() const { return !ids.empty(); }
   bool hasTimestamps() const { return !timestamps.empty(); }
 };
@@ -110,7 +115,8 @@ Trajectory chainThesisPairs(const std::vector<ThesisPairResult>& pairs, const Gr
                             const std::string& name, const std::filesystem::path& source);
 
 // Standard TUM ("timestamp tx ty tz qx qy qz qw") and KITTI (3x4 row-major) files that
-// other evaluation tools read unchanged. TUM needs timestamps.
+// other evaluation tools read unchanged. TUM needs timestamps; KITTI holds the poses as
+// their source wrote them (as_written) where it has them.
 void writeTumTrajectory(const std::filesystem::path& file, const Trajectory& trajectory);
 void writeKittiTrajectory(const std::filesystem::path& file, const Trajectory& trajectory);
 

@@ -113,8 +113,7 @@ Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
   return r;
 }
 
-std::string toKittiLine(const Pose& pose) {
-  const Eigen::Matrix4d m = pose.matrix();
+std::string toKittiLine(const Eigen::Matrix4d& m) {
   std::string line;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 4; ++c) {
@@ -136,18 +135,32 @@ void checkPosition(const Eigen::Vector3d& t) {
 }
 }  // namespace
 
-Pose parseKittiLine(std::string_view line) {
+Eigen::Matrix4d parseKittiMatrix(std::string_view line) {
   const std::vector<double> v = parseNumbers(line);
   if (v.size() != 12)
     throw std::invalid_argument("expected 12 numbers (row-major 3x4 [R|t]), got " + std::to_string(v.size()));
-  Eigen::Matrix3d r;
-  r << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
-  checkRotation(r);
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = v[4 * r + c];
+  checkRotation(m.topLeftCorner<3, 3>());
+  checkPosition(m.topRightCorner<3, 1>());
+  return m;
+}
+
+Pose rigidPoseOf(const Eigen::Matrix4d& matrix) {
   Pose p = Pose::Identity();
-  p.linear() = nearestRotation(r);
-  p.translation() << v[3], v[7], v[11];
-  checkPosition(p.translation());
+  p.linear() = nearestRotation(matrix.topLeftCorner<3, 3>());
+  p.translation() = matrix.topRightCorner<3, 1>();
   return p;
+}
+
+Pose parseKittiLine(std::string_view line) { return rigidPoseOf(parseKittiMatrix(line)); }
+
+std::vector<Eigen::Matrix4d> matricesOf(const std::vector<Pose>& poses) {
+  std::vector<Eigen::Matrix4d> matrices;
+  matrices.reserve(poses.size());
+  for (const Pose& p : poses) matrices.push_back(p.matrix());
+  return matrices;
 }
 
 std::string toTumLine(double timestamp, const Pose& pose) {

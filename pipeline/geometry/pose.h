@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace lidarloc {
 
@@ -35,8 +36,17 @@ double rotationAngle(const Eigen::Matrix3d& rotation);
 
 // KITTI: 12 numbers, row-major 3x4 [R|t]. Parsing throws std::invalid_argument with
 // a message that says what is wrong (wrong arity, not a number, not a rotation).
-std::string toKittiLine(const Pose& pose);
+std::string toKittiLine(const Eigen::Matrix4d& matrix);
+inline std::string toKittiLine(const Pose& pose) { return toKittiLine(pose.matrix()); }
+// The line's 3x4 values as written, bottom row 0 0 0 1. The 3x3 part is checked to be
+// near a rotation but not corrected: what the KITTI devkit computes its drift on.
+Eigen::Matrix4d parseKittiMatrix(std::string_view line);
+// The rigid pose of such a matrix: its 3x3 part replaced by the nearest rotation.
+Pose rigidPoseOf(const Eigen::Matrix4d& matrix);
+// parseKittiMatrix, then rigidPoseOf: for every use of the pose as a rigid motion.
 Pose parseKittiLine(std::string_view line);
+// The 4x4 matrices of rigid poses.
+std::vector<Eigen::Matrix4d> matricesOf(const std::vector<Pose>& poses);
 
 // TUM: "timestamp tx ty tz qx qy qz qw".
 struct StampedPose {

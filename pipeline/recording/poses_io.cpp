@@ -79,12 +79,21 @@ CarlaTransform carlaFromNumbers(const std::vector<double>& v) {
 
 }  // namespace
 
-std::vector<Pose> readKittiPoses(const fs::path& path) {
+std::vector<Eigen::Matrix4d> readKittiMatrices(const fs::path& path) {
+  std::vector<Eigen::Matrix4d> matrices;
+  forEachDataLine(path, [&](const std::string& line, std::size_t) { matrices.push_back(parseKittiMatrix(line)); });
+  if (matrices.empty()) throw InputError(path, "no poses in file");
+  return matrices;
+}
+
+std::vector<Pose> rigidPosesOf(const std::vector<Eigen::Matrix4d>& matrices) {
   std::vector<Pose> poses;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) { poses.push_back(parseKittiLine(line)); });
-  if (poses.empty()) throw InputError(path, "no poses in file");
+  poses.reserve(matrices.size());
+  for (const Eigen::Matrix4d& m : matrices) poses.push_back(rigidPoseOf(m));
   return poses;
 }
+
+std::vector<Pose> readKittiPoses(const fs::path& path) { return rigidPosesOf(readKittiMatrices(path)); }
 
 std::vector<StampedPose> readTumPoses(const fs::path& path) {
   std::vector<StampedPose> poses;
@@ -127,9 +136,11 @@ std::vector<double> readTimes(const fs::path& path) {
   return times;
 }
 
-void writeKittiPoses(const fs::path& path, const std::vector<Pose>& poses) {
+void writeKittiPoses(const fs::path& path, const std::vector<Pose>& poses) { writeKittiMatrices(path, matricesOf(poses)); }
+
+void writeKittiMatrices(const fs::path& path, const std::vector<Eigen::Matrix4d>& matrices) {
   std::string text;
-  for (const Pose& p : poses) text += toKittiLine(p) + "\n";
+  for (const Eigen::Matrix4d& m : matrices) text += toKittiLine(m) + "\n";
   writeFileAtomically(path, text);
 }
 
@@ -178,11 +189,11 @@ void writeCarlaRelativeTransform(const fs::path& path, const CarlaTransform& t) 
   writeFileAtomically(path, formatCarla(t) + "\n");
 }
 
-Pose readKittiCalibTr(const fs::path& path) {
-  std::optional<Pose> tr;
+Eigen::Matrix4d readKittiCalibTr(const fs::path& path) {
+  std::optional<Eigen::Matrix4d> tr;
   forEachDataLine(path, [&](const std::string& line, std::size_t) {
     if (line.rfind("Tr:", 0) == 0 || line.rfind("Tr_velo_cam:", 0) == 0 || line.rfind("Tr_velo_to_cam:", 0) == 0)
-      tr = parseKittiLine(line.substr(line.find(':') + 1));
+      tr = parseKittiMatrix(line.substr(line.find(':') + 1));
   });
   if (!tr) throw InputError(path, "no 'Tr:' line (velodyne to camera transform)");
   return *tr;

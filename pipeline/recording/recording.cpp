@@ -152,14 +152,19 @@ Recording openKitti(const fs::path& root) {
        {root / "poses" / (seq + ".txt"), root.parent_path().parent_path() / "poses" / (seq + ".txt")})
     if (!poses_file && fs::exists(candidate)) poses_file = candidate;
   if (poses_file) {
-    const std::vector<Pose> cam = readKittiPoses(*poses_file);
+    const std::vector<Eigen::Matrix4d> cam = readKittiMatrices(*poses_file);
     if (cam.size() != frames.size())
       throw InputError(*poses_file, "has " + std::to_string(cam.size()) + " poses but velodyne/ has " +
                                         std::to_string(frames.size()) + " scans");
     const auto calib = firstExisting(root, {"calib.txt"});
     if (!calib) throw InputError(root / "calib.txt", "missing: needed to express camera poses in the LIDAR frame");
-    const Pose tr = readKittiCalibTr(*calib);
-    for (std::size_t i = 0; i < frames.size(); ++i) frames[i].ground_truth = tr.inverse() * cam[i] * tr;
+    const Eigen::Matrix4d tr_as_written = readKittiCalibTr(*calib);
+    const Pose tr = rigidPoseOf(tr_as_written);
+    const Eigen::Matrix4d tr_inverse_as_written = tr_as_written.inverse();
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      frames[i].ground_truth = tr.inverse() * rigidPoseOf(cam[i]) * tr;
+      frames[i].ground_truth_as_written = tr_inverse_as_written * cam[i] * tr_as_written;
+    }
     conventions.push_back("ground truth: camera-frame poses from " + poses_file->filename().string() +
                           " expressed in the LIDAR frame as inv(Tr) * P * Tr (calib.txt)");
   }
@@ -195,11 +200,14 @@ Recording openScanFolder(const fs::path& root, const fs::path& scans_dir) {
   } else {
     applyTimes(frames, times_file, conventions);
     if (poses_file) {
-      const std::vector<Pose> poses = readKittiPoses(*poses_file);
+      const std::vector<Eigen::Matrix4d> poses = readKittiMatrices(*poses_file);
       if (poses.size() != frames.size())
         throw InputError(*poses_file, "has " + std::to_string(poses.size()) + " poses but the folder has " +
                                           std::to_string(frames.size()) + " scans");
-      for (std::size_t i = 0; i < frames.size(); ++i) frames[i].ground_truth = poses[i];
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        frames[i].ground_truth = rigidPoseOf(poses[i]);
+        frames[i].ground_truth_as_written = poses[i];
+      }
       conventions.push_back("ground truth: KITTI 3x4 poses from " + poses_file->filename().string() +
                             ", one per scan, in the sensor frame");
     }

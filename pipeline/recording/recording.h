@@ -27,6 +27,9 @@ struct FrameInfo {
   std::int64_t id = 0;               // from the file name where it has a number, else the index
   double timestamp = 0;              // seconds
   std::optional<Pose> ground_truth;  // sensor pose in the recording's world frame
+  // The same pose from the pose file's own values, where that file is KITTI's: its 3x3
+  // part not corrected to a rotation (what the KITTI drift reads, as the devkit does).
+  std::optional<Eigen::Matrix4d> ground_truth_as_written;
   std::filesystem::path scan_path;   // the scan file; in a bag, the bag
 };
 
