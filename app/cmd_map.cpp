@@ -91,8 +91,8 @@ void run(const MapOptions& o) {
   }
   OutputPolicy policy{"map", {o.recording}, o.force};
   if (!o.poses.empty()) policy.inputs.push_back(o.poses);
-  checkOutputTarget(o.out, policy);
   const Recording recording = Recording::open(o.recording, o.bag_topics);
+  checkOutputTarget(o.out, policy);  // after open: its scans and pose files are inputs too
   std::vector<std::optional<Pose>> poses;
   if (o.poses.empty()) {
     if (!recording.hasGroundTruth())

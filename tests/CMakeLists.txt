@@ -60,6 +60,10 @@ lidarloc_add_test(test_registration_methods PIPELINE SOURCES test_registration_m
 lidarloc_add_test(test_registration_runner PIPELINE SOURCES test_registration_runner.cpp LIBS lidarloc_registration)
 lidarloc_add_test(test_cli_run SOURCES test_cli_run.cpp LIBS lidarloc_recording nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_run lidarloc)
+# Outputs against hostile inputs and crashes; the full-disk and kill cases use unshare
+# (a tmpfs of their own) and strace (a SIGKILL injected at each rename).
+lidarloc_add_test(test_cli_trust SOURCES test_cli_trust.cpp LIBS lidarloc_recording)
+add_dependencies(test_cli_trust lidarloc lidarloc-full)
 lidarloc_add_test(test_offscreen SOURCES test_offscreen.cpp LIBS lidarloc_viz_offscreen VTK::FiltersSources)
 vtk_module_autoinit(TARGETS test_offscreen MODULES VTK::RenderingOpenGL2)
 lidarloc_add_test(test_figures SOURCES test_figures.cpp LIBS lidarloc_plots lidarloc_viz_offscreen)

@@ -3,6 +3,7 @@ add_library(lidarloc_common STATIC
   allocation.cpp
   progress.cpp
   atomic_output.cpp
+  inputs.cpp
   json_io.cpp
   utc_time.cpp
   assets.cpp)

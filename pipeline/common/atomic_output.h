@@ -9,9 +9,19 @@
 // replaced, --force or not: '/', the home folder, the working folder and its
 // ancestors, the command's inputs and any folder that contains one.
 //
-// Writing happens under a staging name beside the target (DIR.partial-<pid>); commit
-// renames the old output aside (DIR.replaced-<pid>), renames the new one in and only
-// then removes the old one. If a step fails, the old output is put back.
+// Every path the command reads counts as an input (inputs.h: noted by real path, so
+// links and other names of the same folder are seen through); `--out` is normalized
+// ('..' and linked parents resolved) before anything else.
+//
+// Writing happens under a staging name beside the target (DIR.partial-<pid>, holding
+// kStagingMarker); commit writes the marker, flushes the staging folder to disk,
+// writes a journal beside the target (DIR.lidarloc-swap.json: every target of the
+// commit, its staging folder and the name its old output moves aside to), renames
+// the old output aside (DIR.replaced-<pid>), renames the new one in, and only then
+// removes the old one and the journal. If a step fails, the old output is put back.
+// If the process is killed on the way, the next command that writes DIR reads the
+// journal and finishes the swap (when every new output was in place) or restores
+// the old outputs, and says which; staging folders of dead processes are removed.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -19,6 +29,8 @@
 namespace lidarloc {
 
 inline constexpr const char* kOutputMarker = ".lidarloc-output.json";
+inline constexpr const char* kStagingMarker = ".lidarloc-staging.json";
+inline constexpr const char* kSwapJournalSuffix = ".lidarloc-swap.json";
 
 // What a command may replace.
 struct OutputPolicy {
@@ -28,8 +40,17 @@ struct OutputPolicy {
 };
 
 // Throws Error, naming the path and the reason, unless `target` may be written as a
-// new output of this policy (absent, empty, written by lidarloc, or --force).
+// new output of this policy (absent, empty, written by lidarloc, or --force). First
+// finishes or undoes an interrupted replacement of it (see above).
 void checkOutputTarget(const std::filesystem::path& target, const OutputPolicy& policy);
+
+// Absolute, '..' removed, linked parent folders resolved; the last name kept as it is
+// (a link there is refused, not followed).
+std::filesystem::path normalizedOutputPath(const std::filesystem::path& path);
+
+// True for a staging folder, or an old output moved aside, that an interrupted command
+// left: never results (readers of results folders skip them).
+bool isLeftByInterruptedCommand(const std::filesystem::path& folder);
 
 // A directory written as DIR.partial-<pid> and renamed to DIR on commit().
 class AtomicDirectory {
@@ -76,7 +97,8 @@ class OutputContainer {
   bool keep_ = false;
 };
 
-// Writes text to path atomically (temporary file + rename).
+// Writes text to path atomically (temporary file + rename), every write checked (a full
+// disk is an Error naming the file). The commit flushes a whole output to disk at once.
 void writeFileAtomically(const std::filesystem::path& path, const std::string& contents);
 
 // Set by the CLI's SIGINT handler; long loops check it and throwIfInterrupted()

@@ -1,9 +1,7 @@
 #include "pipeline/common/json_io.h"
 
-#include <fstream>
-#include <sstream>
-
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
@@ -30,13 +28,7 @@ nlohmann::json parseJsonText(const std::string& text, const fs::path& file) {
 }
 
 nlohmann::json readJsonFile(const fs::path& file) {
-  std::error_code ec;
-  if (fs::is_directory(file, ec)) throw InputError(file, "is a folder, expected a JSON file");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "cannot open");
-  std::stringstream text;
-  text << in.rdbuf();
-  return parseJsonText(text.str(), file);
+  return parseJsonText(readTextFile(file, kConfigTextBytes, "JSON file"), file);
 }
 
 std::string jsonForMessage(const nlohmann::json& value) {

@@ -6,6 +6,7 @@
 #include <regex>
 #include <unordered_map>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
 #include "pipeline/localization/prior_map.h"
@@ -291,14 +292,27 @@ std::vector<MethodEstimate> loadEstimates(const fs::path& path, const GroundTrut
   if (!fs::exists(path)) throw InputError(path, "not found");
   if (fs::is_regular_file(path)) return {MethodEstimate{loadTrajectoryFile(path), std::nullopt}};
   if (!fs::is_directory(path)) throw InputError(path, "neither a file nor a folder");
+  if (isLeftByInterruptedCommand(path))
+    throw InputError(path,
+                     "left by an interrupted lidarloc command, not results (the next command writing its "
+                     "output finishes or undoes that; see the README, 'Recovering an interrupted command')");
   if (isMethodFolder(path)) return {loadMethodFolder(path, ground_truth)};
   if (hasPairFiles(path)) {
     const std::string name = fs::absolute(path).lexically_normal().filename().string();
     return {MethodEstimate{chainThesisPairs(readThesisPairFolder(path), ground_truth, name, path), std::nullopt}};
   }
   std::vector<fs::path> method_folders;
-  for (const auto& entry : fs::directory_iterator(path))
-    if (entry.is_directory() && isMethodFolder(entry.path())) method_folders.push_back(entry.path());
+  for (const auto& entry : fs::directory_iterator(path)) {
+    if (!entry.is_directory() || !isMethodFolder(entry.path())) continue;
+    if (isLeftByInterruptedCommand(entry.path())) {
+      std::fprintf(stderr,
+                   "lidarloc: skipping %s: left by an interrupted lidarloc command, not results (the next command "
+                   "writing that output finishes or undoes it)\n",
+                   entry.path().c_str());
+      continue;
+    }
+    method_folders.push_back(entry.path());
+  }
   if (method_folders.empty())
     throw InputError(path,
                      "no estimates here: expected a `lidarloc run` output folder (method subfolders with "

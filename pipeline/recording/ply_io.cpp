@@ -4,12 +4,12 @@
 #include <charconv>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/recording/scan_io.h"
 #include "pipeline/recording/scan_parsing.h"
@@ -333,14 +333,7 @@ void writePly(const fs::path& path, const PointCloud& cloud, PlyFormat format) {
       out.append(reinterpret_cast<const char*>(values), count * sizeof(float));
     }
   }
-  const fs::path tmp = path.string() + ".partial";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error("cannot write " + tmp.string());
-    f.write(out.data(), static_cast<std::streamsize>(out.size()));
-    if (!f) throw Error("write failed: " + tmp.string());
-  }
-  fs::rename(tmp, path);
+  writeFileAtomically(path, out);
 }
 
 }  // namespace lidarloc

@@ -3,25 +3,17 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
 namespace {
-
-std::ifstream openText(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path, "file not found");
-  if (fs::is_directory(path)) throw InputError(path, "is a directory, expected a text file");
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "cannot open");
-  return in;
-}
 
 bool isBlankOrComment(const std::string& line) {
   for (char c : line) {
@@ -31,13 +23,16 @@ bool isBlankOrComment(const std::string& line) {
   return true;
 }
 
-// Calls fn(line, line_number) for each data line; wraps parse errors with file:line.
+// Calls fn(line, line_number) for each data line of a text file of at most max_bytes
+// (`what` names its kind); wraps parse errors with file:line.
 template <typename Fn>
-void forEachDataLine(const fs::path& path, Fn&& fn) {
-  std::ifstream in = openText(path);
-  std::string line;
+void forEachDataLine(const fs::path& path, std::size_t max_bytes, const char* what, Fn&& fn) {
+  const std::string text = readTextFile(path, max_bytes, what);
   std::size_t number = 0;
-  while (std::getline(in, line)) {
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string line = text.substr(start, end - start);
+    start = end + 1;
     ++number;
     if (isBlankOrComment(line)) continue;
     try {
@@ -81,7 +76,8 @@ CarlaTransform carlaFromNumbers(const std::vector<double>& v) {
 
 std::vector<Eigen::Matrix4d> readKittiMatrices(const fs::path& path) {
   std::vector<Eigen::Matrix4d> matrices;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) { matrices.push_back(parseKittiMatrix(line)); });
+  forEachDataLine(path, kTableTextBytes, "pose file",
+                  [&](const std::string& line, std::size_t) { matrices.push_back(parseKittiMatrix(line)); });
   if (matrices.empty()) throw InputError(path, "no poses in file");
   return matrices;
 }
@@ -97,7 +93,7 @@ std::vector<Pose> readKittiPoses(const fs::path& path) { return rigidPosesOf(rea
 
 std::vector<StampedPose> readTumPoses(const fs::path& path) {
   std::vector<StampedPose> poses;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+  forEachDataLine(path, kTableTextBytes, "pose file", [&](const std::string& line, std::size_t) {
     poses.push_back(parseTumLine(line));
     if (poses.size() > 1 && poses.back().timestamp <= poses[poses.size() - 2].timestamp)
       throw std::invalid_argument("timestamps must increase");
@@ -107,27 +103,26 @@ std::vector<StampedPose> readTumPoses(const fs::path& path) {
 }
 
 TrajectoryFormat detectTrajectoryFormat(const fs::path& path) {
-  std::ifstream in = openText(path);
-  std::string line;
-  std::size_t number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (isBlankOrComment(line)) continue;
+  std::optional<TrajectoryFormat> format;
+  forEachDataLine(path, kTableTextBytes, "pose file", [&](const std::string& line, std::size_t number) {
+    if (format) return;  // the first data line decides
     std::istringstream ss(line);
     std::size_t count = 0;
     std::string token;
     while (ss >> token) ++count;
-    if (count == 12) return TrajectoryFormat::Kitti;
-    if (count == 8) return TrajectoryFormat::Tum;
-    throw InputError(path, number,
-                     "not a trajectory line: expected 12 numbers (KITTI) or 8 (TUM), got " + std::to_string(count));
-  }
-  throw InputError(path, "no poses in file");
+    if (count == 12) format = TrajectoryFormat::Kitti;
+    if (count == 8) format = TrajectoryFormat::Tum;
+    if (!format)
+      throw InputError(path, number,
+                       "not a trajectory line: expected 12 numbers (KITTI) or 8 (TUM), got " + std::to_string(count));
+  });
+  if (!format) throw InputError(path, "no poses in file");
+  return *format;
 }
 
 std::vector<double> readTimes(const fs::path& path) {
   std::vector<double> times;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+  forEachDataLine(path, kTableTextBytes, "times file", [&](const std::string& line, std::size_t) {
     times.push_back(numbers(line, 1, "a time in seconds")[0]);
     if (times.size() > 1 && times.back() < times[times.size() - 2])
       throw std::invalid_argument("times must not decrease");
@@ -136,7 +131,9 @@ std::vector<double> readTimes(const fs::path& path) {
   return times;
 }
 
-void writeKittiPoses(const fs::path& path, const std::vector<Pose>& poses) { writeKittiMatrices(path, matricesOf(poses)); }
+void writeKittiPoses(const fs::path& path, const std::vector<Pose>& poses) {
+  writeKittiMatrices(path, matricesOf(poses));
+}
 
 void writeKittiMatrices(const fs::path& path, const std::vector<Eigen::Matrix4d>& matrices) {
   std::string text;
@@ -153,7 +150,7 @@ void writeTumPoses(const fs::path& path, const std::vector<StampedPose>& poses) 
 CarlaActorTransform readCarlaActorTransform(const fs::path& path) {
   CarlaActorTransform result;
   std::size_t data_lines = 0;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+  forEachDataLine(path, kSmallTextBytes, "CARLA transform file", [&](const std::string& line, std::size_t) {
     ++data_lines;
     if (data_lines == 1)
       result.timestamp = numbers(line, 1, "line 1 is the timestamp in seconds")[0];
@@ -177,7 +174,7 @@ void writeCarlaActorTransform(const fs::path& path, const CarlaActorTransform& t
 CarlaTransform readCarlaRelativeTransform(const fs::path& path) {
   CarlaTransform result;
   std::size_t data_lines = 0;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+  forEachDataLine(path, kSmallTextBytes, "CARLA transform file", [&](const std::string& line, std::size_t) {
     if (++data_lines > 1) throw std::invalid_argument("expected a single line x y z roll pitch yaw");
     result = carlaFromNumbers(numbers(line, 6, "x y z roll pitch yaw"));
   });
@@ -191,7 +188,7 @@ void writeCarlaRelativeTransform(const fs::path& path, const CarlaTransform& t) 
 
 Eigen::Matrix4d readKittiCalibTr(const fs::path& path) {
   std::optional<Eigen::Matrix4d> tr;
-  forEachDataLine(path, [&](const std::string& line, std::size_t) {
+  forEachDataLine(path, kSmallTextBytes, "calibration file", [&](const std::string& line, std::size_t) {
     if (line.rfind("Tr:", 0) == 0 || line.rfind("Tr_velo_cam:", 0) == 0 || line.rfind("Tr_velo_to_cam:", 0) == 0)
       tr = parseKittiMatrix(line.substr(line.find(':') + 1));
   });

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/ros1_bag.h"
@@ -27,10 +28,15 @@ bool isScanFile(const fs::path& p) {
   return ext == ".pcd" || ext == ".ply" || ext == ".bin";
 }
 
+// The files of dir that keep() takes, sorted. One of those names that is not a regular
+// file (a FIFO, a device, a dangling link) is an error, not a file to skip.
 std::vector<fs::path> listFiles(const fs::path& dir, bool (*keep)(const fs::path&)) {
   std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.is_regular_file() && keep(entry.path())) files.push_back(entry.path());
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (!keep(entry.path())) continue;
+    requireRegularFile(entry.path());
+    files.push_back(entry.path());
+  }
   std::sort(files.begin(), files.end());
   return files;
 }
@@ -245,6 +251,16 @@ Recording::Recording(Layout layout, fs::path root, std::vector<FrameInfo> frames
       scans_(std::move(scans)) {}
 
 Recording Recording::open(const fs::path& root, const RecordingOptions& options) {
+  Recording recording = openLayout(root, options);
+  // Inputs from here on (by real path): no output of the command may replace them.
+  noteInput(root);
+  fs::path last_scan;
+  for (const FrameInfo& f : recording.frames())
+    if (!f.scan_path.empty() && f.scan_path != last_scan) noteInput(last_scan = f.scan_path);
+  return recording;
+}
+
+Recording Recording::openLayout(const fs::path& root, const RecordingOptions& options) {
   if (!fs::exists(root)) throw InputError(root, "recording not found");
   if (isRos1Bag(root)) return openRos1Bag(root, options);
   if (isRos2Bag(root)) return openRos2Bag(root, options);

@@ -30,7 +30,7 @@ struct FrameInfo {
   // The same pose from the pose file's own values, where that file is KITTI's: its 3x3
   // part not corrected to a rotation (what the KITTI drift reads, as the devkit does).
   std::optional<Eigen::Matrix4d> ground_truth_as_written;
-  std::filesystem::path scan_path;   // the scan file; in a bag, the bag
+  std::filesystem::path scan_path;  // the scan file; in a bag, the bag
 };
 
 // Which topics of a ROS bag hold the scans and the ground truth; empty: chosen as
@@ -88,6 +88,7 @@ class Recording {
             std::shared_ptr<const ScanSource> scans = nullptr);
 
  private:
+  static Recording openLayout(const std::filesystem::path& root, const RecordingOptions& options);
   Layout layout_;
   std::filesystem::path root_;
   std::vector<FrameInfo> frames_;

@@ -17,6 +17,7 @@
 #include <tbb/task_arena.h>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/recording/scan_parsing.h"
 
 namespace lidarloc {
@@ -49,6 +50,7 @@ namespace {
 // The first max_bytes of the file (all of a shorter one) into `data`.
 void readPrefixInto(const fs::path& path, std::size_t max_bytes, std::string& data) {
   const std::uintmax_t size = std::min<std::uintmax_t>(fileSize(path), max_bytes);
+  noteInput(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open");
   data.resize(static_cast<std::size_t>(size));

@@ -4,11 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
 
+#include "pipeline/common/inputs.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 
@@ -48,8 +48,7 @@ ThesisPairResult readThesisPair(const fs::path& path) {
     throw InputError(path, "frame ids in the name are out of range (at most 18 digits)");
   r.source_id = std::stoll(m[1]);
   r.target_id = std::stoll(m[2]);
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "cannot open");
+  std::istringstream in(readTextFile(path, kSmallTextBytes, "thesis pair file"));
   std::vector<std::string> lines;
   for (std::string line; std::getline(in, line);)
     if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);

@@ -7,9 +7,8 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
+#include "pipeline/common/inputs.h"
 #include "pipeline/common/assets.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
@@ -116,12 +115,9 @@ class YamlConverter {
 json readJsonOrYaml(const fs::path& file) {
   const std::string ext = lower(file.extension().string());
   if (ext != ".yaml" && ext != ".yml") return readJsonFile(file);
-  std::ifstream in(file);
-  if (!in) throw InputError(file, "cannot open");
-  std::stringstream text;
-  text << in.rdbuf();
+  const std::string text = readTextFile(file, kConfigTextBytes, "YAML file");
   try {
-    return YamlConverter(file).convert(YAML::Load(text.str()));
+    return YamlConverter(file).convert(YAML::Load(text));
   } catch (const YAML::Exception& e) {
     throw InputError(file, static_cast<std::size_t>(e.mark.line + 1), "invalid YAML: " + e.msg);
   }

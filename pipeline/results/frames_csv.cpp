@@ -4,9 +4,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <optional>
+#include <sstream>
 
+#include "pipeline/common/inputs.h"
 #include "pipeline/common/error.h"
 
 namespace lidarloc::results {
@@ -46,8 +47,7 @@ std::string formatFramesCsv(const std::vector<FrameRow>& rows) {
 }
 
 FramesTable readFramesCsv(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "cannot open");
+  std::istringstream in(readTextFile(file, kTableTextBytes, "frames.csv"));
   std::string line;
   if (!std::getline(in, line)) throw InputError(file, "empty: expected a header line");
   FramesTable table;

@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "pipeline/common/assets.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/simulation/random.h"
 #include "pipeline/simulation/town_spec.h"
 #include "pipeline/simulation/vehicles.h"
@@ -582,11 +581,7 @@ Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layo
     }
     throw InputError(file, "town scene file not found");
   }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "cannot open town scene file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return Town::generate(file, text.str(), layout_seed);
+  return Town::generate(file, readTextFile(file, kConfigTextBytes, "town scene file"), layout_seed);
 }
 
 }  // namespace lidarloc::sim
