@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <random>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -442,6 +443,19 @@ TEST(Ros2Bag, DamagedAndUnreadableBagsOfBothStoragesAreRejectedNamingTheFile) {
                         for (std::size_t i = 0; i < r.size(); ++i) r.load(i);
                       }),
                       {truncated.string()});
+  // Databases made by the sqlite3 tool (tests/fuzz/seeds/db3): tables that are recursive
+  // views (whose queries never end), a table without rosbag2's columns. Refused at once,
+  // naming the file; a trigger (never run by a reader) is harmless.
+  const fs::path seeds = fs::path(LIDARLOC_TEST_SOURCE_DIR) / "fuzz/seeds/db3";
+  for (const std::pair<std::string, std::string>& refused : std::vector<std::pair<std::string, std::string>>{
+           {"messages-recursive-view.db3", "'messages' is a view, not a table"},
+           {"topics-recursive-view.db3", "'topics' is a view, not a table"},
+           {"messages-without-data.db3", "table 'messages' has no column 'data'"}}) {
+    const fs::path file = seeds / refused.first;
+    expectErrorMentions(errorOf([&] { Recording::open(file); }), {refused.first, refused.second});
+  }
+  EXPECT_EQ(Recording::open(seeds / "trigger.db3").size(), 40u);
+
   const fs::path not_sqlite = dir / "text.db3";
   std::ofstream(not_sqlite) << "not a database\n";
   expectErrorMentions(errorOf([&] { Recording::open(not_sqlite); }), {not_sqlite.string(), "not a ROS2 bag database"});
@@ -467,6 +481,25 @@ TEST(Ros2Bag, DamagedAndUnreadableBagsOfBothStoragesAreRejectedNamingTheFile) {
   const fs::path unknown = dir / "unknown_compression.mcap";
   std::ofstream(unknown, std::ios::binary) << mcap_bytes;
   expectErrorMentions(errorOf([&] { Recording::open(unknown); }), {unknown.string(), "unknown compression 'lzz'"});
+  // A chunk that claims 700 MB, within 1024 times its ~1 MB of random (incompressible)
+  // points: refused by the fixed ceiling before anything is allocated.
+  json random_points = json::array();
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> uniform(-50, 50);
+  for (int i = 0; i < 60000; ++i)
+    random_points.push_back(json::array({uniform(random), uniform(random), uniform(random), uniform(random)}));
+  const fs::path large = writeBag(BagFormat::Ros2Mcap, dir, "large", scansOnPoints(1, random_points), "lz4");
+  std::string large_bytes = readText(large / "large_0.mcap");
+  const std::size_t large_compression = large_bytes.find("\x03\0\0\0lz4");
+  ASSERT_NE(large_compression, std::string::npos);
+  std::uint64_t compressed_size = 0, claimed = std::uint64_t{700} << 20;
+  std::memcpy(&compressed_size, large_bytes.data() + large_compression + 7, 8);
+  ASSERT_GT(compressed_size * 1024, claimed) << "the chunk is too small to test the ceiling apart from the ratio";
+  large_bytes.replace(large_compression - 12, 8, reinterpret_cast<const char*>(&claimed), 8);
+  const fs::path claims = dir / "claims_700_mb.mcap";
+  std::ofstream(claims, std::ios::binary) << large_bytes;
+  expectErrorMentions(errorOf([&] { Recording::open(claims); }), {claims.string(), "claims to expand 734003200"});
+
   const fs::path not_mcap = dir / "text.mcap";
   std::ofstream(not_mcap) << "not an mcap file\n";
   expectErrorMentions(errorOf([&] { Recording::open(not_mcap); }), {not_mcap.string(), "no MCAP magic"});

@@ -6,6 +6,7 @@
 // are opened only when they are regular files, and text files only up to a size that
 // fits their kind, so that a FIFO or a link to /dev/zero is an error naming the file.
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -21,6 +22,10 @@ std::vector<std::filesystem::path> notedInputs();
 inline constexpr std::size_t kSmallTextBytes = std::size_t{1} << 20;    // one transform, calib.txt, a pair file
 inline constexpr std::size_t kConfigTextBytes = std::size_t{16} << 20;  // --config, recording.json, run.json
 inline constexpr std::size_t kTableTextBytes = std::size_t{512} << 20;  // pose files, times, frames.csv
+
+// The most bytes one compressed block of a file (a bag's chunk) may expand to, whatever
+// it claims and whatever its ratio: with the file's own bytes well under 1 GB of memory.
+inline constexpr std::uint64_t kMaxDecompressedBytes = std::uint64_t{512} << 20;
 
 // Throws InputError naming `path` unless it is, after following links, a regular file.
 void requireRegularFile(const std::filesystem::path& path);

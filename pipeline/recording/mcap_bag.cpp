@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/recording/cdr.h"
 #include "pipeline/recording/ros2_messages.h"
 
@@ -23,9 +24,9 @@ using bag::MessageKey;
 constexpr char kMagic[] = "\x89MCAP0\r\n";
 constexpr std::size_t kMagicSize = 8;
 enum Opcode : std::uint8_t { Header = 1, Footer, Schema, Channel, Message, Chunk, DataEnd = 0x0F };
-// A chunk may expand this many times (float clouds compress 2 to 4 times), to 4 GiB.
+// A chunk may expand this many times (float clouds compress 2 to 4 times), and to at
+// most kMaxDecompressedBytes.
 constexpr std::uint64_t kMaxChunkExpansion = 1024;
-constexpr std::uint64_t kMaxChunkSize = std::uint64_t{4} << 30;
 
 // Little-endian fields of one record, every read checked against its end.
 class RecordReader {
@@ -245,7 +246,7 @@ class McapBag final : public bag::MessageBag {
         chunk.records_offset = content + c.offset();
         if (chunk.compressed_size > length - c.offset())
           throw rosmsg::MalformedMessage("a chunk's records reach past the chunk");
-        if (chunk.uncompressed_size > kMaxChunkSize ||
+        if (chunk.uncompressed_size > kMaxDecompressedBytes ||
             chunk.uncompressed_size > kMaxChunkExpansion * std::max<std::uint64_t>(chunk.compressed_size, 1))
           throw rosmsg::MalformedMessage("a chunk claims to expand " + std::to_string(chunk.uncompressed_size) +
                                          " bytes from " + std::to_string(chunk.compressed_size));

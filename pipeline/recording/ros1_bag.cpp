@@ -17,6 +17,7 @@
 #include <set>
 
 #include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/recording/bag_recording.h"
 
 namespace lidarloc {
@@ -195,7 +196,8 @@ void checkRecords(const fs::path& path, std::uintmax_t size) {
       if (chunk_size != fields.end() && chunk_size->second.size() == 4) {
         std::uint32_t uncompressed = 0;
         std::memcpy(&uncompressed, chunk_size->second.data(), 4);
-        if (compressed ? uncompressed > kMaxExpansion * std::max<std::uint64_t>(data_size, 1)
+        if (compressed ? uncompressed > kMaxExpansion * std::max<std::uint64_t>(data_size, 1) ||
+                             uncompressed > kMaxDecompressedBytes
                        : uncompressed != data_size)
           throw InputError(path, "damaged ROS1 bag: a chunk at byte " + std::to_string(offset) + " claims " +
                                      std::to_string(uncompressed) + " bytes from " + std::to_string(data_size));

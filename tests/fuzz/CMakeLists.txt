@@ -43,3 +43,7 @@ lidarloc_add_fuzzer(fuzz_ros1_bag SOURCES fuzz_bag.cpp LIBS lidarloc_recording D
   SEEDS ros1_bag)
 lidarloc_add_fuzzer(fuzz_mcap SOURCES fuzz_bag.cpp LIBS lidarloc_recording DEFINITIONS LIDARLOC_FUZZ_EXTENSION=".mcap"
   SEEDS mcap)
+# ROS2 .db3 bags through SQLite; seeds made with the sqlite3 tool: a bag, its topics or
+# messages as recursive views, a trigger, a table without its data column.
+lidarloc_add_fuzzer(fuzz_db3 SOURCES fuzz_bag.cpp LIBS lidarloc_recording DEFINITIONS LIDARLOC_FUZZ_EXTENSION=".db3"
+  SEEDS db3)

@@ -1,6 +1,6 @@
 // Fuzzes whole bag files (the extension is set at build time: .bag for ROS1, through
 // rosbag_storage's index, chunks and bz2/lz4; .mcap for ROS2's MCAP, read by our own
-// code with lz4/zstd chunks) and the topic choice, ground truth and cloud decoding
+// code with lz4/zstd chunks; .db3 for ROS2's SQLite storage) and the topic choice, ground truth and cloud decoding
 // behind Recording::open and load. Any outcome but a recording or lidarloc::InputError
 // is a bug.
 #include "pipeline/common/error.h"
