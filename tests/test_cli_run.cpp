@@ -226,7 +226,7 @@ TEST(CliRun, OutOfRangeArgumentsGetReadableMessages) {
       {"eval a --gt b --t-max-diff -0.5", "--t-max-diff: Value -0.5 not in range"},
       {"run " + dir.string() + " --method pcl-icp --out " + (dir / "r").string() +
            " --set plausibility.min_inlier_ratio=2",
-       "must lie in [0, 1]"},
+       "plausibility.min_inlier_ratio: 2 is outside its range [0, 1]"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const fs::path log = dir / ("case" + std::to_string(i));
@@ -264,15 +264,17 @@ TEST(CliRun, SimulatorPlanningStopsOnInterrupt) {
 // Ctrl-C still ends them at once.
 TEST(CliRun, InterruptStopsALongPclRegistration) {
   const fs::path dir = test::scratchDir();
-  test::writeScanFolder(dir / "drive", StreetScene(), 4, test::drivingMotion(0.5));
+  test::writeScanFolder(dir / "drive", StreetScene(), 12, test::drivingMotion(0.5));
   const std::string run = "run " + (dir / "drive").string() + " --out " + (dir / "results").string();
+  // The most iterations the parameters' ranges allow, and convergence thresholds no
+  // step reaches: seconds a frame.
   interruptCliAfter(3,
-                    run + " --method pcl-ndt --set pcl-ndt.max_iterations=1000000000 --set pcl-ndt.step_size=0.0001" +
+                    run + " --method pcl-ndt --set pcl-ndt.max_iterations=10000 --set pcl-ndt.step_size=0.0001" +
                         " --set pcl-ndt.transformation_epsilon=1e-300",
                     dir / "ndt");
   EXPECT_FALSE(fs::exists(dir / "results"));
   interruptCliAfter(3,
-                    run + " --method pcl-icp --set pcl-icp.max_iterations=1000000000" +
+                    run + " --method pcl-icp --set pcl-icp.max_iterations=10000" +
                         " --set pcl-icp.transformation_epsilon=1e-300 --set pcl-icp.euclidean_fitness_epsilon=1e-300",
                     dir / "icp");
   EXPECT_FALSE(fs::exists(dir / "results"));

@@ -127,8 +127,8 @@ TEST(CliTrust, InputsReachedThroughLinksAreProtected) {
   if (shell("unshare -m true 2>/dev/null") != 0) return;
   fs::create_directories(dir / "mirror");
   const std::string script = "mount --bind " + (dir / "data/old-results").string() + " " + (dir / "mirror").string() +
-                             " || exit 77; " + cli() + " map " + combo + " --force --out " +
-                             (dir / "mirror").string() + " 2>" + (dir / "bind.err").string();
+                             " || exit 77; " + cli() + " map " + combo + " --force --out " + (dir / "mirror").string() +
+                             " 2>" + (dir / "bind.err").string();
   const int status = shell("unshare -m sh -c '" + script + "'");
   if (status == 77) return;
   EXPECT_EQ(status, 1) << test::readText(dir / "bind.err");
@@ -280,4 +280,47 @@ TEST(CliTrust, AKillAtEveryRenameOfAReplaceIsRecovered) {
   EXPECT_GE(finished, 1u) << "no kill fell after the new output was in place";
   EXPECT_GE(restored, 1u) << "no kill fell between the renames";
   EXPECT_EQ(test::readText(dir / "results/lidarloc.partial-1/mine.txt"), "mine\n");
+}
+
+// Every numeric parameter has a documented range the hardware and the algorithm can
+// honour: a value outside it is refused before any work, naming the parameter.
+TEST(CliTrust, ParametersOutsideTheirDocumentedRangesAreRefused) {
+  const fs::path dir = test::scratchDir();
+  test::writeScanFolder(dir / "drive", StreetScene(), 3, test::drivingMotion(0.5));
+  const std::string drive = (dir / "drive").string();
+  ASSERT_EQ(test::runCli("-q map " + drive + " --out " + (dir / "map").string(), dir / "map"), 0);
+  const std::string run = "run " + drive + " --out " + (dir / "r").string();
+  const std::string localize =
+      "localize " + drive + " --map " + (dir / "map").string() + " --out " + (dir / "l").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {run + " -m pcl-icp-plane --set pcl-icp-plane.normal_threads=65536", "pcl-icp-plane.normal_threads: 65536"},
+      {run + " -m lidarloc --set lidarloc.max_iterations=2147483647", "lidarloc.max_iterations: 2147483647"},
+      {run + " -m lidarloc --set lidarloc.threads=-1", "lidarloc.threads: -1"},
+      {localize + " --set localize.max_range=3e6", "localize.max_range: 3000000"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path log = dir / ("case" + std::to_string(i));
+    EXPECT_EQ(test::runCli(cases[i].first, log), 1) << cases[i].first;
+    const std::string err = test::readText(log.string() + ".err");
+    EXPECT_NE(err.find(cases[i].second), std::string::npos) << err;
+    EXPECT_NE(err.find("is outside its range"), std::string::npos) << err;
+  }
+  EXPECT_FALSE(fs::exists(dir / "r"));
+  EXPECT_FALSE(fs::exists(dir / "l"));
+}
+
+// What a method cannot do with a scan names the scan.
+TEST(CliTrust, AMethodsErrorNamesTheScan) {
+  const fs::path dir = test::scratchDir();
+  test::writeScanFolder(dir / "drive", StreetScene(), 2, test::drivingMotion(0.5));
+  const fs::path log = dir / "run";
+  EXPECT_EQ(test::runCli("run " + (dir / "drive").string() +
+                             " -m thesis-voxel-icp --set "
+                             "thesis-voxel-icp.voxel_size=0.0001 --out " +
+                             (dir / "r").string(),
+                         log),
+            1);
+  const std::string err = test::readText(log.string() + ".err");
+  EXPECT_NE(err.find("000000.ply"), std::string::npos) << err;
+  EXPECT_NE(err.find("indices would overflow"), std::string::npos) << err;
 }

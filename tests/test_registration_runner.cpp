@@ -334,7 +334,7 @@ TEST(Parameters, RatiosLieBetweenZeroAndOne) {
       setUpRegistration({"pcl-icp"}, overrides);
       ADD_FAILURE() << value;
     } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("must lie in [0, 1]"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("is outside its range [0, 1]"), std::string::npos) << e.what();
     }
   }
 }

@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <thread>
+#include <optional>
 
 #include "pipeline/common/inputs.h"
 #include "pipeline/common/assets.h"
@@ -110,6 +112,28 @@ class YamlConverter {
   std::size_t nodes_ = 0;
 };
 
+// A numeric parameter's documented range; "cores" as its maximum is this machine's
+// hardware threads (what a thread count can use). nullopt when the entry has none.
+std::optional<std::pair<double, double>> rangeOf(const json& entry) {
+  if (!entry.contains("range") || !entry["range"].is_array() || entry["range"].size() != 2 ||
+      !entry["range"][0].is_number())
+    return std::nullopt;
+  const json& max = entry["range"][1];
+  const double cores = std::max(1u, std::thread::hardware_concurrency());
+  if (max.is_string() && max.get<std::string>() == "cores")
+    return std::make_pair(entry["range"][0].get<double>(), cores);
+  if (!max.is_number()) return std::nullopt;
+  return std::make_pair(entry["range"][0].get<double>(), max.get<double>());
+}
+
+std::string rangeText(const json& entry) {
+  const auto range = rangeOf(entry);
+  const bool cores = entry["range"][1].is_string();
+  return "[" + jsonForMessage(entry["range"][0]) + ", " +
+         (cores ? "cores = " + std::to_string(static_cast<int>(range->second)) : jsonForMessage(entry["range"][1])) +
+         "]";
+}
+
 }  // namespace
 
 json readJsonOrYaml(const fs::path& file) {
@@ -139,9 +163,17 @@ ParameterDefaults ParameterDefaults::load(const fs::path& file) {
     if (!section.is_object() || !section.contains("summary") || !section.contains("parameters") ||
         !section["parameters"].is_object())
       throw InputError(file, "section '" + name + "' needs \"summary\" and an object \"parameters\"");
-    for (const auto& [key, entry] : section["parameters"].items())
+    for (const auto& [key, entry] : section["parameters"].items()) {
       if (!entry.is_object() || !entry.contains("value") || !entry.contains("doc"))
         throw InputError(file, "parameter '" + name + "." + key + "' needs \"value\" and \"doc\"");
+      if (!entry["value"].is_number()) continue;
+      const auto range = rangeOf(entry);
+      if (!range)
+        throw InputError(
+            file, "parameter '" + name + "." + key + "' needs \"range\": [min, max] (max a number or \"cores\")");
+      if (!(entry["value"].get<double>() >= range->first && entry["value"].get<double>() <= range->second))
+        throw InputError(file, "parameter '" + name + "." + key + "': its value lies outside its range");
+    }
     defaults.sections_[name] = section;
   }
   return defaults;
@@ -180,6 +212,13 @@ json ParameterDefaults::merged(const std::string& section, const json& overrides
     }
     if (!sameKind(result[key], value))
       throw Error(section + "." + key + ": expects " + kindOf(result[key]) + ", got " + jsonForMessage(value));
+    const json& entry = documented(section).at(key);
+    if (const auto range = rangeOf(entry); range && value.is_number()) {
+      const double v = value.get<double>();
+      if (!(v >= range->first && v <= range->second))
+        throw Error(section + "." + key + ": " + jsonForMessage(value) + " is outside its range " + rangeText(entry) +
+                    " (documented in " + file_.string() + ")");
+    }
     result[key] = value;
   }
   return result;

@@ -4,7 +4,10 @@
 // Defaults live, documented, in assets/config/registration.json, one section per
 // method (plus "plausibility" for the runner's checks):
 //   { "<section>": { "summary": "...",
-//                    "parameters": { "<key>": { "value": V, "doc": "..." } } } }
+//                    "parameters": { "<key>": { "value": V, "range": [MIN, MAX], "doc": "..." } } } }
+// Every numeric parameter has a range that the hardware and the algorithm can honour
+// (MAX "cores" for thread counts: this machine's hardware threads); an override
+// outside it is an error naming the parameter and the range.
 // Users override them with a config file (JSON or YAML) of the plain form
 //   { "<section>": { "<key>": V } }
 // and with --set <section>.<key>=<value>. Every override must name a documented key

@@ -232,7 +232,16 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
       record.id = frame.info.id;
       record.timestamp = frame.info.timestamp;
       const auto begin = Clock::now();
-      record.registration = a.task->method->estimate(frame.cloud, frame.info.timestamp);
+      try {
+        record.registration = a.task->method->estimate(frame.cloud, frame.info.timestamp);
+      } catch (const InputError&) {
+        throw;
+      } catch (const Interrupted&) {
+        throw;
+      } catch (const Error& e) {
+        // What a method cannot do with a scan (a VoxelGrid that would overflow) names it.
+        throw InputError(frame.info.scan_path, e.what());
+      }
       record.motion = record.registration.motion;
       if (i > 0) {
         record.reason = implausibility(record.registration, dt, options.limits);
