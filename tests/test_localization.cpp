@@ -258,6 +258,29 @@ TEST(Localize, GlobalStartFindsTheDriveWithoutAPrior) {
   EXPECT_GT(report.inlier_ratio - report.runner_up_inlier_ratio, 0.15);
 }
 
+// The grid is sized by the map's dense part: a stray point 20 km away changes nothing
+// (it once sized a 3.5 GB grid), and a dense map larger than the search covers is
+// refused naming the map, before anything that large is allocated.
+TEST(GlobalSearch, FarOutliersDoNotSizeTheGrid) {
+  const GlobalSearch plain(tinySurvey());
+  PriorMap stray = tinySurvey();
+  stray.cloud.points.emplace_back(20000.0f, -20000.0f, 3.0f);
+  stray.cloud.intensity.push_back(0);
+  const GlobalSearch with_stray(stray);
+  EXPECT_EQ(with_stray.places(), plain.places());
+
+  PriorMap far_apart;
+  far_apart.folder = "far-apart-map";
+  for (const float corner : {0.0f, 9000.0f})
+    for (int i = 0; i < 400; ++i) {
+      far_apart.cloud.points.emplace_back(corner + 0.5f * (i % 20), corner + 0.5f * (i / 20), 0.0f);
+      far_apart.cloud.intensity.push_back(0);
+    }
+  const std::string error = test::errorOf([&] { GlobalSearch search(far_apart); });
+  EXPECT_NE(error.find("far-apart-map"), std::string::npos) << error;
+  EXPECT_NE(error.find("9010 x 9010 m"), std::string::npos) << error;
+}
+
 // Two rooms alike, but in the first a van-sized box is parked 2 m to the right of the
 // place the scan is taken from. The box's top (2.1 m) lies in the place search's band,
 // but an HDL-64's top beam (+2 degrees) passes below it there, and the box hides what

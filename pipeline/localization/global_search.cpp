@@ -5,10 +5,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
+#include <map>
 #include <numeric>
+#include <utility>
+
+#include "pipeline/common/error.h"
 
 namespace lidarloc {
+namespace fs = std::filesystem;
 namespace {
 
 constexpr float kCell = 1.0f;           // [m] grid cell
@@ -72,24 +78,58 @@ std::pair<float, int> bestShift(const std::vector<float>& query, float known, co
   return {best, best_shift};
 }
 
+// The grid spans the map's dense part: tiles of kTile metres that hold at least
+// kMinTilePoints points. A stray point kilometres away (a bad return, a wrong pose)
+// would otherwise size the grid; such points are left out of the search.
+constexpr float kTile = 32.0f;
+constexpr std::size_t kMinTilePoints = 16;
+// 8 x 8 km at 1 m cells, about 320 MB of grid: a larger dense map is refused.
+constexpr std::size_t kMaxCells = std::size_t{64} << 20;
+
+Eigen::AlignedBox2f denseBounds(const PointCloud& cloud) {
+  auto tileOf = [](const Eigen::Vector3f& p) {
+    const auto tx = static_cast<std::int64_t>(std::floor(p.x() / kTile)),
+               ty = static_cast<std::int64_t>(std::floor(p.y() / kTile));
+    return std::make_pair(tx, ty);
+  };
+  std::map<std::pair<std::int64_t, std::int64_t>, std::size_t> points_per_tile;
+  for (const Eigen::Vector3f& p : cloud.points) ++points_per_tile[tileOf(p)];
+  Eigen::AlignedBox2f box;
+  for (const Eigen::Vector3f& p : cloud.points)
+    if (points_per_tile[tileOf(p)] >= kMinTilePoints) box.extend(p.head<2>());
+  return box;
+}
+
 }  // namespace
 
 GlobalSearch::GlobalSearch(const PriorMap& map) {
-  const Eigen::AlignedBox3f box = map.bounds();
+  const Eigen::AlignedBox2f box = denseBounds(map.cloud);
   if (box.isEmpty()) return;
+  const double cells = (std::ceil(box.sizes().x() / kCell) + 1.0) * (std::ceil(box.sizes().y() / kCell) + 1.0);
+  if (cells > static_cast<double>(kMaxCells)) {
+    char message[200];
+    std::snprintf(message, sizeof message,
+                  "its dense part spans %.0f x %.0f m, more than the global start search covers (%zu km^2): give "
+                  "--init X,Y,Z,YAW_DEG near the start, or a map of the area",
+                  box.sizes().x(), box.sizes().y(), kMaxCells / 1000000);
+    throw InputError(map.folder.empty() ? fs::path("the map") : map.folder, message);
+  }
   origin_x_ = box.min().x();
   origin_y_ = box.min().y();
   width_ = static_cast<int>(std::ceil(box.sizes().x() / kCell)) + 1;
   height_ = static_cast<int>(std::ceil(box.sizes().y() / kCell)) + 1;
-  const auto cells = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-  ground_.assign(cells, std::numeric_limits<float>::infinity());
-  structure_.assign(cells, 0);
+  ground_.assign(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_),
+                 std::numeric_limits<float>::infinity());
+  structure_.assign(ground_.size(), 0);
+  const Eigen::AlignedBox2f grid(box.min(), box.min() + Eigen::Vector2f(width_, height_) * kCell);
+  auto inGrid = [&](const Eigen::Vector3f& p) { return grid.contains(p.head<2>()); };
   auto cellOf = [&](const Eigen::Vector3f& p) {
     const int cx = std::clamp(static_cast<int>((p.x() - origin_x_) / kCell), 0, width_ - 1);
     const int cy = std::clamp(static_cast<int>((p.y() - origin_y_) / kCell), 0, height_ - 1);
     return static_cast<std::size_t>(cy) * width_ + cx;
   };
-  for (const Eigen::Vector3f& p : map.cloud.points) ground_[cellOf(p)] = std::min(ground_[cellOf(p)], p.z());
+  for (const Eigen::Vector3f& p : map.cloud.points)
+    if (inGrid(p)) ground_[cellOf(p)] = std::min(ground_[cellOf(p)], p.z());
   // A cell's ground is the lowest ground around it: a wall's cell may hold no road.
   std::vector<float> local = ground_;
   for (int y = 0; y < height_; ++y)
@@ -104,6 +144,7 @@ GlobalSearch::GlobalSearch(const PriorMap& map) {
       local[static_cast<std::size_t>(y) * width_ + x] = low;
     }
   for (const Eigen::Vector3f& p : map.cloud.points) {
+    if (!inGrid(p)) continue;
     const std::size_t c = cellOf(p);
     const float above = p.z() - local[c];
     if (above >= kBandLow && above <= kBandHigh) structure_[c] = 1;

@@ -44,7 +44,7 @@ class GlobalSearch {
 
   float origin_x_ = 0, origin_y_ = 0;
   int width_ = 0, height_ = 0;
-  std::vector<float> ground_;             // per cell, NaN where the map has no point
+  std::vector<float> ground_;             // per cell, +infinity where the map has no point
   std::vector<unsigned char> structure_;  // per cell
   std::vector<Place> places_;
   std::vector<std::uint8_t> profiles_;  // per place, its profile

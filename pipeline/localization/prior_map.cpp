@@ -81,6 +81,7 @@ PriorMap readPriorMap(const fs::path& dir) {
   const fs::path points_file = dir / kPointsFile;
   ScanReadStats stats;
   PriorMap map;
+  map.folder = dir;
   map.cloud = readScan(points_file, &stats);
   const std::uint64_t expected = info["points"].get<std::uint64_t>();
   if (stats.dropped_nonfinite > 0 || map.cloud.size() != expected)

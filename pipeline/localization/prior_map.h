@@ -21,10 +21,11 @@ namespace lidarloc {
 inline constexpr int kPriorMapFormatVersion = 1;
 
 struct PriorMap {
-  PointCloud cloud;       // map frame; intensity: reflectivity (survey) or mean intensity (scans)
-  double resolution = 0;  // [m] voxel edge
-  std::string frame;      // what the map frame is, in words
-  nlohmann::json source;  // how it was made: {"kind": "survey"|"recording", ...}
+  PointCloud cloud;              // map frame; intensity: reflectivity (survey) or mean intensity (scans)
+  double resolution = 0;         // [m] voxel edge
+  std::string frame;             // what the map frame is, in words
+  nlohmann::json source;         // how it was made: {"kind": "survey"|"recording", ...}
+  std::filesystem::path folder;  // where readPriorMap read it from (empty for a map made here)
 
   Eigen::AlignedBox3f bounds() const;
 };
