@@ -373,6 +373,41 @@ TEST_F(ViewerWindow, ScriptedScreenshotShowsPanelsAndScene) {
   EXPECT_GT(share(png, pair, bytes(viewer::scanColor(1)), 12), 0.001);
 }
 
+// The viewer's PNGs follow the rules of every --out: a user's file, a link and an input
+// are refused before the window opens (and --force does not reach into an input); a
+// PNG lidarloc wrote is replaced, and --force replaces a user's file outside the inputs.
+TEST_F(ViewerWindow, PngsNeverReplaceUserFilesLinksOrInputs) {
+  const std::string base = (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() + " --size 800x500";
+  std::ofstream(dir_ / "holiday.png") << "\x89PNG\r\n\x1a\n a user's picture";
+  fs::create_symlink(dir_ / "holiday.png", dir_ / "link.png");
+  const std::string poses = test::readText(dir_ / "rec/poses.txt");
+  ASSERT_FALSE(poses.empty());
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {" --screenshot " + (dir_ / "holiday.png").string(), "lidarloc did not write it"},
+      {" --save-view " + (dir_ / "link.png").string() + " --force", "symbolic link"},
+      {" --save-pair " + (dir_ / "rec/poses.txt").string() + " --force", "an input of this command"},
+      {" --screenshot " + (dir_ / "results").string(), "an input of this command"},
+  };
+  for (std::size_t i = 0; i < refused.size(); ++i) {
+    const fs::path log = dir_ / ("refused" + std::to_string(i));
+    EXPECT_EQ(runUnderXvfb(base + refused[i].first + " --exit", log), 1) << refused[i].first;
+    EXPECT_NE(test::readText(log.string() + ".err").find(refused[i].second), std::string::npos)
+        << refused[i].first << "\n"
+        << test::readText(log.string() + ".err");
+  }
+  EXPECT_EQ(test::readText(dir_ / "holiday.png"), "\x89PNG\r\n\x1a\n a user's picture");
+  EXPECT_EQ(test::readText(dir_ / "rec/poses.txt"), poses);
+  EXPECT_TRUE(fs::is_symlink(dir_ / "link.png"));
+
+  const std::string shot = " --screenshot " + (dir_ / "shot.png").string() + " --exit";
+  ASSERT_EQ(runUnderXvfb(base + shot, dir_ / "first"), 0) << test::readText(dir_ / "first.err");
+  ASSERT_EQ(runUnderXvfb(base + shot, dir_ / "again"), 0) << test::readText(dir_ / "again.err");
+  ASSERT_EQ(
+      runUnderXvfb(base + " --force --screenshot " + (dir_ / "holiday.png").string() + " --exit", dir_ / "forced"), 0)
+      << test::readText(dir_ / "forced.err");
+  EXPECT_EQ(readPng(dir_ / "holiday.png").width, 800);
+}
+
 TEST_F(ViewerWindow, LidarlocViewStartsTheViewer) {
   // Options before and after RESULTS reach the viewer unchanged.
   const std::string args = "--frame 2 " + (dir_ / "results").string() + " --gt " + (dir_ / "rec").string() +

@@ -7,10 +7,15 @@
 #include <vtkUnsignedCharArray.h>
 
 #include <cstring>
+#include <fstream>
 
 #include "pipeline/common/error.h"
 
 namespace lidarloc::viz {
+namespace {
+constexpr const char* kSoftwareKey = "Software";
+constexpr const char* kSoftwareName = "lidarloc";
+}  // namespace
 
 Image downsample(const Image& image, int factor) {
   if (factor <= 1) return image;
@@ -62,12 +67,23 @@ std::string encodePng(const Image& image) {
     std::memcpy(dst + (image.height - 1 - y) * row_bytes, &image.rgb[y * row_bytes], row_bytes);
   auto writer = vtkSmartPointer<vtkPNGWriter>::New();
   writer->SetInputData(data);
+  writer->AddText(kSoftwareKey, kSoftwareName);
   writer->WriteToMemoryOn();
   writer->Write();
   vtkUnsignedCharArray* bytes = writer->GetResult();
   if (!bytes || bytes->GetNumberOfValues() == 0) throw Error("PNG encoding failed");
   return std::string(reinterpret_cast<const char*>(bytes->GetPointer(0)),
                      static_cast<std::size_t>(bytes->GetNumberOfValues()));
+}
+
+bool isLidarlocPng(const std::filesystem::path& path) {
+  // The text chunk comes right after the header chunk, before any image data.
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const std::string chunk = std::string("tEXt") + kSoftwareKey + '\0' + kSoftwareName;
+  return head.rfind("\x89PNG\r\n\x1a\n", 0) == 0 && head.find(chunk) != std::string::npos;
 }
 
 Image readPng(const std::filesystem::path& path) {

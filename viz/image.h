@@ -28,7 +28,10 @@ Image downsample(const Image& image, int factor);
 // An 8-bit image of VTK (rows bottom to top, 3 or 4 components) as RGB rows from the top.
 Image imageFromVtk(vtkImageData* data);
 
+// PNG bytes with a tEXt chunk "Software: lidarloc", by which isLidarlocPng knows them.
 std::string encodePng(const Image& image);
+// True for a PNG file that encodePng wrote (lidarloc may replace it).
+bool isLidarlocPng(const std::filesystem::path& path);
 // Throws InputError naming the file when it is not a readable RGB(A) PNG.
 Image readPng(const std::filesystem::path& path);
 

@@ -82,6 +82,13 @@ void parseSize(const std::string& text, int& width, int& height) {
 }
 
 int runViewer(viewer::ViewerOptions options) {
+  // The PNGs' names are checked before anything else, and again once the inputs are read.
+  const auto checkOutputs = [&] {
+    for (const fs::path& png : {options.screenshot, options.view_png, options.pair_png})
+      if (!png.empty())
+        lidarloc::checkOutputFile(png, viewer::viewerOutputPolicy(options), lidarloc::viz::isLidarlocPng);
+  };
+  checkOutputs();
   const char* display = std::getenv("DISPLAY");
   const char* wayland = std::getenv("WAYLAND_DISPLAY");
   if ((!display || !*display) && (!wayland || !*wayland))
@@ -90,6 +97,7 @@ int runViewer(viewer::ViewerOptions options) {
   // Reading everything before opening the window: bad input fails fast and clearly.
   viewer::ViewerData data =
       viewer::loadViewerData(options.results, options.recording, options.metrics, options.prior_map);
+  checkOutputs();
 
   glfwSetErrorCallback(onGlfwError);
   if (!glfwInit())
@@ -164,7 +172,8 @@ int runViewer(viewer::ViewerOptions options) {
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       if (scripted && ui.settled() && ++frames_after_settled == kFramesBeforeCapture) {
         if (!options.screenshot.empty()) {
-          lidarloc::writeFileAtomically(options.screenshot, lidarloc::viz::encodePng(readWindow(fb_width, fb_height)));
+          viewer::writeViewerPng(options.screenshot, lidarloc::viz::encodePng(readWindow(fb_width, fb_height)),
+                                 options);
           std::fprintf(stderr, "lidarloc-view: wrote %s (%dx%d)\n", options.screenshot.c_str(), fb_width, fb_height);
         }
         if (!options.view_png.empty()) {
@@ -230,6 +239,8 @@ int main(int argc, char** argv) {
   app.add_option("--save-view", options.view_png, "Write the 3D view alone as PNG once the map is complete");
   app.add_option("--save-pair", options.pair_png,
                  "Write the pair alignment view alone as PNG once the map is complete");
+  app.add_flag("--force", options.force,
+               "Let --screenshot, --save-view and --save-pair replace files lidarloc did not write (never inputs)");
   app.add_flag("--exit", options.exit_after, "Exit after writing the --screenshot / --save-view / --save-pair files");
   app.add_flag("--play", options.play, "Start playing (with --screenshot: capture at the end of playback)");
   app.add_flag("--stats", options.stats, "Print frame times and the map's build time on exit");

@@ -200,9 +200,25 @@ std::string ViewerUi::mapSummary() const {
   return text;
 }
 
-void ViewerUi::savePair(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->pair_view->readImage())); }
+OutputPolicy viewerOutputPolicy(const ViewerOptions& options) {
+  OutputPolicy policy{"view", {}, options.force};
+  for (const fs::path& input : {options.results, options.recording, options.metrics, options.prior_map})
+    if (!input.empty()) policy.inputs.push_back(input);
+  return policy;
+}
 
-void ViewerUi::saveView(const fs::path& path) { writeFileAtomically(path, viz::encodePng(s_->main_view->readImage())); }
+void writeViewerPng(const fs::path& path, const std::string& png, const ViewerOptions& options) {
+  checkOutputFile(path, viewerOutputPolicy(options), viz::isLidarlocPng);
+  writeFileAtomically(path, png);
+}
+
+void ViewerUi::savePair(const fs::path& path) {
+  writeViewerPng(path, viz::encodePng(s_->pair_view->readImage()), s_->options);
+}
+
+void ViewerUi::saveView(const fs::path& path) {
+  writeViewerPng(path, viz::encodePng(s_->main_view->readImage()), s_->options);
+}
 
 void ViewerUi::frame(int window_width, int window_height) {
   State& s = *s_;

@@ -9,6 +9,7 @@
 
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
+#include "pipeline/common/atomic_output.h"
 
 namespace lidarloc::viewer {
 
@@ -28,11 +29,18 @@ struct ViewerOptions {
   std::filesystem::path screenshot;  // whole window PNG, then go on (or exit)
   std::filesystem::path view_png;    // the 3D view alone PNG
   std::filesystem::path pair_png;    // the pair alignment view alone PNG
+  bool force = false;                // the PNGs may replace files lidarloc did not write (never inputs)
   bool exit_after = false;
   bool play = false;   // start playing (scripted: capture at the end)
   bool stats = false;  // print frame and map timings on exit
   int width = 1600, height = 1000;
 };
+
+// What the viewer's PNGs may replace: the rules of every --out (atomic_output.h), its
+// inputs being the folders it shows and every file it read.
+OutputPolicy viewerOutputPolicy(const ViewerOptions& options);
+// Writes a PNG the viewer made, checked against viewerOutputPolicy.
+void writeViewerPng(const std::filesystem::path& path, const std::string& png, const ViewerOptions& options);
 
 // A key press as the window reports it (GLFW key codes), repeats included.
 struct KeyPress {

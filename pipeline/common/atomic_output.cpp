@@ -474,6 +474,26 @@ void checkOutputTarget(const fs::path& target_path, const OutputPolicy& policy) 
   throw Error(message);
 }
 
+void checkOutputFile(const fs::path& file, const OutputPolicy& policy,
+                     const std::function<bool(const fs::path&)>& written_by_lidarloc) {
+  const fs::path target = normalizedOutputPath(file);
+  const std::string name = file.string();
+  if (const std::string reason = neverReplaced(resolved(target), policy); !reason.empty())
+    throw Error("refusing to write " + name + ": " + reason);
+  std::error_code ec;
+  const fs::file_status status = fs::symlink_status(target, ec);
+  if (!fs::exists(status)) return;
+  if (fs::is_symlink(status)) throw Error("refusing to write " + name + ": it is a symbolic link");
+  if (!fs::is_regular_file(status)) throw Error("refusing to write " + name + ": it exists and is not a file");
+  if (written_by_lidarloc(target)) return;
+  if (const std::optional<fs::path> input = enclosingInput(resolved(target), policy))
+    throw Error("refusing to replace " + name + ": lidarloc did not write it, and it lies inside " + input->string() +
+                ", an input of this command, so --force does not apply");
+  if (!policy.force)
+    throw Error("refusing to replace " + name +
+                ": lidarloc did not write it. Choose another file name, or add --force to replace it anyway");
+}
+
 AtomicDirectory::AtomicDirectory(fs::path target, OutputPolicy policy)
     : target_(normalizedOutputPath(target)), policy_(std::move(policy)) {
   checkOutputTarget(target_, policy_);

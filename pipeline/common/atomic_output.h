@@ -23,6 +23,7 @@
 // journal and finishes the swap (when every new output was in place) or restores
 // the old outputs, and says which; staging folders of dead processes are removed.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,12 @@ struct OutputPolicy {
 // new output of this policy (absent, empty, written by lidarloc, or --force). First
 // finishes or undoes an interrupted replacement of it (see above).
 void checkOutputTarget(const std::filesystem::path& target, const OutputPolicy& policy);
+
+// The same rules for an output that is one file (the viewer's PNGs): never an input, a
+// link or a folder; an existing file only when written_by_lidarloc(file) says so, or
+// with --force where the file lies inside no input. Throws Error naming the file.
+void checkOutputFile(const std::filesystem::path& file, const OutputPolicy& policy,
+                     const std::function<bool(const std::filesystem::path&)>& written_by_lidarloc);
 
 // Absolute, '..' removed, linked parent folders resolved; the last name kept as it is
 // (a link there is refused, not followed).
