@@ -63,7 +63,7 @@ void registerRunCommand(CLI::App& app) {
       "run", "Register a recording with one or more methods; write trajectories, thesis pair files and reports");
   cmd->add_option("RECORDING", options.recording,
                   "Recording: a folder (CARLA, KITTI odometry or a folder of scans) or a ROS bag (ROS1 .bag, ROS2 "
-                  "folder or .db3)")
+                  "folder, .db3 or .mcap)")
       ->required();
   addBagTopicOptions(cmd, options.bag_topics);
   cmd->add_option("-m,--method", options.methods, "Methods, comma-separated, or 'all': " + method_names)->required();
