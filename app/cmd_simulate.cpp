@@ -20,7 +20,7 @@ struct SimulateOptions {
   double route_length = 0;
   int traffic = 0;
   std::vector<double> mount;
-  bool list = false, no_sweep_motion = false, force = false;
+  bool list = false, no_sweep_motion = false, force = false, ideal = false;
   std::vector<double> parameter_values;
   std::vector<CLI::Option*> parameter_options;
   CLI::Option *frames_opt = nullptr, *route_opt = nullptr, *traffic_opt = nullptr, *town_seed_opt = nullptr,
@@ -48,6 +48,7 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
   config.seed = o.seed;
   if (o.traffic_seed_opt->count()) config.traffic_seed = o.traffic_seed;
   config.sweep_motion = !o.no_sweep_motion;
+  config.ideal = o.ideal;
   if (o.frames_opt->count()) config.frames = o.frames;
   if (o.route_opt->count()) config.route_length = o.route_length;
   if (o.traffic_opt->count()) config.traffic_cars = o.traffic;
@@ -57,8 +58,9 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
     if (o.parameter_options[i]->count()) parameters[i].set(config.lidar, o.parameter_values[i]);
   if (!o.mount.empty()) config.lidar.mount = {o.mount[0], o.mount[1], o.mount[2], o.mount[3], o.mount[4], o.mount[5]};
   if (!o.intensity_model.empty())
-    config.lidar.intensity_model =
-        o.intensity_model == "carla" ? sim::IntensityModel::Carla : sim::IntensityModel::Reflectivity;
+    config.lidar.intensity_model = o.intensity_model == "carla"          ? sim::IntensityModel::Carla
+                                   : o.intensity_model == "reflectivity" ? sim::IntensityModel::Reflectivity
+                                                                         : sim::IntensityModel::Reflectance;
   config.format = o.format == "binary" ? PlyFormat::BinaryLittleEndian : PlyFormat::Ascii;
   return config;
 }
@@ -87,7 +89,7 @@ void registerSimulateCommand(CLI::App& app) {
           ->check(CLI::Range(10.0, 1e6));
   o->traffic_opt = cmd->add_option("--traffic", o->traffic, "Number of moving traffic cars (default: the town's)")
                        ->check(CLI::Range(0, 500));
-  cmd->add_option("--lidar", o->preset, "LIDAR preset: carla-default, thesis, hdl64, vlp16, os1-64")
+  cmd->add_option("--lidar", o->preset, "LIDAR preset: carla-default, thesis, hdl64, vlp16, os1-64, os1-64-gen1")
       ->capture_default_str();
   cmd->add_option("--format", o->format, "PLY format")
       ->check(CLI::IsMember({"ascii", "binary"}))
@@ -95,6 +97,9 @@ void registerSimulateCommand(CLI::App& app) {
   cmd->add_flag("--no-sweep-motion", o->no_sweep_motion,
                 "Cast each frame from the sensor pose at its timestamp, as CARLA does (no motion distortion, no "
                 "per-point times)");
+  cmd->add_flag("--ideal", o->ideal,
+                "The ideal world: no real-sensor models (beam layout, calibration error, footprint, detection) and "
+                "a town without its surface models (relief, grass, vegetation volumes, windows, clutter)");
   cmd->add_flag("--list", o->list, "List the LIDAR presets and towns, then exit");
 
   auto* sensor = cmd->add_option_group("LIDAR parameters", "Override single parameters of the preset (CARLA names)");
@@ -110,8 +115,9 @@ void registerSimulateCommand(CLI::App& app) {
   }
   sensor
       ->add_option("--intensity_model,--intensity-model", o->intensity_model,
-                   "carla: exp(-a d); reflectivity: exp(-a d) * reflectivity * |cos incidence|")
-      ->check(CLI::IsMember({"carla", "reflectivity"}));
+                   "carla: exp(-a d); reflectivity: exp(-a d) * reflectivity * |cos incidence|; reflectance: exp(-a "
+                   "d) * reflectivity * (1 - w + w |cos incidence|)")
+      ->check(CLI::IsMember({"carla", "reflectivity", "reflectance"}));
   sensor->add_option("--mount", o->mount, "Sensor on the vehicle: x y z roll pitch yaw (CARLA convention, degrees)")
       ->expected(6);
 

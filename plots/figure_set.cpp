@@ -151,13 +151,14 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
   if (!recorded || !fs::exists(sim::townSceneFile(recorded->town))) return std::nullopt;
   const std::string name = recorded->name, town = recorded->town;
   const std::optional<std::uint64_t> seed = recorded->layout_seed;
+  const bool ideal = recorded->ideal;
   const std::string recorded_hash = recorded->source_hash;
   const std::string subtitle =
       recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
   return FigureJob{
       "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
-      [name, town, seed, recorded_hash, subtitle, reference] {
-        const sim::Town t = sim::loadTown(town, seed);
+      [name, town, seed, ideal, recorded_hash, subtitle, reference] {
+        const sim::Town t = sim::loadTown(town, seed, ideal);
         const std::string hash = sim::townSourceHash(t);
         ColoredMesh mesh;
         mesh.vertices = t.mesh().vertices;

@@ -39,6 +39,12 @@ std::shared_ptr<const Town> tinyTown() {
   return town;
 }
 
+// Exact planes and solid vegetation, for tests of exact geometry.
+std::shared_ptr<const Town> idealTinyTown() {
+  static const auto town = std::make_shared<const Town>(loadTown(kTinyTown, std::nullopt, true));
+  return town;
+}
+
 std::map<std::string, std::string> filesUnder(const fs::path& root) {
   std::map<std::string, std::string> files;
   for (const auto& e : fs::recursive_directory_iterator(root))
@@ -56,7 +62,8 @@ TEST(SimulationTown, ShippedTownsGenerateDeterministically) {
     EXPECT_EQ(a.mesh().triangles, b.mesh().triangles) << name;
     const auto histogram = a.mesh().surfaceHistogram();
     for (Surface s : {Surface::Road, Surface::LaneMarking, Surface::Sidewalk, Surface::Curb, Surface::BuildingWall,
-                      Surface::Roof, Surface::Pole, Surface::TreeCrown, Surface::ParkedCar})
+                      Surface::Roof, Surface::Pole, Surface::TreeCrown, Surface::ParkedCar, Surface::Sign,
+                      Surface::StreetFurniture})
       EXPECT_GT(histogram[static_cast<int>(s)], 0u) << name << " has no " << surfaceName(s);
     EXPECT_EQ(histogram[static_cast<int>(Surface::TrafficCar)], 0u) << "traffic is not part of the static world";
     ASSERT_FALSE(a.hills().empty());
@@ -157,6 +164,47 @@ TEST(SimulationLidar, PresetsParse) {
   EXPECT_DOUBLE_EQ(e.front(), 45);
   EXPECT_DOUBLE_EQ(e.back(), -60);
   EXPECT_NE(test::errorOf([] { lidarPreset("hdl32"); }).find("known: carla-default, thesis"), std::string::npos);
+}
+
+// The real sensors' beam layouts: the HDL-64E's two blocks, the OS1-64's two fields of
+// view; the ideal twin spaces the same beams evenly.
+TEST(SimulationLidar, RealBeamLayouts) {
+  const std::vector<double> hdl = lidarPreset("hdl64").channelElevations();
+  ASSERT_EQ(hdl.size(), 64u);
+  EXPECT_DOUBLE_EQ(hdl.front(), 2.0);
+  EXPECT_DOUBLE_EQ(hdl[31], -8.33);
+  EXPECT_DOUBLE_EQ(hdl[32], -8.83);
+  EXPECT_DOUBLE_EQ(hdl.back(), -24.8);
+  EXPECT_NEAR(hdl[0] - hdl[1], 1.0 / 3, 1e-3) << "upper block: 1/3 degree";
+  EXPECT_NEAR(hdl[32] - hdl[33], 0.515, 1e-3) << "lower block: about 1/2 degree";
+  const std::vector<double> even = idealSensor(lidarPreset("hdl64")).channelElevations();
+  EXPECT_NEAR(even[0] - even[1], 26.8 / 63, 1e-9);
+  EXPECT_DOUBLE_EQ(lidarPreset("os1-64").channelElevations().front(), 22.5);
+  EXPECT_DOUBLE_EQ(lidarPreset("os1-64-gen1").channelElevations().front(), 16.6);
+  EXPECT_DOUBLE_EQ(lidarPreset("os1-64-gen1").channelElevations().back(), -16.6);
+  const std::vector<double> vlp = lidarPreset("vlp16").channelElevations();
+  EXPECT_NEAR(vlp[0] - vlp[1], 2.0, 1e-9);
+}
+
+// One sensor instance keeps one calibration; another seed is another sensor.
+TEST(SimulationLidar, CalibrationErrorIsFixedPerSensor) {
+  LidarConfig c = lidarPreset("hdl64");
+  const auto a = laserCalibrationErrors(c), b = laserCalibrationErrors(c);
+  c.calibration_seed = 2;
+  const auto other = laserCalibrationErrors(c);
+  ASSERT_EQ(a.size(), 64u);
+  double elevation = 0, range = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].elevation, b[i].elevation);
+    EXPECT_EQ(a[i].range, b[i].range);
+    EXPECT_NE(a[i].elevation, other[i].elevation);
+    elevation += a[i].elevation * a[i].elevation;
+    range += a[i].range * a[i].range;
+  }
+  // 64 draws: the sample RMS is within 30 % of the standard deviation.
+  EXPECT_NEAR(std::sqrt(elevation / 64), 0.06, 0.018);
+  EXPECT_NEAR(std::sqrt(range / 64), 0.015, 0.0045);
+  for (const auto& e : laserCalibrationErrors(idealSensor(c))) EXPECT_EQ(e.elevation + e.azimuth + e.range, 0.0);
 }
 
 TEST(SimulationLidar, BadParametersAreExplained) {
@@ -275,7 +323,8 @@ TEST(SimulationScan, PointsLieOnTheTownGeometry) {
   config.frames = 60;
   config.traffic_cars = 0;
   config.lidar.noise_stddev = 0;
-  const Simulation sim(tinyTown(), config);
+  config.ideal = true;
+  const Simulation sim(idealTinyTown(), config);
   std::size_t frame = 0;
   for (std::size_t k = 0; k < sim.frameCount(); ++k)
     if (sim.egoSpeed(sim.frameTimestamp(k)) > sim.egoSpeed(sim.frameTimestamp(frame))) frame = k;
@@ -308,7 +357,8 @@ TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
   config.traffic_cars = 0;
   config.lidar.noise_stddev = 0;
   config.sweep_motion = false;
-  const Simulation sim(tinyTown(), config);
+  config.ideal = true;
+  const Simulation sim(idealTinyTown(), config);
   const std::size_t frame = 39;
   ASSERT_GT(sim.egoSpeed(sim.frameTimestamp(frame)), 2.0);
   const PointCloud cloud = sim.scan(frame);
@@ -319,6 +369,68 @@ TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
   for (std::size_t i = 0; i < cloud.size(); i += 11)
     worst = std::max(worst, distance(pose * cloud.points[i].cast<double>()));
   EXPECT_LT(worst, 0.005);
+}
+
+// The real world is not the ideal one: points inside crowns and hedges, rough ground,
+// saturated retroreflectors; and each model switches off on its own.
+TEST(SimulationScan, RealWorldModelsAndTheirSwitches) {
+  const fs::path dir = test::scratchDir();
+  const std::string tiny = test::readText(kTinyTown);
+  // The tiny town with keys added to two of its sections.
+  auto townWith = [&](const std::string& name, const std::string& vegetation, const std::string& furniture) {
+    std::string text = tiny;
+    for (const auto& [section, keys] : {std::pair<std::string, std::string>{R"("vegetation": {)", vegetation},
+                                        {R"("street_furniture": {)", furniture}})
+      text.replace(text.find(section), section.size(), section + keys);
+    const fs::path file = dir / (name + ".json");
+    std::ofstream(file) << text;
+    return std::make_shared<const Town>(loadTown(file.string()));
+  };
+  SimulationConfig config = quickConfig();
+  config.frames = 40;
+  config.traffic_cars = 0;
+  config.lidar = lidarPreset("hdl64");
+  config.lidar.points_per_second = 64 * 500 * 10;
+  const test::SurfaceDistance distance(idealTinyTown()->mesh());
+  struct Seen {
+    std::size_t points = 0, inside = 0, saturated = 0;
+    double near_rms = 0;
+  };
+  auto look = [&](std::shared_ptr<const Town> town, bool ideal) {
+    SimulationConfig c = config;
+    c.ideal = ideal;
+    const Simulation sim(std::move(town), c);
+    const std::size_t frame = 39;
+    const PointCloud cloud = sim.scan(frame);
+    Seen seen;
+    std::size_t near = 0;
+    for (std::size_t i = 0; i < cloud.size(); i += 3) {
+      const Eigen::Vector3d world =
+          sim.sensorPose(sim.frameTimestamp(frame) + cloud.time[i]) * cloud.points[i].cast<double>();
+      const double d = distance(world);
+      ++seen.points;
+      seen.inside += d > 0.3;
+      if (d < 0.1) seen.near_rms += d * d, ++near;
+      seen.saturated += cloud.intensity[i] >= 0.999f;
+    }
+    seen.near_rms = std::sqrt(seen.near_rms / near);
+    return seen;
+  };
+  const Seen ideal = look(idealTinyTown(), true), real = look(tinyTown(), false);
+  // Without clutter (new triangles) and mixed pixels (points between surfaces), what
+  // lies inside something is in the crowns and hedges.
+  config.lidar.mixed_pixel_max_gap = 0;
+  const std::string no_clutter = R"("clutter_spacing": 0, "fence_rate": 0, )";
+  const Seen volumes = look(townWith("volumes", "", no_clutter), false);
+  const Seen solid = look(townWith("solid", R"("crown_extinction": 0, "hedge_extinction": 0, )", no_clutter), false);
+  // The ideal world's points lie on its triangles (traffic is off): none inside anything.
+  EXPECT_LT(ideal.inside, ideal.points / 1000 + 1);
+  EXPECT_EQ(ideal.saturated, 0u);
+  EXPECT_GT(real.inside, ideal.inside + 50);
+  EXPECT_GT(volumes.inside, 3 * solid.inside + 20) << volumes.inside << " vs " << solid.inside;
+  // Noise, calibration, relief and grass: the real ground is rougher.
+  EXPECT_GT(real.near_rms, 1.3 * ideal.near_rms) << real.near_rms << " vs " << ideal.near_rms;
+  EXPECT_GT(real.saturated, 0u) << "signs and plates saturate the intensity";
 }
 
 TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {

@@ -4,11 +4,20 @@
 #include <sstream>
 
 #include "pipeline/common/error.h"
+#include "pipeline/simulation/random.h"
 
 namespace lidarloc::sim {
 
 const char* intensityModelName(IntensityModel model) {
-  return model == IntensityModel::Carla ? "carla" : "reflectivity";
+  switch (model) {
+    case IntensityModel::Carla:
+      return "carla";
+    case IntensityModel::Reflectivity:
+      return "reflectivity";
+    case IntensityModel::Reflectance:
+      return "reflectance";
+  }
+  return "reflectivity";
 }
 
 int LidarConfig::stepsPerFrame() const {
@@ -20,17 +29,64 @@ int LidarConfig::raysPerChannel() const {
   return static_cast<int>(std::round(points_per_second / fps / channels));  // std::round: half away from zero
 }
 
+namespace {
+void appendEvenly(std::vector<double>& elevations, int count, double top, double bottom) {
+  const double delta = count == 1 ? 0.0 : (top - bottom) / (count - 1);
+  for (int i = 0; i < count; ++i) elevations.push_back(top - i * delta);
+}
+}  // namespace
+
 std::vector<double> LidarConfig::channelElevations() const {
-  std::vector<double> elevations(channels);
-  const double delta = channels == 1 ? 0.0 : (upper_fov - lower_fov) / (channels - 1);
-  for (int i = 0; i < channels; ++i) elevations[i] = upper_fov - i * delta;
+  std::vector<double> elevations;
+  elevations.reserve(channels);
+  if (lower_block_channels > 0) {
+    appendEvenly(elevations, channels - lower_block_channels, upper_fov, upper_block_bottom);
+    appendEvenly(elevations, lower_block_channels, lower_block_top, lower_fov);
+  } else {
+    appendEvenly(elevations, channels, upper_fov, lower_fov);
+  }
   return elevations;
 }
 
+std::vector<LaserCalibrationError> laserCalibrationErrors(const LidarConfig& c) {
+  // Its own stream: the same sensor whatever the route, traffic or noise seeds.
+  Rng rng(static_cast<std::uint64_t>(c.calibration_seed), 0x63616c);
+  std::vector<LaserCalibrationError> errors(c.channels);
+  for (LaserCalibrationError& e : errors) {
+    const double a = standardNormal(rng.uniform(), rng.uniform()), b = standardNormal(rng.uniform(), rng.uniform()),
+                 r = standardNormal(rng.uniform(), rng.uniform());
+    e = {c.calibration_elevation_stddev * a, c.calibration_azimuth_stddev * b, c.calibration_range_stddev * r};
+  }
+  return errors;
+}
+
+LidarConfig idealSensor(LidarConfig c) {
+  c.lower_block_channels = 0;
+  c.calibration_elevation_stddev = c.calibration_azimuth_stddev = c.calibration_range_stddev = 0;
+  c.beam_divergence = 0;
+  c.mixed_pixel_max_gap = 0;
+  c.detection_range = 0;
+  if (c.intensity_model == IntensityModel::Reflectance) c.intensity_model = IntensityModel::Reflectivity;
+  return c;
+}
+
 const std::vector<std::string>& lidarPresetNames() {
-  static const std::vector<std::string> names = {"carla-default", "thesis", "hdl64", "vlp16", "os1-64"};
+  static const std::vector<std::string> names = {"carla-default", "thesis", "hdl64", "vlp16", "os1-64", "os1-64-gen1"};
   return names;
 }
+
+namespace {
+// What the real-sensor presets share: CARLA's dropoff replaced by detection by
+// received power, the reflectance intensity model.
+void realSensor(LidarConfig& c, double detection_range, double divergence_mrad) {
+  c.intensity_model = IntensityModel::Reflectance;
+  c.dropoff_intensity_limit = 1;
+  c.dropoff_zero_intensity = 0;
+  c.detection_range = detection_range;
+  c.beam_divergence = divergence_mrad;
+  c.mixed_pixel_max_gap = 1.5;  // about half a 10 ns pulse: closer surfaces merge into one return
+}
+}  // namespace
 
 LidarConfig lidarPreset(const std::string& name) {
   LidarConfig c;
@@ -67,36 +123,56 @@ LidarConfig lidarPreset(const std::string& name) {
     c.dropoff_zero_intensity = 0;
     c.mount = {0, 0, 4.0, 0, 0, 0};
   } else if (name == "hdl64") {
-    // Velodyne HDL-64E as on the KITTI car: +2 to -24.8 degrees, ~1.3 M points/s.
+    // Velodyne HDL-64E S2 as on the KITTI car, ~1.3 M points/s: an upper block of 32
+    // lasers 1/3 degree apart from +2 to -8.33 degrees, a lower block of 32 about 1/2
+    // degree apart from -8.83 to -24.8. Data sheet: range accuracy < 2 cm, 50 m range
+    // on pavement (10 %), ~2 mrad beams. Calibration residuals as Glennie and Lichti
+    // (2010) found after the factory calibration: about 0.06 degree and 1.5 cm a laser;
+    // the data sheet's 2 cm is the total, so 1.3 cm is left to each shot's noise.
     c.channels = 64;
     c.range = 120;
     c.points_per_second = 1.3e6;
     c.upper_fov = 2;
     c.lower_fov = -24.8;
-    c.noise_stddev = 0.02;
-    c.dropoff_intensity_limit = 0.02;
-    c.dropoff_zero_intensity = 0.5;
+    c.lower_block_channels = 32;
+    c.upper_block_bottom = -8.33;
+    c.lower_block_top = -8.83;
+    c.noise_stddev = 0.013;
+    c.calibration_elevation_stddev = 0.06;
+    c.calibration_azimuth_stddev = 0.05;
+    c.calibration_range_stddev = 0.015;
+    realSensor(c, 50, 2.0);
     c.mount = {0, 0, 1.73, 0, 0, 0};
   } else if (name == "vlp16") {
+    // Velodyne VLP-16: 16 lasers 2 degrees apart, +-15 degrees, 3 cm accuracy,
+    // 3 mrad beams; a tighter factory calibration than the HDL-64E's (the 3 cm are
+    // the total: 2.8 cm per shot beside 1 cm a laser).
     c.channels = 16;
     c.range = 100;
     c.points_per_second = 3.0e5;
     c.upper_fov = 15;
     c.lower_fov = -15;
-    c.noise_stddev = 0.03;
-    c.dropoff_intensity_limit = 0.02;
-    c.dropoff_zero_intensity = 0.5;
+    c.noise_stddev = 0.028;
+    c.calibration_elevation_stddev = 0.04;
+    c.calibration_azimuth_stddev = 0.04;
+    c.calibration_range_stddev = 0.01;
+    realSensor(c, 50, 3.0);
     c.mount = {0, 0, 1.8, 0, 0, 0};
-  } else if (name == "os1-64") {
-    // Ouster OS1-64 in 1024x10 mode, 45 degree vertical field of view.
+  } else if (name == "os1-64" || name == "os1-64-gen1") {
+    // Ouster OS1-64 in 1024x10 mode: today's 45 degree field of view, or the gen-1
+    // sensor's 33.2 degrees (MulRan). Data sheet: +-3 cm, 40 m on a 10 % target,
+    // 0.13 degree (2.3 mrad) beams; of the 3 cm, 1 cm is the calibration's.
+    const double half_fov = name == "os1-64" ? 22.5 : 16.6;
     c.channels = 64;
     c.range = 120;
     c.points_per_second = 64 * 1024 * 10;
-    c.upper_fov = 22.5;
-    c.lower_fov = -22.5;
-    c.noise_stddev = 0.03;
-    c.dropoff_intensity_limit = 0.02;
-    c.dropoff_zero_intensity = 0.5;
+    c.upper_fov = half_fov;
+    c.lower_fov = -half_fov;
+    c.noise_stddev = 0.028;
+    c.calibration_elevation_stddev = 0.03;
+    c.calibration_azimuth_stddev = 0.03;
+    c.calibration_range_stddev = 0.01;
+    realSensor(c, 40, 2.3);
     c.mount = {0, 0, 1.8, 0, 0, 0};
   } else {
     std::string known;
@@ -139,6 +215,21 @@ void validate(const LidarConfig& c) {
   requireIn("dropoff_intensity_limit", c.dropoff_intensity_limit, 0, 1);
   requireIn("dropoff_zero_intensity", c.dropoff_zero_intensity, 0, 1);
   requireIn("atmosphere_attenuation_rate", c.atmosphere_attenuation_rate, 0, 10);
+  requireIn("intensity_incidence_weight", c.intensity_incidence_weight, 0, 1);
+  requireIn("lower_block_channels", c.lower_block_channels, 0, c.channels - 1);
+  if (c.lower_block_channels > 0) {
+    requireIn("upper_block_bottom", c.upper_block_bottom, c.lower_fov, c.upper_fov);
+    requireIn("lower_block_top", c.lower_block_top, c.lower_fov, c.upper_block_bottom);
+  }
+  requireIn("calibration_elevation_stddev", c.calibration_elevation_stddev, 0, 5);
+  requireIn("calibration_azimuth_stddev", c.calibration_azimuth_stddev, 0, 5);
+  requireIn("calibration_range_stddev", c.calibration_range_stddev, 0, 1);
+  requireIn("calibration_seed", c.calibration_seed, 0, 9007199254740992.0);
+  if (c.calibration_seed != std::floor(c.calibration_seed))
+    invalid("calibration_seed", c.calibration_seed, "must be a whole number");
+  requireIn("beam_divergence", c.beam_divergence, 0, 50);
+  requireIn("mixed_pixel_max_gap", c.mixed_pixel_max_gap, 0, 100);
+  requireIn("detection_range", c.detection_range, 0, 10000);
   for (double v : {c.mount.x, c.mount.y, c.mount.z, c.mount.roll, c.mount.pitch, c.mount.yaw})
     if (!std::isfinite(v)) throw Error("LIDAR mount has a non-finite value");
   if (c.raysPerChannel() < 1)
@@ -175,6 +266,30 @@ const std::vector<LidarParameter>& lidarParameters() {
              &LidarConfig::dropoff_zero_intensity),
       number("atmosphere_attenuation_rate", "a in intensity = exp(-a d), 1/m",
              &LidarConfig::atmosphere_attenuation_rate),
+      number("intensity_incidence_weight", "w of the reflectance model's 1 - w + w |cos incidence|",
+             &LidarConfig::intensity_incidence_weight),
+      {"lower_block_channels", "lasers of the lower block (0: one evenly spaced block)",
+       [](const LidarConfig& c) { return static_cast<double>(c.lower_block_channels); },
+       [](LidarConfig& c, double v) {
+         if (v != std::floor(v) || v < 0 || v > 4095)
+           invalid("lower_block_channels", v, "must be a whole number in [0, 4095]");
+         c.lower_block_channels = static_cast<int>(v);
+       }},
+      number("upper_block_bottom", "elevation of the upper block's lowest laser, degrees",
+             &LidarConfig::upper_block_bottom),
+      number("lower_block_top", "elevation of the lower block's highest laser, degrees", &LidarConfig::lower_block_top),
+      number("calibration_elevation_stddev", "per-laser elevation error, degrees",
+             &LidarConfig::calibration_elevation_stddev),
+      number("calibration_azimuth_stddev", "per-laser azimuth error, degrees",
+             &LidarConfig::calibration_azimuth_stddev),
+      number("calibration_range_stddev", "per-laser range offset, m", &LidarConfig::calibration_range_stddev),
+      number("calibration_seed", "which sensor instance (its calibration errors)", &LidarConfig::calibration_seed),
+      number("beam_divergence", "full beam divergence, mrad (footprint noise; 0: ideal rays)",
+             &LidarConfig::beam_divergence),
+      number("mixed_pixel_max_gap", "depth edges up to this many metres return mixed ranges (0: off)",
+             &LidarConfig::mixed_pixel_max_gap),
+      number("detection_range", "range where a 10 % target is detected half of the time, m (0: always)",
+             &LidarConfig::detection_range),
   };
   return parameters;
 }

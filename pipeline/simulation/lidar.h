@@ -13,10 +13,25 @@
 //
 // Postprocessing as CARLA's: a ray is dropped before casting with probability
 // dropoff_general_rate; intensity = exp(-atmosphere_attenuation_rate * distance)
-// (times surface reflectivity and the cosine of incidence with the "reflectivity"
-// model); a point with intensity below dropoff_intensity_limit is kept with
-// probability 1 - dropoff_zero_intensity * (1 - intensity / limit); the distance gets
-// Gaussian noise of noise_stddev along the ray.
+// (times surface reflectivity and an incidence term with the other models); a point
+// with intensity below dropoff_intensity_limit is kept with probability
+// 1 - dropoff_zero_intensity * (1 - intensity / limit); the distance gets Gaussian
+// noise of noise_stddev along the ray.
+//
+// The real-sensor presets (hdl64, vlp16, os1-64, os1-64-gen1) add the physics of a
+// real spinning LIDAR, each model off at 0 (docs/simulator.md):
+// - beam layout: the HDL-64E's two blocks (lower_block_*);
+// - per-laser calibration error, fixed per sensor by calibration_seed: the laser fires
+//   at its true elevation and azimuth but the point is computed with the nominal ones,
+//   and its range is off by a fixed offset (calibration_*_stddev);
+// - the beam footprint (beam_divergence): range noise grows with range and grazing
+//   incidence, and a footprint that straddles a depth edge returns a mixed range
+//   (mixed_pixel_max_gap);
+// - detection: a return is lost with a probability set by its received power,
+//   reflectivity * cos(incidence) / distance^2, half of the time for a 10 % target at
+//   normal incidence at detection_range;
+// - the "reflectance" intensity model: reflectivity with a weak incidence term,
+//   retroreflectors saturate.
 #include <cstddef>
 #include <functional>
 #include <string>
@@ -29,6 +44,9 @@ namespace lidarloc::sim {
 enum class IntensityModel {
   Carla,         // exp(-a d), exactly CARLA's
   Reflectivity,  // exp(-a d) * surface reflectivity * |cos(incidence)|
+  // exp(-a d) * surface reflectivity * (1 - w + w |cos(incidence)|), w =
+  // intensity_incidence_weight, at most 1: what a calibrated sensor reports.
+  Reflectance,
 };
 const char* intensityModelName(IntensityModel model);
 
@@ -48,6 +66,20 @@ struct LidarConfig {
   double dropoff_zero_intensity = 0;
   double atmosphere_attenuation_rate = 0.004;  // 1/m
   IntensityModel intensity_model = IntensityModel::Reflectivity;
+  double intensity_incidence_weight = 0.2;
+  // Beam layout: with lower_block_channels > 0, the top channels - lower_block_channels
+  // lasers are spaced evenly from upper_fov down to upper_block_bottom, the rest from
+  // lower_block_top down to lower_fov.
+  int lower_block_channels = 0;
+  double upper_block_bottom = 0, lower_block_top = 0;  // degrees
+  // Per-laser intrinsic calibration error (standard deviations; 0 = exact).
+  double calibration_elevation_stddev = 0;  // degrees
+  double calibration_azimuth_stddev = 0;    // degrees
+  double calibration_range_stddev = 0;      // m
+  double calibration_seed = 1;              // one sensor instance
+  double beam_divergence = 0;               // mrad, full angle; 0 = an ideal ray
+  double mixed_pixel_max_gap = 0;           // m; depth edges up to this give mixed ranges; 0 = off
+  double detection_range = 0;               // m, see above; 0 = every hit is detected
   // The sensor on the vehicle (CARLA convention, as relative_transform.txt).
   CarlaTransform mount{0, 0, 1.73, 0, 0, 0};
 
@@ -57,12 +89,25 @@ struct LidarConfig {
   // Rays per laser and step (CARLA rounds half away from zero).
   int raysPerChannel() const;
   std::size_t raysPerFrame() const { return static_cast<std::size_t>(raysPerChannel()) * channels; }
-  // Elevation of each channel, degrees, top first.
+  // Nominal elevation of each channel, degrees, top first.
   std::vector<double> channelElevations() const;
 };
 
+// One laser's calibration error, as drawn for a sensor instance.
+struct LaserCalibrationError {
+  double elevation = 0, azimuth = 0;  // degrees, true minus nominal
+  double range = 0;                   // m, measured minus true
+};
+std::vector<LaserCalibrationError> laserCalibrationErrors(const LidarConfig& config);
+
+// The same sensor without its real-sensor models: even beam spacing, exact
+// calibration, ideal rays, every hit detected, CARLA's intensity model kept or the
+// "reflectivity" one.
+LidarConfig idealSensor(LidarConfig config);
+
 // Presets: carla-default (CARLA 0.9.x blueprint defaults), thesis (the 2019 thesis'
-// sensor), hdl64 (Velodyne HDL-64E, KITTI), vlp16 (Velodyne VLP-16), os1-64 (Ouster).
+// sensor), hdl64 (Velodyne HDL-64E, KITTI), vlp16 (Velodyne VLP-16), os1-64 (Ouster
+// OS1-64, 45 degree field of view), os1-64-gen1 (the 33.2 degree gen-1 sensor of MulRan).
 LidarConfig lidarPreset(const std::string& name);
 const std::vector<std::string>& lidarPresetNames();
 

@@ -49,6 +49,10 @@ const char* surfaceName(Surface surface) {
       return "parked_car";
     case Surface::TrafficCar:
       return "traffic_car";
+    case Surface::Sign:
+      return "sign";
+    case Surface::StreetFurniture:
+      return "street_furniture";
   }
   return "?";
 }

@@ -26,8 +26,10 @@ enum class Surface : std::uint8_t {
   Hedge,
   ParkedCar,
   TrafficCar,
+  Sign,             // retroreflective sheeting
+  StreetFurniture,  // bins, benches, bollards, fences
 };
-inline constexpr int kSurfaceCount = 14;
+inline constexpr int kSurfaceCount = 16;
 const char* surfaceName(Surface surface);
 
 using Rgb = std::array<std::uint8_t, 3>;
@@ -35,7 +37,8 @@ using Rgb = std::array<std::uint8_t, 3>;
 // What a triangle is made of.
 struct Material {
   Surface surface = Surface::Road;
-  float reflectivity = 0.3f;  // diffuse reflectance at the LIDAR wavelength, [0, 1]
+  // Diffuse reflectance at the LIDAR wavelength, [0, 1]; above 1 for retroreflectors.
+  float reflectivity = 0.3f;
   Rgb colour{128, 128, 128};
 };
 

@@ -59,6 +59,18 @@ RTCScene buildScene(RTCDevice device, const TriangleMesh& mesh, const std::vecto
   return scene;
 }
 
+// Embree's geometry normal of a triangle (v0, v1, v2) is (v1 - v0) x (v2 - v0): it
+// points outwards for the builders' counter-clockwise faces.
+void setNormal(Hit& h, const Eigen::Vector3f& geometry_normal, const Eigen::Vector3f& direction) {
+  const float norm = geometry_normal.norm();
+  if (!(norm > 0)) return;
+  const Eigen::Vector3f n = geometry_normal / norm;
+  const float cosine = n.dot(direction);
+  h.cos_incidence = std::abs(cosine);
+  h.front_facing = cosine <= 0;
+  h.normal = cosine <= 0 ? n : Eigen::Vector3f(-n);
+}
+
 // The Embree packet types differ only in width; one routine serves them all.
 template <int N>
 struct Packet;
@@ -129,9 +141,7 @@ void castPacket(const Ray* rays, Hit* hits, int count, RTCScene world, const Sur
     const unsigned prim = moved ? rh.hit.primID[k] : world_prim[k];
     Hit& h = hits[k];
     h.distance = rh.ray.tfar[k];
-    const Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
-    const float norm = n.norm();
-    h.cos_incidence = norm > 0 ? std::abs(n.dot(rays[k].direction)) / norm : 0.0f;
+    setNormal(h, Eigen::Vector3f(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]), rays[k].direction);
     h.surface = table.surface[prim];
     h.reflectivity = table.reflectivity[prim];
     h.triangle = prim;
@@ -175,8 +185,7 @@ void castSingle(const Ray& r, Hit& h, RTCScene world, const SurfaceTable& world_
   }
   if (!table) return;
   h.distance = rh.ray.tfar;
-  const float norm = n.norm();
-  h.cos_incidence = norm > 0 ? std::abs(n.dot(r.direction)) / norm : 0.0f;
+  setNormal(h, n, r.direction);
   h.surface = table->surface[prim];
   h.reflectivity = table->reflectivity[prim];
   h.triangle = prim;

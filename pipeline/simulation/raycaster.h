@@ -24,6 +24,8 @@ struct Ray {
 struct Hit {
   float distance = std::numeric_limits<float>::infinity();
   float cos_incidence = 0;  // |cos| of the angle between the ray and the surface normal
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  // unit surface normal on the side the ray came from
+  bool front_facing = true;  // the ray hit the outside (triangles wind counter-clockwise seen from outside)
   float reflectivity = 0;
   Surface surface = Surface::Road;
   std::uint32_t triangle = 0;  // index into the world mesh, or into the moving mesh when `moving`

@@ -30,7 +30,19 @@ constexpr double kDegToRad = M_PI / 180.0;
 constexpr std::size_t kDefaultFrames = 100;
 // Separate random streams, so that e.g. more traffic does not change the ego's route.
 enum Stream : std::uint64_t { kEgoRoute = 1, kTraffic = 2, kSensor = 3 };
-enum RayDraw : std::uint64_t { kGeneralDrop = 0, kNoiseA = 1, kNoiseB = 2, kIntensityDrop = 3 };
+enum RayDraw : std::uint64_t {
+  kGeneralDrop = 0,
+  kNoiseA = 1,
+  kNoiseB = 2,
+  kIntensityDrop = 3,
+  kGrass = 4,
+  kMixedSide = 5,
+  kMixedStraddle = 6,
+  kMixedShare = 7,
+  kDetection = 8,
+  kLeafFill = 9,
+  kVegetation = 16,  // + pass
+};
 
 struct TrafficVehicle {
   CarShape shape;
@@ -49,7 +61,11 @@ struct Simulation::Impl {
   std::vector<TrafficVehicle> traffic;
   Pose mount = Pose::Identity();
   std::unique_ptr<RayCaster> caster;
-  std::vector<float> cos_elevation, sin_elevation;
+  LidarConfig lidar;  // the configuration's sensor, or its ideal twin
+  std::vector<LaserCalibrationError> calibration;
+  std::vector<float> cos_elevation, sin_elevation;            // nominal
+  std::vector<float> cos_true_elevation, sin_true_elevation;  // with the calibration error
+  std::vector<float> cos_azimuth_error, sin_azimuth_error;
 
   Pose vehiclePose(double t) const {
     const PathPoint p = drivers[0].route.path.at(motions[0].distanceAt(t));
@@ -62,7 +78,7 @@ struct Simulation::Impl {
   }
 
   bool rayActive(std::size_t frame, std::size_t ray) const {
-    const double rate = config.lidar.dropoff_general_rate;
+    const double rate = lidar.dropoff_general_rate;
     return !(rate > 0 && unitFromBits(hashKey(config.trafficSeed() ^ kSensor, frame, ray, kGeneralDrop)) < rate);
   }
 };
@@ -72,16 +88,26 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   Impl& m = *impl_;
   validate(config.lidar);
   if (config.frames && *config.frames == 0) throw Error("frames must be at least 1");
+  if (config.ideal && !town->ideal())
+    throw Error("an ideal simulation needs an ideal town (loadTown with ideal = true)");
   if (config.route_length && !(*config.route_length >= 10 && *config.route_length <= 1e6))
     throw Error("route length must be between 10 m and 1000 km");
   if (config.traffic_cars && (*config.traffic_cars < 0 || *config.traffic_cars > 500))
     throw Error("traffic cars must be between 0 and 500");
   m.town = std::move(town);
   m.config = config;
+  m.lidar = config.ideal ? idealSensor(config.lidar) : config.lidar;
   m.mount = poseFromCarla(config.lidar.mount);
-  for (double e : config.lidar.channelElevations()) {
-    m.cos_elevation.push_back(static_cast<float>(std::cos(e * kDegToRad)));
-    m.sin_elevation.push_back(static_cast<float>(std::sin(e * kDegToRad)));
+  m.calibration = laserCalibrationErrors(m.lidar);
+  const std::vector<double> elevations = m.lidar.channelElevations();
+  for (std::size_t i = 0; i < elevations.size(); ++i) {
+    const double nominal = elevations[i] * kDegToRad, real = nominal + m.calibration[i].elevation * kDegToRad;
+    m.cos_elevation.push_back(static_cast<float>(std::cos(nominal)));
+    m.sin_elevation.push_back(static_cast<float>(std::sin(nominal)));
+    m.cos_true_elevation.push_back(static_cast<float>(std::cos(real)));
+    m.sin_true_elevation.push_back(static_cast<float>(std::sin(real)));
+    m.cos_azimuth_error.push_back(static_cast<float>(std::cos(m.calibration[i].azimuth * kDegToRad)));
+    m.sin_azimuth_error.push_back(static_cast<float>(std::sin(m.calibration[i].azimuth * kDegToRad)));
   }
 
   const DrivingRules& rules = m.town->driving();
@@ -111,7 +137,8 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   for (int c = 0; c < cars; ++c) {
     Driver d;
     TrafficVehicle v{randomCarShape(traffic_rng), {}};
-    v.model = carModel(v.shape, randomCarPaint(traffic_rng, Surface::TrafficCar), Surface::TrafficCar);
+    v.model = carModel(v.shape, randomCarPaint(traffic_rng, Surface::TrafficCar), Surface::TrafficCar,
+                       m.town->surfaceModels().licence_plates);
     d.length = v.shape.length;
     d.speed_limit = traffic_rng.uniform(rules.traffic_speed_min_kmh, rules.traffic_speed_max_kmh) / 3.6;
     d.max_acceleration = traffic_rng.uniform(1.0, 2.0);
@@ -151,6 +178,7 @@ Simulation::~Simulation() = default;
 
 const Town& Simulation::town() const { return *impl_->town; }
 const SimulationConfig& Simulation::config() const { return impl_->config; }
+const LidarConfig& Simulation::sensor() const { return impl_->lidar; }
 std::size_t Simulation::frameCount() const { return impl_->frames; }
 double Simulation::frameTimestamp(std::size_t frame) const {
   return static_cast<double>(frame + 1) * impl_->config.lidar.framePeriod();
@@ -198,9 +226,48 @@ std::size_t Simulation::raysCast(std::size_t frame) const {
   return active;
 }
 
+namespace {
+
+constexpr int kMaxVegetationPasses = 6;
+// A gap in range to the next column that counts as a depth edge (below it, the
+// footprint's spread over one surface is the footprint noise).
+constexpr double kMinDepthEdge = 0.1;
+constexpr float kPastFace = 1e-3f;  // m: a recast starts just beyond the face it hit
+// |cos| between a ray and the leaves it stops on inside a crown: the mean over random
+// leaf orientations.
+constexpr float kLeafCosine = 0.5f;
+// A return from inside a crown, a hedge or grass comes from leaves that fill only part
+// of the footprint: its apparent reflectivity is the leaves' times that share,
+// uniform in [kLeafFillMin, 1].
+constexpr double kLeafFillMin = 0.2;
+
+// What one ray brought back before the sensor's own effects.
+struct Return {
+  double distance = 0;  // m along the true ray direction
+  float cos_incidence = 0;
+  float reflectivity = 0;
+  bool valid = false;
+};
+
+// Received power of a Lambertian target relative to a 10 % target at normal incidence
+// at `detection_range`: r. A return is detected with probability 1 / (1 + r^-4), half
+// of the time at r = 1, 94 % at r = 2, and always from r = 10 (99.99 %) and from
+// retroreflectors.
+double detectionProbability(const LidarConfig& lidar, const Return& r) {
+  if (lidar.detection_range <= 0 || r.reflectivity > 1) return 1;
+  const double received = r.reflectivity * r.cos_incidence / (r.distance * r.distance);
+  const double ratio = received * (lidar.detection_range * lidar.detection_range) / 0.1;
+  if (ratio >= 10) return 1;
+  if (!(ratio > 0)) return 0;
+  return 1 / (1 + 1 / (ratio * ratio * ratio * ratio));
+}
+
+}  // namespace
+
 PointCloud Simulation::scan(std::size_t frame) const {
   const Impl& m = *impl_;
-  const LidarConfig& lidar = m.config.lidar;
+  const LidarConfig& lidar = m.lidar;
+  const SurfaceModels& world = m.town->surfaceModels();
   const int channels = lidar.channels, columns = lidar.raysPerChannel();
   const double t_end = frameTimestamp(frame), step = lidar.stepSeconds(), t_begin = t_end - step;
 
@@ -208,37 +275,96 @@ PointCloud Simulation::scan(std::size_t frame) const {
   const TriangleMesh cars_begin = trafficMesh(t_begin);
   const std::unique_ptr<RayCaster::Moving> moving = m.caster->moving(cars_begin, trafficMesh(t_end).vertices);
 
-  struct Sample {
-    Eigen::Vector3f point;
-    float intensity;
-    bool kept;
-  };
-  std::vector<Sample> samples(static_cast<std::size_t>(channels) * columns);
+  const std::size_t rays_total = static_cast<std::size_t>(channels) * columns;
+  std::vector<Return> returns(rays_total);
+  std::vector<float> azimuths(columns);
   const float range = static_cast<float>(lidar.range);
-  const double noise = lidar.noise_stddev;
-  const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
   const std::uint64_t sensor_seed = m.config.trafficSeed() ^ kSensor;
   const bool sweep_motion = m.config.sweep_motion;
+  // Each ray's draws: one key per ray, one SplitMix64 round per draw.
+  auto rayKey = [&](std::size_t ray) { return hashKey(sensor_seed, frame, ray); };
+  auto drawFrom = [](std::uint64_t key, std::uint64_t what) {
+    return unitFromBits(splitmix64(key ^ (what * 0x9e3779b97f4a7c15ULL)));
+  };
+  auto draw = [&](std::size_t ray, std::uint64_t what) { return drawFrom(rayKey(ray), what); };
+  auto extinction = [&](Surface surface) {
+    return surface == Surface::TreeCrown ? world.crown_extinction
+                                         : surface == Surface::Hedge ? world.hedge_extinction : 0.0;
+  };
+
+  // A crown or hedge is entered at its front face; inside, the ray stops after an
+  // exponentially distributed free path (mean 1 / extinction) or leaves through the
+  // back face and goes on.
+  auto throughVegetation = [&](const Ray& ray, Hit hit, std::size_t ray_index) {
+    for (int pass = 0; pass < kMaxVegetationPasses && hit.valid() && extinction(hit.surface) > 0; ++pass) {
+      Ray next = ray;
+      next.origin = ray.origin + ray.direction * (hit.distance + kPastFace);
+      next.max_distance = ray.max_distance - hit.distance - kPastFace;
+      Hit after;
+      if (next.max_distance > 0) m.caster->intersect(&next, &after, 1, moving.get(), 1);
+      if (after.valid()) after.distance += hit.distance + kPastFace;
+      if (hit.front_facing) {
+        const double free_path = -std::log(1 - draw(ray_index, kVegetation + pass)) / extinction(hit.surface);
+        const double leaves_until = after.valid() ? after.distance : ray.max_distance;
+        if (hit.distance + free_path < leaves_until) {
+          hit.distance = static_cast<float>(hit.distance + free_path);
+          hit.cos_incidence = kLeafCosine;
+          hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_index, kLeafFill));
+          hit.normal = -ray.direction;
+          hit.front_facing = false;  // inside: no surface details apply
+          return hit;
+        }
+      }
+      hit = after;
+    }
+    return hit;
+  };
+
+  // The surface models on one hit: the grass layer, relief and windows.
+  auto onSurface = [&](const Ray& ray, const Hit& hit, std::size_t ray_index) {
+    Return r{hit.distance, hit.cos_incidence, hit.reflectivity, true};
+    const float cosine = std::max(hit.cos_incidence, 0.05f);
+    if (hit.surface == Surface::Grass && world.grass_height > 0 && world.grass_extinction > 0 && hit.front_facing) {
+      const double layer = std::min(world.grass_height / cosine, 3.0);  // the ray's path through the blades
+      const double free_path = -std::log(1 - draw(ray_index, kGrass)) / world.grass_extinction;
+      if (free_path < layer) {
+        r.distance -= layer - free_path;
+        r.cos_incidence = kLeafCosine;
+        r.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_index, kLeafFill));
+      }
+      return r;
+    }
+    if (hit.moving || !hit.front_facing) return r;
+    const Eigen::Vector3d point = (ray.origin + ray.direction * hit.distance).cast<double>();
+    const SurfaceDetail detail = m.town->surfaceDetail(hit.surface, point, hit.normal.cast<double>(), hit.reflectivity);
+    r.distance -= std::clamp(detail.offset / std::max(cosine, 0.1f), -1.0, 1.0);
+    r.reflectivity = detail.reflectivity;
+    return r;
+  };
 
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
     std::vector<Ray> rays(channels);
     std::vector<Hit> hits(channels);
-    std::vector<Eigen::Vector3f> local(channels);
     for (int c = block.begin(); c != block.end(); ++c) {
       // All lasers of a column fire together, at this column's time and azimuth.
       const double t = t_begin + step * c / columns;
       const Pose sensor = m.vehiclePose(sweep_motion ? t : t_end) * m.mount;
       const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
       const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kDegToRad;
-      // CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
-      const float ca = static_cast<float>(std::cos(azimuth)), sa = static_cast<float>(-std::sin(azimuth));
+      azimuths[c] = static_cast<float>(azimuth);
+      const float cos_azimuth = static_cast<float>(std::cos(azimuth)), sin_azimuth = static_cast<float>(std::sin(azimuth));
       const Eigen::Matrix3f rotation = sensor.linear().cast<float>();
       const Eigen::Vector3f origin = sensor.translation().cast<float>();
       for (int i = 0; i < channels; ++i) {
-        local[i] = Eigen::Vector3f(m.cos_elevation[i] * ca, m.cos_elevation[i] * sa, m.sin_elevation[i]);
+        // The laser fires along its true direction, the nominal one plus its calibration
+        // error. CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
+        const float ca = cos_azimuth * m.cos_azimuth_error[i] - sin_azimuth * m.sin_azimuth_error[i];
+        const float sa = -(sin_azimuth * m.cos_azimuth_error[i] + cos_azimuth * m.sin_azimuth_error[i]);
+        const Eigen::Vector3f local(m.cos_true_elevation[i] * ca, m.cos_true_elevation[i] * sa,
+                                    m.sin_true_elevation[i]);
         Ray& r = rays[i];
         r.origin = origin;
-        r.direction = rotation * local[i];
+        r.direction = rotation * local;
         r.max_distance = range;
         r.time = sweep_motion ? static_cast<float>(c) / columns : 1.0f;
         r.active = m.rayActive(frame, static_cast<std::size_t>(c) * channels + i);
@@ -246,22 +372,91 @@ PointCloud Simulation::scan(std::size_t frame) const {
       m.caster->intersect(rays.data(), hits.data(), channels, moving.get());
       for (int i = 0; i < channels; ++i) {
         const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
+        const Hit hit = throughVegetation(rays[i], hits[i], ray);
+        if (!hit.valid()) continue;
+        returns[ray] = onSurface(rays[i], hit, ray);
+        // Relief below the surface can carry a return past the sensor's range.
+        if (returns[ray].distance > range) returns[ray].valid = false;
+      }
+    }
+  });
+
+  // Mixed pixels: a footprint wider than the gap between two columns straddles a
+  // depth edge with probability footprint / spacing; its range (and intensity) is
+  // then a blend of both surfaces, weighted by the share of the footprint on each.
+  if (lidar.mixed_pixel_max_gap > 0 && lidar.beam_divergence > 0 && columns > 1) {
+    const std::vector<Return> cast = returns;
+    const double spacing = lidar.horizontal_fov * kDegToRad / columns;
+    const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
+    tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
+      for (int c = block.begin(); c != block.end(); ++c)
+        for (int i = 0; i < channels; ++i) {
+          const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
+          if (!cast[ray].valid) continue;
+          auto edgeTo = [&](int column) {
+            if (column < 0 || column >= columns) return false;
+            const Return& other = cast[static_cast<std::size_t>(column) * channels + i];
+            const double gap = std::abs(other.distance - cast[ray].distance);
+            return other.valid && gap > kMinDepthEdge && gap <= lidar.mixed_pixel_max_gap;
+          };
+          const bool left = edgeTo(c - 1), right = edgeTo(c + 1);
+          if (!left && !right) continue;
+          // The footprint reaches towards one side or the other.
+          const int neighbour_column = draw(ray, kMixedSide) < 0.5 ? c - 1 : c + 1;
+          if (!(neighbour_column < c ? left : right) || draw(ray, kMixedStraddle) >= straddle) continue;
+          const Return& other = cast[static_cast<std::size_t>(neighbour_column) * channels + i];
+          const double share = 0.5 * draw(ray, kMixedShare);  // of the footprint on the other surface
+          returns[ray].distance = cast[ray].distance + share * (other.distance - cast[ray].distance);
+          returns[ray].reflectivity =
+              static_cast<float>(cast[ray].reflectivity + share * (other.reflectivity - cast[ray].reflectivity));
+        }
+    });
+  }
+
+  struct Sample {
+    Eigen::Vector3f point;
+    float intensity;
+    bool kept;
+  };
+  std::vector<Sample> samples(rays_total);
+  const double noise = lidar.noise_stddev;
+  const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
+  const double footprint = 1e-3 * lidar.beam_divergence;
+  tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
+    for (int c = block.begin(); c != block.end(); ++c) {
+      const float ca = std::cos(azimuths[c]), sa = -std::sin(azimuths[c]);
+      for (int i = 0; i < channels; ++i) {
+        const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
         Sample& s = samples[ray];
         s.kept = false;
-        const Hit& h = hits[i];
-        if (!h.valid()) continue;
-        double intensity = std::exp(-lidar.atmosphere_attenuation_rate * h.distance);
-        if (lidar.intensity_model == IntensityModel::Reflectivity) intensity *= h.reflectivity * h.cos_incidence;
+        const Return& r = returns[ray];
+        if (!r.valid) continue;
+        const std::uint64_t key = rayKey(ray);
+        const double detected = detectionProbability(lidar, r);
+        if (detected < 1 && drawFrom(key, kDetection) >= detected) continue;
+        double intensity = std::exp(-lidar.atmosphere_attenuation_rate * r.distance);
+        if (lidar.intensity_model == IntensityModel::Reflectivity)
+          intensity = std::min(1.0, intensity * r.reflectivity * r.cos_incidence);
+        else if (lidar.intensity_model == IntensityModel::Reflectance)
+          intensity = std::min(1.0, intensity * r.reflectivity *
+                                        (1 - lidar.intensity_incidence_weight +
+                                         lidar.intensity_incidence_weight * r.cos_incidence));
         if (intensity <= limit) {
           // CARLA: keep with probability alpha * I + beta (alpha = zero / limit, beta = 1 - zero).
           const double keep = limit > 0 ? zero / limit * intensity + (1 - zero) : 1 - zero;
-          if (unitFromBits(hashKey(sensor_seed, frame, ray, kIntensityDrop)) >= keep) continue;
+          if (drawFrom(key, kIntensityDrop) >= keep) continue;
         }
-        double distance = h.distance;
-        if (noise > 0)
-          distance += noise * standardNormal(unitFromBits(hashKey(sensor_seed, frame, ray, kNoiseA)),
-                                             unitFromBits(hashKey(sensor_seed, frame, ray, kNoiseB)));
-        s.point = local[i] * static_cast<float>(distance);
+        double distance = r.distance + m.calibration[i].range;
+        // The footprint (d * divergence across) spreads the range over d * divergence
+        // * tan(incidence) on a tilted surface: its RMS adds to the ranging noise.
+        const double tangent = std::sqrt(std::max(0.0, 1.0 - double(r.cos_incidence) * r.cos_incidence)) /
+                               std::max(0.05, double(r.cos_incidence));
+        const double spread = 0.25 * footprint * r.distance * tangent;
+        const double sigma = std::sqrt(noise * noise + spread * spread);
+        if (sigma > 0) distance += sigma * standardNormal(drawFrom(key, kNoiseA), drawFrom(key, kNoiseB));
+        // The point is computed with the nominal direction: what the sensor believes.
+        const Eigen::Vector3f nominal(m.cos_elevation[i] * ca, m.cos_elevation[i] * sa, m.sin_elevation[i]);
+        s.point = nominal * static_cast<float>(distance);
         s.intensity = static_cast<float>(intensity);
         s.kept = true;
       }
@@ -294,12 +489,13 @@ std::string frameName(std::size_t frame, const char* extension) {
 
 nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary) {
   const SimulationConfig& c = sim.config();
-  const LidarConfig& l = c.lidar;
+  const LidarConfig& l = sim.sensor();
   nlohmann::json lidar = {{"preset", l.preset},
                           {"intensity_model", intensityModelName(l.intensity_model)},
                           {"rays_per_channel_and_step", l.raysPerChannel()},
                           {"rays_per_frame", l.raysPerFrame()},
                           {"steps_per_frame", l.stepsPerFrame()},
+                          {"beam_elevations_deg", l.channelElevations()},
                           {"mount",
                            {{"x", l.mount.x},
                             {"y", l.mount.y},
@@ -319,12 +515,26 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
         {"file", town.sourceFile().filename().string()},
         {"path", fs::absolute(town.sourceFile()).lexically_normal().string()},
         {"layout_seed", town.layoutSeed()},
+        {"ideal", town.ideal()},
+        {"surface_models",
+         {{"road_crown", town.surfaceModels().road_crown},
+          {"road_roughness_m", town.surfaceModels().road_roughness},
+          {"paving_roughness_m", town.surfaceModels().paving_roughness},
+          {"grass_height_m", town.surfaceModels().grass_height},
+          {"grass_extinction_per_m", town.surfaceModels().grass_extinction},
+          {"crown_extinction_per_m", town.surfaceModels().crown_extinction},
+          {"hedge_extinction_per_m", town.surfaceModels().hedge_extinction},
+          {"window_recess_m", town.surfaceModels().window_recess},
+          {"clutter_spacing_m", town.surfaceModels().clutter_spacing},
+          {"fence_rate", town.surfaceModels().fence_rate},
+          {"licence_plates", town.surfaceModels().licence_plates}}},
         {"file_fnv1a64", townSourceHash(town)},
         {"triangles", town.mesh().triangleCount()}}},
       {"seed", c.seed},
       {"traffic_seed", c.trafficSeed()},
       {"traffic_cars", sim.traffic(0).size()},
       {"sweep_motion", c.sweep_motion},
+      {"ideal", c.ideal},
       {"frames", summary.frames},
       {"frame_period_s", l.framePeriod()},
       {"duration_s", summary.duration},
@@ -353,9 +563,12 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
         {"time", c.sweep_motion ? "per-point seconds relative to the frame timestamp, in [-1/fps, 0); the sweep "
                                   "ends at the timestamp"
                                 : "none (the frame is cast from one pose)"},
-        {"intensity", l.intensity_model == IntensityModel::Carla
-                          ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
-                          : "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * |cos incidence|"},
+        {"intensity", l.intensity_model == IntensityModel::Carla ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
+                      : l.intensity_model == IntensityModel::Reflectivity
+                          ? "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * |cos incidence|, "
+                            "at most 1"
+                          : "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * (1 - w + w |cos "
+                            "incidence|), w = intensity_incidence_weight, at most 1"},
         {"order", "CARLA's: laser by laser (top first), each in firing order"}}},
   };
 }
@@ -386,13 +599,14 @@ std::optional<RecordedTown> readRecordedTown(const fs::path& recording_dir) {
     recorded.layout_seed = town["layout_seed"].get<std::uint64_t>();
   if (town.contains("file_fnv1a64") && town["file_fnv1a64"].is_string())
     recorded.source_hash = town["file_fnv1a64"].get<std::string>();
+  if (town.contains("ideal") && town["ideal"].is_boolean()) recorded.ideal = town["ideal"].get<bool>();
   return recorded;
 }
 
 SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir, const OutputPolicy& policy) {
   validate(config.lidar);              // before the town takes its time to generate
   checkOutputTarget(out_dir, policy);  // before minutes of town and route planning
-  auto town = std::make_shared<const Town>(loadTown(config.town, config.town_seed));
+  auto town = std::make_shared<const Town>(loadTown(config.town, config.town_seed, config.ideal));
   const Simulation sim(town, config);
   AtomicDirectory out(out_dir, policy);
   const fs::path clouds = out.path() / "pointclouds", transforms = out.path() / "actortransforms";

@@ -57,6 +57,9 @@ struct SimulationConfig {
   // scans then have no per-point times.
   bool sweep_motion = true;
   LidarConfig lidar = lidarPreset("hdl64");
+  // The ideal world: the sensor without its real-sensor models (idealSensor) in a town
+  // without its surface models (loadTown with ideal = true), for exact geometry.
+  bool ideal = false;
   PlyFormat format = PlyFormat::Ascii;
 };
 
@@ -75,6 +78,8 @@ class Simulation {
 
   const Town& town() const;
   const SimulationConfig& config() const;
+  // The sensor as simulated: config().lidar, or its ideal twin.
+  const LidarConfig& sensor() const;
 
   std::size_t frameCount() const;
   double frameTimestamp(std::size_t frame) const;
@@ -127,6 +132,7 @@ struct RecordedTown {
   std::string town;  // what loadTown takes to build it again: the scene file's path, or a built-in name
   std::optional<std::uint64_t> layout_seed;
   std::string source_hash;  // townSourceHash() of the town file then; empty when not recorded
+  bool ideal = false;       // made in the ideal world
 };
 // nullopt for a folder without recording.json, or one that names no town (not made by
 // the simulator); InputError for a recording.json that is not valid.

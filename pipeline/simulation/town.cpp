@@ -19,6 +19,33 @@ using Eigen::Vector2d;
 namespace {
 
 constexpr double kCrosswalkDepth = 4.0;
+// Sign sheeting and licence plates send the light back to the sensor: far brighter
+// than any diffuse surface, so the sensor's intensity saturates on them.
+constexpr float kRetroreflector = 4.0f;
+// Variance lost by smoothstep-interpolating unit lattice values, per axis: the RMS of
+// the interpolated field is this factor squared (see valueNoise).
+constexpr double kSmoothstepRms = 0.7429;
+
+// A value of unit variance for an integer lattice point: uniform, which is cheaper than
+// a normal and smooths into one anyway; one SplitMix64 round of the mixed coordinates
+// (this runs for most returns of a sweep).
+double latticeValue(std::uint64_t seed, double i, double j, std::uint64_t stream) {
+  const auto a = static_cast<std::uint64_t>(static_cast<std::int64_t>(i)),
+             b = static_cast<std::uint64_t>(static_cast<std::int64_t>(j));
+  const std::uint64_t key = seed ^ (a * 0x9e3779b97f4a7c15ULL) ^ (b * 0xc2b2ae3d27d4eb4fULL) ^ (stream << 56);
+  return std::sqrt(3.0) * (2 * unitFromBits(splitmix64(key)) - 1);
+}
+
+// A smooth random field of unit RMS with features about `cell` metres across: lattice
+// values, smoothstep-interpolated.
+double valueNoise(std::uint64_t seed, double x, double y, double cell) {
+  const double fx = std::floor(x / cell), fy = std::floor(y / cell);
+  const double tx = x / cell - fx, ty = y / cell - fy;
+  const double sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
+  const double bottom = latticeValue(seed, fx, fy, 1) * (1 - sx) + latticeValue(seed, fx + 1, fy, 1) * sx;
+  const double top = latticeValue(seed, fx, fy + 1, 1) * (1 - sx) + latticeValue(seed, fx + 1, fy + 1, 1) * sx;
+  return (bottom * (1 - sy) + top * sy) / (kSmoothstepRms * kSmoothstepRms);
+}
 
 std::uint64_t fnv1a(const std::string& bytes) {
   std::uint64_t h = 1469598103934665603ULL;
@@ -74,7 +101,10 @@ Material varied(Rng& rng, Surface surface, float reflectivity, Rgb colour, doubl
 
 class TownGenerator {
  public:
-  TownGenerator(Town& town, const TownSpec& spec) : town_(town), spec_(spec), rng_(spec.layout_seed, 0x70776e) {}
+  // Clutter draws from its own stream, so that the ideal town (without it) is the
+  // same town otherwise.
+  TownGenerator(Town& town, const TownSpec& spec)
+      : town_(town), spec_(spec), rng_(spec.layout_seed, 0x70776e), clutter_rng_(spec.layout_seed, 0x636c74) {}
 
   void generate() {
     layoutRoads();
@@ -153,7 +183,7 @@ class TownGenerator {
 
   // The road surface: a heightfield over the town, without the cells hidden under blocks.
   void ground() {
-    const Material asphalt{Surface::Road, 0.12f, {72, 72, 76}};
+    const Material asphalt{Surface::Road, 0.25f, {72, 72, 76}};  // aged asphalt at 905 nm
     const Eigen::AlignedBox2d& b = town_.bounds_;
     const int nx = static_cast<int>(std::ceil(b.sizes().x() / spec_.ground_cell));
     const int ny = static_cast<int>(std::ceil(b.sizes().y() / spec_.ground_cell));
@@ -346,8 +376,58 @@ class TownGenerator {
             const double z = town_.groundHeight(c.x(), c.y()) + spec_.curb_height;
             b.box(c, {0.5 * len / pieces, 0.4}, std::atan2(s.dir.y(), s.dir.x()), z - 0.3, z + height, green);
           }
+        } else if (clutter_rng_.chance(town_.surface_models_.fence_rate)) {
+          fence(s.a + s.dir * along, s.dir, len);
         }
         along += len + rng_.uniform(2.5, 5);
+      }
+    }
+  }
+
+  // A garden fence of 2 m panels between posts, with gaps, following the ground.
+  void fence(const Vector2d& start, const Vector2d& dir, double length) {
+    MeshBuilder b(town_.mesh_);
+    const Material wood = varied(clutter_rng_, Surface::StreetFurniture, 0.35f, {150, 120, 90}, 0.2);
+    const double height = clutter_rng_.uniform(0.9, 1.4), yaw = std::atan2(dir.y(), dir.x());
+    for (double along = 0; along + 0.5 < length; along += 2.1) {
+      const double panel = std::min(2.0, length - along);
+      const Vector2d c = start + dir * (along + 0.5 * panel);
+      const double z = town_.groundHeight(c.x(), c.y()) + spec_.curb_height;
+      b.box(c, {0.5 * panel, 0.025}, yaw, z - 0.1, z + height, wood);
+      const Vector2d post = start + dir * along;
+      b.box(post, {0.05, 0.05}, yaw, z - 0.1, z + height + 0.1, wood);
+    }
+  }
+
+  // Bins, benches, bollards and signs along a sidewalk, clear of the corners.
+  void clutter(const Side& s, double sidewalk) {
+    MeshBuilder b(town_.mesh_);
+    const double spacing = town_.surface_models_.clutter_spacing;
+    const double yaw = std::atan2(s.dir.y(), s.dir.x());
+    for (double along = 6 + clutter_rng_.uniform(0, spacing); along < s.length - 6;
+         along += spacing * clutter_rng_.uniform(0.6, 1.4)) {
+      const double kind = clutter_rng_.uniform();
+      const Vector2d kerb = s.a + s.dir * along - s.outward * 0.6;
+      const double z = town_.groundHeight(kerb.x(), kerb.y()) + spec_.curb_height;
+      if (kind < 0.35) {
+        const Material bin = varied(clutter_rng_, Surface::StreetFurniture, 0.15f, {40, 70, 50}, 0.5);
+        b.box(kerb, {0.3, 0.3}, yaw, z - 0.05, z + 1.0, bin);
+      } else if (kind < 0.55) {
+        const Material steel{Surface::StreetFurniture, 0.45f, {120, 120, 125}};
+        for (int k = -1; k <= 1; ++k) b.prism(kerb + s.dir * (1.2 * k), 0.08, 6, z - 0.05, z + 0.9, steel);
+      } else if (kind < 0.75 && sidewalk >= 2.0) {
+        const Material wood = varied(clutter_rng_, Surface::StreetFurniture, 0.3f, {130, 100, 70}, 0.2);
+        const Vector2d seat = s.a + s.dir * along - s.outward * std::min(1.6, sidewalk - 0.5);
+        const double zs = town_.groundHeight(seat.x(), seat.y()) + spec_.curb_height;
+        b.box(seat, {0.9, 0.25}, yaw, zs + 0.4, zs + 0.48, wood);
+        b.box(seat - s.outward * 0.25, {0.9, 0.04}, yaw, zs + 0.48, zs + 0.9, wood);
+        for (int k : {-1, 1}) b.box(seat + s.dir * (0.75 * k), {0.04, 0.22}, yaw, zs - 0.05, zs + 0.4, wood);
+      } else {
+        const Material metal{Surface::Pole, 0.45f, {112, 112, 118}};
+        const Material sheeting{Surface::Sign, kRetroreflector, {200, 30, 30}};
+        b.prism(kerb, 0.04, 6, z - 0.1, z + 2.2, metal);
+        // The plate faces the road, just in front of its post.
+        b.box(kerb + s.outward * 0.06, {0.35, 0.015}, yaw, z + 2.2, z + 2.9, sheeting);
       }
     }
   }
@@ -391,6 +471,7 @@ class TownGenerator {
                                              [&](double p) { return std::abs(p - along) < 2.0; });
           if (!near_pole) tree(s.a + s.dir * along - s.outward * std::min(1.2, 0.5 * sidewalk));
         }
+      if (town_.surface_models_.clutter_spacing > 0) clutter(s, sidewalk);
       // A signal pole at each corner between two roads.
       if (spec_.corner_signals && block.road[(side + 3) % 4]) {
         const Side prev = blockSide(block.rect, (side + 3) % 4);
@@ -433,7 +514,8 @@ class TownGenerator {
                            s.outward * (0.5 * road->parking_width + rng_.uniform(-0.1, 0.1));
         // Clockwise along the block is the direction of the traffic next to this curb.
         const double heading = std::atan2(-s.dir.y(), -s.dir.x()) + rng_.uniform(-0.03, 0.03);
-        const TriangleMesh model = carModel(shape, randomCarPaint(rng_, Surface::ParkedCar), Surface::ParkedCar);
+        const TriangleMesh model = carModel(shape, randomCarPaint(rng_, Surface::ParkedCar), Surface::ParkedCar,
+                                            town_.surface_models_.licence_plates);
         appendTransformed(town_.mesh_, model, groundedPose(town_, p, heading, shape.wheelbase(), shape.track()));
       }
     }
@@ -516,13 +598,68 @@ class TownGenerator {
 
   Town& town_;
   const TownSpec& spec_;
-  Rng rng_;
+  Rng rng_, clutter_rng_;
   std::vector<Block> blocks_;
   std::vector<std::pair<double, double>> x_spans_, y_spans_;
 };
 
+double Town::roadCrown(double x, double y) const {
+  const double slope = surface_models_.road_crown;
+  if (slope <= 0) return 0;
+  // A parabola across each road, highest on its centre line, level with the terrain
+  // at the curbs (slope `slope` there); at crossings the higher of the two.
+  double crown = 0;
+  auto across = [&](const RoadLine& road, double lateral) {
+    const double half = road.halfWidth();
+    if (std::abs(lateral) < half) crown = std::max(crown, 0.5 * slope * half * (1 - lateral * lateral / (half * half)));
+  };
+  for (const RoadLine& road : roads_.columns) across(road, x - road.coordinate);
+  for (const RoadLine& road : roads_.rows) across(road, y - road.coordinate);
+  return crown;
+}
+
+SurfaceDetail Town::surfaceDetail(Surface surface, const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
+                                  float reflectivity) const {
+  const SurfaceModels& m = surface_models_;
+  SurfaceDetail detail{0, reflectivity};
+  const std::uint64_t seed = hashKey(layout_seed_, 0x726c6966);
+  switch (surface) {
+    case Surface::Road:
+    case Surface::LaneMarking:
+      if (m.road_roughness > 0)
+        detail.offset = m.road_roughness * (0.8 * valueNoise(seed, p.x(), p.y(), 1.5) +
+                                            0.6 * valueNoise(seed + 1, p.x(), p.y(), 0.4));
+      break;
+    case Surface::Sidewalk:
+    case Surface::Plaza:
+      if (m.paving_roughness > 0)
+        detail.offset = m.paving_roughness * latticeValue(seed, std::floor(p.x() / 0.6), std::floor(p.y() / 0.6), 3);
+      break;
+    case Surface::BuildingWall: {
+      if (m.window_recess <= 0 || std::abs(normal.z()) > 0.3) break;
+      // Windows on a regular grid of each facade: 1.3 x 1.6 m, 2.6 m apart, one row a
+      // 3.2 m storey, the sill 0.9 m above its floor; some bays without one.
+      const Eigen::Vector2d tangent = Eigen::Vector2d(-normal.y(), normal.x()).normalized();
+      const double u = tangent.dot(p.head<2>()), v = p.z() - groundHeight(p.x(), p.y()) - curb_height_;
+      const double bay = std::floor(u / 2.6), storey = std::floor(v / 3.2);
+      const double du = u - 2.6 * bay, dv = v - 3.2 * storey;
+      const bool in_window = storey >= 0 && du > 0.65 && du < 1.95 && dv > 0.9 && dv < 2.5;
+      const auto key = hashKey(seed, static_cast<std::uint64_t>(static_cast<std::int64_t>(bay)),
+                               static_cast<std::uint64_t>(static_cast<std::int64_t>(storey)), 5);
+      if (in_window && unitFromBits(key) > 0.15) {
+        detail.offset = -m.window_recess;
+        detail.reflectivity = static_cast<float>(m.window_reflectivity);
+      }
+      break;
+    }
+    default:
+      break;
+  }
+  return detail;
+}
+
 double Town::groundHeight(double x, double y) const {
-  double z = 0;
+  double z = roadCrown(x, y);
   for (const Hill& h : hills_) {
     const double dx = x - h.centre.x(), dy = y - h.centre.y();
     z += h.height * std::exp(-(dx * dx + dy * dy) / (2 * h.sigma * h.sigma));
@@ -531,7 +668,7 @@ double Town::groundHeight(double x, double y) const {
 }
 
 Town Town::generate(const fs::path& source_file, const std::string& json_text,
-                    std::optional<std::uint64_t> layout_seed) {
+                    std::optional<std::uint64_t> layout_seed, bool ideal) {
   Json root;
   try {
     root = Json::parse(json_text);
@@ -550,6 +687,8 @@ Town Town::generate(const fs::path& source_file, const std::string& json_text,
   town.source_hash_ = fnv1a(json_text);
   town.driving_ = spec.driving;
   town.curb_height_ = spec.curb_height;
+  town.ideal_ = ideal;
+  if (!ideal) town.surface_models_ = spec.surfaces;
   TownGenerator(town, spec).generate();
   return town;
 }
@@ -570,7 +709,7 @@ fs::path townSceneFile(const std::string& name_or_path) {
   return assetsDir() / "towns" / (name_or_path + ".json");
 }
 
-Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed) {
+Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed, bool ideal) {
   const fs::path file = townSceneFile(name_or_path);
   if (!fs::exists(file)) {
     if (file.string() != name_or_path) {
@@ -581,7 +720,7 @@ Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layo
     }
     throw InputError(file, "town scene file not found");
   }
-  return Town::generate(file, readTextFile(file, kConfigTextBytes, "town scene file"), layout_seed);
+  return Town::generate(file, readTextFile(file, kConfigTextBytes, "town scene file"), layout_seed, ideal);
 }
 
 }  // namespace lidarloc::sim

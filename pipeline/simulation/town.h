@@ -56,6 +56,29 @@ struct DrivingRules {
   double stop_seconds_min = 1, stop_seconds_max = 3;
 };
 
+// The town's surfaces below the scale of its triangles, as the LIDAR sees them (each
+// off at 0; an ideal town has them all off). Lengths in metres.
+struct SurfaceModels {
+  double road_crown = 0;         // cross slope of the roads at the curb (a parabolic crown), m/m
+  double road_roughness = 0;     // RMS height of the asphalt's unevenness (wavelengths 0.4-1.5 m)
+  double paving_roughness = 0;   // RMS height offset of each 0.6 m slab of sidewalks and plazas
+  double grass_height = 0;       // the grass layer on the ground of the blocks
+  double grass_extinction = 0;   // 1/m, the leaf density of the grass layer
+  double crown_extinction = 0;   // 1/m; 0: tree crowns are solid surfaces
+  double hedge_extinction = 0;   // 1/m; 0: hedges are solid surfaces
+  double window_recess = 0;      // windows set back into the facades; 0: flat facades
+  double window_reflectivity = 0.06;
+  double clutter_spacing = 0;    // street furniture along the sidewalks every so many metres; 0: none
+  double fence_rate = 0;         // share of the garden edges without a hedge that have a fence
+  bool licence_plates = false;   // retroreflective plates on the cars
+};
+
+// What a LIDAR return sees of a surface point beyond its triangle.
+struct SurfaceDetail {
+  double offset = 0;  // m along the outward surface normal
+  float reflectivity = 0;
+};
+
 class Town {
  public:
   const std::string& name() const { return name_; }
@@ -75,10 +98,17 @@ class Town {
   double groundHeight(double x, double y) const;
   // The curb height: sidewalks and blocks stand this much above the road.
   double curbHeight() const { return curb_height_; }
+  const SurfaceModels& surfaceModels() const { return surface_models_; }
+  bool ideal() const { return ideal_; }
+  // The relief and reflectivity at a point of a surface (normal: unit, outwards).
+  SurfaceDetail surfaceDetail(Surface surface, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+                              float reflectivity) const;
 
   // Generates a town from a parsed scene file (see loadTown).
+  // ideal: without the surface models, street clutter and plates (the geometry of
+  // exact planes and solid vegetation that tests of exact geometry need).
   static Town generate(const std::filesystem::path& source_file, const std::string& json_text,
-                       std::optional<std::uint64_t> layout_seed);
+                       std::optional<std::uint64_t> layout_seed, bool ideal = false);
 
  private:
   Town() = default;
@@ -93,11 +123,15 @@ class Town {
   DrivingRules driving_;
   Eigen::AlignedBox2d bounds_;
   double curb_height_ = 0.15;
+  SurfaceModels surface_models_;
+  bool ideal_ = false;
+  double roadCrown(double x, double y) const;
 };
 
 // A town by name (assets/towns/<name>.json) or by path to a .json file. Errors name
 // the file and the offending key. layout_seed overrides the file's "layout_seed".
-Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed = std::nullopt);
+Town loadTown(const std::string& name_or_path, std::optional<std::uint64_t> layout_seed = std::nullopt,
+              bool ideal = false);
 // The scene file loadTown reads for a name or path (which may not exist).
 std::filesystem::path townSceneFile(const std::string& name_or_path);
 // Names of the towns in assets/towns/.

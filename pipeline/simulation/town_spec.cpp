@@ -193,13 +193,29 @@ TownSpec parseTownSpec(const fs::path& file, const Json& root) {
   s.yard_tree_density = v.number("yard_trees_per_1000m2", s.yard_tree_density, 0, 20);
   s.tree_height = v.range("tree_height", s.tree_height, 2, 40);
   s.crown_radius = v.range("crown_radius", s.crown_radius, 0.5, 10);
-  v.rejectUnknownKeys();
 
   const SpecReader f = top.child("street_furniture");
   s.pole_spacing = f.number("pole_spacing", s.pole_spacing, 5, 500);
   s.pole_height = f.range("pole_height", s.pole_height, 2, 20);
   s.corner_signals = f.flag("corner_signals", s.corner_signals);
   s.parked_car_rate = f.number("parked_car_rate", s.parked_car_rate, 0, 1);
+
+  SurfaceModels& m = s.surfaces;
+  const SpecReader sf = top.child("surfaces");
+  m.road_crown = sf.number("road_crown", m.road_crown, 0, 0.1);
+  m.road_roughness = sf.number("road_roughness", m.road_roughness, 0, 0.1);
+  m.paving_roughness = sf.number("paving_roughness", m.paving_roughness, 0, 0.1);
+  m.grass_height = sf.number("grass_height", m.grass_height, 0, 1);
+  m.grass_extinction = sf.number("grass_extinction", m.grass_extinction, 0, 1000);
+  m.window_recess = sf.number("window_recess", m.window_recess, 0, 1);
+  m.window_reflectivity = sf.number("window_reflectivity", m.window_reflectivity, 0, 1);
+  m.licence_plates = sf.flag("licence_plates", m.licence_plates);
+  sf.rejectUnknownKeys();
+  m.crown_extinction = v.number("crown_extinction", m.crown_extinction, 0, 100);
+  m.hedge_extinction = v.number("hedge_extinction", m.hedge_extinction, 0, 100);
+  m.clutter_spacing = f.number("clutter_spacing", m.clutter_spacing, 0, 500);
+  m.fence_rate = f.number("fence_rate", m.fence_rate, 0, 1);
+  v.rejectUnknownKeys();
   f.rejectUnknownKeys();
 
   for (const SpecReader& h : top.objects("hills")) {

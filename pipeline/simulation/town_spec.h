@@ -54,6 +54,7 @@ struct TownSpec {
     double sigma, height;
   };
   std::vector<HillSpec> hills;
+  SurfaceModels surfaces{0.02, 0.012, 0.006, 0.1, 25, 0.5, 2.0, 0.12, 0.06, 15, 0.5, true};
   DrivingRules driving;
 };
 

@@ -40,7 +40,7 @@ Material randomCarPaint(Rng& rng, Surface surface) {
   return {surface, p.reflectivity, p.colour};
 }
 
-TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surface) {
+TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surface, bool licence_plates) {
   TriangleMesh mesh;
   MeshBuilder b(mesh);
   const Material glass{surface, 0.10f, {45, 55, 65}};
@@ -54,6 +54,11 @@ TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surf
   for (int sx : {-1, 1})
     for (int sy : {-1, 1})
       b.box({sx * 0.5 * shape.wheelbase(), sy * (0.5 * w - 0.15)}, {wheel_radius, 0.12}, 0, 0, 2 * wheel_radius, tyre);
+  if (licence_plates) {
+    // Retroreflective sheeting: the sensor's intensity saturates on it.
+    const Material plate{surface, 4.0f, {230, 230, 225}};
+    for (int sx : {-1, 1}) b.box({sx * (0.5 * l + 0.01), 0}, {0.01, 0.26}, 0, clearance + 0.2, clearance + 0.31, plate);
+  }
   return mesh;
 }
 

@@ -25,7 +25,8 @@ Material randomCarPaint(Rng& rng, Surface surface);
 
 // A car in its own frame (x forward, y left, z up; origin on the ground under its
 // centre): body on four wheels, a glass cabin.
-TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surface);
+// licence_plates: a retroreflective plate at the front and the back.
+TriangleMesh carModel(const CarShape& shape, const Material& paint, Surface surface, bool licence_plates = false);
 
 void appendTransformed(TriangleMesh& target, const TriangleMesh& model, const Eigen::Isometry3d& pose);
 

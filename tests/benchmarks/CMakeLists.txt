@@ -19,3 +19,7 @@ target_link_libraries(bench_readers PRIVATE lidarloc_recording pcl_io benchmark:
 add_executable(bench_global_start bench_global_start.cpp)
 target_include_directories(bench_global_start PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(bench_global_start PRIVATE lidarloc_localization)
+add_executable(bench_realism bench_realism.cpp)
+target_include_directories(bench_realism PRIVATE "${PROJECT_SOURCE_DIR}" ${PCL_INCLUDE_DIRS})
+target_link_libraries(bench_realism PRIVATE lidarloc_simulation lidarloc_recording lidarloc_viz_offscreen pcl_kdtree)
+target_compile_definitions(bench_realism PRIVATE LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}")
