@@ -119,10 +119,12 @@ void interruptRun(int signals) {
     _exit(127);
   }
   // Interrupt once the run has set up its (staging) result folders.
+  // The first sighting counts: a second look can race with the run moving its folders.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!staged(results) && std::chrono::steady_clock::now() < deadline)
+  bool seen = false;
+  while (!(seen = staged(results)) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  ASSERT_TRUE(staged(results)) << test::readText(dir / "cli.err");
+  ASSERT_TRUE(seen) << test::readText(dir / "cli.err");
   // Signals sent together are merged by the kernel: the later ones come once the first
   // was handled, while the run is stopping (thesis-icp finishes the frame it is in).
   for (int i = 0; i < signals; ++i) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <future>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "lidarloc/version.h"
@@ -33,7 +34,6 @@ enum Stream : std::uint64_t { kEgoRoute = 1, kTraffic = 2, kSensor = 3 };
 enum RayDraw : std::uint64_t {
   kGeneralDrop = 0,
   kNoiseA = 1,
-  kNoiseB = 2,
   kIntensityDrop = 3,
   kGrass = 4,
   kMixedSide = 5,
@@ -281,8 +281,9 @@ PointCloud Simulation::scan(std::size_t frame) const {
   const float range = static_cast<float>(lidar.range);
   const std::uint64_t sensor_seed = m.config.trafficSeed() ^ kSensor;
   const bool sweep_motion = m.config.sweep_motion;
-  // Each ray's draws: one key per ray, one SplitMix64 round per draw.
-  auto rayKey = [&](std::size_t ray) { return hashKey(sensor_seed, frame, ray); };
+  // Each ray's draws: one key per ray, one SplitMix64 round each for the key and a draw.
+  const std::uint64_t frame_key = hashKey(sensor_seed, frame, 0x726179);
+  auto rayKey = [&](std::size_t ray) { return splitmix64(frame_key ^ (ray * 0xd1b54a32d192ed03ULL)); };
   auto drawFrom = [](std::uint64_t key, std::uint64_t what) {
     return unitFromBits(splitmix64(key ^ (what * 0x9e3779b97f4a7c15ULL)));
   };
@@ -294,30 +295,63 @@ PointCloud Simulation::scan(std::size_t frame) const {
 
   // A crown or hedge is entered at its front face; inside, the ray stops after an
   // exponentially distributed free path (mean 1 / extinction) or leaves through the
-  // back face and goes on.
-  auto throughVegetation = [&](const Ray& ray, Hit hit, std::size_t ray_index) {
-    for (int pass = 0; pass < kMaxVegetationPasses && hit.valid() && extinction(hit.surface) > 0; ++pass) {
-      Ray next = ray;
-      next.origin = ray.origin + ray.direction * (hit.distance + kPastFace);
-      next.max_distance = ray.max_distance - hit.distance - kPastFace;
-      Hit after;
-      if (next.max_distance > 0) m.caster->intersect(&next, &after, 1, moving.get(), 1);
-      if (after.valid()) after.distance += hit.distance + kPastFace;
-      if (hit.front_facing) {
-        const double free_path = -std::log(1 - draw(ray_index, kVegetation + pass)) / extinction(hit.surface);
-        const double leaves_until = after.valid() ? after.distance : ray.max_distance;
-        if (hit.distance + free_path < leaves_until) {
-          hit.distance = static_cast<float>(hit.distance + free_path);
+  // back face and goes on. From a front face the ray is cast again only as far as its
+  // free path (a short ray is cheap): a hit there is the back face or something solid
+  // inside, no hit means the ray stops in the leaves. The rays of a column that go on
+  // are cast together.
+  struct VegetationScratch {
+    std::vector<Ray> rays;
+    std::vector<Hit> hits;
+    std::vector<int> lasers;
+    std::vector<double> free_paths;
+    std::vector<char> inside;
+  };
+  auto throughVegetation = [&](const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
+                               VegetationScratch& next) {
+    next.inside.assign(hits.size(), 0);
+    for (int pass = 0; pass < kMaxVegetationPasses; ++pass) {
+      next.rays.clear();
+      next.lasers.clear();
+      next.free_paths.clear();
+      for (int i = 0; i < static_cast<int>(hits.size()); ++i) {
+        const Hit& hit = hits[i];
+        if (next.inside[i] || !hit.valid() || extinction(hit.surface) <= 0) continue;
+        const std::size_t ray_index = first_ray + static_cast<std::size_t>(i);
+        const double free_path = hit.front_facing ? -std::log(1 - draw(ray_index, kVegetation + pass)) /
+                                                        extinction(hit.surface)
+                                                  : std::numeric_limits<double>::infinity();
+        Ray ray = rays[i];
+        ray.origin = rays[i].origin + rays[i].direction * (hit.distance + kPastFace);
+        const double remaining = rays[i].max_distance - hit.distance - kPastFace;
+        ray.max_distance = static_cast<float>(std::min(remaining, free_path));
+        ray.active = ray.max_distance > 0;
+        next.rays.push_back(ray);
+        next.lasers.push_back(i);
+        next.free_paths.push_back(free_path < remaining ? free_path : -1);
+      }
+      if (next.rays.empty()) return;
+      next.hits.resize(next.rays.size());
+      m.caster->intersect(next.rays.data(), next.hits.data(), next.rays.size(), moving.get());
+      for (std::size_t k = 0; k < next.lasers.size(); ++k) {
+        const int i = next.lasers[k];
+        Hit& hit = hits[i];
+        Hit after = next.hits[k];
+        if (after.valid()) {
+          after.distance += hit.distance + kPastFace;
+          hit = after;
+        } else if (next.free_paths[k] >= 0) {
+          hit.distance = static_cast<float>(hit.distance + kPastFace + next.free_paths[k]);
           hit.cos_incidence = kLeafCosine;
-          hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_index, kLeafFill));
-          hit.normal = -ray.direction;
+          hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) *
+                                                                    draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
+          hit.normal = -rays[i].direction;
           hit.front_facing = false;  // inside: no surface details apply
-          return hit;
+          next.inside[i] = 1;
+        } else {
+          hit = Hit{};  // through the leaves and out of range
         }
       }
-      hit = after;
     }
-    return hit;
   };
 
   // The surface models on one hit: the grass layer, relief and windows.
@@ -345,6 +379,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
     std::vector<Ray> rays(channels);
     std::vector<Hit> hits(channels);
+    VegetationScratch vegetation;
     for (int c = block.begin(); c != block.end(); ++c) {
       // All lasers of a column fire together, at this column's time and azimuth.
       const double t = t_begin + step * c / columns;
@@ -370,9 +405,10 @@ PointCloud Simulation::scan(std::size_t frame) const {
         r.active = m.rayActive(frame, static_cast<std::size_t>(c) * channels + i);
       }
       m.caster->intersect(rays.data(), hits.data(), channels, moving.get());
+      throughVegetation(rays, hits, static_cast<std::size_t>(c) * channels, vegetation);
       for (int i = 0; i < channels; ++i) {
         const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
-        const Hit hit = throughVegetation(rays[i], hits[i], ray);
+        const Hit& hit = hits[i];
         if (!hit.valid()) continue;
         returns[ray] = onSurface(rays[i], hit, ray);
         // Relief below the surface can carry a return past the sensor's range.
@@ -453,7 +489,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
                                std::max(0.05, double(r.cos_incidence));
         const double spread = 0.25 * footprint * r.distance * tangent;
         const double sigma = std::sqrt(noise * noise + spread * spread);
-        if (sigma > 0) distance += sigma * standardNormal(drawFrom(key, kNoiseA), drawFrom(key, kNoiseB));
+        if (sigma > 0) distance += sigma * normalQuantile(drawFrom(key, kNoiseA));
         // The point is computed with the nominal direction: what the sensor believes.
         const Eigen::Vector3f nominal(m.cos_elevation[i] * ca, m.cos_elevation[i] * sa, m.sin_elevation[i]);
         s.point = nominal * static_cast<float>(distance);
