@@ -69,6 +69,9 @@ TEST(SimulationTown, ShippedTownsGenerateDeterministically) {
     ASSERT_FALSE(a.hills().empty());
   }
   EXPECT_GT(loadTown("suburb").mesh().surfaceHistogram()[static_cast<int>(Surface::Hedge)], 0u);
+  EXPECT_GT(loadTown("downtown").mesh().surfaceHistogram()[static_cast<int>(Surface::Balcony)], 0u);
+  EXPECT_EQ(loadTown("downtown", std::nullopt, true).mesh().surfaceHistogram()[static_cast<int>(Surface::Balcony)], 0u)
+      << "the ideal town has flat facades";
   EXPECT_NE(loadTown("downtown", 99).mesh().vertices, loadTown("downtown").mesh().vertices);
 }
 
@@ -431,6 +434,92 @@ TEST(SimulationScan, RealWorldModelsAndTheirSwitches) {
   // Noise, calibration, relief and grass: the real ground is rougher.
   EXPECT_GT(real.near_rms, 1.3 * ideal.near_rms) << real.near_rms << " vs " << ideal.near_rms;
   EXPECT_GT(real.saturated, 0u) << "signs and plates saturate the intensity";
+}
+
+TEST(SimulationTown, FacadeReliefAndLanePaint) {
+  const Town town = loadTown("downtown"), ideal = loadTown("downtown", std::nullopt, true);
+  const SurfaceModels& m = town.surfaceModels();
+  ASSERT_GT(m.ledge_depth, 0);
+  ASSERT_GT(m.door_recess, 0);
+  // A facade facing east at x = 0 (its bays run along y): the middle of each bay of the
+  // ground storey (a window or a door, or neither), and the string course above it.
+  const Eigen::Vector3d east(1, 0, 0);
+  std::size_t windows = 0, doors = 0, ledges = 0, bays = 0;
+  for (int bay = 0; bay < 200; ++bay, ++bays) {
+    const double y = 2.6 * bay + 1.3, floor = town.groundHeight(0, y) + town.curbHeight();
+    const SurfaceDetail middle = town.surfaceDetail(Surface::BuildingWall, {0, y, floor + 1.5}, east, 0.4f);
+    windows += middle.offset == -m.window_recess && middle.reflectivity == static_cast<float>(m.window_reflectivity);
+    doors += middle.offset == -m.door_recess && middle.reflectivity < 0.4f;
+    ledges += town.surfaceDetail(Surface::BuildingWall, {0, y, floor + 3.3}, east, 0.4f).offset == m.ledge_depth;
+    const SurfaceDetail flat = ideal.surfaceDetail(Surface::BuildingWall, {0, y, floor + 1.5}, east, 0.4f);
+    EXPECT_EQ(flat.offset, 0);
+    EXPECT_EQ(flat.reflectivity, 0.4f);
+  }
+  EXPECT_GT(windows, bays / 2);
+  EXPECT_GT(doors, bays / 20);
+  EXPECT_LT(doors, bays / 4);
+  EXPECT_EQ(ledges, bays);
+  // Glass beads: lane paint is a weak retroreflector in the real world only.
+  EXPECT_EQ(town.surfaceDetail(Surface::LaneMarking, {0, 0, 0}, {0, 0, 1}, 0.75f).reflectivity,
+            static_cast<float>(m.lane_paint_reflectivity));
+  EXPECT_GT(m.lane_paint_reflectivity, 1);
+  EXPECT_EQ(ideal.surfaceDetail(Surface::LaneMarking, {0, 0, 0}, {0, 0, 1}, 0.75f).reflectivity, 0.75f);
+}
+
+TEST(SimulationScan, OwnBodyHidesTheBonnetAndBoot) {
+  SimulationConfig config = quickConfig();
+  config.traffic_cars = 0;
+  config.lidar = lidarPreset("hdl64");
+  config.lidar.points_per_second = 64 * 720 * 10;
+  ASSERT_GT(config.lidar.vehicle_body_length, 0);
+  // Points of the lowest lasers (below -20 degrees) ahead, behind and to the sides.
+  auto count = [&](const LidarConfig& lidar) {
+    SimulationConfig c = config;
+    c.lidar = lidar;
+    const PointCloud cloud = Simulation(tinyTown(), c).scan(2);
+    std::map<std::string, std::size_t> seen;
+    for (const Eigen::Vector3f& p : cloud.points) {
+      if (std::asin(p.z() / p.norm()) > -20 * M_PI / 180) continue;
+      const double azimuth = std::atan2(p.y(), p.x()) * 180 / M_PI;
+      if (std::abs(azimuth) < 5) ++seen["ahead"];
+      if (std::abs(azimuth) > 175) ++seen["behind"];
+      if (std::abs(std::abs(azimuth) - 90) < 5) ++seen["sides"];
+    }
+    return seen;
+  };
+  LidarConfig without = config.lidar;
+  without.vehicle_body_length = 0;
+  auto with_body = count(config.lidar), no_body = count(without);
+  EXPECT_EQ(with_body["ahead"], 0u);
+  EXPECT_EQ(with_body["behind"], 0u);
+  EXPECT_GT(no_body["ahead"], 20u);
+  EXPECT_GT(no_body["behind"], 20u);
+  EXPECT_EQ(with_body["sides"], no_body["sides"]) << "the body is narrower than the lowest beams' cone";
+  EXPECT_GT(with_body["sides"], 20u);
+}
+
+TEST(SimulationScan, GrazingReturnsFollowTheIntensityModel) {
+  // Detection reads the received power with the intensity model's incidence term: with
+  // the reflectance model's weak term, the road far ahead at grazing incidence stays
+  // visible; with a Lambertian term (weight 1) most of it is lost.
+  SimulationConfig config = quickConfig();
+  config.traffic_cars = 0;
+  config.lidar = lidarPreset("hdl64");
+  config.lidar.points_per_second = 64 * 720 * 10;
+  auto farGround = [&](double weight) {
+    SimulationConfig c = config;
+    c.lidar.intensity_incidence_weight = weight;
+    const PointCloud cloud = Simulation(tinyTown(), c).scan(2);
+    std::size_t n = 0;
+    for (const Eigen::Vector3f& p : cloud.points) {
+      const double elevation = std::asin(p.z() / p.norm()) * 180 / M_PI;
+      n += elevation < -3 && elevation > -5 && p.norm() > 20;
+    }
+    return n;
+  };
+  EXPECT_NEAR(incidenceTerm(config.lidar, 0.1), 0.82, 1e-12);
+  const std::size_t weak = farGround(0.2), lambertian = farGround(1.0);
+  EXPECT_GT(weak, 1.5 * lambertian + 20) << weak << " vs " << lambertian;
 }
 
 TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {

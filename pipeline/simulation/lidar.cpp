@@ -60,12 +60,19 @@ std::vector<LaserCalibrationError> laserCalibrationErrors(const LidarConfig& c) 
   return errors;
 }
 
+double incidenceTerm(const LidarConfig& config, double cos_incidence) {
+  const double c = std::abs(cos_incidence);
+  if (config.intensity_model != IntensityModel::Reflectance) return c;
+  return 1 - config.intensity_incidence_weight + config.intensity_incidence_weight * c;
+}
+
 LidarConfig idealSensor(LidarConfig c) {
   c.lower_block_channels = 0;
   c.calibration_elevation_stddev = c.calibration_azimuth_stddev = c.calibration_range_stddev = 0;
   c.beam_divergence = 0;
   c.mixed_pixel_max_gap = 0;
   c.detection_range = 0;
+  c.vehicle_body_length = c.vehicle_body_width = c.vehicle_body_height = 0;
   if (c.intensity_model == IntensityModel::Reflectance) c.intensity_model = IntensityModel::Reflectivity;
   return c;
 }
@@ -85,6 +92,12 @@ void realSensor(LidarConfig& c, double detection_range, double divergence_mrad) 
   c.detection_range = detection_range;
   c.beam_divergence = divergence_mrad;
   c.mixed_pixel_max_gap = 1.5;  // about half a 10 ns pulse: closer surfaces merge into one return
+  // KITTI's VW Passat estate, 4.8 m long: its sweeps lose the sectors of the boot and
+  // the bonnet from -19 degrees down, +-20 and +-10 degrees wide in the lowest rings.
+  // Bonnet and boot fall away to the sides: 0.8 m is the width of their crest.
+  c.vehicle_body_length = 4.8;
+  c.vehicle_body_width = 0.8;
+  c.vehicle_body_height = 0.9;
 }
 }  // namespace
 
@@ -230,6 +243,9 @@ void validate(const LidarConfig& c) {
   requireIn("beam_divergence", c.beam_divergence, 0, 50);
   requireIn("mixed_pixel_max_gap", c.mixed_pixel_max_gap, 0, 100);
   requireIn("detection_range", c.detection_range, 0, 10000);
+  requireIn("vehicle_body_length", c.vehicle_body_length, 0, 30);
+  requireIn("vehicle_body_width", c.vehicle_body_width, 0, 10);
+  requireIn("vehicle_body_height", c.vehicle_body_height, 0, 10);
   for (double v : {c.mount.x, c.mount.y, c.mount.z, c.mount.roll, c.mount.pitch, c.mount.yaw})
     if (!std::isfinite(v)) throw Error("LIDAR mount has a non-finite value");
   if (c.raysPerChannel() < 1)
@@ -290,6 +306,11 @@ const std::vector<LidarParameter>& lidarParameters() {
              &LidarConfig::mixed_pixel_max_gap),
       number("detection_range", "range where a 10 % target is detected half of the time, m (0: always)",
              &LidarConfig::detection_range),
+      number("vehicle_body_length", "length of the vehicle's body under the sensor, m (0: none)",
+             &LidarConfig::vehicle_body_length),
+      number("vehicle_body_width", "width of the vehicle's body under the sensor, m", &LidarConfig::vehicle_body_width),
+      number("vehicle_body_height", "height of the bonnet and boot above the ground, m",
+             &LidarConfig::vehicle_body_height),
   };
   return parameters;
 }

@@ -28,10 +28,12 @@
 //   incidence, and a footprint that straddles a depth edge returns a mixed range
 //   (mixed_pixel_max_gap);
 // - detection: a return is lost with a probability set by its received power,
-//   reflectivity * cos(incidence) / distance^2, half of the time for a 10 % target at
-//   normal incidence at detection_range;
+//   reflectivity * incidenceTerm / distance^2 (the intensity model's incidence term),
+//   half of the time for a 10 % target at normal incidence at detection_range;
 // - the "reflectance" intensity model: reflectivity with a weak incidence term,
-//   retroreflectors saturate.
+//   retroreflectors saturate;
+// - the vehicle's own body (vehicle_body_*): the beams that hit the bonnet or the boot
+//   bring nothing back (KITTI's sweeps have no points on the car).
 #include <cstddef>
 #include <functional>
 #include <string>
@@ -80,6 +82,11 @@ struct LidarConfig {
   double beam_divergence = 0;               // mrad, full angle; 0 = an ideal ray
   double mixed_pixel_max_gap = 0;           // m; depth edges up to this give mixed ranges; 0 = off
   double detection_range = 0;               // m, see above; 0 = every hit is detected
+  // The vehicle's body under a roof sensor: a box in the vehicle frame, centred on its
+  // origin (on the ground under its centre), as high as the bonnet and boot and as wide
+  // as their crest. The roof under a rack-mounted sensor lies inside the cone below its
+  // lowest beam. Only a sensor above the box sees it. 0 = no body.
+  double vehicle_body_length = 0, vehicle_body_width = 0, vehicle_body_height = 0;  // m
   // The sensor on the vehicle (CARLA convention, as relative_transform.txt).
   CarlaTransform mount{0, 0, 1.73, 0, 0, 0};
 
@@ -92,6 +99,11 @@ struct LidarConfig {
   // Nominal elevation of each channel, degrees, top first.
   std::vector<double> channelElevations() const;
 };
+
+// How the received power (and the reflectivity and reflectance intensities) falls off
+// with incidence: |cos| for the Carla and Reflectivity models, 1 - w + w |cos| for
+// Reflectance.
+double incidenceTerm(const LidarConfig& config, double cos_incidence);
 
 // One laser's calibration error, as drawn for a sensor instance.
 struct LaserCalibrationError {

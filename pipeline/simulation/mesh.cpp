@@ -53,6 +53,8 @@ const char* surfaceName(Surface surface) {
       return "sign";
     case Surface::StreetFurniture:
       return "street_furniture";
+    case Surface::Balcony:
+      return "balcony";
   }
   return "?";
 }

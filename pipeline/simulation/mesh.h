@@ -28,8 +28,9 @@ enum class Surface : std::uint8_t {
   TrafficCar,
   Sign,             // retroreflective sheeting
   StreetFurniture,  // bins, benches, bollards, fences
+  Balcony,          // slabs and railings on facades
 };
-inline constexpr int kSurfaceCount = 16;
+inline constexpr int kSurfaceCount = 17;
 const char* surfaceName(Surface surface);
 
 using Rgb = std::array<std::uint8_t, 3>;

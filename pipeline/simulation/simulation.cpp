@@ -49,6 +49,51 @@ struct TrafficVehicle {
   TriangleMesh model;
 };
 
+
+constexpr int kMaxVegetationPasses = 6;
+// A gap in range to the next column that counts as a depth edge (below it, the
+// footprint's spread over one surface is the footprint noise).
+constexpr double kMinDepthEdge = 0.1;
+constexpr float kPastFace = 1e-3f;  // m: a recast starts just beyond the face it hit
+// |cos| between a ray and the leaves it stops on inside a crown: the mean over random
+// leaf orientations.
+constexpr float kLeafCosine = 0.5f;
+// A return from inside a crown, a hedge or grass comes from leaves that fill only part
+// of the footprint: its apparent reflectivity is the leaves' times that share,
+// uniform in [kLeafFillMin, 1].
+constexpr double kLeafFillMin = 0.2;
+
+// What one ray brought back before the sensor's own effects.
+struct Return {
+  double distance = 0;  // m along the true ray direction
+  float cos_incidence = 0;
+  float reflectivity = 0;
+  bool valid = false;
+};
+
+// Received power relative to a 10 % target at normal incidence at `detection_range`:
+// r, with the incidence term of the intensity model (the power the intensity reports).
+// A return is detected with probability 1 / (1 + r^-4), half of the time at r = 1,
+// 94 % at r = 2, and always from r = 10 (99.99 %) and from retroreflectors.
+double detectionProbability(const LidarConfig& lidar, const Return& r) {
+  if (lidar.detection_range <= 0 || r.reflectivity > 1) return 1;
+  const double received = r.reflectivity * incidenceTerm(lidar, r.cos_incidence) / (r.distance * r.distance);
+  const double ratio = received * (lidar.detection_range * lidar.detection_range) / 0.1;
+  if (ratio >= 10) return 1;
+  if (!(ratio > 0)) return 0;
+  return 1 / (1 + 1 / (ratio * ratio * ratio * ratio));
+}
+
+// Each ray's random draws: one key per ray and frame, one SplitMix64 round each for the
+// key and a draw (this runs for every ray of a sweep).
+struct RayDraws {
+  std::uint64_t frame_key;
+  std::uint64_t key(std::size_t ray) const { return splitmix64(frame_key ^ (ray * 0xd1b54a32d192ed03ULL)); }
+  static double from(std::uint64_t key, std::uint64_t what) {
+    return unitFromBits(splitmix64(key ^ (what * 0x9e3779b97f4a7c15ULL)));
+  }
+  double operator()(std::size_t ray, std::uint64_t what) const { return from(key(ray), what); }
+};
 }  // namespace
 
 struct Simulation::Impl {
@@ -81,6 +126,31 @@ struct Simulation::Impl {
     const double rate = lidar.dropoff_general_rate;
     return !(rate > 0 && unitFromBits(hashKey(config.trafficSeed() ^ kSensor, frame, ray, kGeneralDrop)) < rate);
   }
+
+  TriangleMesh trafficMesh(double t) const {
+    TriangleMesh mesh;
+    for (std::size_t i = 0; i < traffic.size(); ++i) appendTransformed(mesh, traffic[i].model, trafficPose(i, t));
+    return mesh;
+  }
+
+  // The stages of a sweep (see Simulation::scan).
+  struct VegetationScratch {
+    std::vector<Ray> rays;
+    std::vector<Hit> hits;
+    std::vector<int> lasers;
+    std::vector<double> free_paths;
+    std::vector<char> inside;
+  };
+  void castSweep(std::size_t frame, double t_end, double step, const RayDraws& draw, std::vector<Return>& returns,
+                 std::vector<float>& azimuths) const;
+  void throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
+                         const RayDraws& draw, const RayCaster::Moving* moving, VegetationScratch& next) const;
+  Return onSurface(const Ray& ray, const Hit& hit, std::size_t ray_index, const RayDraws& draw) const;
+  // Whether a laser's direction (in the sensor frame) meets the vehicle's own body.
+  bool hitsOwnBody(const Eigen::Vector3f& local_direction) const;
+  void mixPixels(const RayDraws& draw, std::vector<Return>& returns) const;
+  PointCloud readOut(double t_end, double step, const RayDraws& draw, const std::vector<Return>& returns,
+                     const std::vector<float>& azimuths) const;
 };
 
 Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig& config)
@@ -212,12 +282,7 @@ std::vector<TrafficCar> Simulation::traffic(double t) const {
   return cars;
 }
 
-TriangleMesh Simulation::trafficMesh(double t) const {
-  TriangleMesh mesh;
-  for (std::size_t i = 0; i < impl_->traffic.size(); ++i)
-    appendTransformed(mesh, impl_->traffic[i].model, impl_->trafficPose(i, t));
-  return mesh;
-}
+TriangleMesh Simulation::trafficMesh(double t) const { return impl_->trafficMesh(t); }
 
 std::size_t Simulation::raysCast(std::size_t frame) const {
   const std::size_t rays = impl_->config.lidar.raysPerFrame();
@@ -226,156 +291,111 @@ std::size_t Simulation::raysCast(std::size_t frame) const {
   return active;
 }
 
-namespace {
 
-constexpr int kMaxVegetationPasses = 6;
-// A gap in range to the next column that counts as a depth edge (below it, the
-// footprint's spread over one surface is the footprint noise).
-constexpr double kMinDepthEdge = 0.1;
-constexpr float kPastFace = 1e-3f;  // m: a recast starts just beyond the face it hit
-// |cos| between a ray and the leaves it stops on inside a crown: the mean over random
-// leaf orientations.
-constexpr float kLeafCosine = 0.5f;
-// A return from inside a crown, a hedge or grass comes from leaves that fill only part
-// of the footprint: its apparent reflectivity is the leaves' times that share,
-// uniform in [kLeafFillMin, 1].
-constexpr double kLeafFillMin = 0.2;
-
-// What one ray brought back before the sensor's own effects.
-struct Return {
-  double distance = 0;  // m along the true ray direction
-  float cos_incidence = 0;
-  float reflectivity = 0;
-  bool valid = false;
-};
-
-// Received power of a Lambertian target relative to a 10 % target at normal incidence
-// at `detection_range`: r. A return is detected with probability 1 / (1 + r^-4), half
-// of the time at r = 1, 94 % at r = 2, and always from r = 10 (99.99 %) and from
-// retroreflectors.
-double detectionProbability(const LidarConfig& lidar, const Return& r) {
-  if (lidar.detection_range <= 0 || r.reflectivity > 1) return 1;
-  const double received = r.reflectivity * r.cos_incidence / (r.distance * r.distance);
-  const double ratio = received * (lidar.detection_range * lidar.detection_range) / 0.1;
-  if (ratio >= 10) return 1;
-  if (!(ratio > 0)) return 0;
-  return 1 / (1 + 1 / (ratio * ratio * ratio * ratio));
-}
-
-}  // namespace
-
-PointCloud Simulation::scan(std::size_t frame) const {
-  const Impl& m = *impl_;
-  const LidarConfig& lidar = m.lidar;
-  const SurfaceModels& world = m.town->surfaceModels();
-  const int channels = lidar.channels, columns = lidar.raysPerChannel();
-  const double t_end = frameTimestamp(frame), step = lidar.stepSeconds(), t_begin = t_end - step;
-
-  // Traffic moves linearly across the step (motion blur by ray time).
-  const TriangleMesh cars_begin = trafficMesh(t_begin);
-  const std::unique_ptr<RayCaster::Moving> moving = m.caster->moving(cars_begin, trafficMesh(t_end).vertices);
-
-  const std::size_t rays_total = static_cast<std::size_t>(channels) * columns;
-  std::vector<Return> returns(rays_total);
-  std::vector<float> azimuths(columns);
-  const float range = static_cast<float>(lidar.range);
-  const std::uint64_t sensor_seed = m.config.trafficSeed() ^ kSensor;
-  const bool sweep_motion = m.config.sweep_motion;
-  // Each ray's draws: one key per ray, one SplitMix64 round each for the key and a draw.
-  const std::uint64_t frame_key = hashKey(sensor_seed, frame, 0x726179);
-  auto rayKey = [&](std::size_t ray) { return splitmix64(frame_key ^ (ray * 0xd1b54a32d192ed03ULL)); };
-  auto drawFrom = [](std::uint64_t key, std::uint64_t what) {
-    return unitFromBits(splitmix64(key ^ (what * 0x9e3779b97f4a7c15ULL)));
-  };
-  auto draw = [&](std::size_t ray, std::uint64_t what) { return drawFrom(rayKey(ray), what); };
+// A crown or hedge is entered at its front face; inside, the ray stops after an
+// exponentially distributed free path (mean 1 / extinction) or leaves through the back
+// face and goes on. From a front face the ray is cast again only as far as its free
+// path (a short ray is cheap): a hit there is the back face or something solid inside,
+// no hit means the ray stops in the leaves. The rays of a column that go on are cast
+// together.
+void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
+                                         const RayDraws& draw, const RayCaster::Moving* moving,
+                                         VegetationScratch& next) const {
+  const SurfaceModels& world = town->surfaceModels();
   auto extinction = [&](Surface surface) {
     return surface == Surface::TreeCrown ? world.crown_extinction
                                          : surface == Surface::Hedge ? world.hedge_extinction : 0.0;
   };
-
-  // A crown or hedge is entered at its front face; inside, the ray stops after an
-  // exponentially distributed free path (mean 1 / extinction) or leaves through the
-  // back face and goes on. From a front face the ray is cast again only as far as its
-  // free path (a short ray is cheap): a hit there is the back face or something solid
-  // inside, no hit means the ray stops in the leaves. The rays of a column that go on
-  // are cast together.
-  struct VegetationScratch {
-    std::vector<Ray> rays;
-    std::vector<Hit> hits;
-    std::vector<int> lasers;
-    std::vector<double> free_paths;
-    std::vector<char> inside;
-  };
-  auto throughVegetation = [&](const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
-                               VegetationScratch& next) {
-    next.inside.assign(hits.size(), 0);
-    for (int pass = 0; pass < kMaxVegetationPasses; ++pass) {
-      next.rays.clear();
-      next.lasers.clear();
-      next.free_paths.clear();
-      for (int i = 0; i < static_cast<int>(hits.size()); ++i) {
-        const Hit& hit = hits[i];
-        if (next.inside[i] || !hit.valid() || extinction(hit.surface) <= 0) continue;
-        const std::size_t ray_index = first_ray + static_cast<std::size_t>(i);
-        const double free_path = hit.front_facing ? -std::log(1 - draw(ray_index, kVegetation + pass)) /
-                                                        extinction(hit.surface)
-                                                  : std::numeric_limits<double>::infinity();
-        Ray ray = rays[i];
-        ray.origin = rays[i].origin + rays[i].direction * (hit.distance + kPastFace);
-        const double remaining = rays[i].max_distance - hit.distance - kPastFace;
-        ray.max_distance = static_cast<float>(std::min(remaining, free_path));
-        ray.active = ray.max_distance > 0;
-        next.rays.push_back(ray);
-        next.lasers.push_back(i);
-        next.free_paths.push_back(free_path < remaining ? free_path : -1);
-      }
-      if (next.rays.empty()) return;
-      next.hits.resize(next.rays.size());
-      m.caster->intersect(next.rays.data(), next.hits.data(), next.rays.size(), moving.get());
-      for (std::size_t k = 0; k < next.lasers.size(); ++k) {
-        const int i = next.lasers[k];
-        Hit& hit = hits[i];
-        Hit after = next.hits[k];
-        if (after.valid()) {
-          after.distance += hit.distance + kPastFace;
-          hit = after;
-        } else if (next.free_paths[k] >= 0) {
-          hit.distance = static_cast<float>(hit.distance + kPastFace + next.free_paths[k]);
-          hit.cos_incidence = kLeafCosine;
-          hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) *
-                                                                    draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
-          hit.normal = -rays[i].direction;
-          hit.front_facing = false;  // inside: no surface details apply
-          next.inside[i] = 1;
-        } else {
-          hit = Hit{};  // through the leaves and out of range
-        }
+  next.inside.assign(hits.size(), 0);
+  for (int pass = 0; pass < kMaxVegetationPasses; ++pass) {
+    next.rays.clear();
+    next.lasers.clear();
+    next.free_paths.clear();
+    for (int i = 0; i < static_cast<int>(hits.size()); ++i) {
+      const Hit& hit = hits[i];
+      if (next.inside[i] || !hit.valid() || extinction(hit.surface) <= 0) continue;
+      const std::size_t ray_index = first_ray + static_cast<std::size_t>(i);
+      const double free_path = hit.front_facing
+                                   ? -std::log(1 - draw(ray_index, kVegetation + pass)) / extinction(hit.surface)
+                                   : std::numeric_limits<double>::infinity();
+      Ray ray = rays[i];
+      ray.origin = rays[i].origin + rays[i].direction * (hit.distance + kPastFace);
+      const double remaining = rays[i].max_distance - hit.distance - kPastFace;
+      ray.max_distance = static_cast<float>(std::min(remaining, free_path));
+      ray.active = ray.max_distance > 0;
+      next.rays.push_back(ray);
+      next.lasers.push_back(i);
+      next.free_paths.push_back(free_path < remaining ? free_path : -1);
+    }
+    if (next.rays.empty()) return;
+    next.hits.resize(next.rays.size());
+    caster->intersect(next.rays.data(), next.hits.data(), next.rays.size(), moving);
+    for (std::size_t k = 0; k < next.lasers.size(); ++k) {
+      const int i = next.lasers[k];
+      Hit& hit = hits[i];
+      Hit after = next.hits[k];
+      if (after.valid()) {
+        after.distance += hit.distance + kPastFace;
+        hit = after;
+      } else if (next.free_paths[k] >= 0) {
+        hit.distance = static_cast<float>(hit.distance + kPastFace + next.free_paths[k]);
+        hit.cos_incidence = kLeafCosine;
+        hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) *
+                                                                  draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
+        hit.normal = -rays[i].direction;
+        hit.front_facing = false;  // inside: no surface details apply
+        next.inside[i] = 1;
+      } else {
+        hit = Hit{};  // through the leaves and out of range
       }
     }
-  };
+  }
+}
 
-  // The surface models on one hit: the grass layer, relief and windows.
-  auto onSurface = [&](const Ray& ray, const Hit& hit, std::size_t ray_index) {
-    Return r{hit.distance, hit.cos_incidence, hit.reflectivity, true};
-    const float cosine = std::max(hit.cos_incidence, 0.05f);
-    if (hit.surface == Surface::Grass && world.grass_height > 0 && world.grass_extinction > 0 && hit.front_facing) {
-      const double layer = std::min(world.grass_height / cosine, 3.0);  // the ray's path through the blades
-      const double free_path = -std::log(1 - draw(ray_index, kGrass)) / world.grass_extinction;
-      if (free_path < layer) {
-        r.distance -= layer - free_path;
-        r.cos_incidence = kLeafCosine;
-        r.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_index, kLeafFill));
-      }
-      return r;
+// The surface models on one hit: the grass layer, relief and windows.
+Return Simulation::Impl::onSurface(const Ray& ray, const Hit& hit, std::size_t ray_index, const RayDraws& draw) const {
+  const SurfaceModels& world = town->surfaceModels();
+  Return r{hit.distance, hit.cos_incidence, hit.reflectivity, true};
+  const float cosine = std::max(hit.cos_incidence, 0.05f);
+  if (hit.surface == Surface::Grass && world.grass_height > 0 && world.grass_extinction > 0 && hit.front_facing) {
+    const double layer = std::min(world.grass_height / cosine, 3.0);  // the ray's path through the blades
+    const double free_path = -std::log(1 - draw(ray_index, kGrass)) / world.grass_extinction;
+    if (free_path < layer) {
+      r.distance -= layer - free_path;
+      r.cos_incidence = kLeafCosine;
+      r.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_index, kLeafFill));
     }
-    if (hit.moving || !hit.front_facing) return r;
-    const Eigen::Vector3d point = (ray.origin + ray.direction * hit.distance).cast<double>();
-    const SurfaceDetail detail = m.town->surfaceDetail(hit.surface, point, hit.normal.cast<double>(), hit.reflectivity);
-    r.distance -= std::clamp(detail.offset / std::max(cosine, 0.1f), -1.0, 1.0);
-    r.reflectivity = detail.reflectivity;
     return r;
-  };
+  }
+  if (hit.moving || !hit.front_facing) return r;
+  const Eigen::Vector3d point = (ray.origin + ray.direction * hit.distance).cast<double>();
+  const SurfaceDetail detail = town->surfaceDetail(hit.surface, point, hit.normal.cast<double>(), hit.reflectivity);
+  r.distance -= std::clamp(detail.offset / std::max(cosine, 0.1f), -1.0, 1.0);
+  r.reflectivity = detail.reflectivity;
+  return r;
+}
 
+bool Simulation::Impl::hitsOwnBody(const Eigen::Vector3f& local_direction) const {
+  const double height = lidar.vehicle_body_height;
+  if (lidar.vehicle_body_length <= 0 || lidar.vehicle_body_width <= 0 || mount.translation().z() <= height)
+    return false;
+  // From above, a ray meets the box first on its top face, or not at all.
+  const Eigen::Vector3d d = mount.linear() * local_direction.cast<double>(), o = mount.translation();
+  if (d.z() >= 0) return false;
+  const double t = (height - o.z()) / d.z();
+  return std::abs(o.x() + t * d.x()) <= 0.5 * lidar.vehicle_body_length &&
+         std::abs(o.y() + t * d.y()) <= 0.5 * lidar.vehicle_body_width;
+}
+
+void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, const RayDraws& draw,
+                                 std::vector<Return>& returns, std::vector<float>& azimuths) const {
+  const int channels = lidar.channels, columns = lidar.raysPerChannel();
+  const double t_begin = t_end - step;
+  // Traffic moves linearly across the step (motion blur by ray time).
+  const TriangleMesh cars_begin = trafficMesh(t_begin);
+  const std::unique_ptr<RayCaster::Moving> moving = caster->moving(cars_begin, trafficMesh(t_end).vertices);
+  const float range = static_cast<float>(lidar.range);
+  const bool sweep_motion = config.sweep_motion;
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
     std::vector<Ray> rays(channels);
     std::vector<Hit> hits(channels);
@@ -383,7 +403,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
     for (int c = block.begin(); c != block.end(); ++c) {
       // All lasers of a column fire together, at this column's time and azimuth.
       const double t = t_begin + step * c / columns;
-      const Pose sensor = m.vehiclePose(sweep_motion ? t : t_end) * m.mount;
+      const Pose sensor = vehiclePose(sweep_motion ? t : t_end) * mount;
       const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
       const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kDegToRad;
       azimuths[c] = static_cast<float>(azimuth);
@@ -393,68 +413,74 @@ PointCloud Simulation::scan(std::size_t frame) const {
       for (int i = 0; i < channels; ++i) {
         // The laser fires along its true direction, the nominal one plus its calibration
         // error. CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
-        const float ca = cos_azimuth * m.cos_azimuth_error[i] - sin_azimuth * m.sin_azimuth_error[i];
-        const float sa = -(sin_azimuth * m.cos_azimuth_error[i] + cos_azimuth * m.sin_azimuth_error[i]);
-        const Eigen::Vector3f local(m.cos_true_elevation[i] * ca, m.cos_true_elevation[i] * sa,
-                                    m.sin_true_elevation[i]);
+        const float ca = cos_azimuth * cos_azimuth_error[i] - sin_azimuth * sin_azimuth_error[i];
+        const float sa = -(sin_azimuth * cos_azimuth_error[i] + cos_azimuth * sin_azimuth_error[i]);
+        const Eigen::Vector3f local(cos_true_elevation[i] * ca, cos_true_elevation[i] * sa, sin_true_elevation[i]);
         Ray& r = rays[i];
         r.origin = origin;
         r.direction = rotation * local;
         r.max_distance = range;
         r.time = sweep_motion ? static_cast<float>(c) / columns : 1.0f;
-        r.active = m.rayActive(frame, static_cast<std::size_t>(c) * channels + i);
+        r.active = rayActive(frame, static_cast<std::size_t>(c) * channels + i) && !hitsOwnBody(local);
       }
-      m.caster->intersect(rays.data(), hits.data(), channels, moving.get());
-      throughVegetation(rays, hits, static_cast<std::size_t>(c) * channels, vegetation);
+      caster->intersect(rays.data(), hits.data(), channels, moving.get());
+      throughVegetation(rays, hits, static_cast<std::size_t>(c) * channels, draw, moving.get(), vegetation);
       for (int i = 0; i < channels; ++i) {
         const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
         const Hit& hit = hits[i];
         if (!hit.valid()) continue;
-        returns[ray] = onSurface(rays[i], hit, ray);
+        returns[ray] = onSurface(rays[i], hit, ray, draw);
         // Relief below the surface can carry a return past the sensor's range.
         if (returns[ray].distance > range) returns[ray].valid = false;
       }
     }
   });
+}
 
-  // Mixed pixels: a footprint wider than the gap between two columns straddles a
-  // depth edge with probability footprint / spacing; its range (and intensity) is
-  // then a blend of both surfaces, weighted by the share of the footprint on each.
-  if (lidar.mixed_pixel_max_gap > 0 && lidar.beam_divergence > 0 && columns > 1) {
-    const std::vector<Return> cast = returns;
-    const double spacing = lidar.horizontal_fov * kDegToRad / columns;
-    const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
-    tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
-      for (int c = block.begin(); c != block.end(); ++c)
-        for (int i = 0; i < channels; ++i) {
-          const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
-          if (!cast[ray].valid) continue;
-          auto edgeTo = [&](int column) {
-            if (column < 0 || column >= columns) return false;
-            const Return& other = cast[static_cast<std::size_t>(column) * channels + i];
-            const double gap = std::abs(other.distance - cast[ray].distance);
-            return other.valid && gap > kMinDepthEdge && gap <= lidar.mixed_pixel_max_gap;
-          };
-          const bool left = edgeTo(c - 1), right = edgeTo(c + 1);
-          if (!left && !right) continue;
-          // The footprint reaches towards one side or the other.
-          const int neighbour_column = draw(ray, kMixedSide) < 0.5 ? c - 1 : c + 1;
-          if (!(neighbour_column < c ? left : right) || draw(ray, kMixedStraddle) >= straddle) continue;
-          const Return& other = cast[static_cast<std::size_t>(neighbour_column) * channels + i];
-          const double share = 0.5 * draw(ray, kMixedShare);  // of the footprint on the other surface
-          returns[ray].distance = cast[ray].distance + share * (other.distance - cast[ray].distance);
-          returns[ray].reflectivity =
-              static_cast<float>(cast[ray].reflectivity + share * (other.reflectivity - cast[ray].reflectivity));
-        }
-    });
-  }
+// A footprint wider than the gap between two columns straddles a depth edge with
+// probability footprint / spacing; its range (and intensity) is then a blend of both
+// surfaces, weighted by the share of the footprint on each.
+void Simulation::Impl::mixPixels(const RayDraws& draw, std::vector<Return>& returns) const {
+  const int channels = lidar.channels, columns = lidar.raysPerChannel();
+  if (lidar.mixed_pixel_max_gap <= 0 || lidar.beam_divergence <= 0 || columns <= 1) return;
+  const std::vector<Return> cast = returns;
+  const double spacing = lidar.horizontal_fov * kDegToRad / columns;
+  const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
+  tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
+    for (int c = block.begin(); c != block.end(); ++c)
+      for (int i = 0; i < channels; ++i) {
+        const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
+        if (!cast[ray].valid) continue;
+        auto edgeTo = [&](int column) {
+          if (column < 0 || column >= columns) return false;
+          const Return& other = cast[static_cast<std::size_t>(column) * channels + i];
+          const double gap = std::abs(other.distance - cast[ray].distance);
+          return other.valid && gap > kMinDepthEdge && gap <= lidar.mixed_pixel_max_gap;
+        };
+        const bool left = edgeTo(c - 1), right = edgeTo(c + 1);
+        if (!left && !right) continue;
+        // The footprint reaches towards one side or the other.
+        const int neighbour_column = draw(ray, kMixedSide) < 0.5 ? c - 1 : c + 1;
+        if (!(neighbour_column < c ? left : right) || draw(ray, kMixedStraddle) >= straddle) continue;
+        const Return& other = cast[static_cast<std::size_t>(neighbour_column) * channels + i];
+        const double share = 0.5 * draw(ray, kMixedShare);  // of the footprint on the other surface
+        returns[ray].distance = cast[ray].distance + share * (other.distance - cast[ray].distance);
+        returns[ray].reflectivity =
+            static_cast<float>(cast[ray].reflectivity + share * (other.reflectivity - cast[ray].reflectivity));
+      }
+  });
+}
 
+PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& draw,
+                                     const std::vector<Return>& returns, const std::vector<float>& azimuths) const {
+  const int channels = lidar.channels, columns = lidar.raysPerChannel();
+  const double t_begin = t_end - step;
   struct Sample {
     Eigen::Vector3f point;
     float intensity;
     bool kept;
   };
-  std::vector<Sample> samples(rays_total);
+  std::vector<Sample> samples(returns.size());
   const double noise = lidar.noise_stddev;
   const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
   const double footprint = 1e-3 * lidar.beam_divergence;
@@ -467,31 +493,27 @@ PointCloud Simulation::scan(std::size_t frame) const {
         s.kept = false;
         const Return& r = returns[ray];
         if (!r.valid) continue;
-        const std::uint64_t key = rayKey(ray);
+        const std::uint64_t key = draw.key(ray);
         const double detected = detectionProbability(lidar, r);
-        if (detected < 1 && drawFrom(key, kDetection) >= detected) continue;
+        if (detected < 1 && RayDraws::from(key, kDetection) >= detected) continue;
         double intensity = std::exp(-lidar.atmosphere_attenuation_rate * r.distance);
-        if (lidar.intensity_model == IntensityModel::Reflectivity)
-          intensity = std::min(1.0, intensity * r.reflectivity * r.cos_incidence);
-        else if (lidar.intensity_model == IntensityModel::Reflectance)
-          intensity = std::min(1.0, intensity * r.reflectivity *
-                                        (1 - lidar.intensity_incidence_weight +
-                                         lidar.intensity_incidence_weight * r.cos_incidence));
+        if (lidar.intensity_model != IntensityModel::Carla)
+          intensity = std::min(1.0, intensity * r.reflectivity * incidenceTerm(lidar, r.cos_incidence));
         if (intensity <= limit) {
           // CARLA: keep with probability alpha * I + beta (alpha = zero / limit, beta = 1 - zero).
           const double keep = limit > 0 ? zero / limit * intensity + (1 - zero) : 1 - zero;
-          if (drawFrom(key, kIntensityDrop) >= keep) continue;
+          if (RayDraws::from(key, kIntensityDrop) >= keep) continue;
         }
-        double distance = r.distance + m.calibration[i].range;
+        double distance = r.distance + calibration[i].range;
         // The footprint (d * divergence across) spreads the range over d * divergence
         // * tan(incidence) on a tilted surface: its RMS adds to the ranging noise.
         const double tangent = std::sqrt(std::max(0.0, 1.0 - double(r.cos_incidence) * r.cos_incidence)) /
                                std::max(0.05, double(r.cos_incidence));
         const double spread = 0.25 * footprint * r.distance * tangent;
         const double sigma = std::sqrt(noise * noise + spread * spread);
-        if (sigma > 0) distance += sigma * normalQuantile(drawFrom(key, kNoiseA));
+        if (sigma > 0) distance += sigma * normalQuantile(RayDraws::from(key, kNoiseA));
         // The point is computed with the nominal direction: what the sensor believes.
-        const Eigen::Vector3f nominal(m.cos_elevation[i] * ca, m.cos_elevation[i] * sa, m.sin_elevation[i]);
+        const Eigen::Vector3f nominal(cos_elevation[i] * ca, cos_elevation[i] * sa, sin_elevation[i]);
         s.point = nominal * static_cast<float>(distance);
         s.intensity = static_cast<float>(intensity);
         s.kept = true;
@@ -500,6 +522,7 @@ PointCloud Simulation::scan(std::size_t frame) const {
   });
 
   // CARLA's order: laser by laser, each in firing order.
+  const bool sweep_motion = config.sweep_motion;
   PointCloud cloud;
   std::size_t kept = 0;
   for (const Sample& s : samples) kept += s.kept;
@@ -513,6 +536,19 @@ PointCloud Simulation::scan(std::size_t frame) const {
       if (sweep_motion) cloud.time.push_back(static_cast<float>(t_begin + step * c / columns - t_end));
     }
   return cloud;
+}
+
+// A sweep in three stages over all rays (ray index = column * channels + laser): what
+// each ray hits, mixed pixels at depth edges, and what the sensor reports of each return.
+PointCloud Simulation::scan(std::size_t frame) const {
+  const Impl& m = *impl_;
+  const double t_end = frameTimestamp(frame), step = m.lidar.stepSeconds();
+  const RayDraws draw{hashKey(m.config.trafficSeed() ^ kSensor, frame, 0x726179)};
+  std::vector<Return> returns(m.lidar.raysPerFrame());
+  std::vector<float> azimuths(m.lidar.raysPerChannel());
+  m.castSweep(frame, t_end, step, draw, returns, azimuths);
+  m.mixPixels(draw, returns);
+  return m.readOut(t_end, step, draw, returns, azimuths);
 }
 
 namespace {
@@ -561,6 +597,10 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
           {"crown_extinction_per_m", town.surfaceModels().crown_extinction},
           {"hedge_extinction_per_m", town.surfaceModels().hedge_extinction},
           {"window_recess_m", town.surfaceModels().window_recess},
+          {"ledge_depth_m", town.surfaceModels().ledge_depth},
+          {"door_recess_m", town.surfaceModels().door_recess},
+          {"balcony_rate", town.surfaceModels().balcony_rate},
+          {"lane_paint_reflectivity", town.surfaceModels().lane_paint_reflectivity},
           {"clutter_spacing_m", town.surfaceModels().clutter_spacing},
           {"fence_rate", town.surfaceModels().fence_rate},
           {"licence_plates", town.surfaceModels().licence_plates}}},

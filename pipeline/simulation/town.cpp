@@ -19,6 +19,8 @@ using Eigen::Vector2d;
 namespace {
 
 constexpr double kCrosswalkDepth = 4.0;
+// The grid of every facade: window bays and storeys, m.
+constexpr double kBay = 2.6, kStorey = 3.2;
 // Sign sheeting and licence plates send the light back to the sensor: far brighter
 // than any diffuse surface, so the sensor's intensity saturates on them.
 constexpr float kRetroreflector = 4.0f;
@@ -353,6 +355,34 @@ class TownGenerator {
         boxOn(wing, height * rng_.uniform(0.5, 0.9), wall, roofMaterial(false));
       } else {
         boxOn(fp, height, wall, roofMaterial(false));
+        balconies(fp, height);
+      }
+    }
+  }
+
+  // Balconies on some facades of a building of three storeys or more: a slab and a
+  // railing in every other window bay of each storey above the ground one, 2 m wide
+  // and 1.2 m deep.
+  void balconies(const Rect& footprint, double height) {
+    const double rate = town_.surface_models_.balcony_rate;
+    if (rate <= 0 || height < 3 * kStorey) return;
+    MeshBuilder b(town_.mesh_);
+    for (int side = 0; side < 4; ++side) {
+      if (!clutter_rng_.chance(rate)) continue;
+      const Material concrete = varied(clutter_rng_, Surface::Balcony, 0.4f, {175, 172, 165});
+      const Side s = blockSide(footprint, side);
+      const double yaw = std::atan2(s.dir.y(), s.dir.x());
+      // Window bays are centred at multiples of kBay plus half a bay along the facade
+      // (Town::surfaceDetail): start at the first whole bay from the corner.
+      const double offset = s.dir.dot(s.a);
+      for (double bay = std::ceil((offset + 1.0) / kBay); (bay + 0.5) * kBay - offset + 1.0 < s.length; bay += 2) {
+        const Vector2d along = s.a + s.dir * ((bay + 0.5) * kBay - offset);
+        const double floor = town_.groundHeight(along.x(), along.y()) + spec_.curb_height;
+        for (int storey = 1; (storey + 1) * kStorey <= height; ++storey) {
+          const double z = floor + storey * kStorey;
+          b.box(along + s.outward * 0.6, {1.0, 0.6}, yaw, z - 0.15, z, concrete);
+          b.box(along + s.outward * 1.175, {1.0, 0.025}, yaw, z, z + 1.0, concrete);
+        }
       }
     }
   }
@@ -629,6 +659,8 @@ SurfaceDetail Town::surfaceDetail(Surface surface, const Eigen::Vector3d& p, con
       if (m.road_roughness > 0)
         detail.offset = m.road_roughness * (0.8 * valueNoise(seed, p.x(), p.y(), 1.5) +
                                             0.6 * valueNoise(seed + 1, p.x(), p.y(), 0.4));
+      if (surface == Surface::LaneMarking && m.lane_paint_reflectivity > 0)
+        detail.reflectivity = static_cast<float>(m.lane_paint_reflectivity);
       break;
     case Surface::Sidewalk:
     case Surface::Plaza:
@@ -636,17 +668,31 @@ SurfaceDetail Town::surfaceDetail(Surface surface, const Eigen::Vector3d& p, con
         detail.offset = m.paving_roughness * latticeValue(seed, std::floor(p.x() / 0.6), std::floor(p.y() / 0.6), 3);
       break;
     case Surface::BuildingWall: {
-      if (m.window_recess <= 0 || std::abs(normal.z()) > 0.3) break;
-      // Windows on a regular grid of each facade: 1.3 x 1.6 m, 2.6 m apart, one row a
-      // 3.2 m storey, the sill 0.9 m above its floor; some bays without one.
+      if (std::abs(normal.z()) > 0.3 || (m.window_recess <= 0 && m.ledge_depth <= 0 && m.door_recess <= 0)) break;
+      // Each facade on a grid of 2.6 m bays and 3.2 m storeys: a string course along
+      // each storey line above the ground storey (0.3 m high), a door in some bays of
+      // the ground storey (1 x 2.2 m), and a window in most bays (1.3 x 1.6 m, the sill
+      // 0.9 m above its floor).
       const Eigen::Vector2d tangent = Eigen::Vector2d(-normal.y(), normal.x()).normalized();
       const double u = tangent.dot(p.head<2>()), v = p.z() - groundHeight(p.x(), p.y()) - curb_height_;
-      const double bay = std::floor(u / 2.6), storey = std::floor(v / 3.2);
-      const double du = u - 2.6 * bay, dv = v - 3.2 * storey;
-      const bool in_window = storey >= 0 && du > 0.65 && du < 1.95 && dv > 0.9 && dv < 2.5;
+      const double bay = std::floor(u / kBay), storey = std::floor(v / kStorey);
+      const double du = u - kBay * bay, dv = v - kStorey * storey;
+      if (m.ledge_depth > 0 && storey >= 1 && dv < 0.3) {
+        detail.offset = m.ledge_depth;
+        break;
+      }
       const auto key = hashKey(seed, static_cast<std::uint64_t>(static_cast<std::int64_t>(bay)),
                                static_cast<std::uint64_t>(static_cast<std::int64_t>(storey)), 5);
-      if (in_window && unitFromBits(key) > 0.15) {
+      const double bay_draw = unitFromBits(key);
+      if (m.door_recess > 0 && storey == 0 && bay_draw < 0.15) {
+        if (du > 0.8 && du < 1.8 && dv < 2.2) {
+          detail.offset = -m.door_recess;
+          detail.reflectivity = 0.7f * reflectivity;
+        }
+        break;
+      }
+      const bool in_window = m.window_recess > 0 && storey >= 0 && du > 0.65 && du < 1.95 && dv > 0.9 && dv < 2.5;
+      if (in_window && bay_draw > 0.15) {
         detail.offset = -m.window_recess;
         detail.reflectivity = static_cast<float>(m.window_reflectivity);
       }

@@ -68,6 +68,11 @@ struct SurfaceModels {
   double hedge_extinction = 0;   // 1/m; 0: hedges are solid surfaces
   double window_recess = 0;      // windows set back into the facades; 0: flat facades
   double window_reflectivity = 0.06;
+  double ledge_depth = 0;        // a string course at every storey line above the ground storey stands out this far
+  double door_recess = 0;        // doors set back into the ground storey's bays
+  double balcony_rate = 0;       // share of the facades of flat-roofed buildings of 3 storeys or more with balconies
+  // Glass-beaded lane paint; above 1 a retroreflector; 0: the paint's diffuse reflectivity.
+  double lane_paint_reflectivity = 0;
   double clutter_spacing = 0;    // street furniture along the sidewalks every so many metres; 0: none
   double fence_rate = 0;         // share of the garden edges without a hedge that have a fence
   bool licence_plates = false;   // retroreflective plates on the cars

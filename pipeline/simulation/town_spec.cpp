@@ -209,6 +209,10 @@ TownSpec parseTownSpec(const fs::path& file, const Json& root) {
   m.grass_extinction = sf.number("grass_extinction", m.grass_extinction, 0, 1000);
   m.window_recess = sf.number("window_recess", m.window_recess, 0, 1);
   m.window_reflectivity = sf.number("window_reflectivity", m.window_reflectivity, 0, 1);
+  m.ledge_depth = sf.number("ledge_depth", m.ledge_depth, 0, 1);
+  m.door_recess = sf.number("door_recess", m.door_recess, 0, 2);
+  m.balcony_rate = sf.number("balcony_rate", m.balcony_rate, 0, 1);
+  m.lane_paint_reflectivity = sf.number("lane_paint_reflectivity", m.lane_paint_reflectivity, 0, 4);
   m.licence_plates = sf.flag("licence_plates", m.licence_plates);
   sf.rejectUnknownKeys();
   m.crown_extinction = v.number("crown_extinction", m.crown_extinction, 0, 100);

@@ -54,7 +54,7 @@ struct TownSpec {
     double sigma, height;
   };
   std::vector<HillSpec> hills;
-  SurfaceModels surfaces{0.02, 0.012, 0.006, 0.1, 25, 0.5, 2.0, 0.12, 0.06, 15, 0.5, true};
+  SurfaceModels surfaces{0.02, 0.012, 0.006, 0.1, 25, 0.5, 2.0, 0.12, 0.06, 0.08, 0.25, 0.3, 1.2, 15, 0.5, true};
   DrivingRules driving;
 };
 
