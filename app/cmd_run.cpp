@@ -23,6 +23,7 @@ struct RunOptions {
   std::vector<std::string> configs;
   std::vector<std::string> assignments;
   std::size_t max_frames = 0;
+  std::size_t every = 1;
   bool force = false;
 };
 
@@ -48,7 +49,7 @@ void run(const RunOptions& o) {
   OutputPolicy policy{"run", {o.recording}, o.force};
   policy.inputs.insert(policy.inputs.end(), o.configs.begin(), o.configs.end());
   ResultFolders folders(o.out, methods, policy);
-  const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, o.max_frames});
+  const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, {setup.limits, o.max_frames, o.every});
   folders.writeAndCommit(recording, runs, setup.limits);
   printSummary(runs, o.out);
 }
@@ -75,8 +76,11 @@ void registerRunCommand(CLI::App& app) {
                   "Parameter file, JSON or YAML: {method: {name: value}, plausibility: {...}} (may repeat)");
   cmd->add_option("--set", options.assignments,
                   "One parameter, METHOD.NAME=VALUE or plausibility.NAME=VALUE (may repeat; after --config)");
-  cmd->add_option("--max-frames", options.max_frames, "Register only the first N frames (0: all)")
+  cmd->add_option("--max-frames", options.max_frames, "Register only N frames (0: all)")
       ->check(CLI::Range(std::size_t{0}, std::size_t{1000000000}));
+  cmd->add_option("--every", options.every,
+                  "Register every N-th frame (0, N, 2N, ...): sparse keyframes from any recording")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
   cmd->footer("Defaults and their documentation: assets/config/registration.json.");
   cmd->callback([] { run(options); });
 }

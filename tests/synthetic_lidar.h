@@ -28,6 +28,14 @@ struct ScenePole {
 
 class SyntheticStreet {
  public:
+  // Any scene of boxes and poles on the ground.
+  static SyntheticStreet of(std::vector<SceneBox> boxes, std::vector<ScenePole> poles = {}) {
+    SyntheticStreet scene;
+    scene.boxes_ = std::move(boxes);
+    scene.poles_ = std::move(poles);
+    return scene;
+  }
+
   // Buildings on both sides of the drive (with gaps between them), poles along the
   // kerbs, parked cars and kiosks, all at least 3 m from the path, which is extended
   // straight by `margin` metres before its start and after its end.

@@ -253,6 +253,95 @@ TEST(LidarlocOdometry, RejectsBadInput) {
   EXPECT_THROW(odometry->estimate(standingDrive().sweep(0), std::nan("")), Error);
 }
 
+TEST(LidarlocOdometry, RecoversATurnOf30DegreesBetweenScans) {
+  // Keyframes far apart: a 30 degree turn and 2 m between two scans, with no motion
+  // model yet. From the prediction (zero motion) the alignment fails; one of the turns
+  // about the vertical axis finds it.
+  const StandingDrive& d = standingDrive();
+  const Pose first = d.drive.poses[20];
+  const Pose motion = makePose({2.0, 0.5, 0.0}, RollPitchYaw{0, 0, 30.0 / kDeg});
+  const LidarModel lidar;
+  std::mt19937 rng(5);
+  const PointCloud a = sampleSweep(
+      d.street, lidar, [&](double) { return first; }, false, rng);
+  const PointCloud b = sampleSweep(
+      d.street, lidar, [&](double) { return first * motion; }, false, rng);
+  auto pair = [&](const nlohmann::json& params) {
+    const auto odometry = createLidarlocOdometry(params);
+    odometry->commit(odometry->estimate(a, 0.0).motion);
+    return odometry->estimate(b, 0.5);
+  };
+  const FrameRegistration recovered = pair(nlohmann::json::object());
+  const MotionError e = errorOf(motion, recovered.motion);
+  EXPECT_LT(e.translation, 0.05);
+  EXPECT_LT(e.rotation, 0.1);
+  EXPECT_TRUE(recovered.converged);
+  EXPECT_NE(recovered.start, "prediction");
+  EXPECT_GT(recovered.inlier_ratio, 0.8);
+  const FrameRegistration alone = pair({{"recovery", false}});
+  EXPECT_EQ(alone.start, "prediction");
+  EXPECT_TRUE(!alone.converged || alone.inlier_ratio < 0.8 || errorOf(motion, alone.motion).rotation > 1)
+      << "the case needs recovery";
+}
+
+TEST(LidarlocOdometry, SmallSceneKeepsEnoughPointsAtItsOwnScale) {
+  // A parking garage 40 x 24 m (walls, a grid of pillars, parked cars), walked at 1 m
+  // a scan with a 40 degree turn halfway: at the street's voxel (max_range / 100 = 1 m)
+  // it keeps a few hundred points; the voxel derived from the first scan keeps enough.
+  // The turn is beyond the prediction: without recovery the walk is lost there.
+  std::vector<SceneBox> boxes = {{{0, 12.5}, {20.5, 0.5, 1.5}},
+                                 {{0, -12.5}, {20.5, 0.5, 1.5}},
+                                 {{20.5, 0}, {0.5, 12.5, 1.5}},
+                                 {{-20.5, 0}, {0.5, 12.5, 1.5}}};
+  std::vector<ScenePole> pillars;
+  for (double x = -18; x <= 18; x += 6)
+    for (double y : {-8.0, 0.0, 8.0})
+      if (y != 0) pillars.push_back({{x, y}, 0.3, 3.0});
+  for (double x : {-15.0, -9.5, -2.0, 4.0, 13.0}) boxes.push_back({{x, 5.5 - std::fmod(x + 20, 3.0)}, {2.2, 0.9, 0.7}});
+  for (double x : {-12.0, 1.5, 10.0}) boxes.push_back({{x, -5.0}, {2.2, 0.9, 0.75}, 0.2});
+  const SyntheticStreet garage = SyntheticStreet::of(boxes, pillars);
+  LidarModel lidar;
+  lidar.lowest_elevation_deg = -30;
+  lidar.highest_elevation_deg = 30;
+  std::vector<Pose> poses;
+  for (int k = 0; k < 12; ++k)
+    poses.push_back(makePose({-8.0 + k, 0.5 * (k >= 6 ? k - 6 : 0), 1.2}, RollPitchYaw{0, 0, (k >= 6 ? 40.0 : 0.0) / kDeg}));
+  auto walk = [&](const nlohmann::json& params, std::size_t& points_used, double& voxel) {
+    const auto odometry = createLidarlocOdometry(params);
+    std::mt19937 rng(3);
+    double worst = 0;
+    Pose estimate = poses[0];
+    for (std::size_t k = 0; k < poses.size(); ++k) {
+      const PointCloud scan = sampleSweep(
+          garage, lidar, [&](double) { return poses[k]; }, false, rng);
+      const FrameRegistration r = odometry->estimate(scan, 0.5 * static_cast<double>(k));
+      odometry->commit(r.motion);
+      if (k == 0) continue;
+      points_used = r.points_used;
+      estimate = estimate * r.motion;
+      worst = std::max(worst, errorOf(poses[k], estimate).translation);
+    }
+    voxel = odometry->parameters().at("voxel_size").get<double>();
+    return worst;
+  };
+  std::size_t derived_points = 0, street_points = 0;
+  double derived_voxel = 0, street_voxel = 0;
+  const double derived = walk(nlohmann::json::object(), derived_points, derived_voxel);
+  const double street = walk({{"voxel_size", 1.0}}, street_points, street_voxel);
+  std::size_t unrecovered_points = 0;
+  double unrecovered_voxel = 0;
+  const double unrecovered = walk({{"recovery", false}}, unrecovered_points, unrecovered_voxel);
+  EXPECT_GT(unrecovered, 0.5) << "m: the turn needs recovery";
+  EXPECT_LE(derived_voxel, 0.5);
+  EXPECT_EQ(street_voxel, 1.0);
+  EXPECT_GE(derived_points, 1000u);
+  EXPECT_LT(street_points, 600u);
+  EXPECT_LT(derived, 0.1) << "m, worst position error along the walk";
+  std::printf("garage: derived voxel %.3f m, %zu points, worst %.3f m; 1 m voxel: %zu points, worst %.3f m; "
+              "without recovery: worst %.3f m\n",
+              derived_voxel, derived_points, derived, street_points, street, unrecovered);
+}
+
 TEST(LidarlocOdometry, ParametersAreValidatedAndReported) {
   try {
     createLidarlocOdometry({{"max_rnage", 50}});

@@ -125,16 +125,17 @@ TEST(Runner, OutputFilesParseBackAndMatch) {
     ASSERT_EQ(csv.size(), 6u);
     EXPECT_EQ(csv[0],
               "frame_index,frame_id,timestamp,fitness,inlier_ratio,iterations,converged,points_in,points_used,time_ms,"
-              "flagged,reason");
+              "start,flagged,reason");
     for (std::size_t i = 1; i < csv.size(); ++i) {
       std::stringstream row(csv[i]);
       std::vector<std::string> cells;
       for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
       if (csv[i].back() == ',') cells.emplace_back();
-      ASSERT_EQ(cells.size(), 12u) << csv[i];
+      ASSERT_EQ(cells.size(), 13u) << csv[i];
       EXPECT_EQ(std::stoul(cells[0]), i - 1);
       EXPECT_EQ(std::stoi(cells[5]), run.frames[i - 1].registration.iterations);
-      EXPECT_EQ(cells[10], run.frames[i - 1].flagged ? "1" : "0");
+      EXPECT_EQ(cells[10], run.frames[i - 1].registration.start);
+      EXPECT_EQ(cells[11], run.frames[i - 1].flagged ? "1" : "0");
     }
     const nlohmann::json info = nlohmann::json::parse(test::readText(dir / "run.json"));
     EXPECT_EQ(info["method"], run.method);
@@ -156,6 +157,31 @@ TEST(Runner, OutputFilesParseBackAndMatch) {
   EXPECT_EQ(entries, (std::vector<std::string>{".lidarloc-output.json", "pcl-gicp", "pcl-icp"}));
   for (const char* method : {"pcl-gicp", "pcl-icp"})
     EXPECT_TRUE(fs::exists(scratch / "results" / method / ".lidarloc-output.json")) << method;
+}
+
+TEST(Runner, EveryNthFrameIsRegisteredAcrossTheGap) {
+  const fs::path scratch = test::scratchDir();
+  const std::vector<Pose> truth = test::writeScanFolder(scratch / "drive", StreetScene(), 7, test::drivingMotion(0.5));
+  const Recording recording = Recording::open(scratch / "drive");
+  RegistrationSetup setup = setUp("lidarloc", {});
+  PassOptions options{setup.limits, 0};
+  options.every = 3;
+  const std::vector<MethodRun> runs = registerRecording(recording, setup.tasks, options);
+  ASSERT_EQ(runs.size(), 1u);
+  const MethodRun& run = runs[0];
+  EXPECT_EQ(run.every, 3u);
+  ASSERT_EQ(run.frames.size(), 3u);  // frames 0, 3, 6
+  for (std::size_t k = 0; k < run.frames.size(); ++k) {
+    EXPECT_EQ(run.frames[k].index, k);
+    EXPECT_EQ(run.frames[k].id, recording.info(3 * k).id);
+    EXPECT_DOUBLE_EQ(run.frames[k].timestamp, recording.info(3 * k).timestamp);
+    if (k == 0) continue;
+    EXPECT_FALSE(run.frames[k].flagged) << run.frames[k].reason;
+    const Pose true_motion = truth[3 * (k - 1)].inverse() * truth[3 * k];
+    EXPECT_LT(test::translationError(run.frames[k].motion, true_motion), 0.05) << "keyframe " << k;
+  }
+  options.every = 0;
+  EXPECT_THROW(registerRecording(recording, setup.tasks, options), Error);
 }
 
 TEST(Runner, UncommittedFoldersLeaveNothing) {

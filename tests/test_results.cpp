@@ -14,8 +14,9 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(FramesCsv, WhatIsWrittenReadsBack) {
-  const std::vector<FrameRow> rows = {{0, 40, 0.5, 0, 0, 0, true, 1200, 0, 0.25, false, ""},
-                                      {1, 41, 0.6, 0.0123, 0.875, 7, false, 1300, 640, 3.5, true, "unconverged"}};
+  const std::vector<FrameRow> rows = {{0, 40, 0.5, 0, 0, 0, true, 1200, 0, 0.25, "", false, ""},
+                                      {1, 41, 0.6, 0.0123, 0.875, 7, false, 1300, 640, 3.5, "yaw +30", true,
+                                       "unconverged"}};
   const fs::path file = test::scratchDir() / "frames.csv";
   std::ofstream(file) << formatFramesCsv(rows);
   const FramesTable table = readFramesCsv(file);
@@ -32,6 +33,7 @@ TEST(FramesCsv, WhatIsWrittenReadsBack) {
   EXPECT_EQ(r.points_in, 1300u);
   EXPECT_EQ(r.points_used, 640u);
   EXPECT_DOUBLE_EQ(r.time_ms, 3.5);
+  EXPECT_EQ(r.start, "yaw +30");
   EXPECT_TRUE(r.flagged);
   EXPECT_EQ(r.reason, "unconverged");
   EXPECT_TRUE(table.rows[0].converged);

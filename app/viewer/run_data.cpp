@@ -90,8 +90,9 @@ void evaluateHere(ViewerData& data, const fs::path& results, bool table_from_fil
 
 std::vector<FrameReport> readFrameReports(const fs::path& path) {
   results::FramesTable table = results::readFramesCsv(path);
+  // Every column but "start", which runs of older versions lack.
   for (const char* column : results::kFrameColumns)
-    if (!table.has(column)) throw InputError(path, 1, std::string("header lacks the column '") + column + "'");
+    if (std::string(column) != "start" && !table.has(column)) throw InputError(path, 1, std::string("header lacks the column '") + column + "'");
   return std::move(table.rows);
 }
 

@@ -25,6 +25,9 @@ struct FrameRegistration {
   std::size_t points_in = 0;    // points of the scan as read
   std::size_t points_used = 0;  // after filtering / downsampling
   double time_ms = 0;           // wall time of estimate() + commit()
+  // Where the accepted alignment started, for methods that try several starts
+  // ("prediction", "zero motion", "wide basin", "yaw +30", ...); empty for the others.
+  std::string start;
 };
 
 class Registration {

@@ -48,7 +48,7 @@ std::string framesCsv(const MethodRun& run) {
   for (const FrameRecord& f : run.frames) {
     const FrameRegistration& r = f.registration;
     rows.push_back({f.index, f.id, f.timestamp, r.fitness, r.inlier_ratio, r.iterations, r.converged, r.points_in,
-                    r.points_used, r.time_ms, f.flagged, f.reason});
+                    r.points_used, r.time_ms, r.start, f.flagged, f.reason});
   }
   return results::formatFramesCsv(rows);
 }
@@ -61,7 +61,8 @@ json runJson(const Recording& recording, const MethodRun& run, const Plausibilit
           {"recording",
            {{"path", fs::absolute(recording.root()).lexically_normal().string()},
             {"layout", layoutName(recording.layout())},
-            {"frames", recording.size()}}},
+            {"frames", recording.size()},
+            {"every", run.every}}},
           {"lidarloc_version", kVersion},
           {"totals",
            {{"frames", t.frames},
@@ -202,8 +203,11 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
                                          const PassOptions& options) {
   if (recording.size() == 0 || recording.info(0).scan_path.empty())
     throw InputError(recording.root(), "has no scans to register (poses only)");
-  const std::size_t pass_frames =
-      options.max_frames ? std::min(options.max_frames, recording.size()) : recording.size();
+  if (options.every < 1) throw Error("every must be at least 1 (register every N-th frame)");
+  std::vector<std::size_t> selected;
+  for (std::size_t i = 0; i < recording.size(); i += options.every) selected.push_back(i);
+  if (options.max_frames && selected.size() > options.max_frames) selected.resize(options.max_frames);
+  const std::size_t pass_frames = selected.size();
   const Pose start = recording.info(0).ground_truth.value_or(Pose::Identity());
 
   std::vector<ActiveTask> active;
@@ -212,6 +216,7 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
     ActiveTask a{&task, task.max_frames ? std::min(task.max_frames, pass_frames) : pass_frames, {}, Pose::Identity()};
     a.run.method = task.method->name();
     a.run.parameters = task.method->parameters();
+    a.run.every = options.every;
     frames_to_read = std::max(frames_to_read, a.frames);
     active.push_back(std::move(a));
   }
@@ -219,11 +224,12 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
   using Clock = std::chrono::steady_clock;
   Progress progress("registering", frames_to_read);
   std::optional<ScanReadAhead> read_ahead;
-  if (options.read_ahead) read_ahead.emplace(recording, frames_to_read);
+  selected.resize(frames_to_read);
+  if (options.read_ahead) read_ahead.emplace(recording, selected);
   for (std::size_t i = 0; i < frames_to_read; ++i) {
     throwIfInterrupted();
-    const Frame frame = read_ahead ? read_ahead->next() : recording.load(i);
-    const double dt = i > 0 ? frame.info.timestamp - recording.info(i - 1).timestamp : 0.0;
+    const Frame frame = read_ahead ? read_ahead->next() : recording.load(selected[i]);
+    const double dt = i > 0 ? frame.info.timestamp - recording.info(selected[i - 1]).timestamp : 0.0;
     for (ActiveTask& a : active) {
       if (i >= a.frames) continue;
       throwIfInterrupted();
@@ -261,7 +267,10 @@ std::vector<MethodRun> registerRecording(const Recording& recording, std::vector
   progress.finish();
 
   std::vector<MethodRun> runs;
-  for (ActiveTask& a : active) runs.push_back(std::move(a.run));
+  for (ActiveTask& a : active) {
+    a.run.parameters = a.task->method->parameters();  // with what the method derived from the data
+    runs.push_back(std::move(a.run));
+  }
   return runs;
 }
 

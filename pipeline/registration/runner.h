@@ -57,6 +57,7 @@ struct RunTotals {
 struct MethodRun {
   std::string method;
   nlohmann::json parameters;
+  std::size_t every = 1;  // every N-th frame of the recording was registered
   std::vector<FrameRecord> frames;
   std::vector<Pose> poses;  // sensor pose per frame, recording's world frame
   RunTotals totals() const;
@@ -64,7 +65,7 @@ struct MethodRun {
 
 struct RegistrationTask {
   std::unique_ptr<Registration> method;
-  std::size_t max_frames = 0;  // 0: as many as the pass runs
+  std::size_t max_frames = 0;  // frames to register; 0: as many as the pass runs
 };
 
 // The methods a --method value names: "all" (every method, in registry order) or
@@ -84,7 +85,10 @@ RegistrationSetup setUpRegistration(const std::vector<std::string>& methods, con
 
 struct PassOptions {
   PlausibilityLimits limits;
-  std::size_t max_frames = 0;  // 0: the whole recording
+  std::size_t max_frames = 0;  // frames to register; 0: the whole recording
+  // Registers frames 0, N, 2N, ... of the recording (sparse keyframes from any
+  // recording); their motions and plausibility span N frames' time.
+  std::size_t every = 1;
   // Scans read on a thread of their own, ahead of registration; off, each scan is read
   // between registrations (bench compares the two).
   bool read_ahead = true;

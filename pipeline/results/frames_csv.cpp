@@ -38,10 +38,10 @@ std::string formatFramesCsv(const std::vector<FrameRow>& rows) {
   text += "\n";
   char line[512];
   for (const FrameRow& r : rows) {
-    std::snprintf(line, sizeof line, "%zu,%lld,%.6f,%.9g,%.6f,%d,%d,%zu,%zu,%.3f,%d,", r.frame_index,
+    std::snprintf(line, sizeof line, "%zu,%lld,%.6f,%.9g,%.6f,%d,%d,%zu,%zu,%.3f,", r.frame_index,
                   static_cast<long long>(r.frame_id), r.timestamp, r.fitness, r.inlier_ratio, r.iterations,
-                  r.converged ? 1 : 0, r.points_in, r.points_used, r.time_ms, r.flagged ? 1 : 0);
-    text += line + r.reason + "\n";
+                  r.converged ? 1 : 0, r.points_in, r.points_used, r.time_ms);
+    text += line + r.start + (r.flagged ? ",1," : ",0,") + r.reason + "\n";
   }
   return text;
 }
@@ -110,6 +110,7 @@ FramesTable readFramesCsv(const fs::path& file) {
     r.points_in = count("points_in");
     r.points_used = count("points_used");
     r.time_ms = number("time_ms", 0);
+    if (const auto col = column("start")) r.start = fields[*col];
     r.flagged = flag("flagged", false);
     if (const auto col = column("reason")) r.reason = fields[*col];
     table.rows.push_back(std::move(r));

@@ -22,14 +22,15 @@ struct FrameRow {
   std::size_t points_in = 0;
   std::size_t points_used = 0;
   double time_ms = 0;  // estimate() + commit()
+  std::string start;   // where the accepted alignment started (FrameRegistration::start); may be empty
   bool flagged = false;
   std::string reason;  // why the frame was flagged; empty when it was not
 };
 
 // The columns, in the order lidarloc writes them.
-inline constexpr std::array<const char*, 12> kFrameColumns = {"frame_index",  "frame_id",   "timestamp", "fitness",
-                                                              "inlier_ratio", "iterations", "converged", "points_in",
-                                                              "points_used",  "time_ms",    "flagged",   "reason"};
+inline constexpr std::array<const char*, 13> kFrameColumns = {
+    "frame_index", "frame_id",    "timestamp", "fitness", "inlier_ratio", "iterations", "converged",
+    "points_in",   "points_used", "time_ms",   "start",   "flagged",      "reason"};
 
 std::string formatFramesCsv(const std::vector<FrameRow>& rows);
 

@@ -23,3 +23,11 @@ add_executable(bench_realism bench_realism.cpp)
 target_include_directories(bench_realism PRIVATE "${PROJECT_SOURCE_DIR}" ${PCL_INCLUDE_DIRS})
 target_link_libraries(bench_realism PRIVATE lidarloc_simulation lidarloc_recording lidarloc_viz_offscreen pcl_kdtree)
 target_compile_definitions(bench_realism PRIVATE LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}")
+add_executable(bench_keyframes bench_keyframes.cpp)
+target_link_libraries(bench_keyframes PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_keyframes PRIVATE
+  LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}"
+  LIDARLOC_CLI="$<TARGET_FILE:lidarloc>"
+  LIDARLOC_FULL_CLI="$<TARGET_FILE:lidarloc-full>")
+add_dependencies(bench_keyframes lidarloc lidarloc-full)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <utility>
@@ -30,6 +31,16 @@ using odometry::Vector6d;
 // map voxel for the refining second.
 constexpr double kCoarseKernelPerSigma = 2.0 / 3.0;
 constexpr double kFineKernelPerVoxel = 0.1;
+// Recovery: the wide basin's scale per unit of the adaptive one, and the turns about
+// the vertical axis tried from the prediction, nearest first (degrees).
+constexpr double kWideBasin = 3.0;
+// A derived voxel (voxel_size 0) starts at max_range / 100 and is halved until the
+// first scan keeps this many registration points, but not below kMinDerivedVoxel: a
+// corridor or a handheld scan of a room constrains six degrees of freedom at its own
+// scale, a street keeps max_range / 100.
+constexpr std::size_t kMinRegistrationPoints = 1000;
+constexpr double kMinDerivedVoxel = 0.05;
+constexpr double kRecoveryYawsDeg[] = {30, -30, 60, -60, 90, -90, 135, -135, 180};
 
 // ---------------------------------------------------------------- parameters
 template <typename T>
@@ -47,13 +58,15 @@ const ParamFields& paramFields() {
                                    {"voxel_size", &LidarlocOdometryParams::voxel_size},
                                    {"initial_threshold", &LidarlocOdometryParams::initial_threshold},
                                    {"min_motion", &LidarlocOdometryParams::min_motion},
-                                   {"convergence", &LidarlocOdometryParams::convergence}},
+                                   {"convergence", &LidarlocOdometryParams::convergence},
+                                   {"recovery_inlier_ratio", &LidarlocOdometryParams::recovery_inlier_ratio}},
                                   {{"max_points_per_voxel", &LidarlocOdometryParams::max_points_per_voxel},
                                    {"max_iterations", &LidarlocOdometryParams::max_iterations},
                                    {"threads", &LidarlocOdometryParams::threads}},
                                   {{"point_to_plane", &LidarlocOdometryParams::point_to_plane},
                                    {"deskew", &LidarlocOdometryParams::deskew},
-                                   {"time_scaled_prediction", &LidarlocOdometryParams::time_scaled_prediction}}};
+                                   {"time_scaled_prediction", &LidarlocOdometryParams::time_scaled_prediction},
+                                   {"recovery", &LidarlocOdometryParams::recovery}}};
   return fields;
 }
 
@@ -72,6 +85,8 @@ void validate(const LidarlocOdometryParams& p) {
   if (p.max_iterations < 1) badParameter("max_iterations", "must be at least 1");
   if (!(p.convergence > 0)) badParameter("convergence", "must be positive");
   if (p.threads < 0) badParameter("threads", "must not be negative (0 = all cores)");
+  if (!(p.recovery_inlier_ratio >= 0 && p.recovery_inlier_ratio <= 1))
+    badParameter("recovery_inlier_ratio", "must lie in [0, 1]");
 }
 
 // ---------------------------------------------------------------- adaptive threshold
@@ -106,12 +121,11 @@ class LidarlocOdometry final : public Registration {
   explicit LidarlocOdometry(const LidarlocOdometryParams& params)
       : params_(params),
         arena_(params.threads > 0 ? params.threads : tbb::task_arena::automatic),
-        map_(static_cast<float>(params.effectiveVoxelSize()), params.max_points_per_voxel),
+        voxel_(params.effectiveVoxelSize()),
+        map_(static_cast<float>(voxel_), params.max_points_per_voxel),
         bootstrap_map_(map_),
         threshold_(params.initial_threshold, params.min_motion, params.max_range) {
-    const auto voxel = static_cast<float>(params.effectiveVoxelSize());
-    downsampling_ = {static_cast<float>(params.min_range), static_cast<float>(params.max_range), 0.5f * voxel,
-                     1.5f * voxel};
+    downsampling_ = downsamplingFor(voxel_);
   }
 
   ~LidarlocOdometry() noexcept override {
@@ -123,7 +137,11 @@ class LidarlocOdometry final : public Registration {
   }
 
   std::string name() const override { return "lidarloc"; }
-  nlohmann::json parameters() const override { return params_.toJson(); }
+  nlohmann::json parameters() const override {
+    nlohmann::json j = params_.toJson();
+    j["voxel_size"] = voxel_;  // as derived from the first scan, when it was derived
+    return j;
+  }
 
   FrameRegistration estimate(const PointCloud& scan, double timestamp) override {
     const auto start = std::chrono::steady_clock::now();
@@ -133,7 +151,13 @@ class LidarlocOdometry final : public Registration {
 
     FrameRegistration out;
     arena_.execute([&] {
+      pending_.voxel = voxel_;
       downsampler_.downsample(scan, downsampling_, pending_.scan);
+      if (!has_previous_ && params_.voxel_size <= 0)
+        while (pending_.scan.coarse.size() < kMinRegistrationPoints && pending_.voxel / 2 >= kMinDerivedVoxel) {
+          pending_.voxel /= 2;
+          downsampler_.downsample(scan, downsamplingFor(pending_.voxel), pending_.scan);
+        }
       map_update_.wait();
       if (pending_.scan.coarse.empty())
         throw Error("lidarloc odometry: none of the scan's " + std::to_string(scan.size()) +
@@ -156,6 +180,8 @@ class LidarlocOdometry final : public Registration {
       const bool raw_map = first_scan_.has_value();
       odometry::AlignmentResult aligned = align(map_, pending_.prediction, velocity_, deskew && !raw_map, dt);
       if (raw_map && deskew && dt > 0) aligned = bootstrapDeskewed(aligned, dt);
+      out.start = "prediction";
+      if (params_.recovery && !succeeded(aligned)) aligned = recover(aligned, deskew && !raw_map, dt, out.start);
       out.motion = aligned.motion;
       out.iterations = aligned.iterations;
       out.converged = aligned.converged;
@@ -171,6 +197,13 @@ class LidarlocOdometry final : public Registration {
     if (!pending_.valid) throw Error("lidarloc odometry: commit() called without a preceding estimate()");
     if (!motion.matrix().allFinite()) throw Error("lidarloc odometry: commit() given a non-finite motion");
     const double dt = has_previous_ ? pending_.timestamp - last_timestamp_ : 0.0;
+    if (!has_previous_ && pending_.voxel != voxel_) {
+      // The first scan chose the scale (the map is still empty).
+      voxel_ = pending_.voxel;
+      downsampling_ = downsamplingFor(voxel_);
+      map_ = odometry::LocalMap(static_cast<float>(voxel_), params_.max_points_per_voxel);
+      bootstrap_map_ = map_;
+    }
     if (has_previous_) {
       threshold_.addDeviation(pending_.prediction.inverse() * motion);
       last_motion_ = motion;
@@ -195,6 +228,12 @@ class LidarlocOdometry final : public Registration {
   }
 
  private:
+  // The map stores points at half the voxel, registration uses 3/2 of it.
+  odometry::ScanDownsampler::Settings downsamplingFor(double voxel) const {
+    const auto v = static_cast<float>(voxel);
+    return {static_cast<float>(params_.min_range), static_cast<float>(params_.max_range), 0.5f * v, 1.5f * v};
+  }
+
   void checkInput(const PointCloud& scan, double timestamp) const {
     if (scan.empty())
       throw Error("lidarloc odometry: empty scan (no points) at timestamp " + std::to_string(timestamp));
@@ -214,15 +253,52 @@ class LidarlocOdometry final : public Registration {
     return last_motion_;
   }
 
+  double inlierRatio(const odometry::AlignmentResult& aligned) const {
+    return static_cast<double>(aligned.correspondences) / static_cast<double>(pending_.scan.coarse.size());
+  }
+  bool succeeded(const odometry::AlignmentResult& aligned) const {
+    return aligned.converged && inlierRatio(aligned) >= params_.recovery_inlier_ratio;
+  }
+
+  // The alignment from the prediction failed: the other starts in order (see the
+  // "recovery" parameter); the first that succeeds, else the one with the most points
+  // on the map (the failed first alignment included).
+  odometry::AlignmentResult recover(odometry::AlignmentResult best, bool deskew, double dt, std::string& start) {
+    const odometry::AlignmentResult failed = best;
+    auto better = [&](const odometry::AlignmentResult& a) {
+      return a.converged && (!best.converged || inlierRatio(a) > inlierRatio(best));
+    };
+    auto attempt = [&](const Pose& from, double basin, const std::string& name) {
+      odometry::AlignmentResult a = align(map_, from, velocity_, deskew, dt, basin);
+      a.iterations += failed.iterations;
+      if (better(a)) {
+        best = a;
+        start = name;
+      }
+      return succeeded(a);
+    };
+    if (attempt(Pose::Identity(), 1, "zero motion") || attempt(pending_.prediction, kWideBasin, "wide basin"))
+      return best;
+    for (const double yaw : kRecoveryYawsDeg) {
+      Pose turned = pending_.prediction;
+      turned.linear() = turned.linear() * Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitZ()).matrix();
+      char name[16];
+      std::snprintf(name, sizeof name, "yaw %+.0f", yaw);
+      if (attempt(turned, kWideBasin, name)) return best;
+    }
+    return best;
+  }
+
   // Aligns the pending scan's registration points to a map, starting from a predicted
   // motion, in two stages. The first, at the adaptive scale (3 sigma correspondences,
   // 2/3 sigma kernel), pulls the scan in. The second caps the scale at the map
   // resolution (one voxel, voxel / 10 kernel), which weighs down the imperfect
   // correspondences the wide kernel still lets in. Timed scans are deskewed with
   // `velocity` (when known) for the first stage and with the velocity of the first
-  // stage's motion for the second.
+  // stage's motion for the second. basin widens the first stage (recovery's wide basin).
   odometry::AlignmentResult align(const odometry::LocalMap& map, const Pose& predicted,
-                                  const std::optional<Vector6d>& velocity, bool deskew, double dt) {
+                                  const std::optional<Vector6d>& velocity, bool deskew, double dt,
+                                  double basin = 1) {
     const std::vector<Eigen::Vector3f>& points = pending_.scan.coarse;
     const std::vector<float>& times = pending_.scan.coarse_time;
     const std::vector<Eigen::Vector3f>* source = &points;
@@ -230,8 +306,8 @@ class LidarlocOdometry final : public Registration {
       deskewer_.deskew(points, times, *velocity, deskewed_);
       source = &deskewed_;
     }
-    const double sigma = threshold_.sigma();
-    const double voxel = params_.effectiveVoxelSize();
+    const double voxel = voxel_;
+    const double sigma = basin == 1 ? threshold_.sigma() : std::max(basin * threshold_.sigma(), voxel);
     odometry::AlignmentSettings settings;
     settings.max_correspondence_distance = static_cast<float>(3.0 * sigma);
     settings.kernel_scale = kCoarseKernelPerSigma * sigma;
@@ -304,6 +380,7 @@ class LidarlocOdometry final : public Registration {
 
   LidarlocOdometryParams params_;
   tbb::task_arena arena_;
+  double voxel_;  // the map voxel: given, or derived from the first scan
   odometry::ScanDownsampler::Settings downsampling_;
   odometry::ScanDownsampler downsampler_;
   odometry::SweepDeskewer deskewer_;
@@ -322,6 +399,7 @@ class LidarlocOdometry final : public Registration {
   struct Pending {
     bool valid = false;
     double timestamp = 0;
+    double voxel = 0;  // the voxel it was downsampled at
     Pose prediction = Pose::Identity();
     odometry::DownsampledScan scan;
   } pending_;

@@ -6,7 +6,10 @@
 // carry times, and robust Gauss-Newton alignment of the coarse points to a local map
 // kept in a voxel hash. Map voxels that are planar give point-to-plane residuals, the
 // others point-to-point. The correspondence distance and the robust kernel adapt to
-// how far the motion has deviated from the prediction so far.
+// how far the motion has deviated from the prediction so far. An alignment that fails
+// (does not converge, or leaves too few points within a voxel of the map) is tried
+// again from other starts before it is given up: zero motion, a wide basin, and turns
+// about the sensor's vertical axis; FrameRegistration::start says which one won.
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,7 +24,8 @@ struct LidarlocOdometryParams {
   double max_range{};  // [m] points farther away are dropped; the map keeps this radius
   double min_range{};  // [m] points closer are dropped (vehicle body)
   // [m] map voxel; the map stores points at 1/2 of it and registers points at 3/2 of
-  // it. 0 derives it from the range: max_range / 100.
+  // it. 0 derives it from the data: max_range / 100, halved until the first scan keeps
+  // 1000 registration points (not below 5 cm).
   double voxel_size{};
   int max_points_per_voxel{};
   double initial_threshold{};  // [m] correspondence scale until motion has been observed
@@ -33,8 +37,11 @@ struct LidarlocOdometryParams {
   // Scale the constant-velocity prediction by the frame interval (irregular frames);
   // false repeats the last motion per frame.
   bool time_scaled_prediction{};
-  int threads{};  // 0 = all cores
+  bool recovery{};                   // try other starts when the alignment from the prediction fails
+  double recovery_inlier_ratio{};    // below this share of points within a voxel of the map, it failed
+  int threads{};                     // 0 = all cores
 
+  // The given voxel, or where the derivation starts.
   double effectiveVoxelSize() const { return voxel_size > 0 ? voxel_size : max_range / 100.0; }
 
   // The documented defaults overridden by the keys present; an unknown key or a bad
