@@ -261,21 +261,21 @@ class LidarlocOdometry final : public Registration {
   }
 
   // The alignment from the prediction failed: the other starts in order (see the
-  // "recovery" parameter); the first that succeeds, else the one with the most points
-  // on the map (the failed first alignment included).
+  // "recovery" parameter), and the first that succeeds; if none does, the one with the
+  // most points on the map, the failed one included. (Measured on the 1 Hz drives of
+  // bench_keyframes, this beat keeping the failed one, and keeping the best of the starts
+  // within 30 degrees of the prediction.)
   odometry::AlignmentResult recover(odometry::AlignmentResult best, bool deskew, double dt, std::string& start) {
-    const odometry::AlignmentResult failed = best;
-    auto better = [&](const odometry::AlignmentResult& a) {
-      return a.converged && (!best.converged || inlierRatio(a) > inlierRatio(best));
-    };
+    const int failed_iterations = best.iterations;
     auto attempt = [&](const Pose& from, double basin, const std::string& name) {
-      odometry::AlignmentResult a = align(map_, from, velocity_, deskew, dt, basin);
-      a.iterations += failed.iterations;
-      if (better(a)) {
-        best = a;
+      odometry::AlignmentResult found = align(map_, from, velocity_, deskew, dt, basin);
+      found.iterations += failed_iterations;
+      const bool success = succeeded(found);
+      if (success || (found.converged && (!best.converged || inlierRatio(found) > inlierRatio(best)))) {
+        best = found;
         start = name;
       }
-      return succeeded(a);
+      return success;
     };
     if (attempt(Pose::Identity(), 1, "zero motion") || attempt(pending_.prediction, kWideBasin, "wide basin"))
       return best;
