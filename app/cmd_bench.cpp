@@ -20,12 +20,11 @@
 #include "pipeline/registration/parameters.h"
 #include "pipeline/registration/registry.h"
 #include "pipeline/registration/runner.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::app {
 namespace fs = std::filesystem;
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 struct BenchOptions {
   std::string kitti;
@@ -140,7 +139,7 @@ void accuracyTable(const fs::path& path, const MethodSelection& selection) {
     const RunTotals t = run.totals();
     const double pairs = std::max<double>(1.0, static_cast<double>(t.pairs));
     std::printf("| %s | %zu | %.2f | %.3f | %zu | %.1f |\n", run.method.c_str(), t.pairs, 100.0 * translation / pairs,
-                rotation / pairs / kDegree, t.failures, t.median_ms);
+                rotation / pairs / kRadiansPerDegree, t.failures, t.median_ms);
   }
   std::fflush(stdout);
 }

@@ -10,6 +10,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/voxel_key.h"
 #include "viz/palette.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::plots {
 namespace {
@@ -17,7 +18,6 @@ namespace {
 using viz::Color;
 using viz::Series;
 
-constexpr double kDeg = 180.0 / M_PI;
 constexpr float kReferenceWidth = 4.f;  // drawn under the estimates, so it shows as an outline
 constexpr float kEstimateWidth = 2.2f;
 const Color kReferenceOnMap{0.f, 0.f, 0.f};
@@ -138,7 +138,7 @@ Component angleComponent(int which) {
       v.push_back(which == 0 ? rpy.roll : which == 1 ? rpy.pitch : rpy.yaw);
     }
     v = unwrapped(std::move(v));
-    for (double& a : v) a *= kDeg;
+    for (double& a : v) a *= kDegreesPerRadian;
     return v;
   };
 }
@@ -326,7 +326,7 @@ viz::Figure axisErrorFigure(const std::vector<MethodErrors>& errors, const Metho
     panels.push_back({std::string(axes[row]) + " error", "m",
                       [row](const MethodErrors& e, std::size_t i) { return e.translation[i][row]; }});
     panels.push_back({std::string(angles[row]) + " error", "deg",
-                      [row](const MethodErrors& e, std::size_t i) { return e.rotation[i][row] * kDeg; }});
+                      [row](const MethodErrors& e, std::size_t i) { return e.rotation[i][row] * kDegreesPerRadian; }});
   }
   return errorSeriesFigure(errors, colors, "Per-axis error over time (estimate - reference)", subtitle, panels,
                            [](const MethodErrors& e) { return std::min(e.translation.size(), e.rotation.size()); });
@@ -336,7 +336,7 @@ viz::Figure vehicleErrorFigure(const std::vector<MethodErrors>& errors, const Me
                                const std::string& subtitle) {
   const std::vector<ErrorPanel> panels = {
       {"translation error", "m", [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].norm(); }},
-      {"yaw error", "deg", [](const MethodErrors& e, std::size_t i) { return e.rotation[i].z() * kDeg; }},
+      {"yaw error", "deg", [](const MethodErrors& e, std::size_t i) { return e.rotation[i].z() * kDegreesPerRadian; }},
       {"longitudinal error (forward +)", "m",
        [](const MethodErrors& e, std::size_t i) { return e.vehicle_translation[i].x(); }},
       {"lateral error (left +)", "m",

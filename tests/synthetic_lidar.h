@@ -11,6 +11,7 @@
 
 #include "pipeline/geometry/pose.h"
 #include "pipeline/recording/point_cloud.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::test {
 
@@ -172,7 +173,6 @@ PointCloud sampleSweep(const SyntheticStreet& street, const LidarModel& lidar, P
   const SyntheticStreet local_street = street.near(sensorPoseAt(0.0).translation(), lidar.max_range + 30);
   PointCloud cloud;
   cloud.reserve(static_cast<std::size_t>(lidar.rings) * lidar.columns, with_time);
-  constexpr double kDeg = M_PI / 180;
   for (int c = 0; c < lidar.columns; ++c) {
     const double t = -lidar.period + lidar.period * (c + 1) / lidar.columns;
     const Pose pose = sensorPoseAt(t);
@@ -180,7 +180,7 @@ PointCloud sampleSweep(const SyntheticStreet& street, const LidarModel& lidar, P
     for (int r = 0; r < lidar.rings; ++r) {
       const double elevation = (lidar.lowest_elevation_deg +
                                 (lidar.highest_elevation_deg - lidar.lowest_elevation_deg) * r / (lidar.rings - 1)) *
-                               kDeg;
+                               kRadiansPerDegree;
       const Eigen::Vector3d local(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
                                   std::sin(elevation));
       const double range = local_street.cast(pose.translation(), pose.linear() * local, lidar.max_range);

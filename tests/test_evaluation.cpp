@@ -21,14 +21,13 @@
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/thesis_pairs.h"
 #include "tests/test_support.h"
+#include "pipeline/geometry/angles.h"
 
 using namespace lidarloc;
 using namespace lidarloc::evaluation;
 namespace fs = std::filesystem;
 
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 Pose yawPose(double x, double y, double z, double yaw) { return makePose({x, y, z}, RollPitchYaw{0, 0, yaw}); }
 
@@ -183,7 +182,8 @@ TEST(EvaluationMetrics, PureYawDrift) {
     t_sum += t_err;
   }
   EXPECT_NEAR(drift.translation_percent, 100 * t_sum / 3, 1e-6 * drift.translation_percent);
-  EXPECT_NEAR(drift.rotation_deg_per_100m, 100 * 11 * omega / 5 / kDeg, 1e-5 * drift.rotation_deg_per_100m);
+  EXPECT_NEAR(drift.rotation_deg_per_100m, 100 * 11 * omega / 5 / kRadiansPerDegree,
+              1e-5 * drift.rotation_deg_per_100m);
   ASSERT_EQ(drift.per_length.size(), 1u);
   EXPECT_EQ(drift.per_length[0].segments, 3u);
 }
@@ -211,15 +211,15 @@ TEST(EvaluationMetrics, ScaleErrorRecoveredBySim3) {
 TEST(EvaluationMetrics, AngleDifferencesWrapAcross180Degrees) {
   std::vector<Pose> gt, est;
   for (int k = 0; k < 10; ++k) {
-    const double gt_yaw = (k % 2 ? -179.5 : 179.0) * kDeg;
+    const double gt_yaw = (k % 2 ? -179.5 : 179.0) * kRadiansPerDegree;
     gt.push_back(yawPose(k, 0, 0, gt_yaw));
-    est.push_back(yawPose(k, 0, 0, gt_yaw + 2 * kDeg));  // crosses +-180 deg
+    est.push_back(yawPose(k, 0, 0, gt_yaw + 2 * kRadiansPerDegree));  // crosses +-180 deg
   }
   const ThesisMetrics thesis = computeThesisMetrics(gt, est);
-  EXPECT_NEAR(thesis.mean_absolute[kAxisYaw], 2 * kDeg, 1e-12);
-  EXPECT_NEAR(thesis.mean_squared[kAxisYaw], 4 * kDeg * kDeg, 1e-12);
-  for (const auto& e : thesis.errors) EXPECT_NEAR(e[kAxisYaw], 2 * kDeg, 1e-12);
-  EXPECT_NEAR(computeAte(gt, est).rotation.max, 2 * kDeg, 1e-12);
+  EXPECT_NEAR(thesis.mean_absolute[kAxisYaw], 2 * kRadiansPerDegree, 1e-12);
+  EXPECT_NEAR(thesis.mean_squared[kAxisYaw], 4 * kRadiansPerDegree * kRadiansPerDegree, 1e-12);
+  for (const auto& e : thesis.errors) EXPECT_NEAR(e[kAxisYaw], 2 * kRadiansPerDegree, 1e-12);
+  EXPECT_NEAR(computeAte(gt, est).rotation.max, 2 * kRadiansPerDegree, 1e-12);
 }
 
 TEST(EvaluationMetrics, AlignmentNeedsSpreadPositions) {
@@ -393,7 +393,7 @@ TEST(EvaluationThesisPairs, ThesisCarlaData) {
   EXPECT_LT(m.ate.translation.max, 54.0);
   EXPECT_GT(m.thesis.mean_absolute[kAxisYaw], 0.5);
   EXPECT_LT(m.thesis.mean_absolute[kAxisYaw], M_PI);
-  EXPECT_NEAR(m.rpe.rotation.median / kDeg, 1.08, 0.05);
+  EXPECT_NEAR(m.rpe.rotation.median / kRadiansPerDegree, 1.08, 0.05);
   EXPECT_LT(m.thesis.mean_absolute[kAxisRoll], 0.05);
   ASSERT_TRUE(m.drift.available());
   EXPECT_EQ(m.drift.per_length.size(), 5u);

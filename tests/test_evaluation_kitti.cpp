@@ -16,14 +16,13 @@
 
 #include "pipeline/evaluation/evaluation.h"
 #include "tests/test_support.h"
+#include "pipeline/geometry/angles.h"
 
 using namespace lidarloc;
 using namespace lidarloc::evaluation;
 namespace fs = std::filesystem;
 
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 // A pose file in the KITTI format, written here with its own printf: every matrix's
 // 3x4 values as they are, rotations exact or not.
@@ -98,9 +97,8 @@ struct OracleDrift {
 OracleDrift oracleDrift(const fs::path& gt, const fs::path& est, const std::string& lengths = "") {
   OracleDrift drift;
   const fs::path out = est.string() + ".oracle";
-  const std::string command = "/usr/bin/python3 " + std::string(LIDARLOC_TEST_SOURCE_DIR) +
-                              "/kitti_devkit_oracle.py " + gt.string() + " " + est.string() + " " + lengths + " >" +
-                              out.string();
+  const std::string command = "/usr/bin/python3 " + std::string(LIDARLOC_TEST_SOURCE_DIR) + "/kitti_devkit_oracle.py " +
+                              gt.string() + " " + est.string() + " " + lengths + " >" + out.string();
   EXPECT_EQ(std::system(command.c_str()), 0) << command;
   std::istringstream text(test::readText(out));
   std::string kind;
@@ -157,7 +155,8 @@ TEST(EvaluationKitti, DriftMatchesDevkitOnFilesWithInexactRotations) {
   std::vector<std::pair<std::string, std::vector<Eigen::Matrix4d>>> sequences = {{"synthetic", syntheticDrive()}};
   const fs::path shared = test::sharedData("kitti-odometry-gt");
   if (!shared.empty())
-    for (const char* sequence : {"04", "07"}) sequences.push_back({sequence, readKittiFile(shared / (std::string(sequence) + ".txt"))});
+    for (const char* sequence : {"04", "07"})
+      sequences.push_back({sequence, readKittiFile(shared / (std::string(sequence) + ".txt"))});
   else
     std::cerr << "shared data kitti-odometry-gt not present: the synthetic drive only\n";
   unsigned seed = 1;
@@ -204,7 +203,7 @@ TEST(EvaluationKitti, DriftIsInTheDevkitsSinglePrecision) {
     const Eigen::Matrix4d err = (est[a].inverse() * est[b]).inverse() * (gt[a].inverse() * gt[b]);
     r_double += Eigen::AngleAxisd(Eigen::Matrix3d(err.topLeftCorner<3, 3>())).angle() / s[2];
   }
-  r_double = 100 * r_double / oracle.segments.size() / kDeg;
+  r_double = 100 * r_double / oracle.segments.size() / kRadiansPerDegree;
   EXPECT_GT(relativeDifference(oracle.rotation_deg_per_100m, r_double), 1e-3)
       << "the perturbation is too large to show float rounding";
 }

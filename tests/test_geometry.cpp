@@ -6,11 +6,11 @@
 
 #include "pipeline/geometry/carla.h"
 #include "pipeline/geometry/pose.h"
+#include "pipeline/geometry/angles.h"
 
 using namespace lidarloc;
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 
 CarlaTransform randomCarla(std::mt19937& rng) {
   std::uniform_real_distribution<double> pos(-100, 100), ang(-170, 170), small(-80, 80);
@@ -42,7 +42,7 @@ TEST(Pose, WrapAngle) {
   EXPECT_NEAR(wrapAngle(3 * M_PI / 2), -M_PI / 2, 1e-12);
   EXPECT_NEAR(wrapAngle(-M_PI), M_PI, 1e-12);
   EXPECT_NEAR(wrapAngle(M_PI), M_PI, 1e-12);
-  EXPECT_NEAR(wrapAngle(179 * kDeg - (-179 * kDeg)), -2 * kDeg, 1e-12);
+  EXPECT_NEAR(wrapAngle(179 * kRadiansPerDegree - (-179 * kRadiansPerDegree)), -2 * kRadiansPerDegree, 1e-12);
 }
 
 TEST(Pose, KittiLineRoundTrip) {
@@ -101,8 +101,9 @@ TEST(Pose, QuaternionHasNonNegativeW) {
 TEST(Carla, ForwardAxisMatchesCarlaDefinition) {
   const double p = 20, y = 35, r = 10;
   const Eigen::Vector3d forward = carlaRotationMatrix(p, y, r).col(0);
-  const Eigen::Vector3d expected(std::cos(p * kDeg) * std::cos(y * kDeg), std::cos(p * kDeg) * std::sin(y * kDeg),
-                                 std::sin(p * kDeg));
+  const Eigen::Vector3d expected(std::cos(p * kRadiansPerDegree) * std::cos(y * kRadiansPerDegree),
+                                 std::cos(p * kRadiansPerDegree) * std::sin(y * kRadiansPerDegree),
+                                 std::sin(p * kRadiansPerDegree));
   EXPECT_TRUE(forward.isApprox(expected, 1e-12));
   EXPECT_NEAR(carlaRotationMatrix(0, 0, 0).determinant(), 1.0, 1e-12);
 }
@@ -121,9 +122,9 @@ TEST(Carla, EulerSignsDerivedFromConjugation) {
   for (int i = 0; i < 100; ++i) {
     const CarlaTransform c = randomCarla(rng);
     const RollPitchYaw rpy = rpyFromRotation(poseFromCarla(c).linear());
-    EXPECT_NEAR(wrapAngle(rpy.roll - c.roll * kDeg), 0, 1e-9);
-    EXPECT_NEAR(wrapAngle(rpy.pitch + c.pitch * kDeg), 0, 1e-9);
-    EXPECT_NEAR(wrapAngle(rpy.yaw + c.yaw * kDeg), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle(rpy.roll - c.roll * kRadiansPerDegree), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle(rpy.pitch + c.pitch * kRadiansPerDegree), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle(rpy.yaw + c.yaw * kRadiansPerDegree), 0, 1e-9);
   }
 }
 
@@ -156,9 +157,9 @@ TEST(Carla, PoseRoundTrip) {
     EXPECT_NEAR(back.x, c.x, 1e-9);
     EXPECT_NEAR(back.y, c.y, 1e-9);
     EXPECT_NEAR(back.z, c.z, 1e-9);
-    EXPECT_NEAR(wrapAngle((back.roll - c.roll) * kDeg), 0, 1e-9);
-    EXPECT_NEAR(wrapAngle((back.pitch - c.pitch) * kDeg), 0, 1e-9);
-    EXPECT_NEAR(wrapAngle((back.yaw - c.yaw) * kDeg), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle((back.roll - c.roll) * kRadiansPerDegree), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle((back.pitch - c.pitch) * kRadiansPerDegree), 0, 1e-9);
+    EXPECT_NEAR(wrapAngle((back.yaw - c.yaw) * kRadiansPerDegree), 0, 1e-9);
   }
 }
 

@@ -25,6 +25,7 @@
 #include "pipeline/simulation/simulation.h"
 #include "tests/mesh_distance.h"
 #include "tests/test_support.h"
+#include "pipeline/geometry/angles.h"
 
 using namespace lidarloc;
 namespace fs = std::filesystem;
@@ -32,7 +33,6 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::string kTinyTown = std::string(LIDARLOC_TEST_DATA_DIR) + "/towns/tiny.json";
-constexpr double kDegree = M_PI / 180.0;
 constexpr double kHoleRadius = 35;
 
 std::shared_ptr<const sim::Town> tinyTown() {
@@ -84,7 +84,9 @@ struct Track {
   }
 };
 
-double yawError(const Pose& a, const Pose& b) { return rotationAngle(a.linear().transpose() * b.linear()) / kDegree; }
+double yawError(const Pose& a, const Pose& b) {
+  return rotationAngle(a.linear().transpose() * b.linear()) / kRadiansPerDegree;
+}
 
 // Localizes a simulated drive; `scan_of` may replace a frame's scan.
 Track trackDrive(const sim::Simulation& drive, MapLocalizer& localizer, const Pose& start,
@@ -238,7 +240,7 @@ TEST(Localize, StartsFromAGuessMetresAndDegreesOff) {
   const sim::Simulation& drive = tinyDrive();
   const Pose truth = drive.sensorPose(drive.frameTimestamp(0));
   const Pose guess = makePose(truth.translation() + Eigen::Vector3d(1.5, -1.0, 0.3),
-                              RollPitchYaw{0, 0, rpyFromRotation(truth.linear()).yaw + 8 * kDegree});
+                              RollPitchYaw{0, 0, rpyFromRotation(truth.linear()).yaw + 8 * kRadiansPerDegree});
   auto localizer = makeLocalizer(tinySurvey());
   const LocalizedFrame first = localizer->localize(drive.scan(0), drive.frameTimestamp(0), guess);
   EXPECT_LT((first.pose.translation() - truth.translation()).norm(), 0.1);
@@ -323,9 +325,9 @@ TEST(GlobalSearch, NearStructureAboveTheTopBeamIsNotCountedAgainstThePlace) {
   const Eigen::Vector3f sensor(0, 0, 1.75f);
   PointCloud scan;
   for (int beam = 0; beam < 64; ++beam) {
-    const double elevation = (-24.8 + 26.8 * beam / 63.0) * kDegree;
+    const double elevation = (-24.8 + 26.8 * beam / 63.0) * kRadiansPerDegree;
     for (int step = 0; step < 1800; ++step) {
-      const double azimuth = step * 0.2 * kDegree;
+      const double azimuth = step * 0.2 * kRadiansPerDegree;
       const Eigen::Vector3f d = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
                                                 std::cos(elevation) * std::sin(azimuth), std::sin(elevation))
                                     .cast<float>();
@@ -637,7 +639,7 @@ TEST(LocalizeShared, MulranKeyframesInAMapOfTheOtherKeyframes) {
   const Pose truth0 = *even.info(0).ground_truth;
   options.start.guess = truth0;
   options.start.guess.translation() += Eigen::Vector3d(0.8, -0.6, 0.0);
-  options.start.guess.linear() = Eigen::AngleAxisd(5 * kDegree, Eigen::Vector3d::UnitZ()) * truth0.linear();
+  options.start.guess.linear() = Eigen::AngleAxisd(5 * kRadiansPerDegree, Eigen::Vector3d::UnitZ()) * truth0.linear();
   const MethodRun run = localizeRecording(even, map, options);
   ASSERT_EQ(run.poses.size(), even.size());
   double sum = 0, worst = 0;

@@ -11,13 +11,12 @@
 #include "pipeline/registration/odometry/lidarloc_odometry.h"
 #include "tests/synthetic_lidar.h"
 #include "tests/test_support.h"
+#include "pipeline/geometry/angles.h"
 
 namespace {
 
 using namespace lidarloc;
 using namespace lidarloc::test;
-
-constexpr double kDeg = 180.0 / M_PI;
 
 struct MotionError {
   double translation = 0;  // [m]
@@ -26,7 +25,7 @@ struct MotionError {
 
 MotionError errorOf(const Pose& reference, const Pose& estimate) {
   const Pose e = reference.inverse() * estimate;
-  return {e.translation().norm(), rotationAngle(e.linear()) * kDeg};
+  return {e.translation().norm(), rotationAngle(e.linear()) * kDegreesPerRadian};
 }
 
 struct DriveRun {
@@ -110,7 +109,8 @@ TEST(LidarlocOdometry, FirstScanGivesIdentity) {
 TEST(LidarlocOdometry, RecoversKnownRigidMotion) {
   const StandingDrive& d = standingDrive();
   const Pose first = d.drive.poses[5];
-  const Pose motion = makePose({0.9, 0.25, 0.05}, RollPitchYaw{0.5 / kDeg, -0.4 / kDeg, 4.0 / kDeg});
+  const Pose motion = makePose(
+      {0.9, 0.25, 0.05}, RollPitchYaw{0.5 * kRadiansPerDegree, -0.4 * kRadiansPerDegree, 4.0 * kRadiansPerDegree});
   const LidarModel lidar;
   std::mt19937 rng(5);
   const PointCloud a = sampleSweep(
@@ -259,7 +259,7 @@ TEST(LidarlocOdometry, RecoversATurnOf30DegreesBetweenScans) {
   // about the vertical axis finds it.
   const StandingDrive& d = standingDrive();
   const Pose first = d.drive.poses[20];
-  const Pose motion = makePose({2.0, 0.5, 0.0}, RollPitchYaw{0, 0, 30.0 / kDeg});
+  const Pose motion = makePose({2.0, 0.5, 0.0}, RollPitchYaw{0, 0, 30.0 * kRadiansPerDegree});
   const LidarModel lidar;
   std::mt19937 rng(5);
   const PointCloud a = sampleSweep(
@@ -305,7 +305,8 @@ TEST(LidarlocOdometry, SmallSceneKeepsEnoughPointsAtItsOwnScale) {
   lidar.highest_elevation_deg = 30;
   std::vector<Pose> poses;
   for (int k = 0; k < 12; ++k)
-    poses.push_back(makePose({-8.0 + k, 0.5 * (k >= 6 ? k - 6 : 0), 1.2}, RollPitchYaw{0, 0, (k >= 6 ? 40.0 : 0.0) / kDeg}));
+    poses.push_back(makePose({-8.0 + k, 0.5 * (k >= 6 ? k - 6 : 0), 1.2},
+                             RollPitchYaw{0, 0, (k >= 6 ? 40.0 : 0.0) * kRadiansPerDegree}));
   auto walk = [&](const nlohmann::json& params, std::size_t& points_used, double& voxel) {
     const auto odometry = createLidarlocOdometry(params);
     std::mt19937 rng(3);
@@ -337,9 +338,10 @@ TEST(LidarlocOdometry, SmallSceneKeepsEnoughPointsAtItsOwnScale) {
   EXPECT_GE(derived_points, 1000u);
   EXPECT_LT(street_points, 600u);
   EXPECT_LT(derived, 0.1) << "m, worst position error along the walk";
-  std::printf("garage: derived voxel %.3f m, %zu points, worst %.3f m; 1 m voxel: %zu points, worst %.3f m; "
-              "without recovery: worst %.3f m\n",
-              derived_voxel, derived_points, derived, street_points, street, unrecovered);
+  std::printf(
+      "garage: derived voxel %.3f m, %zu points, worst %.3f m; 1 m voxel: %zu points, worst %.3f m; "
+      "without recovery: worst %.3f m\n",
+      derived_voxel, derived_points, derived, street_points, street, unrecovered);
 }
 
 TEST(LidarlocOdometry, ParametersAreValidatedAndReported) {

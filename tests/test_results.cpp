@@ -14,9 +14,9 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(FramesCsv, WhatIsWrittenReadsBack) {
-  const std::vector<FrameRow> rows = {{0, 40, 0.5, 0, 0, 0, true, 1200, 0, 0.25, "", false, ""},
-                                      {1, 41, 0.6, 0.0123, 0.875, 7, false, 1300, 640, 3.5, "yaw +30", true,
-                                       "unconverged"}};
+  const std::vector<FrameRow> rows = {
+      {0, 40, 0.5, 0, 0, 0, true, 1200, 0, 0.25, "", false, ""},
+      {1, 41, 0.6, 0.0123, 0.875, 7, false, 1300, 640, 3.5, "yaw +30", true, "unconverged"}};
   const fs::path file = test::scratchDir() / "frames.csv";
   std::ofstream(file) << formatFramesCsv(rows);
   const FramesTable table = readFramesCsv(file);

@@ -61,9 +61,9 @@ TEST(SimulationTown, ShippedTownsGenerateDeterministically) {
     EXPECT_EQ(a.mesh().vertices, b.mesh().vertices) << name;
     EXPECT_EQ(a.mesh().triangles, b.mesh().triangles) << name;
     const auto histogram = a.mesh().surfaceHistogram();
-    for (Surface s : {Surface::Road, Surface::LaneMarking, Surface::Sidewalk, Surface::Curb, Surface::BuildingWall,
-                      Surface::Roof, Surface::Pole, Surface::TreeCrown, Surface::ParkedCar, Surface::Sign,
-                      Surface::StreetFurniture})
+    for (Surface s :
+         {Surface::Road, Surface::LaneMarking, Surface::Sidewalk, Surface::Curb, Surface::BuildingWall, Surface::Roof,
+          Surface::Pole, Surface::TreeCrown, Surface::ParkedCar, Surface::Sign, Surface::StreetFurniture})
       EXPECT_GT(histogram[static_cast<int>(s)], 0u) << name << " has no " << surfaceName(s);
     EXPECT_EQ(histogram[static_cast<int>(Surface::TrafficCar)], 0u) << "traffic is not part of the static world";
     ASSERT_FALSE(a.hills().empty());

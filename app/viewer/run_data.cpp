@@ -92,7 +92,8 @@ std::vector<FrameReport> readFrameReports(const fs::path& path) {
   results::FramesTable table = results::readFramesCsv(path);
   // Every column but "start", which runs of older versions lack.
   for (const char* column : results::kFrameColumns)
-    if (std::string(column) != "start" && !table.has(column)) throw InputError(path, 1, std::string("header lacks the column '") + column + "'");
+    if (std::string(column) != "start" && !table.has(column))
+      throw InputError(path, 1, std::string("header lacks the column '") + column + "'");
   return std::move(table.rows);
 }
 

@@ -24,11 +24,11 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "viz/image.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::viewer {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr float kSpeeds[] = {0.25f, 0.5f, 1.f, 2.f, 4.f, 8.f};
 constexpr const char* kSpeedNames[] = {"0.25x", "0.5x", "1x", "2x", "4x", "8x"};
 constexpr const char* kColoringNames[] = {"height", "intensity", "scan"};
@@ -71,15 +71,16 @@ TrajectorySeries seriesOf(const std::vector<Pose>& poses, const std::vector<Pose
         unwrap[k] = angles[k];
       previous[k] = angles[k];
     }
-    s.roll.push_back(unwrap[0] * kRadToDeg);
-    s.pitch.push_back(unwrap[1] * kRadToDeg);
-    s.yaw.push_back(unwrap[2] * kRadToDeg);
+    s.roll.push_back(unwrap[0] * kDegreesPerRadian);
+    s.pitch.push_back(unwrap[1] * kDegreesPerRadian);
+    s.yaw.push_back(unwrap[2] * kDegreesPerRadian);
     s.error.push_back(i < reference.size() ? (t - reference[i].translation()).norm() : std::nan(""));
   }
   // Unwrapped angles start on the reference's branch (yaw 180 and -180 are one).
   if (!poses.empty() && !reference.empty()) {
     const RollPitchYaw first = rpyFromRotation(reference.front().rotation());
-    const double reference_start[3] = {first.roll * kRadToDeg, first.pitch * kRadToDeg, first.yaw * kRadToDeg};
+    const double reference_start[3] = {first.roll * kDegreesPerRadian, first.pitch * kDegreesPerRadian,
+                                       first.yaw * kDegreesPerRadian};
     std::vector<double>* angles[3] = {&s.roll, &s.pitch, &s.yaw};
     for (int k = 0; k < 3; ++k) {
       const double turns = std::round((reference_start[k] - angles[k]->front()) / 360.0);

@@ -7,15 +7,13 @@
 #include <cstdio>
 
 #include "pipeline/common/error.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::evaluation {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
-
 template <typename PoseType>
-void checkSameSize(const std::vector<PoseType>& ground_truth, const std::vector<PoseType>& estimate,
-                   const char* what) {
+void checkSameSize(const std::vector<PoseType>& ground_truth, const std::vector<PoseType>& estimate, const char* what) {
   if (ground_truth.size() != estimate.size())
     throw Error(std::string(what) + ": " + std::to_string(ground_truth.size()) + " ground-truth poses but " +
                 std::to_string(estimate.size()) + " estimated poses (associate them first)");
@@ -316,7 +314,7 @@ DriftResult computeKittiDrift(const std::vector<Eigen::Matrix4d>& ground_truth,
   }
   const float count = static_cast<float>(r.segments.size());
   r.translation_percent = 100.0 * static_cast<double>(t_sum / count);
-  r.rotation_deg_per_100m = 100.0 * kRadToDeg * static_cast<double>(r_sum / count);
+  r.rotation_deg_per_100m = 100.0 * kDegreesPerRadian * static_cast<double>(r_sum / count);
   for (double length : lengths) {
     DriftLength per{length, 0, 0, 0};
     float t = 0, rot = 0;
@@ -329,7 +327,7 @@ DriftResult computeKittiDrift(const std::vector<Eigen::Matrix4d>& ground_truth,
     if (per.segments == 0) continue;
     const float n = static_cast<float>(per.segments);
     per.translation_percent = 100.0 * static_cast<double>(t / n);
-    per.rotation_deg_per_100m = 100.0 * kRadToDeg * static_cast<double>(rot / n);
+    per.rotation_deg_per_100m = 100.0 * kDegreesPerRadian * static_cast<double>(rot / n);
     r.per_length.push_back(per);
   }
   return r;

@@ -10,12 +10,11 @@
 #include "lidarloc/version.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::evaluation {
 namespace fs = std::filesystem;
 namespace {
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 constexpr const char* kThesisPairStatement =
     "thesis pair files AAAAAA-BBBBBB.txt: T maps source A's points into target B's frame (p_B = T p_A), so "
@@ -91,13 +90,13 @@ std::vector<Row> tableRows(const Evaluation& e) {
                     return Cell{m.ate.translation.max, ""};
                   }});
   rows.push_back({"ATE rotation RMSE (" + align + ")", "deg", [](const MethodEvaluation& m) {
-                    return Cell{m.ate.rotation.rmse * kRadToDeg, ""};
+                    return Cell{m.ate.rotation.rmse * kDegreesPerRadian, ""};
                   }});
   const std::string delta = format("%g", e.options.rpe.delta) + " " + deltaUnitName(e.options.rpe.unit);
   auto rpe = [](bool rotation) {
     return [rotation](const MethodEvaluation& m) {
       if (!m.rpe.available()) return Cell{std::nullopt, "n/a"};
-      return Cell{rotation ? m.rpe.rotation.rmse * kRadToDeg : m.rpe.translation.rmse, ""};
+      return Cell{rotation ? m.rpe.rotation.rmse * kDegreesPerRadian : m.rpe.translation.rmse, ""};
     };
   };
   rows.push_back({"RPE RMSE (delta " + delta + ")", "m", rpe(false)});
@@ -200,7 +199,7 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
   j["ate"] = {{"alignment", alignmentModeName(al.mode)},
               {"reads", kRigidPosesStatement},
               {"translation_m", statisticsJson(m.ate.translation, 1.0)},
-              {"rotation_deg", statisticsJson(m.ate.rotation, kRadToDeg)}};
+              {"rotation_deg", statisticsJson(m.ate.rotation, kDegreesPerRadian)}};
 
   nlohmann::json rpe = {{"delta", m.rpe.options.delta},
                         {"delta_unit", deltaUnitName(m.rpe.options.unit)},
@@ -209,7 +208,7 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
   if (m.rpe.available()) {
     rpe["pairs"] = m.rpe.first.size();
     rpe["translation_m"] = statisticsJson(m.rpe.translation, 1.0);
-    rpe["rotation_deg"] = statisticsJson(m.rpe.rotation, kRadToDeg);
+    rpe["rotation_deg"] = statisticsJson(m.rpe.rotation, kDegreesPerRadian);
   } else {
     rpe["reason"] = m.rpe.unavailable;
   }
@@ -251,7 +250,7 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
     drift["translation_error_percent"] = d.translation_percent;
     drift["rotation_error_deg_per_100m"] = d.rotation_deg_per_100m;
     drift["devkit_stats"] = {{"t_err_fraction", d.translation_percent / 100.0},
-                             {"r_err_rad_per_m", d.rotation_deg_per_100m / 100.0 / kRadToDeg}};
+                             {"r_err_rad_per_m", d.rotation_deg_per_100m / 100.0 * kRadiansPerDegree}};
     drift["per_length"] = per_length;
   } else {
     drift["reason"] = d.unavailable;
@@ -418,7 +417,8 @@ std::string perFrameCsv(const MethodEvaluation& m) {
     csv += std::to_string(m.matched.ids[i]) + "," +
            (m.matched.timestamps.empty() ? std::string() : format("%.9f", m.matched.timestamps[i]));
     for (double v : m.thesis.errors[i]) csv += "," + precise(v);
-    csv += "," + precise(m.ate.translation_errors[i]) + "," + precise(m.ate.rotation_errors[i] * kRadToDeg) + "\n";
+    csv +=
+        "," + precise(m.ate.translation_errors[i]) + "," + precise(m.ate.rotation_errors[i] * kDegreesPerRadian) + "\n";
   }
   return csv;
 }
@@ -428,7 +428,7 @@ std::string driftSegmentsCsv(const MethodEvaluation& m) {
   for (const DriftSegment& s : m.drift.segments)
     csv += std::to_string(m.matched.ids[s.first]) + "," + std::to_string(m.matched.ids[s.last]) + "," +
            format("%g", s.length) + "," + precise(100.0 * s.translation_error) + "," +
-           precise(100.0 * kRadToDeg * s.rotation_error) + "\n";
+           precise(100.0 * kDegreesPerRadian * s.rotation_error) + "\n";
   return csv;
 }
 
@@ -443,15 +443,11 @@ void writeEvaluation(const Evaluation& e, const fs::path& dir, const OutputPolic
     fs::create_directories(method_dir);
     writeFileAtomically(method_dir / "per_frame.csv", perFrameCsv(m));
     writeFileAtomically(method_dir / "drift_segments.csv", driftSegmentsCsv(m));
-    Trajectory estimate{m.method,           m.estimate.source,           "associated estimate",
-                        m.matched.estimate, m.matched.estimate_as_written, m.matched.ids,
-                        m.matched.timestamps};
-    Trajectory ground_truth{"ground truth",
-                            e.ground_truth.trajectory.source,
-                            "associated ground truth",
-                            m.matched.ground_truth,
-                            m.matched.ground_truth_as_written,
-                            m.matched.ids,
+    Trajectory estimate{
+        m.method,      m.estimate.source,   "associated estimate", m.matched.estimate, m.matched.estimate_as_written,
+        m.matched.ids, m.matched.timestamps};
+    Trajectory ground_truth{"ground truth",         e.ground_truth.trajectory.source,  "associated ground truth",
+                            m.matched.ground_truth, m.matched.ground_truth_as_written, m.matched.ids,
                             m.matched.timestamps};
     writeKittiTrajectory(method_dir / "estimate_kitti.txt", estimate);
     writeKittiTrajectory(method_dir / "groundtruth_kitti.txt", ground_truth);

@@ -1,20 +1,19 @@
 #include "pipeline/geometry/carla.h"
+#include "pipeline/geometry/angles.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace lidarloc {
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 Eigen::Matrix3d mirror() { return Eigen::Vector3d(1, -1, 1).asDiagonal(); }
 }  // namespace
 
 Eigen::Matrix3d carlaRotationMatrix(double pitch_deg, double yaw_deg, double roll_deg) {
-  const double cp = std::cos(pitch_deg * kDegToRad), sp = std::sin(pitch_deg * kDegToRad);
-  const double cy = std::cos(yaw_deg * kDegToRad), sy = std::sin(yaw_deg * kDegToRad);
-  const double cr = std::cos(roll_deg * kDegToRad), sr = std::sin(roll_deg * kDegToRad);
+  const double cp = std::cos(pitch_deg * kRadiansPerDegree), sp = std::sin(pitch_deg * kRadiansPerDegree);
+  const double cy = std::cos(yaw_deg * kRadiansPerDegree), sy = std::sin(yaw_deg * kRadiansPerDegree);
+  const double cr = std::cos(roll_deg * kRadiansPerDegree), sr = std::sin(roll_deg * kRadiansPerDegree);
   Eigen::Matrix3d m;
   m << cp * cy, cy * sp * sr - sy * cr, -cy * sp * cr - sy * sr,  //
       cp * sy, sy * sp * sr + cy * cr, -sy * sp * cr + cy * sr,   //
@@ -38,9 +37,9 @@ CarlaTransform carlaFromPose(const Pose& pose) {
   c.x = t.x();
   c.y = t.y();
   c.z = t.z();
-  c.pitch = std::asin(std::clamp(m(2, 0), -1.0, 1.0)) * kRadToDeg;
-  c.yaw = std::atan2(m(1, 0), m(0, 0)) * kRadToDeg;
-  c.roll = std::atan2(-m(2, 1), m(2, 2)) * kRadToDeg;
+  c.pitch = std::asin(std::clamp(m(2, 0), -1.0, 1.0)) * kDegreesPerRadian;
+  c.yaw = std::atan2(m(1, 0), m(0, 0)) * kDegreesPerRadian;
+  c.roll = std::atan2(-m(2, 1), m(2, 2)) * kDegreesPerRadian;
   return c;
 }
 

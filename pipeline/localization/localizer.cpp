@@ -22,12 +22,12 @@
 #include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/scan_to_map.h"
 #include "pipeline/registration/parameters.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc {
 using nlohmann::json;
 namespace {
 
-constexpr double kDegree = M_PI / 180.0;
 // Heading hypotheses of the start search are this far apart [deg].
 constexpr double kAcquireYawStepDeg = 5.0;
 // Kernel scale per metre of correspondence distance: wide stages pull the scan in,
@@ -152,7 +152,7 @@ LocalizationStart parseLocalizationStart(const std::string& text) {
   for (int i = 0; i < 3; ++i)
     if (std::abs(values[i]) > 1e9) throw Error("--init " + text + ": a position beyond 1e9 m");
   start.kind = LocalizationStart::Kind::Guess;
-  start.guess = makePose({values[0], values[1], values[2]}, RollPitchYaw{0, 0, values[3] * kDegree});
+  start.guess = makePose({values[0], values[1], values[2]}, RollPitchYaw{0, 0, values[3] * kRadiansPerDegree});
   return start;
 }
 
@@ -392,7 +392,7 @@ struct MapLocalizer::Impl {
     bool found = false;
     for (double yaw : headingOffsets(yaw_range_deg)) {
       throwIfInterrupted();
-      Match m = align(source, yawedAboutOrigin(guess, yaw * kDegree),
+      Match m = align(source, yawedAboutOrigin(guess, yaw * kRadiansPerDegree),
                       {{&acquire_map, params.acquire_distance},
                        {&acquire_map, params.acquire_distance / 2},
                        {&fine_map, params.tracking_distance},
@@ -467,7 +467,7 @@ struct MapLocalizer::Impl {
     const double frames = 1.0 + bridged_in_a_row;
     const Pose correction = predicted.inverse() * m.aligned.motion;
     return correction.translation().norm() <= frames * params.max_correction_m &&
-           rotationAngle(correction.linear()) <= frames * params.max_correction_deg * kDegree;
+           rotationAngle(correction.linear()) <= frames * params.max_correction_deg * kRadiansPerDegree;
   }
 
   // The odometry's motion since the last scan: its estimate, or the last motion

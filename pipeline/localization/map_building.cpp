@@ -15,6 +15,7 @@
 #include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/voxel_index.h"
 #include "pipeline/simulation/raycaster.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc {
 namespace {
@@ -163,11 +164,11 @@ std::vector<Eigen::Vector3f> surveyPositions(const sim::Town& town) {
 std::vector<std::uint8_t> surveyVisibleTriangles(const sim::Town& town) {
   const sim::RayCaster caster(town.mesh());
   std::vector<Eigen::Vector3f> directions;
-  const double degree = M_PI / 180.0;
   for (double e = -kSurveyElevationDeg; e <= kSurveyElevationDeg + 1e-9; e += kSurveyStepDeg)
     for (double a = 0; a < 360.0 - 1e-9; a += kSurveyStepDeg)
-      directions.emplace_back(std::cos(e * degree) * std::cos(a * degree), std::cos(e * degree) * std::sin(a * degree),
-                              std::sin(e * degree));
+      directions.emplace_back(std::cos(e * kRadiansPerDegree) * std::cos(a * kRadiansPerDegree),
+                              std::cos(e * kRadiansPerDegree) * std::sin(a * kRadiansPerDegree),
+                              std::sin(e * kRadiansPerDegree));
   const std::vector<Eigen::Vector3f> positions = surveyPositions(town);
   tbb::enumerable_thread_specific<std::vector<std::uint8_t>> seen(
       [&] { return std::vector<std::uint8_t>(town.mesh().triangleCount(), 0); });
@@ -321,7 +322,7 @@ PriorMap mapFromRecording(const Recording& recording, const std::vector<std::opt
     std::vector<Eigen::Vector3f> centroids(voxels.size());
     std::vector<std::optional<Eigen::Vector3f>> normals(voxels.size());
     for (std::uint32_t v = 0; v < voxels.size(); ++v) centroids[v] = voxels.centroid(v), normals[v] = voxels.normal(v);
-    const float min_crossing = static_cast<float>(std::sin(kMinCrossingAngleDeg * M_PI / 180.0));
+    const float min_crossing = static_cast<float>(std::sin(kMinCrossingAngleDeg * kRadiansPerDegree));
     std::vector<std::uint32_t> through_scans(voxels.size(), 0);
     const auto half = static_cast<float>(options.resolution / 2);
     const float ray_voxel_inverse = 1.0f / static_cast<float>(2 * options.resolution);

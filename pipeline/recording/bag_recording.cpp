@@ -10,6 +10,7 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::bag {
 namespace fs = std::filesystem;
@@ -223,8 +224,8 @@ std::string describePose(const Pose& pose) {
   const RollPitchYaw rpy = rpyFromRotation(pose.rotation());
   char s[160];
   std::snprintf(s, sizeof s, "translation (%.3f, %.3f, %.3f) m, roll/pitch/yaw (%.2f, %.2f, %.2f) deg",
-                pose.translation().x(), pose.translation().y(), pose.translation().z(), rpy.roll * 180 / M_PI,
-                rpy.pitch * 180 / M_PI, rpy.yaw * 180 / M_PI);
+                pose.translation().x(), pose.translation().y(), pose.translation().z(), rpy.roll * kDegreesPerRadian,
+                rpy.pitch * kDegreesPerRadian, rpy.yaw * kDegreesPerRadian);
   return s;
 }
 

@@ -24,7 +24,9 @@ struct FrameRegistration {
   bool converged = false;       // true only if a convergence criterion was met
   std::size_t points_in = 0;    // points of the scan as read
   std::size_t points_used = 0;  // after filtering / downsampling
-  double time_ms = 0;           // wall time of estimate() + commit()
+  // Wall time [ms]: of estimate(), where the method measures it; the runner replaces it
+  // with estimate() + commit() as it measured them (frames.csv, run.json).
+  double time_ms = 0;
   // Where the accepted alignment started, for methods that try several starts
   // ("prediction", "zero motion", "wide basin", "yaw +30", ...); empty for the others.
   std::string start;

@@ -17,6 +17,7 @@
 #include "pipeline/results/frames_csv.h"
 #include "pipeline/registration/parameters.h"
 #include "pipeline/registration/registry.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
@@ -24,7 +25,6 @@ using nlohmann::json;
 namespace {
 
 constexpr double kPeriodWithoutTimestamps = 0.1;  // s, the 10 Hz the recordings assume
-constexpr double kDegree = M_PI / 180.0;
 
 double median(std::vector<double> values) {
   if (values.empty()) return 0;
@@ -126,7 +126,7 @@ std::string implausibility(const FrameRegistration& r, double dt, const Plausibi
   if (r.inlier_ratio < limits.min_inlier_ratio) return "fitness";
   const double period = dt > 0 ? dt : kPeriodWithoutTimestamps;
   if (r.motion.translation().norm() > limits.max_speed_mps * period ||
-      rotationAngle(r.motion.linear()) > limits.max_angular_speed_dps * kDegree * period)
+      rotationAngle(r.motion.linear()) > limits.max_angular_speed_dps * kRadiansPerDegree * period)
     return "motion";
   return {};
 }

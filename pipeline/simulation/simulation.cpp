@@ -22,12 +22,12 @@
 #include "pipeline/simulation/raycaster.h"
 #include "pipeline/simulation/route.h"
 #include "pipeline/simulation/vehicles.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc::sim {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
 constexpr std::size_t kDefaultFrames = 100;
 // Separate random streams, so that e.g. more traffic does not change the ego's route.
 enum Stream : std::uint64_t { kEgoRoute = 1, kTraffic = 2, kSensor = 3 };
@@ -48,7 +48,6 @@ struct TrafficVehicle {
   CarShape shape;
   TriangleMesh model;
 };
-
 
 constexpr int kMaxVegetationPasses = 6;
 // A gap in range to the next column that counts as a depth edge (below it, the
@@ -171,13 +170,14 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   m.calibration = laserCalibrationErrors(m.lidar);
   const std::vector<double> elevations = m.lidar.channelElevations();
   for (std::size_t i = 0; i < elevations.size(); ++i) {
-    const double nominal = elevations[i] * kDegToRad, real = nominal + m.calibration[i].elevation * kDegToRad;
+    const double nominal = elevations[i] * kRadiansPerDegree,
+                 real = nominal + m.calibration[i].elevation * kRadiansPerDegree;
     m.cos_elevation.push_back(static_cast<float>(std::cos(nominal)));
     m.sin_elevation.push_back(static_cast<float>(std::sin(nominal)));
     m.cos_true_elevation.push_back(static_cast<float>(std::cos(real)));
     m.sin_true_elevation.push_back(static_cast<float>(std::sin(real)));
-    m.cos_azimuth_error.push_back(static_cast<float>(std::cos(m.calibration[i].azimuth * kDegToRad)));
-    m.sin_azimuth_error.push_back(static_cast<float>(std::sin(m.calibration[i].azimuth * kDegToRad)));
+    m.cos_azimuth_error.push_back(static_cast<float>(std::cos(m.calibration[i].azimuth * kRadiansPerDegree)));
+    m.sin_azimuth_error.push_back(static_cast<float>(std::sin(m.calibration[i].azimuth * kRadiansPerDegree)));
   }
 
   const DrivingRules& rules = m.town->driving();
@@ -291,7 +291,6 @@ std::size_t Simulation::raysCast(std::size_t frame) const {
   return active;
 }
 
-
 // A crown or hedge is entered at its front face; inside, the ray stops after an
 // exponentially distributed free path (mean 1 / extinction) or leaves through the back
 // face and goes on. From a front face the ray is cast again only as far as its free
@@ -304,7 +303,8 @@ void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vect
   const SurfaceModels& world = town->surfaceModels();
   auto extinction = [&](Surface surface) {
     return surface == Surface::TreeCrown ? world.crown_extinction
-                                         : surface == Surface::Hedge ? world.hedge_extinction : 0.0;
+           : surface == Surface::Hedge   ? world.hedge_extinction
+                                         : 0.0;
   };
   next.inside.assign(hits.size(), 0);
   for (int pass = 0; pass < kMaxVegetationPasses; ++pass) {
@@ -340,8 +340,8 @@ void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vect
       } else if (next.free_paths[k] >= 0) {
         hit.distance = static_cast<float>(hit.distance + kPastFace + next.free_paths[k]);
         hit.cos_incidence = kLeafCosine;
-        hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) *
-                                                                  draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
+        hit.reflectivity *= static_cast<float>(
+            kLeafFillMin + (1 - kLeafFillMin) * draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
         hit.normal = -rays[i].direction;
         hit.front_facing = false;  // inside: no surface details apply
         next.inside[i] = 1;
@@ -405,9 +405,10 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
       const double t = t_begin + step * c / columns;
       const Pose sensor = vehiclePose(sweep_motion ? t : t_end) * mount;
       const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
-      const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kDegToRad;
+      const double azimuth = (phase - 0.5 * lidar.horizontal_fov) * kRadiansPerDegree;
       azimuths[c] = static_cast<float>(azimuth);
-      const float cos_azimuth = static_cast<float>(std::cos(azimuth)), sin_azimuth = static_cast<float>(std::sin(azimuth));
+      const float cos_azimuth = static_cast<float>(std::cos(azimuth)),
+                  sin_azimuth = static_cast<float>(std::sin(azimuth));
       const Eigen::Matrix3f rotation = sensor.linear().cast<float>();
       const Eigen::Vector3f origin = sensor.translation().cast<float>();
       for (int i = 0; i < channels; ++i) {
@@ -444,7 +445,7 @@ void Simulation::Impl::mixPixels(const RayDraws& draw, std::vector<Return>& retu
   const int channels = lidar.channels, columns = lidar.raysPerChannel();
   if (lidar.mixed_pixel_max_gap <= 0 || lidar.beam_divergence <= 0 || columns <= 1) return;
   const std::vector<Return> cast = returns;
-  const double spacing = lidar.horizontal_fov * kDegToRad / columns;
+  const double spacing = lidar.horizontal_fov * kRadiansPerDegree / columns;
   const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
     for (int c = block.begin(); c != block.end(); ++c)
@@ -639,7 +640,8 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
         {"time", c.sweep_motion ? "per-point seconds relative to the frame timestamp, in [-1/fps, 0); the sweep "
                                   "ends at the timestamp"
                                 : "none (the frame is cast from one pose)"},
-        {"intensity", l.intensity_model == IntensityModel::Carla ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
+        {"intensity", l.intensity_model == IntensityModel::Carla
+                          ? "exp(-atmosphere_attenuation_rate * distance), as CARLA"
                       : l.intensity_model == IntensityModel::Reflectivity
                           ? "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * |cos incidence|, "
                             "at most 1"

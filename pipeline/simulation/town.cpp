@@ -657,8 +657,8 @@ SurfaceDetail Town::surfaceDetail(Surface surface, const Eigen::Vector3d& p, con
     case Surface::Road:
     case Surface::LaneMarking:
       if (m.road_roughness > 0)
-        detail.offset = m.road_roughness * (0.8 * valueNoise(seed, p.x(), p.y(), 1.5) +
-                                            0.6 * valueNoise(seed + 1, p.x(), p.y(), 0.4));
+        detail.offset = m.road_roughness *
+                        (0.8 * valueNoise(seed, p.x(), p.y(), 1.5) + 0.6 * valueNoise(seed + 1, p.x(), p.y(), 0.4));
       if (surface == Surface::LaneMarking && m.lane_paint_reflectivity > 0)
         detail.reflectivity = static_cast<float>(m.lane_paint_reflectivity);
       break;
@@ -713,8 +713,8 @@ double Town::groundHeight(double x, double y) const {
   return z;
 }
 
-Town Town::generate(const fs::path& source_file, const std::string& json_text,
-                    std::optional<std::uint64_t> layout_seed, bool ideal) {
+Town Town::generate(const fs::path& source_file, const std::string& json_text, std::optional<std::uint64_t> layout_seed,
+                    bool ideal) {
   Json root;
   try {
     root = Json::parse(json_text);

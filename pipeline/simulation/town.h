@@ -59,23 +59,23 @@ struct DrivingRules {
 // The town's surfaces below the scale of its triangles, as the LIDAR sees them (each
 // off at 0; an ideal town has them all off). Lengths in metres.
 struct SurfaceModels {
-  double road_crown = 0;         // cross slope of the roads at the curb (a parabolic crown), m/m
-  double road_roughness = 0;     // RMS height of the asphalt's unevenness (wavelengths 0.4-1.5 m)
-  double paving_roughness = 0;   // RMS height offset of each 0.6 m slab of sidewalks and plazas
-  double grass_height = 0;       // the grass layer on the ground of the blocks
-  double grass_extinction = 0;   // 1/m, the leaf density of the grass layer
-  double crown_extinction = 0;   // 1/m; 0: tree crowns are solid surfaces
-  double hedge_extinction = 0;   // 1/m; 0: hedges are solid surfaces
-  double window_recess = 0;      // windows set back into the facades; 0: flat facades
+  double road_crown = 0;        // cross slope of the roads at the curb (a parabolic crown), m/m
+  double road_roughness = 0;    // RMS height of the asphalt's unevenness (wavelengths 0.4-1.5 m)
+  double paving_roughness = 0;  // RMS height offset of each 0.6 m slab of sidewalks and plazas
+  double grass_height = 0;      // the grass layer on the ground of the blocks
+  double grass_extinction = 0;  // 1/m, the leaf density of the grass layer
+  double crown_extinction = 0;  // 1/m; 0: tree crowns are solid surfaces
+  double hedge_extinction = 0;  // 1/m; 0: hedges are solid surfaces
+  double window_recess = 0;     // windows set back into the facades; 0: flat facades
   double window_reflectivity = 0.06;
-  double ledge_depth = 0;        // a string course at every storey line above the ground storey stands out this far
-  double door_recess = 0;        // doors set back into the ground storey's bays
-  double balcony_rate = 0;       // share of the facades of flat-roofed buildings of 3 storeys or more with balconies
+  double ledge_depth = 0;   // a string course at every storey line above the ground storey stands out this far
+  double door_recess = 0;   // doors set back into the ground storey's bays
+  double balcony_rate = 0;  // share of the facades of flat-roofed buildings of 3 storeys or more with balconies
   // Glass-beaded lane paint; above 1 a retroreflector; 0: the paint's diffuse reflectivity.
   double lane_paint_reflectivity = 0;
-  double clutter_spacing = 0;    // street furniture along the sidewalks every so many metres; 0: none
-  double fence_rate = 0;         // share of the garden edges without a hedge that have a fence
-  bool licence_plates = false;   // retroreflective plates on the cars
+  double clutter_spacing = 0;   // street furniture along the sidewalks every so many metres; 0: none
+  double fence_rate = 0;        // share of the garden edges without a hedge that have a fence
+  bool licence_plates = false;  // retroreflective plates on the cars
 };
 
 // What a LIDAR return sees of a surface point beyond its triangle.

@@ -81,8 +81,8 @@ struct Case {
 
 void registerCase(Case& c, const fs::path& work, const std::string& run_options) {
   const fs::path results = work / (c.name + "-results"), eval = work / (c.name + "-eval");
-  std::string run = kFullCli + " run " + quoted(c.recording) + " -m lidarloc,pcl-gicp --out " + quoted(results) +
-                    run_options;
+  std::string run =
+      kFullCli + " run " + quoted(c.recording) + " -m lidarloc,pcl-gicp --out " + quoted(results) + run_options;
   if (c.every > 1) run += " --every " + std::to_string(c.every);
   runOrDie(run);
   runOrDie(kCli + " eval " + quoted(results) + " --gt " + quoted(c.recording) + " --align se3 --out " + quoted(eval));
@@ -118,17 +118,21 @@ int main(int argc, char** argv) {
       runOrDie(kCli + " simulate --seed 3 --format binary " + options + " --out " + quoted(recording));
     return recording;
   };
-  const std::vector<std::string> towns = quick ? std::vector<std::string>{"suburb"}
-                                               : std::vector<std::string>{"suburb", "downtown"};
-  const std::vector<std::string> lidars = quick ? std::vector<std::string>{"vlp16"}
-                                                : std::vector<std::string>{"vlp16", "hdl64"};
+  const std::vector<std::string> towns =
+      quick ? std::vector<std::string>{"suburb"} : std::vector<std::string>{"suburb", "downtown"};
+  const std::vector<std::string> lidars =
+      quick ? std::vector<std::string>{"vlp16"} : std::vector<std::string>{"vlp16", "hdl64"};
   for (const std::string& town : towns)
     for (const std::string& lidar : lidars)
       for (const auto& [hz, tick, frames] : {std::tuple<int, const char*, int>{2, "0.5", 60}, {1, "1", 40}}) {
         const std::string name = town + "-" + lidar + "-" + std::to_string(hz) + "hz";
-        cases.push_back({name, simulated(name, "--town " + town + " --lidar " + lidar + " --sensor-tick " + tick +
-                                                   " --frames " + std::to_string(frames)),
-                         1, "", {}, {}});
+        cases.push_back({name,
+                         simulated(name, "--town " + town + " --lidar " + lidar + " --sensor-tick " + tick +
+                                             " --frames " + std::to_string(frames)),
+                         1,
+                         "",
+                         {},
+                         {}});
       }
   const std::vector<std::pair<std::string, std::string>> decimated =
       quick ? std::vector<std::pair<std::string, std::string>>{{"suburb", "vlp16"}}
@@ -137,7 +141,8 @@ int main(int argc, char** argv) {
     const std::string name = town + "-" + lidar + "-10hz";
     const fs::path recording = simulated(name, "--town " + town + " --lidar " + lidar + " --frames 300");
     cases.push_back({name, recording, 1, "", {}, {}});
-    for (int every : {5, 10}) cases.push_back({name + "-every" + std::to_string(every), recording, every, name, {}, {}});
+    for (int every : {5, 10})
+      cases.push_back({name + "-every" + std::to_string(every), recording, every, name, {}, {}});
   }
   if (!quick)
     for (const char* shared : {"mulran-kaist03", "hku-livox-avia"})
@@ -146,8 +151,9 @@ int main(int argc, char** argv) {
   for (Case& c : cases) registerCase(c, work, run_options);
 
   std::printf("Sparse keyframes: lidarloc beside pcl-gicp, ATE RMSE after se3 alignment\n\n");
-  std::printf("| case | frames | lidarloc ATE | pcl-gicp ATE | lidarloc / gicp | lidarloc flagged | recovered | "
-              "targets |\n|---|---:|---:|---:|---:|---:|---:|---|\n");
+  std::printf(
+      "| case | frames | lidarloc ATE | pcl-gicp ATE | lidarloc / gicp | lidarloc flagged | recovered | "
+      "targets |\n|---|---:|---:|---:|---:|---:|---:|---|\n");
   int met = 0, targets = 0;
   for (const Case& c : cases) {
     std::string verdict;

@@ -19,6 +19,7 @@
 #include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/registration/odometry/scan_to_map.h"
 #include "pipeline/registration/parameters.h"
+#include "pipeline/geometry/angles.h"
 
 namespace lidarloc {
 namespace {
@@ -281,7 +282,7 @@ class LidarlocOdometry final : public Registration {
       return best;
     for (const double yaw : kRecoveryYawsDeg) {
       Pose turned = pending_.prediction;
-      turned.linear() = turned.linear() * Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitZ()).matrix();
+      turned.linear() = turned.linear() * Eigen::AngleAxisd(yaw * kRadiansPerDegree, Eigen::Vector3d::UnitZ()).matrix();
       char name[16];
       std::snprintf(name, sizeof name, "yaw %+.0f", yaw);
       if (attempt(turned, kWideBasin, name)) return best;
@@ -297,8 +298,7 @@ class LidarlocOdometry final : public Registration {
   // `velocity` (when known) for the first stage and with the velocity of the first
   // stage's motion for the second. basin widens the first stage (recovery's wide basin).
   odometry::AlignmentResult align(const odometry::LocalMap& map, const Pose& predicted,
-                                  const std::optional<Vector6d>& velocity, bool deskew, double dt,
-                                  double basin = 1) {
+                                  const std::optional<Vector6d>& velocity, bool deskew, double dt, double basin = 1) {
     const std::vector<Eigen::Vector3f>& points = pending_.scan.coarse;
     const std::vector<float>& times = pending_.scan.coarse_time;
     const std::vector<Eigen::Vector3f>* source = &points;

@@ -37,9 +37,9 @@ struct LidarlocOdometryParams {
   // Scale the constant-velocity prediction by the frame interval (irregular frames);
   // false repeats the last motion per frame.
   bool time_scaled_prediction{};
-  bool recovery{};                   // try other starts when the alignment from the prediction fails
-  double recovery_inlier_ratio{};    // below this share of points within a voxel of the map, it failed
-  int threads{};                     // 0 = all cores
+  bool recovery{};                 // try other starts when the alignment from the prediction fails
+  double recovery_inlier_ratio{};  // below this share of points within a voxel of the map, it failed
+  int threads{};                   // 0 = all cores
 
   // The given voxel, or where the derivation starts.
   double effectiveVoxelSize() const { return voxel_size > 0 ? voxel_size : max_range / 100.0; }
