@@ -73,7 +73,7 @@ struct ChannelInfo {
   std::vector<MessageLocation> messages;  // by log time once the scan is done
 };
 
-class McapBag final : public bag::MessageBag {
+class McapBag final : public ros2::CdrMessageBag {
  public:
   McapBag(const fs::path& file, fs::path shown_as)
       : file_(file), path_(std::move(shown_as)), size_(fs::file_size(file)), in_(file, std::ios::binary) {
@@ -117,13 +117,6 @@ class McapBag final : public bag::MessageBag {
     return Bytes(records.begin() + static_cast<std::ptrdiff_t>(m.offset),
                  records.begin() + static_cast<std::ptrdiff_t>(m.offset + m.size));
   }
-
-  rosmsg::PointCloud2View cloud(const Bytes& m) const override {
-    return rosmsg::parseCdrPointCloud2(m.data(), m.size());
-  }
-  bag::PoseMessage odometry(const Bytes& m) const override { return ros2::odometry(m); }
-  bag::PoseMessage poseStamped(const Bytes& m) const override { return ros2::poseStamped(m); }
-  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override { return ros2::transforms(m); }
 
  private:
   Bytes readFile(std::uint64_t offset, std::uint64_t size) const {

@@ -103,7 +103,7 @@ void checkSchema(sqlite3* db, const fs::path& file) {
 
 // A ROS2 bag of .db3 files (split bags: in the order of their first message). One
 // lock serialises the reads of all threads.
-class Db3Bag final : public bag::MessageBag {
+class Db3Bag final : public ros2::CdrMessageBag {
  public:
   Db3Bag(fs::path path, std::vector<fs::path> files) : path_(std::move(path)) {
     for (const fs::path& file : files) {
@@ -159,13 +159,6 @@ class Db3Bag final : public bag::MessageBag {
     if (!s.step()) throw InputError(file.path, topic + ": a message is no longer in the bag");
     return s.blob(0);
   }
-
-  rosmsg::PointCloud2View cloud(const Bytes& m) const override {
-    return rosmsg::parseCdrPointCloud2(m.data(), m.size());
-  }
-  bag::PoseMessage odometry(const Bytes& m) const override { return ros2::odometry(m); }
-  bag::PoseMessage poseStamped(const Bytes& m) const override { return ros2::poseStamped(m); }
-  std::vector<bag::TransformMessage> transforms(const Bytes& m) const override { return ros2::transforms(m); }
 
  private:
   void checkCdr(const std::string& topic) const {

@@ -66,4 +66,13 @@ std::vector<bag::TransformMessage> transforms(const bag::Bytes& m) {
   return transforms;
 }
 
+rosmsg::PointCloud2View CdrMessageBag::cloud(const bag::Bytes& message) const {
+  return rosmsg::parseCdrPointCloud2(message.data(), message.size());
+}
+bag::PoseMessage CdrMessageBag::odometry(const bag::Bytes& message) const { return ros2::odometry(message); }
+bag::PoseMessage CdrMessageBag::poseStamped(const bag::Bytes& message) const { return ros2::poseStamped(message); }
+std::vector<bag::TransformMessage> CdrMessageBag::transforms(const bag::Bytes& message) const {
+  return ros2::transforms(message);
+}
+
 }  // namespace lidarloc::ros2

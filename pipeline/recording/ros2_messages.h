@@ -16,4 +16,13 @@ bag::PoseMessage odometry(const bag::Bytes& message);
 bag::PoseMessage poseStamped(const bag::Bytes& message);
 std::vector<bag::TransformMessage> transforms(const bag::Bytes& message);
 
+// What both ROS2 storages (.db3 and .mcap) share: every message they read is CDR.
+class CdrMessageBag : public bag::MessageBag {
+ public:
+  rosmsg::PointCloud2View cloud(const bag::Bytes& message) const final;
+  bag::PoseMessage odometry(const bag::Bytes& message) const final;
+  bag::PoseMessage poseStamped(const bag::Bytes& message) const final;
+  std::vector<bag::TransformMessage> transforms(const bag::Bytes& message) const final;
+};
+
 }  // namespace lidarloc::ros2
