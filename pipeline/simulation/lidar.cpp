@@ -77,11 +77,6 @@ LidarConfig idealSensor(LidarConfig c) {
   return c;
 }
 
-const std::vector<std::string>& lidarPresetNames() {
-  static const std::vector<std::string> names = {"carla-default", "thesis", "hdl64", "vlp16", "os1-64", "os1-64-gen1"};
-  return names;
-}
-
 namespace {
 // What the real-sensor presets share: CARLA's dropoff replaced by detection by
 // received power, the reflectance intensity model.
@@ -99,100 +94,134 @@ void realSensor(LidarConfig& c, double detection_range, double divergence_mrad) 
   c.vehicle_body_width = 0.8;
   c.vehicle_body_height = 0.9;
 }
+
+void carlaDefault(LidarConfig& c) {
+  // The blueprint defaults of sensor.lidar.ray_cast in CARLA 0.9.10 and later.
+  c.channels = 32;
+  c.range = 10;
+  c.points_per_second = 56000;
+  c.rotation_frequency = 10;
+  c.upper_fov = 10;
+  c.lower_fov = -30;
+  c.horizontal_fov = 360;
+  c.fps = 10;
+  c.noise_stddev = 0;
+  c.dropoff_general_rate = 0.45;
+  c.dropoff_intensity_limit = 0.8;
+  c.dropoff_zero_intensity = 0.4;
+  c.atmosphere_attenuation_rate = 0.004;
+  c.intensity_model = IntensityModel::Carla;
+  c.mount = {0, 0, 2.4, 0, 0, 0};
+}
+
+void thesisSensor(LidarConfig& c) {
+  // The 2019 thesis' CARLA 0.9.5 sensor: no noise or dropoff existed then.
+  c.channels = 360;
+  c.range = 30;
+  c.points_per_second = 1.3e6;
+  c.rotation_frequency = 20;
+  c.upper_fov = 45;
+  c.lower_fov = -60;
+  c.fps = 20;
+  c.noise_stddev = 0;
+  c.dropoff_general_rate = 0;
+  c.dropoff_intensity_limit = 1;
+  c.dropoff_zero_intensity = 0;
+  c.mount = {0, 0, 4.0, 0, 0, 0};
+}
+
+void velodyneHdl64(LidarConfig& c) {
+  // Velodyne HDL-64E S2 as on the KITTI car, ~1.3 M points/s: an upper block of 32
+  // lasers 1/3 degree apart from +2 to -8.33 degrees, a lower block of 32 about 1/2
+  // degree apart from -8.83 to -24.8. Data sheet: range accuracy < 2 cm, 50 m range
+  // on pavement (10 %), ~2 mrad beams. Calibration residuals as Glennie and Lichti
+  // (2010) found after the factory calibration: about 0.06 degree and 1.5 cm a laser;
+  // the data sheet's 2 cm is the total, so 1.3 cm is left to each shot's noise.
+  c.channels = 64;
+  c.range = 120;
+  c.points_per_second = 1.3e6;
+  c.upper_fov = 2;
+  c.lower_fov = -24.8;
+  c.lower_block_channels = 32;
+  c.upper_block_bottom = -8.33;
+  c.lower_block_top = -8.83;
+  c.noise_stddev = 0.013;
+  c.calibration_elevation_stddev = 0.06;
+  c.calibration_azimuth_stddev = 0.05;
+  c.calibration_range_stddev = 0.015;
+  realSensor(c, 50, 2.0);
+  c.mount = {0, 0, 1.73, 0, 0, 0};
+}
+
+void velodyneVlp16(LidarConfig& c) {
+  // Velodyne VLP-16: 16 lasers 2 degrees apart, +-15 degrees, 3 cm accuracy,
+  // 3 mrad beams; a tighter factory calibration than the HDL-64E's (the 3 cm are
+  // the total: 2.8 cm per shot beside 1 cm a laser).
+  c.channels = 16;
+  c.range = 100;
+  c.points_per_second = 3.0e5;
+  c.upper_fov = 15;
+  c.lower_fov = -15;
+  c.noise_stddev = 0.028;
+  c.calibration_elevation_stddev = 0.04;
+  c.calibration_azimuth_stddev = 0.04;
+  c.calibration_range_stddev = 0.01;
+  realSensor(c, 50, 3.0);
+  c.mount = {0, 0, 1.8, 0, 0, 0};
+}
+
+void ousterOs1(LidarConfig& c, double half_fov) {
+  // Ouster OS1-64 in 1024x10 mode: today's 45 degree field of view, or the gen-1
+  // sensor's 33.2 degrees (MulRan). Data sheet: +-3 cm, 40 m on a 10 % target,
+  // 0.13 degree (2.3 mrad) beams; of the 3 cm, 1 cm is the calibration's.
+  c.channels = 64;
+  c.range = 120;
+  c.points_per_second = 64 * 1024 * 10;
+  c.upper_fov = half_fov;
+  c.lower_fov = -half_fov;
+  c.noise_stddev = 0.028;
+  c.calibration_elevation_stddev = 0.03;
+  c.calibration_azimuth_stddev = 0.03;
+  c.calibration_range_stddev = 0.01;
+  realSensor(c, 40, 2.3);
+  c.mount = {0, 0, 1.8, 0, 0, 0};
+}
+
+// Each preset sets what differs from LidarConfig's defaults.
+struct LidarPreset {
+  const char* name;
+  void (*configure)(LidarConfig&);
+};
+const LidarPreset kLidarPresets[] = {
+    {"carla-default", carlaDefault},
+    {"thesis", thesisSensor},
+    {"hdl64", velodyneHdl64},
+    {"vlp16", velodyneVlp16},
+    {"os1-64", [](LidarConfig& c) { ousterOs1(c, 22.5); }},
+    {"os1-64-gen1", [](LidarConfig& c) { ousterOs1(c, 16.6); }},
+};
 }  // namespace
 
+const std::vector<std::string>& lidarPresetNames() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const LidarPreset& preset : kLidarPresets) n.emplace_back(preset.name);
+    return n;
+  }();
+  return names;
+}
+
 LidarConfig lidarPreset(const std::string& name) {
-  LidarConfig c;
-  c.preset = name;
-  if (name == "carla-default") {
-    // The blueprint defaults of sensor.lidar.ray_cast in CARLA 0.9.10 and later.
-    c.channels = 32;
-    c.range = 10;
-    c.points_per_second = 56000;
-    c.rotation_frequency = 10;
-    c.upper_fov = 10;
-    c.lower_fov = -30;
-    c.horizontal_fov = 360;
-    c.fps = 10;
-    c.noise_stddev = 0;
-    c.dropoff_general_rate = 0.45;
-    c.dropoff_intensity_limit = 0.8;
-    c.dropoff_zero_intensity = 0.4;
-    c.atmosphere_attenuation_rate = 0.004;
-    c.intensity_model = IntensityModel::Carla;
-    c.mount = {0, 0, 2.4, 0, 0, 0};
-  } else if (name == "thesis") {
-    // The 2019 thesis' CARLA 0.9.5 sensor: no noise or dropoff existed then.
-    c.channels = 360;
-    c.range = 30;
-    c.points_per_second = 1.3e6;
-    c.rotation_frequency = 20;
-    c.upper_fov = 45;
-    c.lower_fov = -60;
-    c.fps = 20;
-    c.noise_stddev = 0;
-    c.dropoff_general_rate = 0;
-    c.dropoff_intensity_limit = 1;
-    c.dropoff_zero_intensity = 0;
-    c.mount = {0, 0, 4.0, 0, 0, 0};
-  } else if (name == "hdl64") {
-    // Velodyne HDL-64E S2 as on the KITTI car, ~1.3 M points/s: an upper block of 32
-    // lasers 1/3 degree apart from +2 to -8.33 degrees, a lower block of 32 about 1/2
-    // degree apart from -8.83 to -24.8. Data sheet: range accuracy < 2 cm, 50 m range
-    // on pavement (10 %), ~2 mrad beams. Calibration residuals as Glennie and Lichti
-    // (2010) found after the factory calibration: about 0.06 degree and 1.5 cm a laser;
-    // the data sheet's 2 cm is the total, so 1.3 cm is left to each shot's noise.
-    c.channels = 64;
-    c.range = 120;
-    c.points_per_second = 1.3e6;
-    c.upper_fov = 2;
-    c.lower_fov = -24.8;
-    c.lower_block_channels = 32;
-    c.upper_block_bottom = -8.33;
-    c.lower_block_top = -8.83;
-    c.noise_stddev = 0.013;
-    c.calibration_elevation_stddev = 0.06;
-    c.calibration_azimuth_stddev = 0.05;
-    c.calibration_range_stddev = 0.015;
-    realSensor(c, 50, 2.0);
-    c.mount = {0, 0, 1.73, 0, 0, 0};
-  } else if (name == "vlp16") {
-    // Velodyne VLP-16: 16 lasers 2 degrees apart, +-15 degrees, 3 cm accuracy,
-    // 3 mrad beams; a tighter factory calibration than the HDL-64E's (the 3 cm are
-    // the total: 2.8 cm per shot beside 1 cm a laser).
-    c.channels = 16;
-    c.range = 100;
-    c.points_per_second = 3.0e5;
-    c.upper_fov = 15;
-    c.lower_fov = -15;
-    c.noise_stddev = 0.028;
-    c.calibration_elevation_stddev = 0.04;
-    c.calibration_azimuth_stddev = 0.04;
-    c.calibration_range_stddev = 0.01;
-    realSensor(c, 50, 3.0);
-    c.mount = {0, 0, 1.8, 0, 0, 0};
-  } else if (name == "os1-64" || name == "os1-64-gen1") {
-    // Ouster OS1-64 in 1024x10 mode: today's 45 degree field of view, or the gen-1
-    // sensor's 33.2 degrees (MulRan). Data sheet: +-3 cm, 40 m on a 10 % target,
-    // 0.13 degree (2.3 mrad) beams; of the 3 cm, 1 cm is the calibration's.
-    const double half_fov = name == "os1-64" ? 22.5 : 16.6;
-    c.channels = 64;
-    c.range = 120;
-    c.points_per_second = 64 * 1024 * 10;
-    c.upper_fov = half_fov;
-    c.lower_fov = -half_fov;
-    c.noise_stddev = 0.028;
-    c.calibration_elevation_stddev = 0.03;
-    c.calibration_azimuth_stddev = 0.03;
-    c.calibration_range_stddev = 0.01;
-    realSensor(c, 40, 2.3);
-    c.mount = {0, 0, 1.8, 0, 0, 0};
-  } else {
-    std::string known;
-    for (const auto& n : lidarPresetNames()) known += (known.empty() ? "" : ", ") + n;
-    throw Error("unknown LIDAR preset '" + name + "' (known: " + known + ")");
-  }
-  return c;
+  for (const LidarPreset& preset : kLidarPresets)
+    if (name == preset.name) {
+      LidarConfig c;
+      c.preset = name;
+      preset.configure(c);
+      return c;
+    }
+  std::string known;
+  for (const auto& n : lidarPresetNames()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("unknown LIDAR preset '" + name + "' (known: " + known + ")");
 }
 
 namespace {
