@@ -17,6 +17,10 @@ option(LIDARLOC_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(LIDARLOC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # libFuzzer targets of the file readers (needs clang; tests labelled 'fuzz').
 option(LIDARLOC_FUZZ "Build the libFuzzer targets (clang)" OFF)
+# ASCII scans read token by token only (fast_float), without the x86-64 SSE2, AVX2 and
+# AVX-512 line readers: for a CPU or a compiler they do not suit, and to test the
+# portable path alone.
+option(LIDARLOC_PORTABLE_LINE_READER "Build without the x86-64 line readers" OFF)
 
 # lidarloc's own code warning-free (third-party headers come in as SYSTEM includes of
 # imported targets); CI's Release build turns it on.

@@ -200,11 +200,14 @@ TEST(ScanIo, NumberTokensReadAsStrtodReadsThem) {
   }
 }
 
-// A line read at once, by each line reader this CPU has, must give what reading it token
-// by token gives, and refuse (p unmoved) every line that is not `values` plain decimals
-// separated by single spaces.
-namespace {
-void expectLinesReadAsTheirTokens(scan_parsing::LineReader reader) {
+// A line read at once, by each line reader (skipped where it is not built or the CPU
+// lacks it), must give what reading it token by token (fast_float) gives, and refuse
+// (p unmoved) every line that is not `values` plain decimals separated by single spaces.
+class PlainDecimalLines : public ::testing::TestWithParam<scan_parsing::LineReader> {};
+
+TEST_P(PlainDecimalLines, ReadAsTheirTokens) {
+  const scan_parsing::LineReader reader = GetParam();
+  if (!scan_parsing::lineReaderAvailable(reader)) GTEST_SKIP() << "this line reader is not built or not on this CPU";
   std::mt19937_64 rng(5);
   std::uniform_int_distribution<int> digit(0, 9), length(1, 16), count(1, 9), odd(0, 39);
   const std::string padding(96, '7');  // the reader loads bytes before and past the line
@@ -234,12 +237,10 @@ void expectLinesReadAsTheirTokens(scan_parsing::LineReader reader) {
     std::vector<float> row(static_cast<std::size_t>(asked));
     const bool read =
         scan_parsing::parsePlainDecimalLine(reader, text.data(), p, text.data() + text.size(), row.size(), row.data());
-#if defined(__x86_64__)
     if (oddity >= 9 && asked == values && is_plain && line.size() < 64) {
       EXPECT_TRUE(read) << line;
       ++plain;
     }
-#endif
     if (oddity < 7 || (oddity >= 9 && asked != values)) {
       EXPECT_FALSE(read) << line;
     }
@@ -257,27 +258,29 @@ void expectLinesReadAsTheirTokens(scan_parsing::LineReader reader) {
     }
     EXPECT_EQ(q, line.data() + line.size()) << line;
   }
-#if defined(__x86_64__)
   EXPECT_GT(plain, 10000u);  // the line reader was tried on many lines it must take
-#endif
 }
-}  // namespace
 
-TEST(ScanIo, PlainDecimalLinesReadAsTheirTokens) {
-  using scan_parsing::LineReader;
-  for (const LineReader reader : {LineReader::kSse2, LineReader::kAvx2, LineReader::kAvx512}) {
-    if (!scan_parsing::lineReaderAvailable(reader)) {
-      std::cout << "line reader " << static_cast<int>(reader) << " not on this CPU: not tested\n";
-      continue;
-    }
-    SCOPED_TRACE(static_cast<int>(reader));
-    expectLinesReadAsTheirTokens(reader);
-  }
-}
+INSTANTIATE_TEST_SUITE_P(ScanIo, PlainDecimalLines,
+                         ::testing::Values(scan_parsing::LineReader::kSse2, scan_parsing::LineReader::kAvx2,
+                                           scan_parsing::LineReader::kAvx512),
+                         [](const ::testing::TestParamInfo<scan_parsing::LineReader>& info) {
+                           switch (info.param) {
+                             case scan_parsing::LineReader::kSse2:
+                               return std::string("Sse2");
+                             case scan_parsing::LineReader::kAvx2:
+                               return std::string("Avx2");
+                             case scan_parsing::LineReader::kAvx512:
+                               return std::string("Avx512");
+                           }
+                           return std::string();
+                         });
 
 // The line reader loads up to 15 bytes before a line: it takes a line with 15 readable
 // bytes before it (a sanitizer build checks that it reads none before), not one with 14.
 TEST(ScanIo, PlainDecimalLineReadsOnlyWhatItMay) {
+  if (!scan_parsing::lineReaderAvailable(scan_parsing::LineReader::kSse2))
+    GTEST_SKIP() << "built without the line readers";
   const std::string line = "1.5 -2.25 3\n";
   for (const std::size_t before : {15u, 14u}) {
     std::vector<char> buffer(before + line.size() + 64, ' ');
@@ -285,9 +288,7 @@ TEST(ScanIo, PlainDecimalLineReadsOnlyWhatItMay) {
     const char* p = buffer.data() + before;
     float row[3] = {0, 0, 0};
     const bool read = scan_parsing::parsePlainDecimalLine(buffer.data(), p, buffer.data() + buffer.size(), 3, row);
-#if defined(__x86_64__)
     EXPECT_EQ(read, before == 15u) << before;
-#endif
     if (read) {
       EXPECT_EQ(row[0], 1.5f);
       EXPECT_EQ(row[1], -2.25f);

@@ -14,6 +14,9 @@ add_library(lidarloc_recording STATIC
   mcap_bag.cpp
   thesis_pairs.cpp)
 target_link_libraries(lidarloc_recording PUBLIC lidarloc_geometry)
+if(LIDARLOC_PORTABLE_LINE_READER)
+  set_source_files_properties(plain_decimal_lines.cpp PROPERTIES COMPILE_DEFINITIONS LIDARLOC_PORTABLE_LINE_READER)
+endif()
 # ASCII bodies parsed in parallel (scan_io.cpp).
 target_link_libraries(lidarloc_recording PRIVATE TBB::tbb)
 # The read-ahead thread (scan_read_ahead.cpp).

@@ -326,16 +326,13 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
   // character and a separator).
   const auto available = static_cast<std::size_t>(end - p);
   cloud.reserve(std::min(max_rows, (available + 1) / 2 / h.values_per_point), u.time != nullptr);
-  // Rows are read a batch at a time and then appended (see parseAsciiVertices in ply_io.cpp).
-  constexpr std::size_t kBatchRows = 256;
   const std::size_t values = h.values_per_point;
   auto index = [](const PcdField* f) { return f ? static_cast<int>(f->value_index) : -1; };
-  const RowLayout layout{values, index(u.x), index(u.y), index(u.z), index(u.intensity), index(u.time)};
-  std::vector<float> batch(kBatchRows * values);
-  std::size_t in_batch = 0, rows = 0, line_no = first_line;
+  RowBatches batches(cloud, {values, index(u.x), index(u.y), index(u.z), index(u.intensity), index(u.time)}, dropped);
+  std::size_t rows = 0, line_no = first_line;
   while (p < end) {
     ++line_no;
-    float* row = batch.data() + in_batch * values;
+    float* row = batches.next();
     std::size_t n = 0;
     __builtin_prefetch(p + 1024);  // a line 1 KB on: 2-5 % faster on one core here
     if (parsePlainDecimalLine(file, p, end, values, row)) {
@@ -356,12 +353,9 @@ std::size_t parseAsciiRows(const fs::path& path, const PcdHeader& h, const UsedF
       throw InputError(path, line_no, "expected " + std::to_string(values) + " values, got " + std::to_string(n));
     if (++rows > max_rows)
       throw InputError(path, line_no, "more rows than the header's POINTS " + std::to_string(h.points));
-    if (++in_batch == kBatchRows) {
-      appendRows(cloud, batch.data(), in_batch, layout, dropped);
-      in_batch = 0;
-    }
+    batches.add();
   }
-  appendRows(cloud, batch.data(), in_batch, layout, dropped);
+  batches.finish();
   return rows;
 }
 

@@ -1,10 +1,12 @@
 // Reading a line of plain decimals in one pass over its bytes: SSE2 on every x86-64
-// CPU, AVX2 or AVX-512 where the CPU has it (see scan_parsing.h).
+// CPU, AVX2 or AVX-512 where the CPU has it (see scan_parsing.h). None on other CPUs or
+// with LIDARLOC_PORTABLE_LINE_READER (CMake option).
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
-#if defined(__x86_64__)
+#if defined(__x86_64__) && !defined(LIDARLOC_PORTABLE_LINE_READER)
+#define LIDARLOC_LINE_READERS 1
 #include <immintrin.h>
 #endif
 
@@ -12,7 +14,7 @@
 
 namespace lidarloc::scan_parsing {
 
-#if defined(__x86_64__)
+#if defined(LIDARLOC_LINE_READERS)
 namespace {
 
 __m128i loadSixteen(const void* q) { return _mm_loadu_si128(static_cast<const __m128i*>(q)); }
@@ -118,7 +120,7 @@ bool parseLineSse2(const char*& p, std::size_t values, float* row) {
     const int digits = token_dot ? token_length - 1 : token_length;
     if (digits == 0 || digits > 15) return false;
     const int fraction_digits = token_dot ? finish - dot_at - 1 : 0;
-    // As parsePlainDecimal: exact digits, one correctly rounded division.
+    // As fast_float reads them (Clinger's fast path): the digits, exact in a double, over an exact power of ten.
     const double magnitude =
         static_cast<double>(mantissaOfToken(p + finish, token_length, token_dot ? dot_at - begin - negative : -1)) /
         kPowersOfTen[fraction_digits];
@@ -340,7 +342,7 @@ LIDARLOC_AVX512_LINE_READER bool parseLineAvx512(const char*& p, std::size_t val
     later = laneMantissas(tokenLanes(_mm512_maskz_compress_epi8(later_digits, digit_values), counts, 1));
   }
   mantissas = _mm512_permutex2var_epi64(mantissas, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), later);
-  // As parsePlainDecimal: exact digits, one correctly rounded division.
+  // As fast_float reads them (Clinger's fast path): the digits, exact in a double, over an exact power of ten.
   const __m512d powers =
       _mm512_permutex2var_pd(_mm512_loadu_pd(kPowersOfTen), fraction_digits, _mm512_loadu_pd(kPowersOfTen + 8));
   const __m512d magnitudes = _mm512_div_pd(_mm512_cvtepu64_pd(mantissas), powers);

@@ -202,22 +202,17 @@ void parseVertexTokens(const fs::path& path, const PlyHeader& h, const char*& p,
 std::size_t parseAsciiVertices(const fs::path& path, const PlyHeader& h, const char* file, const char* p,
                                const char* end, std::size_t first_line, std::size_t count, PointCloud& cloud,
                                std::size_t& dropped) {
-  // Lines are read into rows a batch at a time and the batch appended in one pass.
-  constexpr std::size_t kBatchRows = 256;
   const std::size_t values = h.props.size();
-  std::vector<float> rows(kBatchRows * values);
   cloud.reserve(count, h.time >= 0);
+  RowBatches rows(cloud, {values, h.x, h.y, h.z, h.intensity, h.time}, dropped);
   std::size_t v = 0;
-  while (v < count && p < end) {
-    std::size_t batch = 0;
-    for (float* row = rows.data(); batch < kBatchRows && v + batch < count && p < end; ++batch, row += values) {
-      __builtin_prefetch(p + 1024);  // a line 1 KB on: 2-5 % faster on one core here
-      if (!parsePlainDecimalLine(file, p, end, values, row))
-        parseVertexTokens(path, h, p, end, first_line, v + batch, row);
-    }
-    appendRows(cloud, rows.data(), batch, {values, h.x, h.y, h.z, h.intensity, h.time}, dropped);
-    v += batch;
+  for (; v < count && p < end; ++v) {
+    __builtin_prefetch(p + 1024);  // a line 1 KB on: 2-5 % faster on one core here
+    float* row = rows.next();
+    if (!parsePlainDecimalLine(file, p, end, values, row)) parseVertexTokens(path, h, p, end, first_line, v, row);
+    rows.add();
   }
+  rows.finish();
   return v;
 }
 

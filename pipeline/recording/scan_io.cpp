@@ -88,37 +88,11 @@ bool endsToken(const char* p, const char* end) {
   return p == end || *p == ' ' || *p == '\t' || *p == '\r' || *p == '\n';
 }
 
-// [-]digits[.digits] with at most 15 digits, the common token: its digits are exact in
-// a double, and so is 10^k for k <= 15, so one division gives the correctly rounded
-// value, the one fast_float gives (Clinger's fast path), with less work: ASCII PLY
-// reads 15 % faster on one core.
-bool parsePlainDecimal(const char*& p, const char* end, double& value) {
-  const char* q = p;
-  const bool negative = q < end && *q == '-';
-  if (negative) ++q;
-  std::uint64_t mantissa = 0;
-  int digits = 0, fraction_digits = 0;
-  for (; q < end && static_cast<unsigned char>(*q - '0') < 10; ++q, ++digits)
-    mantissa = mantissa * 10 + static_cast<unsigned>(*q - '0');
-  if (q < end && *q == '.')
-    for (++q; q < end && static_cast<unsigned char>(*q - '0') < 10; ++q, ++digits, ++fraction_digits)
-      mantissa = mantissa * 10 + static_cast<unsigned>(*q - '0');
-  if (digits == 0 || digits > 15 || !endsToken(q, end)) return false;
-  const double magnitude = static_cast<double>(mantissa) / kPowersOfTen[fraction_digits];
-  value = negative ? -magnitude : magnitude;
-  p = q;
-  return true;
-}
-
 }  // namespace
 
 bool parseNumberToken(const char*& p, const char* end, double& value) {
   const char* begin = p;
   if (begin < end && *begin == '+') ++begin;  // from_chars takes '-' only
-  if (parsePlainDecimal(begin, end, value)) {
-    p = begin;
-    return true;
-  }
   // fast_float, not std::from_chars: libstdc++ 12's was half the ASCII readers' time.
   // It gives +-inf for values beyond double's range.
   const auto r = fast_float::from_chars(begin, end, value);
@@ -199,13 +173,14 @@ std::optional<PointCloud> parseChunks(const std::vector<LineChunk>& chunks, std:
   return cloud;
 }
 
-void appendRows(PointCloud& cloud, const float* rows, std::size_t count, const RowLayout& layout,
-                std::size_t& dropped) {
-  PointAppender append(cloud, count, layout.time >= 0);
-  for (const float* row = rows; row < rows + count * layout.values; row += layout.values)
-    append.add(row[layout.x], row[layout.y], row[layout.z], layout.intensity >= 0 ? row[layout.intensity] : 0.0f,
-               layout.time >= 0 ? row[layout.time] : 0.0f);
-  append.finish(dropped);
+void RowBatches::finish() {
+  const RowLayout& l = layout_;
+  PointAppender append(cloud_, filled_, l.time >= 0);
+  for (const float* row = rows_.data(); row < rows_.data() + filled_ * l.values; row += l.values)
+    append.add(row[l.x], row[l.y], row[l.z], l.intensity >= 0 ? row[l.intensity] : 0.0f,
+               l.time >= 0 ? row[l.time] : 0.0f);
+  append.finish(dropped_);
+  filled_ = 0;
 }
 
 std::size_t checkedProduct(std::size_t a, std::size_t b, const fs::path& path, const char* what) {

@@ -62,8 +62,11 @@ bool parseNumberToken(const char*& p, const char* end, double& value);
 bool parsePlainDecimalLine(const char* readable, const char*& p, const char* end, std::size_t values, float* row);
 // It reads with the fastest of these the CPU has (x86-64 only; tests read with each):
 // SSE2; for lines of up to 8 values AVX2 (Haswell, Zen and later) and AVX-512 with VBMI2
-// and VPOPCNTDQ (Ice Lake, Zen 4 and later). All in plain_decimal_lines.cpp.
+// and VPOPCNTDQ (Ice Lake, Zen 4 and later). All in plain_decimal_lines.cpp. Built
+// without them (another CPU, or the CMake option LIDARLOC_PORTABLE_LINE_READER), it
+// returns false for every line.
 enum class LineReader { kSse2, kAvx2, kAvx512 };
+// Whether the reader is built and the CPU runs it.
 bool lineReaderAvailable(LineReader reader);
 // With a reader lineReaderAvailable() names.
 bool parsePlainDecimalLine(LineReader reader, const char* readable, const char*& p, const char* end, std::size_t values,
@@ -125,13 +128,35 @@ class PointAppender {
   std::size_t added_ = 0, kept_ = 0;
 };
 
-// `count` rows of `values` floats appended: x, y and z at those indices, intensity and time
-// where their index is not negative.
+// Rows of `values` floats: x, y and z at those indices, intensity and time where their
+// index is not negative.
 struct RowLayout {
   std::size_t values;
   int x, y, z, intensity, time;
 };
-void appendRows(PointCloud& cloud, const float* rows, std::size_t count, const RowLayout& layout, std::size_t& dropped);
+// The ASCII readers' rows, read a batch at a time into a small buffer and each batch
+// appended to the cloud in one pass (PointAppender), so that no point is appended
+// between the parsing of two lines.
+class RowBatches {
+ public:
+  RowBatches(PointCloud& cloud, const RowLayout& layout, std::size_t& dropped)
+      : cloud_(cloud), layout_(layout), dropped_(dropped), rows_(kRows * layout.values) {}
+  // Where the next row is read to; add() once it is.
+  float* next() { return rows_.data() + filled_ * layout_.values; }
+  void add() {
+    if (++filled_ == kRows) finish();
+  }
+  // Appends the rows read since the last batch; call once after the last row.
+  void finish();
+
+ private:
+  static constexpr std::size_t kRows = 256;
+  PointCloud& cloud_;
+  const RowLayout layout_;
+  std::size_t& dropped_;
+  std::vector<float> rows_;
+  std::size_t filled_ = 0;
+};
 
 // a * b, or InputError naming the file and what overflowed.
 std::size_t checkedProduct(std::size_t a, std::size_t b, const std::filesystem::path& path, const char* what);
