@@ -616,6 +616,11 @@ TEST(ThesisPairs, RoundTripAndErrors) {
   EXPECT_TRUE(all[0].transform.isApprox(r.transform, 1e-8));
   writeText(dir / "000001-000002.txt", "0.1\n1 0 0 0\n0 1 0 0\n");
   expectInputError([&] { readThesisPairFolder(dir); }, {"000001-000002.txt", "expected 6 lines"});
+  // A bad value is named with the file's own line number, blank lines counted.
+  writeText(dir / "000001-000002.txt", "0.1\n\n1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n0 0 0\n");
+  expectInputError([&] { readThesisPairFolder(dir); }, {"000001-000002.txt:5:", "not a number: 'x'"});
+  writeText(dir / "000001-000002.txt", "0.1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n0 0 nan\n");
+  expectInputError([&] { readThesisPairFolder(dir); }, {"000001-000002.txt:6:", "non-finite value: 'nan'"});
 }
 
 // ------------------------------------------------------------------ layouts

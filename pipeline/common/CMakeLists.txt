@@ -4,6 +4,7 @@ add_library(lidarloc_common STATIC
   progress.cpp
   atomic_output.cpp
   inputs.cpp
+  text_lines.cpp
   json_io.cpp
   utc_time.cpp
   assets.cpp)

@@ -8,27 +8,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include "pipeline/common/text_lines.h"
+
 namespace lidarloc {
 namespace {
-
-std::vector<double> parseNumbers(std::string_view line) {
-  std::vector<double> values;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == ',' || line[i] == '\r')) ++i;
-    if (i >= line.size()) break;
-    std::size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != ',' && line[j] != '\r') ++j;
-    const std::string token(line.substr(i, j - i));
-    char* end = nullptr;
-    const double v = std::strtod(token.c_str(), &end);
-    if (end != token.c_str() + token.size()) throw std::invalid_argument("not a number: '" + token + "'");
-    if (!std::isfinite(v)) throw std::invalid_argument("non-finite value: '" + token + "'");
-    values.push_back(v);
-    i = j;
-  }
-  return values;
-}
 
 void checkRotation(const Eigen::Matrix3d& r) {
   const double orthogonality = (r * r.transpose() - Eigen::Matrix3d::Identity()).norm();

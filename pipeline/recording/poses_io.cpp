@@ -10,55 +10,11 @@
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/inputs.h"
+#include "pipeline/common/text_lines.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
 namespace {
-
-bool isBlankOrComment(const std::string& line) {
-  for (char c : line) {
-    if (c == '#') return true;
-    if (c != ' ' && c != '\t' && c != '\r') return false;
-  }
-  return true;
-}
-
-// Calls fn(line, line_number) for each data line of a text file of at most max_bytes
-// (`what` names its kind); wraps parse errors with file:line.
-template <typename Fn>
-void forEachDataLine(const fs::path& path, std::size_t max_bytes, const char* what, Fn&& fn) {
-  const std::string text = readTextFile(path, max_bytes, what);
-  std::size_t number = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    const std::size_t end = std::min(text.find('\n', start), text.size());
-    const std::string line = text.substr(start, end - start);
-    start = end + 1;
-    ++number;
-    if (isBlankOrComment(line)) continue;
-    try {
-      fn(line, number);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(path, number, e.what());
-    }
-  }
-}
-
-std::vector<double> numbers(const std::string& line, std::size_t expected, const char* what) {
-  std::istringstream ss(line);
-  std::vector<double> v;
-  std::string token;
-  while (ss >> token) {
-    char* end = nullptr;
-    const double x = std::strtod(token.c_str(), &end);
-    if (end != token.c_str() + token.size()) throw std::invalid_argument("not a number: '" + token + "'");
-    if (!std::isfinite(x)) throw std::invalid_argument("non-finite value: '" + token + "'");
-    v.push_back(x);
-  }
-  if (v.size() != expected)
-    throw std::invalid_argument(std::string("expected ") + std::to_string(expected) + " numbers (" + what + "), got " +
-                                std::to_string(v.size()));
-  return v;
-}
 
 std::string formatCarla(const CarlaTransform& t) {
   char buf[256];
@@ -123,7 +79,7 @@ TrajectoryFormat detectTrajectoryFormat(const fs::path& path) {
 std::vector<double> readTimes(const fs::path& path) {
   std::vector<double> times;
   forEachDataLine(path, kTableTextBytes, "times file", [&](const std::string& line, std::size_t) {
-    times.push_back(numbers(line, 1, "a time in seconds")[0]);
+    times.push_back(parseNumbers(line, 1, "a time in seconds")[0]);
     if (times.size() > 1 && times.back() < times[times.size() - 2])
       throw std::invalid_argument("times must not decrease");
   });
@@ -153,9 +109,9 @@ CarlaActorTransform readCarlaActorTransform(const fs::path& path) {
   forEachDataLine(path, kSmallTextBytes, "CARLA transform file", [&](const std::string& line, std::size_t) {
     ++data_lines;
     if (data_lines == 1)
-      result.timestamp = numbers(line, 1, "line 1 is the timestamp in seconds")[0];
+      result.timestamp = parseNumbers(line, 1, "line 1 is the timestamp in seconds")[0];
     else if (data_lines == 2)
-      result.transform = carlaFromNumbers(numbers(line, 6, "x y z roll pitch yaw"));
+      result.transform = carlaFromNumbers(parseNumbers(line, 6, "x y z roll pitch yaw"));
     else
       throw std::invalid_argument("unexpected extra line (expected timestamp, then x y z roll pitch yaw)");
   });
@@ -176,7 +132,7 @@ CarlaTransform readCarlaRelativeTransform(const fs::path& path) {
   std::size_t data_lines = 0;
   forEachDataLine(path, kSmallTextBytes, "CARLA transform file", [&](const std::string& line, std::size_t) {
     if (++data_lines > 1) throw std::invalid_argument("expected a single line x y z roll pitch yaw");
-    result = carlaFromNumbers(numbers(line, 6, "x y z roll pitch yaw"));
+    result = carlaFromNumbers(parseNumbers(line, 6, "x y z roll pitch yaw"));
   });
   if (data_lines == 0) throw InputError(path, "empty: expected x y z roll pitch yaw");
   return result;

@@ -5,35 +5,20 @@
 #include <cmath>
 #include <cstdio>
 #include <regex>
-#include <sstream>
+#include <stdexcept>
+#include <utility>
 #include <string>
 
 #include "pipeline/common/inputs.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/error.h"
+#include "pipeline/common/text_lines.h"
 
 namespace lidarloc {
 namespace fs = std::filesystem;
 namespace {
 
 const std::regex kPairName(R"((\d+)-(\d+)\.txt)");
-
-std::vector<double> lineNumbers(const fs::path& path, std::size_t line_no, const std::string& line,
-                                std::size_t expected) {
-  std::istringstream ss(line);
-  std::vector<double> values;
-  std::string token;
-  while (ss >> token) {
-    char* end = nullptr;
-    const double v = std::strtod(token.c_str(), &end);
-    if (end != token.c_str() + token.size()) throw InputError(path, line_no, "not a number: '" + token + "'");
-    values.push_back(v);
-  }
-  if (values.size() != expected)
-    throw InputError(path, line_no,
-                     "expected " + std::to_string(expected) + " numbers, got " + std::to_string(values.size()));
-  return values;
-}
 
 }  // namespace
 
@@ -48,21 +33,26 @@ ThesisPairResult readThesisPair(const fs::path& path) {
     throw InputError(path, "frame ids in the name are out of range (at most 18 digits)");
   r.source_id = std::stoll(m[1]);
   r.target_id = std::stoll(m[2]);
-  std::istringstream in(readTextFile(path, kSmallTextBytes, "thesis pair file"));
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);)
-    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(line);
+  std::vector<std::pair<std::string, std::size_t>> lines;  // each data line and its number
+  forEachDataLine(path, kSmallTextBytes, "thesis pair file",
+                  [&](const std::string& line, std::size_t number) { lines.emplace_back(line, number); });
   if (lines.size() != 6)
     throw InputError(path,
                      "expected 6 lines (fitness, 4 matrix rows, Euler angles), got " + std::to_string(lines.size()));
-  r.fitness = lineNumbers(path, 1, lines[0], 1)[0];
+  auto numbers = [&](std::size_t i, std::size_t expected, const char* what) {
+    try {
+      return parseNumbers(lines[i].first, expected, what);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(path, lines[i].second, e.what());
+    }
+  };
+  r.fitness = numbers(0, 1, "the fitness")[0];
   for (int row = 0; row < 4; ++row) {
-    const std::vector<double> v = lineNumbers(path, row + 2, lines[row + 1], 4);
+    const std::vector<double> v = numbers(static_cast<std::size_t>(row) + 1, 4, "a row of the transformation");
     for (int c = 0; c < 4; ++c) r.transform(row, c) = v[c];
   }
-  const std::vector<double> e = lineNumbers(path, 6, lines[5], 3);
+  const std::vector<double> e = numbers(5, 3, "Euler angles");
   r.euler = Eigen::Vector3d(e[0], e[1], e[2]);
-  if (!r.transform.allFinite()) throw InputError(path, "transformation has non-finite entries");
   if (!(r.transform.topRightCorner<3, 1>().array().abs() <= 1e6).all())
     throw InputError(path, "translation beyond 1e6 m between two scans: not a registration result");
   return r;

@@ -1,0 +1,26 @@
+#pragma once
+// Line-oriented text files (pose files, times, transforms, calibration, pair files):
+// their data lines and the numbers on a line.
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace lidarloc {
+
+// The finite decimals of a line, separated by spaces, tabs or commas;
+// std::invalid_argument naming the first token that is not one.
+std::vector<double> parseNumbers(std::string_view line);
+// The same, exactly `expected` of them (`what` names them in the message).
+std::vector<double> parseNumbers(std::string_view line, std::size_t expected, const char* what);
+
+// Calls fn(line, line_number) for each line of the text file (at most max_bytes; `what`
+// names its kind) that is neither blank nor a comment (#). An std::invalid_argument
+// thrown by fn becomes an InputError naming the file and the line.
+using DataLineVisitor = std::function<void(const std::string& line, std::size_t line_number)>;
+void forEachDataLine(const std::filesystem::path& path, std::size_t max_bytes, const char* what,
+                     const DataLineVisitor& fn);
+
+}  // namespace lidarloc
