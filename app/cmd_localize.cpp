@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "pipeline/common/error.h"
 #include "pipeline/localization/localizer.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/recording.h"
@@ -34,7 +35,11 @@ void run(const LocalizeCommandOptions& o) {
   const RegistrationSetup setup = setUpRegistration({}, overrides);
   const ParameterDefaults& defaults = ParameterDefaults::builtin();
   LocalizeOptions options;
-  options.start = parseLocalizationStart(o.init);
+  try {
+    options.start = parseLocalizationStart(o.init);
+  } catch (const Error& e) {
+    throw Error("--init " + o.init + ": " + e.what());
+  }
   options.params =
       LocalizationParams::fromParameters(defaults.merged(kLocalizeSection, overrides.section(kLocalizeSection)));
   options.odometry_params = defaults.merged("lidarloc", overrides.section("lidarloc"));

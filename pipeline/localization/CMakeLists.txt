@@ -7,7 +7,12 @@ target_link_libraries(lidarloc_prior_map PUBLIC lidarloc_recording nlohmann_json
 add_library(lidarloc_localization STATIC
   map_building.cpp
   global_search.cpp
-  localizer.cpp)
+  localization_params.cpp
+  map_tiles.cpp
+  map_match.cpp
+  start_search.cpp
+  localizer.cpp
+  localize_recording.cpp)
 target_link_libraries(lidarloc_localization
   PUBLIC lidarloc_prior_map lidarloc_registration lidarloc_recording lidarloc_simulation lidarloc_odometry
          nlohmann_json::nlohmann_json
