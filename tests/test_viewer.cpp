@@ -1,5 +1,6 @@
-// The viewer: its data layer (results folders, frames.csv, the downsampled map) and,
-// under Xvfb, the real window: a scripted screenshot checked region by region.
+// The viewer: its data layer (results folders, frames.csv, the downsampled map), its
+// model driven without a window and, under Xvfb, the real window: a scripted screenshot
+// checked region by region.
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include "app/viewer/palette.h"
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
+#include "app/viewer/viewer_model.h"
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
 #include "pipeline/localization/prior_map.h"
@@ -220,6 +222,130 @@ TEST(ViewerData, FrameReportErrorsNameLineAndColumn) {
   }
   std::ofstream(dir / "bad_header.csv") << "frame_index,frame_id\n";
   EXPECT_THROW(viewer::readFrameReports(dir / "bad_header.csv"), InputError);
+}
+
+// ------------------------------------------------------------------ the model
+using viewer::CameraMode;
+using viewer::PointColoring;
+using viewer::ViewerCommand;
+using viewer::ViewerModel;
+
+// Frames 0.1 s apart, as a 10 Hz recording; two methods.
+ViewerModel tenHertzModel(std::size_t frames) {
+  std::vector<double> times;
+  for (std::size_t i = 0; i < frames; ++i) times.push_back(100.0 + 0.1 * static_cast<double>(i));
+  return ViewerModel(times, 2);
+}
+
+TEST(ViewerModel, StepsStopPlaybackAndStayWithinTheRecording) {
+  ViewerModel model = tenHertzModel(25);
+  model.rebuild.scene = false;
+  model.apply(ViewerCommand::TogglePlay);
+  ASSERT_TRUE(model.playing());
+  model.apply(ViewerCommand::StepForward);
+  EXPECT_FALSE(model.playing());
+  EXPECT_EQ(model.current(), 1u);
+  EXPECT_TRUE(model.rebuild.scene);
+  model.apply(ViewerCommand::LongStepForward);
+  EXPECT_EQ(model.current(), 11u);
+  model.apply(ViewerCommand::LongStepForward);
+  model.apply(ViewerCommand::LongStepForward);
+  EXPECT_EQ(model.current(), 24u);  // the last frame, not past it
+  model.apply(ViewerCommand::StepBack);
+  EXPECT_EQ(model.current(), 23u);
+  model.apply(ViewerCommand::LongStepBack);
+  model.apply(ViewerCommand::LongStepBack);
+  model.apply(ViewerCommand::LongStepBack);
+  EXPECT_EQ(model.current(), 0u);
+  model.apply(ViewerCommand::LastFrame);
+  EXPECT_EQ(model.current(), 24u);
+  model.seek(3);
+  EXPECT_EQ(model.current(), 3u);
+}
+
+TEST(ViewerModel, PlaybackFollowsTheRecordingsTimeAtItsSpeedAndStopsAtTheEnd) {
+  ViewerModel model = tenHertzModel(30);
+  EXPECT_EQ(model.advance(1.0), std::nullopt);  // not playing: nothing moves
+  EXPECT_EQ(model.current(), 0u);
+  model.setPlaying(true);
+  EXPECT_EQ(model.advance(0.25), std::optional<std::size_t>(3));  // at 1x, frame 2 is due; 3 is read ahead
+  EXPECT_EQ(model.current(), 2u);
+  model.apply(ViewerCommand::Faster);
+  EXPECT_STREQ(viewer::kPlaybackSpeedNames[model.speedIndex()], "2x");
+  model.advance(0.25);  // 0.5 s of the recording later
+  EXPECT_EQ(model.current(), 7u);
+  for (int i = 0; i < 10; ++i) model.apply(ViewerCommand::Faster);
+  EXPECT_STREQ(viewer::kPlaybackSpeedNames[model.speedIndex()], "8x");
+  for (int i = 0; i < 10; ++i) model.apply(ViewerCommand::Slower);
+  EXPECT_STREQ(viewer::kPlaybackSpeedNames[model.speedIndex()], "0.25x");
+  model.setSpeedIndex(viewer::kRealTimeSpeed);
+  EXPECT_EQ(model.advance(10.0), std::nullopt);
+  EXPECT_EQ(model.current(), 29u);
+  EXPECT_FALSE(model.playing());
+}
+
+TEST(ViewerModel, FirstFrameWhilePlayingPlaysOnFromThere) {
+  ViewerModel model = tenHertzModel(30);
+  model.setPlaying(true);
+  model.advance(2.0);
+  ASSERT_EQ(model.current(), 20u);
+  model.apply(ViewerCommand::FirstFrame);
+  EXPECT_TRUE(model.playing());
+  model.advance(0.05);
+  EXPECT_EQ(model.current(), 0u);  // playback's clock went back with the frame
+  model.advance(0.1);
+  EXPECT_EQ(model.current(), 1u);
+}
+
+TEST(ViewerModel, SelectionAndDisplayMarkWhatMustBeRebuilt) {
+  ViewerModel model = tenHertzModel(5);
+  auto settle = [&] { model.rebuild = {false, false, false, false, false}; };
+  settle();
+  model.choose(1);
+  EXPECT_EQ(model.chosen(), 1u);
+  EXPECT_TRUE(model.rebuild.scene);
+  settle();
+  model.choose(2);  // past the last method
+  EXPECT_EQ(model.chosen(), 1u);
+  EXPECT_FALSE(model.rebuild.scene);
+  model.setMethodVisible(0, false);
+  EXPECT_FALSE(model.methodVisible(0));
+  EXPECT_TRUE(model.rebuild.scene);
+  settle();
+  model.apply(ViewerCommand::CycleColoring);
+  EXPECT_EQ(model.display.coloring, PointColoring::Intensity);
+  EXPECT_TRUE(model.rebuild.map_colors && model.rebuild.scene);
+  model.apply(ViewerCommand::CycleColoring);
+  model.apply(ViewerCommand::CycleColoring);
+  EXPECT_EQ(model.display.coloring, PointColoring::Height);
+  settle();
+  model.apply(ViewerCommand::FollowCamera);
+  EXPECT_EQ(model.cameraMode(), CameraMode::Follow);
+  EXPECT_TRUE(model.rebuild.main_camera);
+  EXPECT_FALSE(model.rebuild.pair_camera);
+  model.apply(ViewerCommand::ResetCameras);
+  EXPECT_TRUE(model.rebuild.pair_camera);
+  settle();
+  model.jumpTo(0);  // already there
+  EXPECT_FALSE(model.rebuild.scene);
+}
+
+TEST(ViewerModel, TogglesSaveAndQuit) {
+  ViewerModel model = tenHertzModel(3);
+  model.apply(ViewerCommand::ToggleMap);
+  EXPECT_FALSE(model.display.show_map);
+  model.apply(ViewerCommand::SwapViews);
+  EXPECT_TRUE(model.display.views_swapped);
+  model.apply(ViewerCommand::ToggleHelp);
+  EXPECT_TRUE(model.display.show_help);
+  EXPECT_FALSE(model.takeSaveRequest());
+  model.apply(ViewerCommand::SaveView);
+  EXPECT_TRUE(model.takeSaveRequest());
+  EXPECT_FALSE(model.takeSaveRequest());  // once per request
+  EXPECT_FALSE(model.quitRequested());
+  model.apply(ViewerCommand::Quit);
+  EXPECT_TRUE(model.quitRequested());
+  EXPECT_THROW(ViewerModel({}, 1), std::invalid_argument);
 }
 
 TEST(ViewerMap, VoxelGridKeepsOnePointPerVoxel) {

@@ -15,6 +15,7 @@ add_library(lidarloc_viewer_data STATIC
   scan_store.cpp
   metrics_table.cpp
   plot_range.cpp
+  viewer_model.cpp
   palette.cpp)
 target_link_libraries(lidarloc_viewer_data PUBLIC lidarloc::pipeline lidarloc_viz_figures Threads::Threads)
 

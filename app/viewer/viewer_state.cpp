@@ -32,6 +32,14 @@ constexpr double kPairRadius = 40.0;
 // Fonts, lines and points of the viz panels relative to a 1600x1000 figure: readable
 // in a side panel of a screen.
 constexpr double kPairStyle = 0.6;
+// [px] the current pose's marker (the chosen method's larger by kChosenMarkerGrowth), and
+// how much larger than the map's points the scan's are drawn.
+constexpr float kMarkerSize = 14.f, kChosenMarkerGrowth = 4.f, kScanPointGrowth = 1.f;
+// [m] the bird's-eye and free cameras frame the trajectories with this margin around
+// them; the bird's-eye one looks down from this far above their extent.
+constexpr double kTrajectoryMargin = 20.0, kBirdsEyeClearance = 100.0;
+// The follow camera: this far behind the vehicle and above it [m], with this view angle [deg].
+constexpr double kFollowDistance = 25.0, kFollowHeight = 12.0, kFollowViewAngle = 50.0;
 
 std::vector<float> heights(const std::vector<Eigen::Vector3f>& points) {
   std::vector<float> z(points.size());
@@ -80,8 +88,8 @@ void ViewerUi::State::pollMap() {
     height_range = robustRange(heights(cloud->points));
     intensity_range = robustRange(cloud->intensity);
   }
-  map_colors_dirty = true;
-  scene_dirty = true;  // the scan's colours follow the map's ranges
+  model.rebuild.map_colors = true;
+  model.rebuild.scene = true;  // the scan's colours follow the map's ranges
 }
 
 viz::ScenePanel ViewerUi::State::cloudPanel(std::vector<Eigen::Vector3f> points, std::vector<float> intensity,
@@ -110,16 +118,18 @@ viz::ScenePanel ViewerUi::State::cloudPanel(std::vector<Eigen::Vector3f> points,
 }
 
 void ViewerUi::State::updateMapLayer() {
-  if (!map_colors_dirty) return;
-  map_colors_dirty = false;
+  if (!model.rebuild.map_colors) return;
+  model.rebuild.map_colors = false;
   if (!map_cloud) {
     map_layer->set({});
     playing_map_layer->set({});
     return;
   }
-  map_layer->set(cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), point_size, coloring));
+  map_layer->set(cloudPanel(map_cloud->points, map_cloud->intensity, mapColor(), model.display.point_size,
+                            model.display.coloring));
   const MapCloud coarse = thinned(*map_cloud, kPlayingMapVoxels * options.map.voxel_size);
-  playing_map_layer->set(cloudPanel(coarse.points, coarse.intensity, mapColor(), point_size, coloring));
+  playing_map_layer->set(
+      cloudPanel(coarse.points, coarse.intensity, mapColor(), model.display.point_size, model.display.coloring));
 }
 
 viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, viz::Color color, float size) {
@@ -129,61 +139,60 @@ viz::ScenePanel ViewerUi::State::markerPanel(const Eigen::Vector3d& position, vi
 }
 
 void ViewerUi::State::updateScene() {
-  map_layer->setPointSize(point_size);
-  map_layer->setVisible(show_map && !playing);
-  playing_map_layer->setPointSize(point_size);
-  playing_map_layer->setVisible(show_map && playing);
-  scan_layer->setPointSize(point_size + 1.f);
-  scan_layer->setVisible(show_scan);
+  map_layer->setPointSize(model.display.point_size);
+  map_layer->setVisible(model.display.show_map && !model.playing());
+  playing_map_layer->setPointSize(model.display.point_size);
+  playing_map_layer->setVisible(model.display.show_map && model.playing());
+  scan_layer->setPointSize(model.display.point_size + kScanPointGrowth);
+  scan_layer->setVisible(model.display.show_scan);
   // During playback the scan is drawn at the map's resolution (level of detail: each
   // frame is on screen for a tenth of a second); stopped, in full.
-  if (scan_thinned != playing) scene_dirty = true;
-  if (!scene_dirty) return;
-  scene_dirty = false;
+  if (scan_thinned != model.playing()) model.rebuild.scene = true;
+  if (!model.rebuild.scene) return;
+  model.rebuild.scene = false;
 
-  const viz::Color chosen_color = hasMethods() ? methodColor(chosen) : referenceColor();
+  const viz::Color chosen_color = hasMethods() ? methodColor(model.chosen()) : referenceColor();
   if (data.hasScans()) {
-    scan_thinned = playing;
-    const auto cloud = playing
-                           ? std::make_shared<const PointCloud>(thinned(*scans->get(current), options.map.voxel_size))
-                           : scans->get(current);
+    scan_thinned = model.playing();
+    const auto cloud = model.playing()
+                           ? std::make_shared<const PointCloud>(thinned(*scans->get(current()), options.map.voxel_size))
+                           : scans->get(current());
     const auto world = transformed(*cloud, placingPose());
     // Before the map has points, the ranges come from the scan itself.
     if (!map_cloud || map_cloud->points.empty()) {
       height_range = robustRange(heights(world));
       intensity_range = robustRange(cloud->intensity);
     }
-    scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, point_size + 1.f,
-                               scan_own_color ? PointColoring::Scan : coloring));
-    pair_dirty = true;
+    scan_layer->set(cloudPanel(world, cloud->intensity, chosen_color, model.display.point_size + kScanPointGrowth,
+                               model.display.scan_own_color ? PointColoring::Scan : model.display.coloring));
+    model.rebuild.pair = true;
   }
 
-  const float marker = 14.f;
-  reference_path->setVisible(reference_visible && data.hasReference());
-  reference_marker->setVisible(reference_visible && data.hasReference());
+  reference_path->setVisible(model.referenceVisible() && data.hasReference());
+  reference_marker->setVisible(model.referenceVisible() && data.hasReference());
   if (data.hasReference())
-    reference_marker->set(markerPanel(data.reference[current].translation(), referenceColor(), marker));
+    reference_marker->set(markerPanel(data.reference[current()].translation(), referenceColor(), kMarkerSize));
   for (std::size_t m = 0; m < data.methods.size(); ++m) {
-    method_paths[m]->setVisible(method_visible[m]);
-    method_markers[m]->set(markerPanel(data.methods[m].poses[current].translation(), methodColor(m),
-                                       static_cast<int>(m) == chosen ? marker + 4.f : marker));
-    method_markers[m]->setVisible(method_visible[m]);
+    method_paths[m]->setVisible(model.methodVisible(m));
+    method_markers[m]->set(markerPanel(data.methods[m].poses[current()].translation(), methodColor(m),
+                                       m == model.chosen() ? kMarkerSize + kChosenMarkerGrowth : kMarkerSize));
+    method_markers[m]->setVisible(model.methodVisible(m));
   }
 }
 
 void ViewerUi::State::rebuildPair() {
-  pair_dirty = false;
+  model.rebuild.pair = false;
   std::vector<vtkSmartPointer<vtkRenderer>> renderers;
   const int half = std::max(1, pair_size.height / 2);
-  const bool has_pair = current > 0 && hasPairPoses() && data.hasScans();
+  const bool has_pair = current() > 0 && hasPairPoses() && data.hasScans();
   if (has_pair) {
     // Each panel shows 2 kPairRadius across its width or half height: a point per pixel
     // is all it can show, and software rendering pays for every point drawn.
     const double pixel = 2 * kPairRadius / std::max(1, std::min(pair_size.width, half));
-    const PointCloud target = thinned(*scans->get(current), pixel);
-    const PointCloud source = thinned(*scans->get(current - 1), pixel);
-    const std::vector<Pose>& poses = hasMethods() ? data.methods[chosen].poses : data.reference;
-    const Pose source_to_target = poses[current].inverse() * poses[current - 1];
+    const PointCloud target = thinned(*scans->get(current()), pixel);
+    const PointCloud source = thinned(*scans->get(current() - 1), pixel);
+    const std::vector<Pose>& poses = hasMethods() ? data.methods[model.chosen()].poses : data.reference;
+    const Pose source_to_target = poses[current()].inverse() * poses[current() - 1];
     const viz::Figure figure = plots::alignmentFigure(target, source, source_to_target, placedBy(), "", kPairRadius);
     for (std::size_t panel = 0; panel < figure.panels.size(); ++panel) {
       auto renderer = viz::buildPanelRenderer(figure.panels[panel], {pair_size.width, half}, kPairStyle);
@@ -193,9 +202,9 @@ void ViewerUi::State::rebuildPair() {
   } else {
     renderers.push_back(vtkSmartPointer<vtkRenderer>::New());
   }
-  if (reset_pair_camera && has_pair) {
+  if (model.rebuild.pair_camera && has_pair) {
     pair_camera->DeepCopy(renderers.front()->GetActiveCamera());
-    reset_pair_camera = false;
+    model.rebuild.pair_camera = false;
   }
   for (auto& r : renderers) {
     r->SetActiveCamera(pair_camera);
@@ -213,33 +222,34 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> ViewerUi::State::trajectoryBounds() 
   grow(data.reference);
   for (const MethodResults& m : data.methods) grow(m.poses);
   if (lo.x() > hi.x()) lo = hi = Eigen::Vector3d::Zero();
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(20.0);
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(kTrajectoryMargin);
   return {lo - margin, hi + margin};
 }
 
 void ViewerUi::State::applyMainCamera(double aspect) {
   vtkCamera* camera = main_view->renderer()->GetActiveCamera();
   const Pose vehicle = placingPose();
-  if (reset_main_camera) {
-    reset_main_camera = false;
+  if (model.rebuild.main_camera) {
+    model.rebuild.main_camera = false;
     const auto [lo, hi] = trajectoryBounds();
     const Eigen::Vector3d center = (lo + hi) / 2;
     const Eigen::Vector3d extent = hi - lo;
     camera->SetViewUp(0, 1, 0);
     camera->ParallelProjectionOff();
-    if (camera_mode == CameraMode::BirdsEye) {
+    if (model.cameraMode() == CameraMode::BirdsEye) {
       camera->ParallelProjectionOn();
       camera->SetFocalPoint(center.x(), center.y(), center.z());
-      camera->SetPosition(center.x(), center.y(), center.z() + extent.norm() + 100.0);
+      camera->SetPosition(center.x(), center.y(), center.z() + extent.norm() + kBirdsEyeClearance);
       camera->SetParallelScale(0.55 * std::max(extent.y(), extent.x() / std::max(aspect, 0.1)));
-    } else if (camera_mode == CameraMode::Follow) {
+    } else if (model.cameraMode() == CameraMode::Follow) {
       const Eigen::Vector3d p = vehicle.translation();
       const double yaw = rpyFromRotation(vehicle.rotation()).yaw;
-      const Eigen::Vector3d eye = p + Eigen::Vector3d(-25 * std::cos(yaw), -25 * std::sin(yaw), 12);
+      const Eigen::Vector3d eye =
+          p + Eigen::Vector3d(-kFollowDistance * std::cos(yaw), -kFollowDistance * std::sin(yaw), kFollowHeight);
       camera->SetFocalPoint(p.x(), p.y(), p.z());
       camera->SetPosition(eye.x(), eye.y(), eye.z());
       camera->SetViewUp(0, 0, 1);
-      camera->SetViewAngle(50);
+      camera->SetViewAngle(kFollowViewAngle);
     } else {
       camera->SetFocalPoint(center.x(), center.y(), center.z());
       camera->SetPosition(center.x(), center.y() - 1, center.z() + 1);
@@ -250,7 +260,7 @@ void ViewerUi::State::applyMainCamera(double aspect) {
       camera->OrthogonalizeViewUp();
     }
     follow_last = vehicle;
-  } else if (camera_mode == CameraMode::Follow) {
+  } else if (model.cameraMode() == CameraMode::Follow) {
     // Keep the viewer's orbit around the vehicle: carry the camera along with the
     // vehicle's motion in the horizontal plane (turning with its heading).
     const double dyaw = rpyFromRotation(vehicle.rotation()).yaw - rpyFromRotation(follow_last.rotation()).yaw;
@@ -274,30 +284,20 @@ void ViewerUi::State::applyMainCamera(double aspect) {
 void ViewerUi::State::applyPairCamera(int width, int height) {
   if (width != pair_size.width || height != pair_size.height) {
     pair_size = {width, height};
-    pair_dirty = true;
+    model.rebuild.pair = true;
   }
-  if (reset_pair_camera) pair_dirty = true;
+  if (model.rebuild.pair_camera) model.rebuild.pair = true;
   const auto now = std::chrono::steady_clock::now();
-  const bool due = !playing || now - last_pair_rebuild >= std::chrono::duration<double>(1.0 / kPairRateHz);
-  if (pair_dirty && due) {
+  const bool due = !model.playing() || now - last_pair_rebuild >= std::chrono::duration<double>(1.0 / kPairRateHz);
+  if (model.rebuild.pair && due) {
     rebuildPair();
     last_pair_rebuild = now;
     for (int i = 0; vtkRenderer* r = pair_view->renderer(i); ++i) r->ResetCameraClippingRange();
   }
 }
 
-void ViewerUi::State::setCameraMode(CameraMode mode) {
-  camera_mode = mode;
-  reset_main_camera = true;
-}
-
-void ViewerUi::State::requestSave(fs::path path) {
-  save_requested = true;
-  save_path = std::move(path);
-}
-
 fs::path ViewerUi::State::defaultSavePath() const {
-  const std::int64_t id = data.recording ? data.recording->info(current).id : static_cast<std::int64_t>(current);
+  const std::int64_t id = data.recording ? data.recording->info(current()).id : static_cast<std::int64_t>(current());
   char name[64];
   std::snprintf(name, sizeof name, "lidarloc-view-%06lld.png", static_cast<long long>(id));
   return fs::current_path() / name;

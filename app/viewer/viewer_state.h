@@ -20,14 +20,13 @@
 #include "app/viewer/run_data.h"
 #include "app/viewer/scan_store.h"
 #include "app/viewer/scene_layers.h"
+#include "app/viewer/viewer_model.h"
 #include "app/viewer/viewer_ui.h"
 #include "app/viewer/vtk_view.h"
 #include "viz/figure.h"
 
 namespace lidarloc::viewer {
 namespace fs = std::filesystem;
-
-enum class CameraMode { Free, BirdsEye, Follow };
 
 // Per-frame quantities of one trajectory, for the time plots.
 struct TrajectorySeries {
@@ -54,29 +53,11 @@ struct ViewerUi::State {
   std::shared_ptr<const MapCloud> map_cloud;
   std::pair<float, float> height_range{0.f, 1.f}, intensity_range{0.f, 1.f};
 
-  std::vector<bool> method_visible;
-  bool reference_visible = true;
-  int chosen = 0;
-  PointColoring coloring = PointColoring::Height;
-  // The pair view in the large place and the 3D view in the small one (X).
-  bool views_swapped = false;
-  // The current scan in its own colour stands out from the map it lies in.
-  bool scan_own_color = true;
-  float point_size = 2.f;
-  bool show_map = true;
-  bool show_scan = true;
-
-  std::size_t current = 0;
-  bool playing = false;
+  // The frame, playback, selection, display settings and what to rebuild.
+  ViewerModel model;
   bool scan_thinned = false;  // the scan on screen is the thinned one of playback
-  int speed_index = 2;
-  double play_time = 0;
   std::chrono::steady_clock::time_point last_tick = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point last_pair_rebuild;
-
-  CameraMode camera_mode = CameraMode::BirdsEye;
-  bool reset_main_camera = true;
-  bool reset_pair_camera = true;
   Pose follow_last = Pose::Identity();
 
   std::unique_ptr<VtkView> main_view, pair_view;
@@ -86,9 +67,6 @@ struct ViewerUi::State {
   std::vector<std::unique_ptr<SceneLayer>> method_paths, method_markers;
   vtkNew<vtkCamera> pair_camera;
   viz::ImageSize pair_size{0, 0};
-  bool pair_dirty = true;
-  bool scene_dirty = true;
-  bool map_colors_dirty = true;
 
   MetricsTable metrics;
   std::string error_title = "position error [m]";
@@ -97,36 +75,28 @@ struct ViewerUi::State {
   std::vector<double> plot_times;
 
   std::vector<KeyPress> key_presses;  // since the last frame
-  std::string status;
-  bool show_help = false;
-  bool quit = false;
-  bool save_requested = false;
-  fs::path save_path;
+  std::string status;                 // what the last save did
 
-  State(ViewerData d, const ViewerOptions& o) : data(std::move(d)), options(o) {}
+  State(ViewerData d, const ViewerOptions& o)
+      : data(std::move(d)), options(o), model(data.timestamps, data.methods.size()) {}
 
   std::size_t frames() const { return data.frameCount(); }
+  std::size_t current() const { return model.current(); }
   bool hasMethods() const { return !data.methods.empty(); }
 
   // The pose that places the current scan: the chosen method's, else the reference,
   // else (a recording without poses) the sensor frame itself.
   Pose placingPose() const {
-    if (hasMethods()) return data.methods[chosen].poses[current];
-    if (data.hasReference()) return data.reference[current];
+    if (hasMethods()) return data.methods[model.chosen()].poses[current()];
+    if (data.hasReference()) return data.reference[current()];
     return Pose::Identity();
   }
 
   bool hasPairPoses() const { return hasMethods() || data.hasReference(); }
   // Who placed the scan (and moved the pair), for the views' captions.
   const char* placedBy() const {
-    if (hasMethods()) return data.methods[chosen].name.c_str();
+    if (hasMethods()) return data.methods[model.chosen()].name.c_str();
     return data.hasReference() ? "reference" : "none (no poses: sensor frame)";
-  }
-
-  void setFrame(std::size_t index) {
-    index = std::min(index, frames() - 1);
-    if (index != current) scene_dirty = true;
-    current = index;
   }
 
   // The prior map first (what a localization ran in), then the reference's scans.
@@ -166,8 +136,7 @@ struct ViewerUi::State {
   // always shows the current pair once playback stops.
   void applyPairCamera(int width, int height);
 
-  void setCameraMode(CameraMode mode);
-  void requestSave(fs::path path);
+  // Where P saves the 3D view: the working folder, named by the frame's id.
   fs::path defaultSavePath() const;
 };
 

@@ -73,8 +73,10 @@ class ViewerUi {
   // Writes the pair alignment view as last rendered.
   void savePair(const std::filesystem::path& path);
 
- private:
+  // Defined in viewer_state.h, internal to the viewer.
   struct State;
+
+ private:
   std::unique_ptr<State> s_;
 };
 
