@@ -15,9 +15,11 @@ set(lidarloc_command_sources
   cmd_map.cpp
   cmd_localize.cpp
   cmd_bench.cpp
+  cmd_sweep.cpp
   cmd_view.cpp)
 set(lidarloc_command_libraries lidarloc_common lidarloc_geometry lidarloc_recording lidarloc_simulation
-  lidarloc_odometry lidarloc_registration lidarloc_evaluation lidarloc_results lidarloc_localization CLI11::CLI11)
+  lidarloc_odometry lidarloc_registration lidarloc_evaluation lidarloc_results lidarloc_localization lidarloc_sweep
+  lidarloc_parameters CLI11::CLI11)
 
 add_executable(lidarloc main.cpp commands_in_full_cli.cpp ${lidarloc_command_sources})
 target_include_directories(lidarloc PRIVATE "${PROJECT_SOURCE_DIR}")

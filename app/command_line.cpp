@@ -65,6 +65,7 @@ int runCommandLine(int argc, char** argv, const FigureCommands& figures) {
   figures.render(app);
   figures.report(app);
   registerBenchCommand(app);
+  registerSweepCommand(app);
   registerViewCommand(app);
 
   struct sigaction action {};

@@ -65,6 +65,7 @@ void registerRunCommand(CLI::App& app);
 void registerMapCommand(CLI::App& app);
 void registerLocalizeCommand(CLI::App& app);
 void registerBenchCommand(CLI::App& app);
+void registerSweepCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);
 void registerViewCommand(CLI::App& app);

@@ -74,6 +74,8 @@ target_compile_definitions(test_localization PRIVATE LIDARLOC_TEST_DATA_DIR="${C
 lidarloc_test_runs_cli(test_localization)
 lidarloc_add_test(test_odometry PIPELINE SOURCES test_odometry.cpp LIBS lidarloc_odometry lidarloc_recording)
 lidarloc_add_test(test_odometry_internals PIPELINE SOURCES test_odometry_internals.cpp LIBS lidarloc_odometry)
+lidarloc_add_test(test_sweep PIPELINE SOURCES test_sweep.cpp LIBS lidarloc_sweep lidarloc_parameters)
+lidarloc_test_runs_cli(test_sweep)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)

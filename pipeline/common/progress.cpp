@@ -24,6 +24,7 @@ std::string formatDuration(double seconds) {
 }  // namespace
 
 void Progress::setQuiet(bool quiet) { g_quiet = quiet; }
+bool Progress::quiet() { return g_quiet; }
 
 Progress::Progress(std::string label, std::size_t total, std::string unit, bool quiet)
     : label_(std::move(label)),

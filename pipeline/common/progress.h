@@ -21,6 +21,7 @@ class Progress {
 
   // Global switch (set by --quiet) so library code need not thread a flag through.
   static void setQuiet(bool quiet);
+  static bool quiet();
 
  private:
   void print(bool final);

@@ -50,6 +50,13 @@ std::vector<double> parseNumbers(std::string_view line, std::size_t expected, co
   return values;
 }
 
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
 void forEachDataLine(const std::filesystem::path& path, std::size_t max_bytes, const char* what,
                      const DataLineVisitor& fn) {
   const std::string text = readTextFile(path, max_bytes, what);

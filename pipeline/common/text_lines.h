@@ -1,6 +1,6 @@
 #pragma once
 // Line-oriented text files (pose files, times, transforms, calibration, pair files):
-// their data lines and the numbers on a line.
+// their data lines and the numbers on a line; fields of the CSV files lidarloc writes.
 #include <cstddef>
 #include <filesystem>
 #include <functional>
@@ -15,6 +15,10 @@ namespace lidarloc {
 std::vector<double> parseNumbers(std::string_view line);
 // The same, exactly `expected` of them (`what` names them in the message).
 std::vector<double> parseNumbers(std::string_view line, std::size_t expected, const char* what);
+
+// A field of a CSV line: quoted (quotes doubled) where it holds a comma, a quote or a
+// line break.
+std::string csvField(const std::string& text);
 
 // Calls fn(line, line_number) for each line of the text file (at most max_bytes; `what`
 // names its kind) that is neither blank nor a comment (#). An std::invalid_argument

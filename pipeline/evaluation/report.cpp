@@ -10,6 +10,7 @@
 #include "lidarloc/version.h"
 #include "pipeline/common/atomic_output.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/common/text_lines.h"
 #include "pipeline/geometry/angles.h"
 
 namespace lidarloc::evaluation {
@@ -280,13 +281,6 @@ nlohmann::json methodJson(const Evaluation& e, std::size_t index) {
   }
   j["warnings"] = m.warnings;
   return j;
-}
-
-std::string csvField(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string quoted = "\"";
-  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
 }
 
 std::string sanitized(const std::string& name) {
