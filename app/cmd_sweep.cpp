@@ -133,10 +133,39 @@ std::string lastLine(const fs::path& log) {
   return last.empty() ? "failed without a message (see " + log.string() + ")" : last;
 }
 
+// A file the sweep wrote into its folder, read without noting it as an input of this
+// command: the folder and its cells are written again.
+json readSweepFile(const fs::path& file) {
+  if (!fs::is_regular_file(file) || fs::file_size(file) > kConfigTextBytes)
+    throw InputError(file, "not a sweep's file (missing, not a regular file, or too large)");
+  std::ifstream in(file, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parseJsonText(text, file);
+}
+
+// Whether the folder is one a sweep made: its marker names the command.
+bool isSweepFolder(const fs::path& dir) {
+  const fs::path marker = dir / kOutputMarker;
+  if (!fs::is_regular_file(marker)) return false;
+  try {
+    return readSweepFile(marker).value("command", "") == "sweep";
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+// The sweep's own names in its folder: never written over in a folder of someone else's.
+constexpr const char* kSweepEntries[] = {kPlanFile, kLockFile, "cells", "recordings", "summary"};
+
 class SweepFolder {
  public:
   SweepFolder(const fs::path& dir, const OutputPolicy& policy) : container_(dir, policy), policy_(policy) {
-    const fs::path lock = dir / kLockFile;
+    if (!isSweepFolder(container_.path()))
+      for (const char* name : kSweepEntries)
+        if (fs::exists(fs::symlink_status(container_.path() / name)))
+          throw Error("refusing to write the sweep into " + container_.path().string() + ": it holds " + name +
+                      ", which no lidarloc sweep wrote (give a new or empty folder)");
+    const fs::path lock = container_.path() / kLockFile;
     lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (lock_fd_ < 0) throw Error(lock.string() + ": cannot be created: " + std::strerror(errno));
     if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0)
@@ -157,16 +186,6 @@ class SweepFolder {
   OutputPolicy policy_;
   int lock_fd_ = -1;
 };
-
-// A file the sweep wrote into its folder, read without noting it as an input of this
-// command: the folder and its cells are written again.
-json readSweepFile(const fs::path& file) {
-  if (!fs::is_regular_file(file) || fs::file_size(file) > kConfigTextBytes)
-    throw InputError(file, "not a sweep's file (missing, not a regular file, or too large)");
-  std::ifstream in(file, std::ios::binary);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return parseJsonText(text, file);
-}
 
 std::optional<CellRecord> finishedCell(const fs::path& cell_dir) {
   const fs::path file = cell_dir / kCellRecord;

@@ -338,7 +338,7 @@ TEST(SweepCli, AKilledSweepResumesToTheSameSummary) {
   EXPECT_EQ(accuracyByCell(killed / "summary" / "cells.csv"), whole);
 }
 
-TEST(SweepCli, RefusesAPlanWithAWrongKeyBeforeRunningAnything) {
+TEST(SweepCli, RefusesAWrongPlanAndAFolderItDidNotMake) {
   const fs::path dir = test::scratchDir();
   writeText(dir / "plan.yaml", "recordings: [{simulate: {frames: 2, colour: red}}]\nmethods: {lidarloc: {}}\n");
   EXPECT_EQ(test::runCli("sweep " + (dir / "plan.yaml").string() + " --out " + (dir / "sweep").string(), dir / "bad"),
@@ -346,6 +346,18 @@ TEST(SweepCli, RefusesAPlanWithAWrongKeyBeforeRunningAnything) {
   EXPECT_NE(test::readText(dir / "bad.err").find("recordings[0].simulate.colour"), std::string::npos)
       << test::readText(dir / "bad.err");
   EXPECT_FALSE(fs::exists(dir / "sweep"));
+
+  // A folder of someone else's that holds a name the sweep writes is left as it is.
+  writeText(dir / "plan.yaml", "recordings: [{simulate: {frames: 2}}]\nmethods: {lidarloc: {}}\n");
+  fs::create_directories(dir / "mine");
+  writeText(dir / "mine" / "plan.json", "my own notes");
+  EXPECT_EQ(test::runCli("sweep " + (dir / "plan.yaml").string() + " --out " + (dir / "mine").string(), dir / "mine"),
+            1);
+  EXPECT_NE(test::readText(dir / "mine.err").find("it holds plan.json, which no lidarloc sweep wrote"),
+            std::string::npos)
+      << test::readText(dir / "mine.err");
+  EXPECT_EQ(test::readText(dir / "mine" / "plan.json"), "my own notes");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir / "mine"), fs::directory_iterator{}), 1);
 }
 
 }  // namespace

@@ -40,7 +40,8 @@ class PlanReader {
   }
 
   void onlyKeys(const json& object, const std::string& where, std::initializer_list<const char*> known) const {
-    for (const auto& [key, value] : object.items()) {
+    for (auto it = object.begin(); it != object.end(); ++it) {
+      const std::string& key = it.key();
       if (std::any_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) continue;
       std::string list;
       for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);

@@ -31,3 +31,9 @@ target_compile_definitions(bench_keyframes PRIVATE
   LIDARLOC_CLI="$<TARGET_FILE:lidarloc>"
   LIDARLOC_FULL_CLI="$<TARGET_FILE:lidarloc-full>")
 add_dependencies(bench_keyframes lidarloc lidarloc-full)
+# lidarloc sweep's cost beyond its cells' commands (issue 29's 0.3 s a cell).
+add_executable(bench_sweep bench_sweep.cpp)
+target_compile_definitions(bench_sweep PRIVATE
+  LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
+add_dependencies(bench_sweep lidarloc)
