@@ -64,6 +64,17 @@ PointCloud sampleFrame(const SyntheticDrive& drive, const SyntheticStreet& stree
       street, LidarModel{}, [&](double) { return drive.poses[k]; }, false, rng);
 }
 
+// Two standing sweeps of the street: at `first`, then after `motion` from it.
+std::pair<PointCloud, PointCloud> standingPair(const SyntheticStreet& street, const Pose& first, const Pose& motion) {
+  const LidarModel lidar;
+  std::mt19937 rng(5);
+  PointCloud a = sampleSweep(
+      street, lidar, [&](double) { return first; }, false, rng);
+  PointCloud b = sampleSweep(
+      street, lidar, [&](double) { return first * motion; }, false, rng);
+  return {std::move(a), std::move(b)};
+}
+
 std::vector<PointCloud> sampleDrive(const SyntheticDrive& drive, const SyntheticStreet& street, bool moving,
                                     unsigned seed) {
   std::vector<PointCloud> sweeps;
@@ -111,12 +122,7 @@ TEST(LidarlocOdometry, RecoversKnownRigidMotion) {
   const Pose first = d.drive.poses[5];
   const Pose motion = makePose(
       {0.9, 0.25, 0.05}, RollPitchYaw{0.5 * kRadiansPerDegree, -0.4 * kRadiansPerDegree, 4.0 * kRadiansPerDegree});
-  const LidarModel lidar;
-  std::mt19937 rng(5);
-  const PointCloud a = sampleSweep(
-      d.street, lidar, [&](double) { return first; }, false, rng);
-  const PointCloud b = sampleSweep(
-      d.street, lidar, [&](double) { return first * motion; }, false, rng);
+  const auto [a, b] = standingPair(d.street, first, motion);
 
   const auto odometry = createLidarlocOdometry(nlohmann::json::object());
   odometry->commit(odometry->estimate(a, 0.0).motion);
@@ -260,16 +266,11 @@ TEST(LidarlocOdometry, RecoversATurnOf30DegreesBetweenScans) {
   const StandingDrive& d = standingDrive();
   const Pose first = d.drive.poses[20];
   const Pose motion = makePose({2.0, 0.5, 0.0}, RollPitchYaw{0, 0, 30.0 * kRadiansPerDegree});
-  const LidarModel lidar;
-  std::mt19937 rng(5);
-  const PointCloud a = sampleSweep(
-      d.street, lidar, [&](double) { return first; }, false, rng);
-  const PointCloud b = sampleSweep(
-      d.street, lidar, [&](double) { return first * motion; }, false, rng);
+  const std::pair<PointCloud, PointCloud> scans = standingPair(d.street, first, motion);
   auto pair = [&](const nlohmann::json& params) {
     const auto odometry = createLidarlocOdometry(params);
-    odometry->commit(odometry->estimate(a, 0.0).motion);
-    return odometry->estimate(b, 0.5);
+    odometry->commit(odometry->estimate(scans.first, 0.0).motion);
+    return odometry->estimate(scans.second, 0.5);
   };
   const FrameRegistration recovered = pair(nlohmann::json::object());
   const MotionError e = errorOf(motion, recovered.motion);

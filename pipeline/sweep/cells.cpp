@@ -176,8 +176,10 @@ CellRecord cellRecordFromJson(const json& doc, const fs::path& file) {
   return r;
 }
 
-void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows) {
-  // cells.csv: one row per cell.
+namespace {
+
+// cells.csv: one row per cell.
+std::string cellsCsv(const Plan& plan, const std::vector<SummaryRow>& rows) {
   std::ostringstream cells;
   cells << "cell,recording,seed,method";
   for (const std::string& name : plan.parameter_names) cells << "," << csvField(name);
@@ -196,14 +198,17 @@ void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vec
     cells << "," << (row.record && row.record->ok ? std::to_string(row.record->metrics.flagged_frames) : "") << ","
           << (row.record ? number(row.record->seconds) : "") << "\n";
   }
-  writeFileAtomically(folder / "cells.csv", cells.str());
+  return cells.str();
+}
 
-  // Per method and parameter set, over its recordings.
-  struct Group {
-    const PlanMethod* method;
-    std::size_t cells = 0, ok = 0;
-    std::vector<Statistics> statistics;
-  };
+// A method and parameter set over its recordings: one Statistics per kMetricColumns.
+struct Group {
+  const PlanMethod* method;
+  std::size_t cells = 0, ok = 0;
+  std::vector<Statistics> statistics;
+};
+
+std::vector<Group> groupsOf(const Plan& plan, const std::vector<SummaryRow>& rows) {
   std::vector<Group> groups;
   for (const PlanMethod& method : plan.methods) {
     Group g{&method, 0, 0, {}};
@@ -217,6 +222,11 @@ void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vec
       if (row.method == &method) g.cells += 1, g.ok += row.record && row.record->ok;
     groups.push_back(std::move(g));
   }
+  return groups;
+}
+
+// Per metric, the group with the best mean (groups.size() where none has one).
+std::vector<std::size_t> bestGroups(const std::vector<Group>& groups) {
   const std::size_t metric_count = std::size(kMetricColumns);
   std::vector<std::size_t> best(metric_count, groups.size());
   for (std::size_t k = 0; k < metric_count; ++k)
@@ -228,7 +238,13 @@ void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vec
                                                                           : mean < groups[best[k]].statistics[k].mean);
       if (better) best[k] = g;
     }
+  return best;
+}
 
+// table.csv, table.md and table.tex of the groups, the best of each column in bold.
+void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) {
+  const std::vector<std::size_t> best = bestGroups(groups);
+  const std::size_t metric_count = std::size(kMetricColumns);
   std::ostringstream csv, md, tex;
   csv << "method,parameters,cells,ok";
   md << "| method | parameters | ok |";
@@ -273,6 +289,13 @@ void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vec
   writeFileAtomically(folder / "table.csv", csv.str());
   writeFileAtomically(folder / "table.md", md.str());
   writeFileAtomically(folder / "table.tex", tex.str());
+}
+
+}  // namespace
+
+void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows) {
+  writeFileAtomically(folder / "cells.csv", cellsCsv(plan, rows));
+  writeGroupTables(folder, groupsOf(plan, rows));
 }
 
 }  // namespace lidarloc::sweep
