@@ -16,6 +16,8 @@ set(lidarloc_command_sources
   cmd_localize.cpp
   cmd_bench.cpp
   cmd_sweep.cpp
+  sweep/sweep_folder.cpp
+  sweep/slurm_engine.cpp
   cmd_view.cpp)
 set(lidarloc_command_libraries lidarloc_common lidarloc_geometry lidarloc_recording lidarloc_simulation
   lidarloc_odometry lidarloc_registration lidarloc_evaluation lidarloc_results lidarloc_localization lidarloc_sweep

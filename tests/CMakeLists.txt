@@ -7,7 +7,7 @@ include(GoogleTest)
 # lidarloc_sanitize_tests builds them.
 add_custom_target(lidarloc_sanitize_tests)
 function(lidarloc_add_test name)
-  cmake_parse_arguments(T "PIPELINE" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "PIPELINE" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}")
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
@@ -17,10 +17,10 @@ function(lidarloc_add_test name)
     LIDARLOC_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
   if(T_PIPELINE)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS sanitize)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS sanitize ${T_PROPERTIES})
     add_dependencies(lidarloc_sanitize_tests ${name})
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${T_PROPERTIES})
   endif()
 endfunction()
 
@@ -76,6 +76,10 @@ lidarloc_add_test(test_odometry PIPELINE SOURCES test_odometry.cpp LIBS lidarloc
 lidarloc_add_test(test_odometry_internals PIPELINE SOURCES test_odometry_internals.cpp LIBS lidarloc_odometry)
 lidarloc_add_test(test_sweep PIPELINE SOURCES test_sweep.cpp LIBS lidarloc_sweep lidarloc_parameters)
 lidarloc_test_runs_cli(test_sweep)
+# The Slurm engine on a real single-node cluster (slurm/cluster.sh), one test at a time:
+# each starts the cluster on the same ports.
+lidarloc_add_test(test_sweep_slurm SOURCES test_sweep_slurm.cpp LIBS lidarloc_common PROPERTIES RESOURCE_LOCK slurm_cluster)
+add_dependencies(test_sweep_slurm lidarloc lidarloc-full)
 
 # The viewer: its data layer, and its window under Xvfb (skipped without xvfb-run).
 lidarloc_add_test(test_viewer SOURCES test_viewer.cpp LIBS lidarloc_viewer_data lidarloc_viz_scenes)

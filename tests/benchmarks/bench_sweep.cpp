@@ -3,12 +3,16 @@
 // cell in turn) and by a sweep with --jobs 1, side by side, in turn, three times. Prints
 // one table: the wall time of each, and the overhead per cell, (sweep - by hand) / N,
 // which takes in the plan, the hashing, the bookkeeping, the staging and the summary.
-// Target (issue 29): at most 0.3 s a cell.
+// Target (issue 29): at most 0.3 s a cell. With --slurm, a third column: the same plan
+// through the Slurm engine (--jobs 1: a task at a time), on the cluster SLURM_CONF names
+// (tests/slurm/cluster.sh starts one on this machine); its overhead takes in the
+// scheduler's latency.
 //
-//   bench_sweep [--work DIR] [--cells N] [--frames F]
+//   bench_sweep [--work DIR] [--cells N] [--frames F] [--slurm]
 //     --work    where the recording, the results and the sweeps go (default: under the build)
 //     --cells   cells per sweep (default 20)
 //     --frames  frames of the simulated recording (default 10)
+//     --slurm   also through the Slurm engine
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -49,8 +53,9 @@ std::string voxelSize(int i) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fs::path work = fs::path(LIDARLOC_BENCH_BINARY_DIR) / "bench_sweep";
+  fs::path work = fs::path(LIDARLOC_BENCH_BINARY_DIR) / "bench_sweep-work";
   int cells = 20, frames = 10;
+  bool slurm = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--work" && i + 1 < argc) {
@@ -59,8 +64,10 @@ int main(int argc, char** argv) {
       cells = std::max(1, std::atoi(argv[++i]));
     } else if (arg == "--frames" && i + 1 < argc) {
       frames = std::max(2, std::atoi(argv[++i]));
+    } else if (arg == "--slurm") {
+      slurm = true;
     } else {
-      std::fprintf(stderr, "usage: bench_sweep [--work DIR] [--cells N] [--frames F]\n");
+      std::fprintf(stderr, "usage: bench_sweep [--work DIR] [--cells N] [--frames F] [--slurm]\n");
       return 2;
     }
   }
@@ -77,7 +84,12 @@ int main(int argc, char** argv) {
     plan << "]}\n";
   }
 
-  std::printf("| run | cells | by hand [s] | sweep [s] | overhead per cell [s] |\n|---|---:|---:|---:|---:|\n");
+  if (slurm)
+    std::printf(
+        "| run | cells | by hand [s] | sweep [s] | overhead per cell [s] | Slurm sweep [s] | Slurm overhead "
+        "per cell [s] |\n|---|---:|---:|---:|---:|---:|---:|\n");
+  else
+    std::printf("| run | cells | by hand [s] | sweep [s] | overhead per cell [s] |\n|---|---:|---:|---:|---:|\n");
   double worst = 0;
   for (int round = 1; round <= 3; ++round) {
     std::fprintf(stderr, "bench_sweep: round %d of 3\n", round);
@@ -94,8 +106,16 @@ int main(int argc, char** argv) {
         secondsOf(kCli + " -q sweep " + quoted(work / "plan.yaml") + " --jobs 1 --out " + quoted(sweep));
     const double overhead = (swept - by_hand) / cells;
     worst = std::max(worst, overhead);
-    std::printf("| %d | %d | %.2f | %.2f | %.3f |\n", round, cells, by_hand, swept, overhead);
+    std::printf("| %d | %d | %.2f | %.2f | %.3f |", round, cells, by_hand, swept, overhead);
+    if (slurm) {
+      const double on_slurm =
+          secondsOf(kCli + " -q sweep " + quoted(work / "plan.yaml") + " --engine slurm --jobs 1 --out " +
+                    quoted(work / ("slurm-" + std::to_string(round))));
+      std::printf(" %.2f | %.3f |", on_slurm, (on_slurm - by_hand) / cells);
+    }
+    std::printf("\n");
   }
-  std::printf("\nWorst overhead per cell %.3f s (target: at most 0.3 s): %s\n", worst, worst <= 0.3 ? "met" : "MISSED");
+  std::printf("\nWorst overhead per cell of the local engine %.3f s (target: at most 0.3 s): %s\n", worst,
+              worst <= 0.3 ? "met" : "MISSED");
   return 0;
 }
