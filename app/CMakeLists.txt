@@ -29,6 +29,7 @@ target_link_libraries(lidarloc PRIVATE ${lidarloc_command_libraries})
 set_target_properties(lidarloc PROPERTIES LIDARLOC_WITHOUT_PCL ON)
 
 add_executable(lidarloc-full full_main.cpp cmd_demo.cpp cmd_render.cpp cmd_report.cpp figure_output.cpp
+  sweep/summary_figures.cpp
   ${lidarloc_command_sources})
 target_include_directories(lidarloc-full PRIVATE "${PROJECT_SOURCE_DIR}")
 # The headless renderer first: it makes this an OSMesa process (see viz/CMakeLists.txt).

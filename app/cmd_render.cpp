@@ -6,7 +6,10 @@
 
 #include "app/commands.h"
 #include "app/figure_output.h"
+#include "app/sweep/summary_figures.h"
 #include "pipeline/common/atomic_output.h"
+#include "pipeline/common/error.h"
+#include "pipeline/common/inputs.h"
 #include "pipeline/evaluation/evaluation.h"
 #include "pipeline/recording/recording.h"
 
@@ -20,8 +23,24 @@ void registerRenderCommand(CLI::App& app) {
                   "`lidarloc run` output folders, method folders, KITTI/TUM files or thesis pair folders (none: the "
                   "recording's reference figures only)");
   addFigureOptions(cmd, options, "figures");
-  cmd->callback([] {
+  // --gt is what every render but --sweep's needs.
+  cmd->get_option("--gt")->required(false);
+  static std::string sweep;
+  cmd->add_option("--sweep", sweep,
+                  "The figures of a `lidarloc sweep` folder over its finished cells (box plots, sensitivity curves, "
+                  "heat maps, the worst cell's path); takes no RESULTS and no --gt");
+  cmd->callback([&app] {
     const viz::ImageSize size = options.imageSize();
+    if (!sweep.empty()) {
+      if (!options.results.empty() || !options.ground_truth.empty())
+        throw Error("render --sweep takes no RESULTS and no --gt: the sweep's cells are its results");
+      AtomicDirectory out(options.out, OutputPolicy{"render", {}, options.force});
+      renderSweepFigures(normalizedOutputPath(sweep), out.path(), size, *app.get_subcommand("simulate"));
+      out.commit();
+      std::printf("%s\n", out.target().c_str());
+      return;
+    }
+    if (options.ground_truth.empty()) throw Error("render needs --gt RECORDING (or --sweep DIR)");
     AtomicDirectory out(options.out, options.outputPolicy("render"));
     std::vector<plots::FigureJob> jobs;
     std::optional<evaluation::Evaluation> evaluated;

@@ -9,35 +9,13 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
+#include "pipeline/common/text_lines.h"
 #include "pipeline/evaluation/metrics.h"
 #include "pipeline/evaluation/report.h"
 
 namespace lidarloc::plots {
 namespace fs = std::filesystem;
 namespace {
-
-std::string escapeHtml(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
 
 // **bold**, `code` and [text](link) within a line; the rest escaped.
 std::string inlineHtml(const std::string& text) {
@@ -51,10 +29,10 @@ std::string inlineHtml(const std::string& text) {
     } else if (text[i] == '`') {
       const std::size_t end = text.find('`', i + 1);
       if (end == std::string::npos) {
-        out += escapeHtml(text.substr(i));
+        out += htmlEscaped(text.substr(i));
         break;
       }
-      out += "<code>" + escapeHtml(text.substr(i + 1, end - i - 1)) + "</code>";
+      out += "<code>" + htmlEscaped(text.substr(i + 1, end - i - 1)) + "</code>";
       i = end + 1;
     } else if (text[i] == '[') {
       const std::size_t close = text.find("](", i);
@@ -64,11 +42,11 @@ std::string inlineHtml(const std::string& text) {
         ++i;
         continue;
       }
-      out += "<a href=\"" + escapeHtml(text.substr(close + 2, end - close - 2)) + "\">" +
+      out += "<a href=\"" + htmlEscaped(text.substr(close + 2, end - close - 2)) + "\">" +
              inlineHtml(text.substr(i + 1, close - i - 1)) + "</a>";
       i = end + 1;
     } else {
-      out += escapeHtml(std::string(1, text[i]));
+      out += htmlEscaped(std::string(1, text[i]));
       ++i;
     }
   }
@@ -118,8 +96,8 @@ std::string markdownToHtmlWith(const std::string& markdown, const std::map<std::
       const std::size_t mid = line.find("](");
       const std::string alt = line.substr(2, mid - 2), src = line.substr(mid + 2, line.size() - mid - 3);
       const auto it = images.find(src);
-      html +=
-          "<img src=\"" + (it != images.end() ? it->second : escapeHtml(src)) + "\" alt=\"" + escapeHtml(alt) + "\">\n";
+      html += "<img src=\"" + (it != images.end() ? it->second : htmlEscaped(src)) + "\" alt=\"" + htmlEscaped(alt) +
+              "\">\n";
     } else if (line.rfind("- ", 0) == 0) {
       flush();
       html += "<ul>\n";
@@ -293,7 +271,7 @@ ReportDocuments buildReport(const ReportInput& input) {
   ReportDocuments docs;
   docs.markdown = md;
   docs.html = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>lidarloc report: " +
-              escapeHtml(name) + "</title>\n" + kStyle + "</head>\n<body>\n" + markdownToHtmlWith(md, embedded) +
+              htmlEscaped(name) + "</title>\n" + kStyle + "</head>\n<body>\n" + markdownToHtmlWith(md, embedded) +
               "</body>\n</html>\n";
   return docs;
 }

@@ -5,10 +5,12 @@
 #include <limits>
 #include <cstdlib>
 #include <memory>
+#include <tuple>
 
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "plots/figures.h"
+#include "plots/sweep_figures.h"
 #include "tests/test_support.h"
 #include "viz/offscreen.h"
 #include "viz/palette.h"
@@ -369,6 +371,68 @@ TEST_F(Figures, MethodComparisonBars) {
       EXPECT_TRUE(colorNear(image, above, {1, 1, 1}, 0, 0.05f)) << panel << " " << m;
     }
   }
+}
+
+// A sweep where one parameter set diverged (ATE 40-60 m) beside two that work (1-3 cm):
+// the ATE axis turns logarithmic, and the two working boxes lie far apart.
+std::vector<plots::SweepCell> sweepWithADivergedSet() {
+  std::vector<plots::SweepCell> cells;
+  auto add = [&](const std::string& method, double voxel, double ate, double hz) {
+    plots::SweepCell c;
+    c.method = method;
+    c.parameter_set = method == "lidarloc" ? "voxel_size=" + std::to_string(voxel).substr(0, 3) : "defaults";
+    if (method == "lidarloc") c.parameters = {{"voxel_size", voxel}, {"max_range", voxel > 1.2 ? 60.0 : 100.0}};
+    c.ok = true;
+    c.ate_rmse_m = ate;
+    c.drift_t_percent = std::nan("");
+    c.hz = hz;
+    cells.push_back(c);
+  };
+  for (double ate : {0.010, 0.012, 0.014}) add("lidarloc", 1.0, ate, 40);
+  for (double ate : {0.020, 0.024, 0.028}) add("lidarloc", 1.5, ate, 60);
+  for (double ate : {40.0, 50.0, 60.0}) add("pcl-gicp", 0, ate, 8);
+  return cells;
+}
+
+TEST_F(Figures, SweepBoxPlotsStayReadableWhenOneSetDiverges) {
+  const auto cells = sweepWithADivergedSet();
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::sweepBoxFigure(cells, "synthetic"), "sweep_box", layout);
+  expectNotBlank(image);
+  ASSERT_EQ(layout.panels.size(), 2u);  // ATE and rate: no drift in these cells
+  const viz::PlotArea& ate = *layout.panels[0].plot;
+  const Color lidarloc = viz::methodColor(0), gicp = viz::methodColor(1);
+  // Each median where the log axis puts it, in its method's colour.
+  const std::vector<std::pair<double, double>> medians = {{0, 0.012}, {1, 0.024}, {2, 50}};
+  for (std::size_t i = 0; i < medians.size(); ++i)
+    EXPECT_TRUE(
+        colorNear(image, ate.toPixel(medians[i].first, std::log10(medians[i].second)), i < 2 ? lidarloc : gicp, 2))
+        << i;
+  const double apart = ate.toPixel(0, std::log10(0.012)).y() - ate.toPixel(1, std::log10(0.024)).y();
+  EXPECT_GT(apart, 15) << "the working sets' medians lie " << apart << " px apart";
+}
+
+TEST_F(Figures, SweepSensitivityAndHeatMap) {
+  const auto cells = sweepWithADivergedSet();
+  FigureLayout layout;
+  const Image curves =
+      renderAndRead(plots::sweepSensitivityFigure(cells, "voxel_size", "synthetic"), "sweep_sensitivity", layout);
+  ASSERT_GE(layout.panels.size(), 1u);
+  const viz::PlotArea& ate = *layout.panels[0].plot;
+  // The median and the 10th and 90th percentiles of each voxel size.
+  for (const auto& [voxel, median, p10, p90] : std::vector<std::tuple<double, double, double, double>>{
+           {1.0, 0.012, 0.0104, 0.0136}, {1.5, 0.024, 0.0208, 0.0272}})
+    for (double v : {median, p10, p90})
+      EXPECT_TRUE(colorNear(curves, ate.toPixel(voxel, v), viz::methodColor(0), 3)) << voxel << " " << v;
+
+  // Two parameters varied: a square per pair, coloured on the scale from the lowest
+  // median (viridis' dark end) to the highest (its yellow end).
+  const Image heat = renderAndRead(plots::sweepHeatMapFigure(cells, "lidarloc", "max_range", "voxel_size", "synthetic"),
+                                   "sweep_heat_map", layout);
+  const viz::PlotArea& grid = *layout.panels[0].plot;
+  EXPECT_TRUE(colorNear(heat, grid.toPixel(1, 0), viz::mapColor(viz::ColorMap::Viridis, 0), 2));
+  EXPECT_TRUE(colorNear(heat, grid.toPixel(0, 1), viz::mapColor(viz::ColorMap::Viridis, 1), 2));
+  EXPECT_TRUE(colorNear(heat, grid.toPixel(0.1, 0.1), {1, 1, 1}, 0, 0.02f));  // no cell of max_range 60, voxel 1.0
 }
 
 TEST_F(Figures, EmptyGridCellsAreWhite) {

@@ -88,6 +88,15 @@ TEST(SweepPlan, ExpandsRecordingsAndParameterGrids) {
   EXPECT_EQ(grid.parameter_names, (std::vector<std::string>{"max_range", "resolution", "step_size", "voxel_size"}));
 }
 
+// The README's example plan reads as it says: 3 recordings, 5 parameter sets.
+TEST(SweepPlan, TheReadmeExampleReads) {
+  const Plan plan = readPlan(fs::path(LIDARLOC_TEST_SOURCE_DIR) / "../assets/sweeps/example.yaml", vocabulary());
+  EXPECT_EQ(plan.recordings.size(), 3u);
+  EXPECT_EQ(plan.methods.size(), 5u);
+  EXPECT_EQ(plan.recordings[2].path.filename(), "mulran-kaist03");
+  EXPECT_EQ(cellsOf(plan).size(), 15u);
+}
+
 TEST(SweepPlan, NamesEveryWrongKeyAndValue) {
   const fs::path dir = test::scratchDir();
   const std::string methods = "methods: {lidarloc: {}}\n";
@@ -252,6 +261,17 @@ TEST(SweepCli, RunsEveryCellResumesAndKeepsAFailingCellAlone) {
     } else {
       EXPECT_NE(record["error"].get<std::string>().find("range limits"), std::string::npos) << record.dump();
     }
+  }
+
+  // The summary's page links every cell's own files, and shows the figures.
+  const std::string index = test::readText(out / "summary" / "index.html");
+  for (const auto& [cell, s] : status) {
+    EXPECT_NE(index.find("../cells/" + cell + "/cell.json"), std::string::npos) << cell;
+    EXPECT_EQ(index.find("../cells/" + cell + "/eval/metrics.md") != std::string::npos, s == "ok") << cell;
+  }
+  for (const char* figure : {"box_plots.png", "sensitivity_max_range.png", "worst_path.png"}) {
+    EXPECT_TRUE(fs::exists(out / "summary" / "figures" / figure)) << figure;
+    EXPECT_NE(index.find(std::string("figures/") + figure), std::string::npos) << figure;
   }
 
   // Again: the finished cells are kept as they are, the failed ones run again.

@@ -157,6 +157,9 @@ TEST(SlurmSweep, CellsEqualTheLocalEnginesInChunkedTasks) {
   EXPECT_EQ(cellsWithoutTimes(dir / "slurm"), local);
   EXPECT_EQ(test::readText(dir / "slurm" / "summary" / "table.md").substr(0, 200),
             test::readText(dir / "local" / "summary" / "table.md").substr(0, 200));
+  EXPECT_TRUE(fs::exists(dir / "slurm" / "summary" / "figures" / "box_plots.png"));
+  EXPECT_NE(test::readText(dir / "slurm" / "summary" / "index.html").find("figures/sensitivity_voxel_size.png"),
+            std::string::npos);
   // Each drive made once, by the drives' array; the summary by its own job as well.
   EXPECT_EQ(std::distance(fs::directory_iterator(dir / "slurm" / "recordings"), fs::directory_iterator{}), 2);
   const json jobs = readJsonFile(dir / "slurm" / "slurm" / "jobs.json");

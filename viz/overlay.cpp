@@ -92,7 +92,11 @@ class OverlayItem : public vtkContextItem {
         painter->GetPen()->SetColorF(p.color.r, p.color.g, p.color.b);
         painter->GetPen()->SetOpacity(255);
         painter->GetPen()->SetWidth(p.marker_size);
-        painter->DrawMarkers(vtkMarker(p.marker), false, p.xy.data(), n);
+        // Markers coloured by value (a heat map's cells) take the points' colours too.
+        if (p.rgba.size() == p.xy.size() * 2)
+          painter->DrawMarkers(vtkMarker(p.marker), false, p.xy.data(), n, p.rgba.data(), 4);
+        else
+          painter->DrawMarkers(vtkMarker(p.marker), false, p.xy.data(), n);
       }
     }
     if (overlay.clip) painter->GetDevice()->EnableClipping(false);

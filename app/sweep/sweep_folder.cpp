@@ -294,7 +294,24 @@ void collect(const SweepFolder& folder, const ExpandedPlan& plan) {
     rows.push_back(std::move(row));
   }
   AtomicDirectory summary(folder.dir() / "summary", folder.policy());
-  writeSummaryTables(summary.path(), plan.plan, rows);
+  std::vector<SummaryFigure> figures;
+  std::string figures_note = "No cell has finished with metrics yet: no figures.";
+  if (ok > 0) {
+    // The figures need the rendering layer: lidarloc-full's `render --sweep`.
+    const fs::path log = summary.path() / "figures.log";
+    if (runCommand({"render", "--sweep", folder.dir().string(), "--out", (summary.path() / "figures").string()}, log) ==
+        0) {
+      for (const json& f : readSweepFile(summary.path() / "figures" / "figures.json"))
+        figures.push_back({f.at("file").get<std::string>(), f.at("caption").get<std::string>()});
+      figures_note.clear();
+      fs::remove(log);
+    } else {
+      throwIfInterrupted();
+      figures_note = "The figures could not be rendered: " + lastLine(log) + " (see figures.log).";
+      std::fprintf(stderr, "sweep: warning: %s\n", figures_note.c_str());
+    }
+  }
+  writeSummaryTables(summary.path(), plan.plan, rows, figures, figures_note);
   summary.commit();
   std::printf("%zu cells: %zu ok, %zu failed, %zu not run; summary in %s\n", rows.size(), ok, failed,
               rows.size() - ok - failed, (folder.dir() / "summary").c_str());

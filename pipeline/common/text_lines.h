@@ -19,6 +19,8 @@ std::vector<double> parseNumbers(std::string_view line, std::size_t expected, co
 // A field of a CSV line: quoted (quotes doubled) where it holds a comma, a quote or a
 // line break.
 std::string csvField(const std::string& text);
+// Text for HTML: & < > and " as entities.
+std::string htmlEscaped(const std::string& text);
 
 // Calls fn(line, line_number) for each line of the text file (at most max_bytes; `what`
 // names its kind) that is neither blank nor a comment (#). An std::invalid_argument

@@ -241,11 +241,13 @@ std::vector<std::size_t> bestGroups(const std::vector<Group>& groups) {
   return best;
 }
 
-// table.csv, table.md and table.tex of the groups, the best of each column in bold.
-void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) {
+// table.csv, table.md and table.tex of the groups, the best of each column in bold;
+// returns the same table in HTML, for index.html.
+std::string writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) {
   const std::vector<std::size_t> best = bestGroups(groups);
   const std::size_t metric_count = std::size(kMetricColumns);
-  std::ostringstream csv, md, tex;
+  std::ostringstream csv, md, tex, html;
+  html << "<table>\n<tr><th>method</th><th>parameters</th><th>ok</th>";
   csv << "method,parameters,cells,ok";
   md << "| method | parameters | ok |";
   std::string md_rule = "|---|---|---:|";
@@ -257,7 +259,9 @@ void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) 
     md << " " << column.heading << " |";
     md_rule += "---:|";
     tex << " & " << texEscaped(column.heading);
+    html << "<th>" << htmlEscaped(column.heading) << "</th>";
   }
+  html << "</tr>\n";
   csv << "\n";
   md << "\n" << md_rule << "\n";
   tex << " \\\\\n\\midrule\n";
@@ -268,6 +272,8 @@ void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) 
     csv << csvField(group.method->name) << "," << csvField(parameters) << "," << group.cells << "," << group.ok;
     md << "| " << group.method->name << " | " << parameters << " | " << ok << " |";
     tex << texEscaped(group.method->name) << " & " << texEscaped(parameters) << " & " << ok;
+    html << "<tr><td>" << htmlEscaped(group.method->name) << "</td><td>" << htmlEscaped(parameters) << "</td><td>" << ok
+         << "</td>";
     for (std::size_t k = 0; k < metric_count; ++k) {
       const Statistics& s = group.statistics[k];
       csv << "," << number(s.mean) << "," << number(s.std) << "," << number(s.median) << "," << number(s.worst);
@@ -278,7 +284,9 @@ void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) 
       md << " " << (bold ? "**" + summary + "**" : summary) << " |";
       const std::string cell = s.count ? "$" + number(s.mean) + " \\pm " + number(s.std) + "$" : "--";
       tex << " & " << (bold ? "\\textbf{" + cell + "}" : cell);
+      html << "<td>" << (bold ? "<b>" + htmlEscaped(summary) + "</b>" : htmlEscaped(summary)) << "</td>";
     }
+    html << "</tr>\n";
     csv << "\n";
     md << "\n";
     tex << " \\\\\n";
@@ -289,13 +297,66 @@ void writeGroupTables(const fs::path& folder, const std::vector<Group>& groups) 
   writeFileAtomically(folder / "table.csv", csv.str());
   writeFileAtomically(folder / "table.md", md.str());
   writeFileAtomically(folder / "table.tex", tex.str());
+  html << "</table>\n";
+  return html.str();
+}
+
+// index.html: the counts, the group table, the figures and every cell with links to its
+// own files (the summary folder sits beside cells/).
+std::string summaryIndex(const fs::path& cells_dir, const Plan& plan, const std::vector<SummaryRow>& rows,
+                         const std::string& group_table, const std::vector<SummaryFigure>& figures,
+                         const std::string& figures_note) {
+  std::size_t ok = 0, failed = 0;
+  for (const SummaryRow& row : rows)
+    if (row.record) (row.record->ok ? ok : failed)++;
+  std::ostringstream html;
+  html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>lidarloc sweep</title>\n<style>"
+          "body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;margin:1em 0}"
+          "td,th{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}img{max-width:100%}"
+          ".failed{color:#a00}</style></head><body>\n<h1>lidarloc sweep</h1>\n<p>"
+       << rows.size() << " cells: " << ok << " ok, " << failed << " failed, " << rows.size() - ok - failed
+       << " not run. Tables: <a href=\"cells.csv\">cells.csv</a>, <a href=\"table.csv\">table.csv</a>, <a "
+          "href=\"table.md\">table.md</a>, <a href=\"table.tex\">table.tex</a>.</p>\n<h2>Per method and parameter "
+          "set</h2>\n"
+       << group_table
+       << "<p>Mean ± standard deviation (median, worst) over the recordings and seeds of each row; the best mean of "
+          "each column in bold.</p>\n<h2>Figures</h2>\n";
+  if (!figures_note.empty()) html << "<p>" << htmlEscaped(figures_note) << "</p>\n";
+  for (const SummaryFigure& f : figures)
+    html << "<figure><img src=\"figures/" << htmlEscaped(f.file) << "\" alt=\"" << htmlEscaped(f.file)
+         << "\"><figcaption>" << htmlEscaped(f.caption) << "</figcaption></figure>\n";
+  html << "<h2>Cells</h2>\n<table>\n<tr><th>cell</th><th>recording</th><th>method</th><th>parameters</th>"
+          "<th>status</th><th>ATE RMSE [m]</th><th>error</th></tr>\n";
+  for (const SummaryRow& row : rows) {
+    const std::string cell = "../cells/" + row.id + "/";
+    html << "<tr><td>";
+    if (row.record) {
+      html << "<a href=\"" << cell << "cell.json\">" << row.id << "</a>";
+      if (row.record->ok) html << " <a href=\"" << cell << "eval/metrics.md\">metrics</a>";
+      if (fs::exists(cells_dir / row.id / "log.txt")) html << " <a href=\"" << cell << "log.txt\">log</a>";
+    } else {
+      html << row.id;
+    }
+    const std::string status = !row.record ? "not run" : row.record->ok ? "ok" : "failed";
+    html << "</td><td>" << htmlEscaped(row.recording->label) << "</td><td>" << htmlEscaped(row.method->name)
+         << "</td><td>" << htmlEscaped(parametersText(row.method->parameters)) << "</td><td"
+         << (status == "failed" ? " class=\"failed\"" : "") << ">" << status << "</td><td>"
+         << (row.record && row.record->ok ? number(row.record->metrics.ate_rmse_m) : "") << "</td><td>"
+         << htmlEscaped(row.record ? row.record->error : "") << "</td></tr>\n";
+  }
+  html << "</table>\n<p>Plan: " << plan.recordings.size() << " recordings, " << plan.methods.size()
+       << " parameter sets, eval --align " << htmlEscaped(plan.eval.align) << ".</p>\n</body></html>\n";
+  return html.str();
 }
 
 }  // namespace
 
-void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows) {
+void writeSummaryTables(const fs::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows,
+                        const std::vector<SummaryFigure>& figures, const std::string& figures_note) {
   writeFileAtomically(folder / "cells.csv", cellsCsv(plan, rows));
-  writeGroupTables(folder, groupsOf(plan, rows));
+  const std::string group_table = writeGroupTables(folder, groupsOf(plan, rows));
+  writeFileAtomically(folder / "index.html",
+                      summaryIndex(folder.parent_path() / "cells", plan, rows, group_table, figures, figures_note));
 }
 
 }  // namespace lidarloc::sweep

@@ -51,9 +51,17 @@ struct SummaryRow {
   std::string id;
   std::optional<CellRecord> record;  // none: not run (or killed before it finished)
 };
+// A figure of the summary, in its figures/ folder.
+struct SummaryFigure {
+  std::string file;
+  std::string caption;
+};
 // Writes cells.csv, table.csv, table.md and table.tex into `folder` (which exists):
 // one row per cell, and per method and parameter set the mean ± std, median and worst
-// of each metric over the recordings, the best in bold.
-void writeSummaryTables(const std::filesystem::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows);
+// of each metric over the recordings, the best in bold; and index.html: the counts,
+// that table, the figures (figures_note says why there are none) and every cell, linked
+// to its own files in ../cells/.
+void writeSummaryTables(const std::filesystem::path& folder, const Plan& plan, const std::vector<SummaryRow>& rows,
+                        const std::vector<SummaryFigure>& figures = {}, const std::string& figures_note = {});
 
 }  // namespace lidarloc::sweep
