@@ -94,7 +94,7 @@ class LocalEngine {
   LocalEngine(const SweepFolder& folder, const ExpandedPlan& plan, const CLI::App& simulate, unsigned jobs)
       : folder_(folder), plan_(plan), commands_(folder, plan, simulate), jobs_(jobs) {}
 
-  // Makes the simulated drives the pending cells need, then runs the cells.
+  // Makes the simulated drives and the maps the pending cells need, then runs the cells.
   void run(const std::vector<std::size_t>& pending) {
     std::vector<std::size_t> drives;
     for (std::size_t c : pending) {
@@ -106,6 +106,20 @@ class LocalEngine {
       Progress progress("sweep: simulating", drives.size(), "drives");
       runInParallel(drives.size(), jobs_, [&](std::size_t i) {
         commands_.simulateDrive(drives[i]);
+        progress.advance();
+      });
+    }
+    std::vector<MapSpec> maps;
+    for (std::size_t c : pending) {
+      const auto map = commands_.mapOf(c);
+      if (map && commands_.mapMissing(*map) &&
+          std::none_of(maps.begin(), maps.end(), [&](const MapSpec& m) { return m.id == map->id; }))
+        maps.push_back(*map);
+    }
+    if (!maps.empty()) {
+      Progress progress("sweep: surveying", maps.size(), "maps");
+      runInParallel(maps.size(), jobs_, [&](std::size_t i) {
+        commands_.buildMap(maps[i]);
         progress.advance();
       });
     }
@@ -179,7 +193,7 @@ void runSweep(const SweepOptions& o, const CLI::App& simulate) {
                  plan.cells.size() - pending.size(), pending.size());
   if (o.engine == "slurm") {
     if (!Progress::quiet()) std::fprintf(stderr, " on Slurm\n");
-    slurm_engine::runOnSlurm(folder, plan, pending, {o.slurm_options, o.jobs, !o.no_wait});
+    slurm_engine::runOnSlurm(folder, plan, pending, simulate, {o.slurm_options, o.jobs, !o.no_wait});
     return;
   }
   const unsigned jobs = o.jobs ? o.jobs : defaultJobs();

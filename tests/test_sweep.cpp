@@ -88,6 +88,23 @@ TEST(SweepPlan, ExpandsRecordingsAndParameterGrids) {
   EXPECT_EQ(grid.parameter_names, (std::vector<std::string>{"max_range", "resolution", "step_size", "voxel_size"}));
 }
 
+// Localization sets are cells of the simulated drives only, beside the methods.
+TEST(SweepPlan, LocalizationSetsGoWithTheSimulatedDrives) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "plan.yaml",
+            "recordings: [{path: a}, {simulate: {town: suburb, seed: [1, 2]}}]\n"
+            "methods: {lidarloc: {}}\nlocalization: {init: [gt, global], map_voxel: 0.5}\n");
+  const Plan plan = readPlan(dir / "plan.yaml", vocabulary());
+  ASSERT_EQ(plan.methods.size(), 3u);
+  EXPECT_EQ(plan.methods[1].name, kLocalizeMethod);
+  EXPECT_EQ(plan.methods[2].parameters, json({{"init", "global"}, {"map_voxel", 0.5}}));
+  EXPECT_EQ(plan.parameter_names, (std::vector<std::string>{"init", "map_voxel"}));
+  const std::vector<Cell> cells = cellsOf(plan);
+  ASSERT_EQ(cells.size(), 7u);  // the path: lidarloc alone; each drive: lidarloc and two localizations
+  EXPECT_EQ(cells[0].recording, 0u);
+  EXPECT_EQ(cells[1].recording, 1u);
+}
+
 // The README's example plan reads as it says: 3 recordings, 5 parameter sets.
 TEST(SweepPlan, TheReadmeExampleReads) {
   const Plan plan = readPlan(fs::path(LIDARLOC_TEST_SOURCE_DIR) / "../assets/sweeps/example.yaml", vocabulary());
@@ -102,9 +119,10 @@ TEST(SweepPlan, NamesEveryWrongKeyAndValue) {
   const std::string methods = "methods: {lidarloc: {}}\n";
   const std::string recordings = "recordings: [{path: a}]\n";
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
-      {"recording: [{path: a}]\n" + methods, {"recording: unknown key", "known: recordings, methods, eval"}},
+      {"recording: [{path: a}]\n" + methods,
+       {"recording: unknown key", "known: recordings, methods, localization, eval"}},
       {methods, {"recordings: missing"}},
-      {recordings, {"methods: missing"}},
+      {"recordings: [{path: a}]\n", {"methods: missing", "or localization"}},
       {"recordings: []\n" + methods, {"recordings: expected a list"}},
       {"recordings: [{path: a, simulate: {}}]\n" + methods, {"recordings[0]: expected {path"}},
       {"recordings: [{simulate: {colour: red}}]\n" + methods,
@@ -119,6 +137,10 @@ TEST(SweepPlan, NamesEveryWrongKeyAndValue) {
       {recordings + "methods: {lidarloc: 3}\n", {"methods.lidarloc: expected"}},
       {recordings + "methods: {lidarloc: [{voxel_size: [1, 2]}]}\n", {"methods.lidarloc[0].voxel_size"}},
       {recordings + methods + "eval: {alignment: se3}\n", {"eval.alignment: unknown key", "known: align, segments"}},
+      {recordings + methods + "localization: {init: gt}\n", {"localization: localizes simulated drives only"}},
+      {"recordings: [{simulate: {}}]\nlocalization: {map_voxel: -1}\n", {"localization.map_voxel", "above 0"}},
+      {"recordings: [{simulate: {}}]\nlocalization: {init: [1]}\n", {"localization.init", "gt, global"}},
+      {"recordings: [{simulate: {}}]\nlocalization: {reach: 3}\n", {"localization", "reach"}},
       {recordings + methods + "eval: {align: affine}\n", {"eval.align", "none, origin, se3 or sim3"}},
       {recordings + methods + "eval: {segments: [10, -5]}\n", {"eval.segments", "above 0"}},
   };
@@ -301,6 +323,28 @@ TEST(SweepCli, RunsEveryCellResumesAndKeepsAFailingCellAlone) {
   ASSERT_EQ(test::runCli("sweep --collect " + out.string(), dir / "collect"), 0) << test::readText(dir / "collect.err");
   EXPECT_EQ(test::readText(out / "summary" / "cells.csv"), resumed_csv);
   EXPECT_NE(test::readText(out / "summary" / "table.md").find("max_range=1 "), std::string::npos);
+}
+
+// Localization cells: one survey map of the town for both drives, localize from the
+// ground-truth start, evaluated in the map's frame.
+TEST(SweepCli, LocalizesEachDriveInOneMapOfItsTown) {
+  const fs::path dir = test::scratchDir();
+  writeText(dir / "plan.yaml",
+            "recordings:\n  - simulate: {town: suburb, lidar: vlp16, frames: 6, seed: [1, 2]}\n"
+            "localization: {init: gt}\n");
+  const fs::path out = dir / "sweep";
+  ASSERT_EQ(test::runCli("sweep " + (dir / "plan.yaml").string() + " --out " + out.string(), dir / "sweep"), 0)
+      << test::readText(dir / "sweep.err");
+  EXPECT_EQ(std::distance(fs::directory_iterator(out / "maps"), fs::directory_iterator{}), 1);
+  const std::map<std::string, std::string> status = rowByCell(out / "summary" / "cells.csv", 5);
+  const std::map<std::string, std::string> ate = rowByCell(out / "summary" / "cells.csv", 7);
+  ASSERT_EQ(status.size(), 2u);
+  for (const auto& [cell, s] : status) {
+    EXPECT_EQ(s, "ok") << cell;
+    EXPECT_LT(std::stod(ate.at(cell)), 0.2) << cell;
+    EXPECT_TRUE(fs::exists(out / "cells" / cell / "results" / "localize"));
+    EXPECT_NE(test::readText(out / "cells" / cell / "log.txt").find("ATE RMSE (none)"), std::string::npos);
+  }
 }
 
 // The metrics of every cell (ATE and RPE, bit for bit as printed), by cell.

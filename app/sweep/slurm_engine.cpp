@@ -377,26 +377,37 @@ void refuseWhileJobsLive(const SweepFolder& folder) {
 }
 
 void runOnSlurm(SweepFolder& folder, const ExpandedPlan& plan, const std::vector<std::size_t>& pending,
-                const SlurmOptions& options) {
+                const CLI::App& simulate, const SlurmOptions& options) {
   if (pending.empty()) {
     collect(folder, plan);
     return;
   }
   warnIfFolderIsLocal(folder.dir());
   fs::create_directories(folder.slurm());
-  std::vector<std::size_t> drives;
+  const CellCommands commands(folder, plan, simulate);
+  // What the cells need first: the simulated drives and the maps not made yet.
+  std::vector<json> prerequisites;
   for (std::size_t c : pending) {
     const std::size_t r = plan.cells[c].recording;
-    if (driveMissing(folder, plan, r) && std::find(drives.begin(), drives.end(), r) == drives.end())
-      drives.push_back(r);
+    const json drive = {{"recording", r}, {"id", plan.recording_ids[r]}};
+    if (driveMissing(folder, plan, r) &&
+        std::find(prerequisites.begin(), prerequisites.end(), drive) == prerequisites.end())
+      prerequisites.push_back(drive);
+    const auto map = commands.mapOf(c);
+    const json survey = map ? json{{"map", map->id}, {"identity", map->identity}} : json();
+    if (map && commands.mapMissing(*map) &&
+        std::find(prerequisites.begin(), prerequisites.end(), survey) == prerequisites.end())
+      prerequisites.push_back(survey);
   }
+  std::vector<std::size_t> prerequisite_indices(prerequisites.size());
+  for (std::size_t i = 0; i < prerequisites.size(); ++i) prerequisite_indices[i] = i;
   const std::size_t max_tasks = maxArraySize();
-  const auto drive_tasks = chunks(drives, max_tasks);
+  const auto drive_tasks = chunks(prerequisite_indices, max_tasks);
   const auto cell_tasks = chunks(pending, max_tasks);
   json submission = {{"drives", json::array()}, {"cells", json::array()}};
   for (const auto& task : drive_tasks) {
     json entries = json::array();
-    for (std::size_t r : task) entries.push_back({{"recording", r}, {"id", plan.recording_ids[r]}});
+    for (std::size_t i : task) entries.push_back(prerequisites[i]);
     submission["drives"].push_back(entries);
   }
   for (const auto& task : cell_tasks) {
@@ -429,7 +440,7 @@ void runOnSlurm(SweepFolder& folder, const ExpandedPlan& plan, const std::vector
     std::fprintf(stderr, "sweep: submitted %zu cells in %zu tasks (Slurm job %s)", pending.size(), cell_tasks.size(),
                  jobs["cells"].get<std::string>().c_str());
     if (jobs.contains("drives"))
-      std::fprintf(stderr, " after %zu simulated drives (job %s)", drives.size(),
+      std::fprintf(stderr, " after %zu simulated drives and maps (job %s)", prerequisites.size(),
                    jobs["drives"].get<std::string>().c_str());
     std::fprintf(stderr, ", then the summary (job %s)\n", jobs["collect"].get<std::string>().c_str());
   }
@@ -475,19 +486,24 @@ void runSlurmTask(const std::string& kind, const fs::path& dir, const CLI::App& 
   if (index >= tasks.size()) throw Error("the sweep's submission has no drives task " + std::to_string(index));
   std::size_t failed = 0;
   for (const json& entry : tasks[index]) {
-    const std::size_t r = entry.at("recording").get<std::size_t>();
-    if (r >= plan.recording_ids.size() || plan.recording_ids[r] != entry.at("id").get<std::string>())
-      throw Error("the plan's recordings changed since it was submitted: run the sweep again");
     try {
-      if (driveMissing(folder, plan, r)) commands.simulateDrive(r);
+      if (entry.contains("map")) {
+        const MapSpec map{entry.at("map").get<std::string>(), entry.at("identity")};
+        if (commands.mapMissing(map)) commands.buildMap(map);
+      } else {
+        const std::size_t r = entry.at("recording").get<std::size_t>();
+        if (r >= plan.recording_ids.size() || plan.recording_ids[r] != entry.at("id").get<std::string>())
+          throw Error("the plan's recordings changed since it was submitted: run the sweep again");
+        if (driveMissing(folder, plan, r)) commands.simulateDrive(r);
+      }
     } catch (const InputError& e) {
-      // The cells that need it say so; the other drives of the task are still made.
+      // The cells that need it say so; the rest of the task is still made.
       std::fprintf(stderr, "sweep: %s\n", e.what());
       ++failed;
     }
     throwIfInterrupted();
   }
-  if (failed) throw Error(std::to_string(failed) + " of the task's simulated drives failed");
+  if (failed) throw Error(std::to_string(failed) + " of the task's simulated drives and maps failed");
 }
 
 }  // namespace lidarloc::app::slurm_engine

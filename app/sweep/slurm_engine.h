@@ -1,7 +1,8 @@
 #pragma once
 // The Slurm engine of `lidarloc sweep --engine slurm`: the pending cells as one job array
 // (a task per cell, or per chunk of cells where the plan is larger than the cluster's
-// MaxArraySize), the simulated drives as an array before it, and an aggregation job
+// MaxArraySize), the simulated drives and the localization cells' maps as an array before
+// it, and an aggregation job
 // after it; then it waits and shows progress (or returns at once with --no-wait). The
 // jobs run `lidarloc sweep --slurm-task KIND --out DIR` on the nodes. See docs/sweep.md.
 #include <CLI/CLI.hpp>
@@ -23,10 +24,10 @@ struct SlurmOptions {
 // queued or running: they write into it.
 void refuseWhileJobsLive(const sweep_folder::SweepFolder& folder);
 
-// Submits the pending cells (and the drives they need) and, unless --no-wait, waits
-// for the jobs and writes the summary.
+// Submits the pending cells (and the drives and maps they need) and, unless --no-wait,
+// waits for the jobs and writes the summary.
 void runOnSlurm(sweep_folder::SweepFolder& folder, const sweep_folder::ExpandedPlan& plan,
-                const std::vector<std::size_t>& pending, const SlurmOptions& options);
+                const std::vector<std::size_t>& pending, const CLI::App& simulate, const SlurmOptions& options);
 
 // What a job of the sweep runs on a node: "drives" and "cells" (the array task
 // $SLURM_ARRAY_TASK_ID), or "collect" (records the cells their tasks left unfinished, and

@@ -38,7 +38,7 @@ bool isSweepFolder(const fs::path& dir) {
 }
 
 // The sweep's own names in its folder: never written over in a folder of someone else's.
-constexpr const char* kSweepEntries[] = {kPlanFile, kLockFile, "cells", "recordings", "summary", kSlurmFolder};
+constexpr const char* kSweepEntries[] = {kPlanFile, kLockFile, "cells", "recordings", "maps", "summary", kSlurmFolder};
 
 // simulate's option for a plan key: --key, or with '_' as '-'.
 std::string simulateFlag(const CLI::App& simulate, const std::string& key) {
@@ -229,10 +229,63 @@ void CellCommands::simulateDrive(std::size_t r) const {
   fs::remove(log);
 }
 
+std::optional<MapSpec> CellCommands::mapOf(std::size_t c) const {
+  const Cell& cell = plan_.cells[c];
+  const PlanMethod& method = plan_.plan.methods[cell.method];
+  if (method.name != kLocalizeMethod) return std::nullopt;
+  const json& drive = plan_.plan.recordings[cell.recording].simulate;
+  json identity = {
+      {"town", drive.contains("town") ? drive["town"] : json(simulate_.get_option("--town")->get_default_str())},
+      {"town_seed", drive.value("town_seed", json(nullptr))},
+      {"voxel", method.parameters.value(kLocalizeMapVoxel, json(nullptr))}};
+  return MapSpec{hashOf(identity), identity};
+}
+
+void CellCommands::buildMap(const MapSpec& map) const {
+  const fs::path target = folder_.map(map.id);
+  fs::create_directories(target.parent_path());
+  const fs::path log = target.parent_path() / (map.id + ".log");
+  fs::remove(log);
+  std::vector<std::string> args = {"map", "--town", valueText(map.identity["town"]), "--out", target.string()};
+  if (!map.identity["town_seed"].is_null())
+    args.insert(args.end(), {"--town-seed", valueText(map.identity["town_seed"])});
+  if (!map.identity["voxel"].is_null()) args.insert(args.end(), {"--voxel", valueText(map.identity["voxel"])});
+  if (runCommand(args, log) != 0) {
+    throwIfInterrupted();
+    throw InputError(log, "surveying the map of " + valueText(map.identity["town"]) + " failed: " + lastLine(log));
+  }
+  fs::remove(log);
+}
+
+namespace {
+
+// The command of a cell: `run` with the method's parameters, or `localize` in its map.
+std::vector<std::string> cellCommand(const PlanMethod& method, const fs::path& recording, const fs::path& results,
+                                     const fs::path& map) {
+  const bool localize = method.name == kLocalizeMethod;
+  std::vector<std::string> args =
+      localize
+          ? std::vector<std::string>{"localize", recording.string(), "--map", map.string(), "--out", results.string()}
+          : std::vector<std::string>{"run", recording.string(), "--method", method.name, "--out", results.string()};
+  for (const auto& [name, value] : method.parameters.items()) {
+    if (localize && name == kLocalizeMapVoxel) continue;
+    if (localize && name == kLocalizeInit) {
+      args.insert(args.end(), {"--init", valueText(value)});
+      continue;
+    }
+    args.push_back("--set");
+    args.push_back(method.name + "." + name + "=" + valueText(value));
+  }
+  return args;
+}
+
+}  // namespace
+
 std::optional<CellRecord> CellCommands::runCell(std::size_t c) const {
   const Cell& cell = plan_.cells[c];
   const PlanMethod& method = plan_.plan.methods[cell.method];
   const fs::path recording = recordingPath(cell.recording);
+  const std::optional<MapSpec> map = mapOf(c);
   fs::create_directories(folder_.cell(plan_.cell_ids[c]).parent_path());
   AtomicDirectory out(folder_.cell(plan_.cell_ids[c]), folder_.policy());
   const fs::path log = out.path() / "log.txt";
@@ -247,15 +300,19 @@ std::optional<CellRecord> CellCommands::runCell(std::size_t c) const {
     writeCellRecord(out, record);
     return record;
   }
-  std::vector<std::string> run = {
-      "run", recording.string(), "--method", method.name, "--out", (out.path() / "results").string()};
-  for (const auto& [name, value] : method.parameters.items()) {
-    run.push_back("--set");
-    run.push_back(method.name + "." + name + "=" + valueText(value));
+  if (map && mapMissing(*map)) {
+    const fs::path map_log = folder_.map(map->id).parent_path() / (map->id + ".log");
+    record.error =
+        "its map was not made" + (fs::exists(map_log) ? ": " + lastLine(map_log) + " (" + map_log.string() + ")" : "");
+    writeCellRecord(out, record);
+    return record;
   }
+  const std::vector<std::string> run =
+      cellCommand(method, recording, out.path() / "results", map ? folder_.map(map->id) : fs::path());
+  // A localization is in the map's frame, which is the simulated drive's: no alignment.
   std::vector<std::string> eval = {
-      "eval",  (out.path() / "results").string(), "--gt", recording.string(), "--align", plan_.plan.eval.align,
-      "--out", (out.path() / "eval").string()};
+      "eval",    (out.path() / "results").string(),    "--gt",  recording.string(),
+      "--align", map ? "none" : plan_.plan.eval.align, "--out", (out.path() / "eval").string()};
   if (!plan_.plan.eval.segments.empty()) {
     std::string lengths;
     for (double s : plan_.plan.eval.segments) lengths += (lengths.empty() ? "" : ",") + valueText(json(s));

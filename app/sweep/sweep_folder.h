@@ -41,6 +41,7 @@ class SweepFolder {
   std::filesystem::path dir() const { return container_.path(); }
   std::filesystem::path cell(const std::string& id) const { return dir() / "cells" / id; }
   std::filesystem::path recording(const std::string& id) const { return dir() / "recordings" / id; }
+  std::filesystem::path map(const std::string& id) const { return dir() / "maps" / id; }
   std::filesystem::path slurm() const { return dir() / kSlurmFolder; }
   const OutputPolicy& policy() const { return policy_; }
   // unlock lets the Slurm engine's aggregation job in while the sweep that submitted it
@@ -78,6 +79,13 @@ std::vector<std::size_t> pendingCells(const SweepFolder& folder, const ExpandedP
 // Whether recording r is a simulated drive not made yet.
 bool driveMissing(const SweepFolder& folder, const ExpandedPlan& plan, std::size_t r);
 
+// The prior map a localization cell needs: a survey of its drive's town at the cell's
+// map resolution, named by the hash of both, made once for every cell that uses it.
+struct MapSpec {
+  std::string id;
+  nlohmann::json identity;  // {town, town_seed, voxel}
+};
+
 // What one cell and one simulated drive take: lidarloc's own commands as child
 // processes of this one, their output in a log.
 class CellCommands {
@@ -88,7 +96,13 @@ class CellCommands {
   // Simulates recording r into the folder (simulate writes atomically); InputError
   // naming its log when it fails (the log is kept then).
   void simulateDrive(std::size_t r) const;
-  // Runs cell c (run, then eval) into its folder under a staging name and renames it
+  // The map cell c needs (none: not a localization cell).
+  std::optional<MapSpec> mapOf(std::size_t c) const;
+  bool mapMissing(const MapSpec& map) const { return !std::filesystem::exists(folder_.map(map.id)); }
+  // Surveys the map's town into the folder (map writes atomically); InputError naming
+  // its log when it fails (the log is kept then).
+  void buildMap(const MapSpec& map) const;
+  // Runs cell c (run or localize, then eval) into its folder under a staging name and renames it
   // into place with cell.json last. A cell that fails is recorded with its error; one
   // stopped by an interrupt leaves nothing and returns none.
   std::optional<sweep::CellRecord> runCell(std::size_t c) const;

@@ -20,12 +20,14 @@ class PlanReader {
 
   Plan read(const json& doc) {
     if (!doc.is_object()) fail("", "expected an object with recordings, methods and eval");
-    onlyKeys(doc, "", {"recordings", "methods", "eval"});
+    onlyKeys(doc, "", {"recordings", "methods", "localization", "eval"});
     if (!doc.contains("recordings")) fail("recordings", "missing: the recordings to run on");
-    if (!doc.contains("methods")) fail("methods", "missing: the methods to run");
+    if (!doc.contains("methods") && !doc.contains("localization"))
+      fail("methods", "missing: the methods to run (or localization)");
     Plan plan;
     readRecordings(doc["recordings"], plan);
-    readMethods(doc["methods"], plan);
+    if (doc.contains("methods")) readMethods(doc["methods"], plan);
+    if (doc.contains("localization")) readLocalization(doc["localization"], plan);
     if (doc.contains("eval")) plan.eval = readEval(doc["eval"]);
     std::set<std::string> names;
     for (const PlanMethod& m : plan.methods)
@@ -151,6 +153,33 @@ class PlanReader {
     }
   }
 
+  // {init: ..., map_voxel: ..., localize parameter: ...}, each a value or a list.
+  void readLocalization(const json& grid, Plan& plan) const {
+    if (!grid.is_object())
+      fail("localization", "expected {init: gt or [gt, global], map_voxel: ..., localize parameter: ...}");
+    if (std::none_of(plan.recordings.begin(), plan.recordings.end(),
+                     [](const PlanRecording& r) { return r.simulate.is_object(); }))
+      fail("localization", "localizes simulated drives only (in a survey map of their town), and the plan has none");
+    for (json& set : product(grid, "localization")) {
+      json parameters = set;
+      if (set.contains(kLocalizeInit) && !set[kLocalizeInit].is_string())
+        fail(std::string("localization.") + kLocalizeInit,
+             "expected gt, global or X,Y,Z,YAW_DEG, not " + jsonForMessage(set[kLocalizeInit]));
+      if (set.contains(kLocalizeMapVoxel) &&
+          !(set[kLocalizeMapVoxel].is_number() && set[kLocalizeMapVoxel].get<double>() > 0))
+        fail(std::string("localization.") + kLocalizeMapVoxel,
+             "expected a map resolution in metres above 0, not " + jsonForMessage(set[kLocalizeMapVoxel]));
+      parameters.erase(kLocalizeInit);
+      parameters.erase(kLocalizeMapVoxel);
+      try {
+        vocabulary_.check_parameters(kLocalizeMethod, parameters);
+      } catch (const Error& e) {
+        fail("localization", e.what());
+      }
+      plan.methods.push_back({kLocalizeMethod, std::move(set)});
+    }
+  }
+
   PlanEval readEval(const json& eval) const {
     if (!eval.is_object()) fail("eval", "expected {align: ..., segments: [...]}");
     onlyKeys(eval, "eval", {"align", "segments"});
@@ -192,7 +221,8 @@ Plan planFromJson(const json& document, const fs::path& file, const PlanVocabula
 std::vector<Cell> cellsOf(const Plan& plan) {
   std::vector<Cell> cells;
   for (std::size_t r = 0; r < plan.recordings.size(); ++r)
-    for (std::size_t m = 0; m < plan.methods.size(); ++m) cells.push_back({r, m});
+    for (std::size_t m = 0; m < plan.methods.size(); ++m)
+      if (plan.methods[m].name != kLocalizeMethod || plan.recordings[r].simulate.is_object()) cells.push_back({r, m});
   return cells;
 }
 

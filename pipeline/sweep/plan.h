@@ -22,6 +22,14 @@ struct PlanRecording {
   std::string seed;         // the simulated drive's seed, empty for a path
 };
 
+// The pseudo-method of the plan's localization cells: `lidarloc localize` of a simulated
+// drive in a survey map of its town (`lidarloc map --town`), made once per town and map
+// resolution. Its parameters: init (localize's --init), map_voxel (map's --voxel) and
+// those of the 'localize' parameter section.
+inline constexpr const char* kLocalizeMethod = "localize";
+inline constexpr const char* kLocalizeInit = "init";
+inline constexpr const char* kLocalizeMapVoxel = "map_voxel";
+
 // One parameter set of a method: {name: value} (empty: its defaults).
 struct PlanMethod {
   std::string name;
@@ -62,7 +70,8 @@ struct Cell {
   std::size_t recording;  // index into Plan::recordings
   std::size_t method;     // index into Plan::methods
 };
-// Every recording x parameter set, recordings outermost.
+// Every recording x parameter set, recordings outermost; localization sets with the
+// simulated recordings only (a path has no town to survey).
 std::vector<Cell> cellsOf(const Plan& plan);
 
 // A parameter value as it appears in a table and on a --set: 0.5, true, "a".
