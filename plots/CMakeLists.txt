@@ -5,6 +5,7 @@ add_library(lidarloc_plots STATIC
   figures.cpp
   figure_set.cpp
   report.cpp
-  sweep_figures.cpp)
+  sweep_figures.cpp
+  value_axis.cpp)
 target_link_libraries(lidarloc_plots PUBLIC lidarloc_viz_figures lidarloc_recording lidarloc_evaluation
   PRIVATE lidarloc_simulation lidarloc_prior_map nlohmann_json::nlohmann_json)

@@ -9,6 +9,7 @@
 
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/voxel_key.h"
+#include "plots/value_axis.h"
 #include "viz/palette.h"
 #include "pipeline/geometry/angles.h"
 
@@ -95,6 +96,8 @@ struct TimePanel {
   std::string title;
   std::string y_label;
   Component component;
+  std::string unit;   // for the note on a series that leaves the plot
+  double resolution;  // strays below this are not divergence
 };
 
 viz::Figure timeFigure(const std::string& title, const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
@@ -115,8 +118,12 @@ viz::Figure timeFigure(const std::string& title, const PoseSeries& reference, co
     chart.y_axis.label = p.y_label;
     chart.series.push_back(
         line(relativeTimes(reference, t0), p.component(reference), viz::referenceColor(), kReferenceWidth));
-    for (const PoseSeries& e : estimates)
+    std::vector<std::string> names;
+    for (const PoseSeries& e : estimates) {
       chart.series.push_back(line(relativeTimes(e, t0), p.component(e), colors.color(e.name), kEstimateWidth));
+      names.push_back(e.name);
+    }
+    clipDivergedSeries(chart, 1, names, p.resolution, p.unit);
     figure.panels.push_back(std::move(chart));
   }
   return figure;
@@ -155,12 +162,6 @@ std::vector<double> coordinate(const std::vector<Pose>& poses, int axis) {
   std::vector<double> v;
   for (const Pose& p : poses) v.push_back(p.translation()[axis]);
   return v;
-}
-
-std::string format(const char* fmt, double value) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, value);
-  return buf;
 }
 
 // Bounds of points with a margin, for cameras.
@@ -207,6 +208,38 @@ std::pair<double, double> heightRange(const std::vector<Eigen::Vector3f>& points
   return {lo, std::max(lo + 0.5, static_cast<double>(heights[heights.size() * 49 / 50]))};
 }
 
+// The x-y box of a path: its lowest and highest x and y.
+struct PlaneBox {
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  void add(const Eigen::Vector2d& p) { lo = lo.cwiseMin(p), hi = hi.cwiseMax(p); }
+  bool empty() const { return !(lo.x() <= hi.x()); }
+  // How far p lies outside the box (0 inside).
+  double outside(const Eigen::Vector2d& p) const { return (p - p.cwiseMax(lo).cwiseMin(hi)).norm(); }
+};
+
+// Whether a path that strays this far beyond the reference's box leaves the plot: more
+// than kLogSpan times a few metres of slack, or half the drive's own size.
+bool leavesThePlot(double stray, const PlaneBox& reference) {
+  const double size = reference.empty() ? 0.0 : (reference.hi - reference.lo).maxCoeff();
+  return stray > std::max(0.5 * size, kLogSpan * 1.0);
+}
+
+// "hardly moves (0.5 m across)" for a path whose extent is under 1/kLogSpan of the
+// reference's: an estimate that stopped at its start.
+std::optional<std::string> hardlyMoves(const PlaneBox& estimate, const PlaneBox& reference) {
+  if (estimate.empty() || reference.empty()) return std::nullopt;
+  const double size = (estimate.hi - estimate.lo).maxCoeff(), reference_size = (reference.hi - reference.lo).maxCoeff();
+  if (size * kLogSpan >= reference_size) return std::nullopt;
+  return "hardly moves (" + formatValue("%.2g", size) + " m across)";
+}
+
+// Shows only the box (with a margin) on both axes of a chart in the x-y plane.
+void showOnly(viz::ChartPanel& chart, const PlaneBox& box) {
+  const double margin = std::max(5.0, 0.06 * (box.hi - box.lo).maxCoeff());
+  chart.x_axis.range = std::make_pair(box.lo.x() - margin, box.hi.x() + margin);
+  chart.y_axis.range = std::make_pair(box.lo.y() - margin, box.hi.y() + margin);
+}
+
 }  // namespace
 
 viz::Color MethodColors::color(const std::string& method) const {
@@ -235,9 +268,29 @@ viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries
     chart.equal_aspect = vertical == 1;
     chart.series.push_back(line(coordinate(reference.poses, 0), coordinate(reference.poses, vertical),
                                 viz::referenceColor(), kReferenceWidth));
-    for (const PoseSeries& e : estimates)
+    // Fitted to the reference and the estimates that stay near it; one that diverged is
+    // drawn clipped, with a note.
+    PlaneBox reference_box, shown;
+    for (const Pose& p : reference.poses) reference_box.add({p.translation().x(), p.translation()[vertical]});
+    shown = reference_box;
+    for (const PoseSeries& e : estimates) {
       chart.series.push_back(
           line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name), kEstimateWidth));
+      double stray = 0;
+      for (const Pose& p : e.poses)
+        stray = std::max(stray, reference_box.outside({p.translation().x(), p.translation()[vertical]}));
+      PlaneBox estimate_box;
+      for (const Pose& p : e.poses) estimate_box.add({p.translation().x(), p.translation()[vertical]});
+      if (leavesThePlot(stray, reference_box)) {
+        chart.notes.push_back(e.name + " leaves the plot (up to " + formatValue("%.0f", stray) + " m off)");
+      } else {
+        shown.add(estimate_box.lo);
+        shown.add(estimate_box.hi);
+        if (const auto stuck = hardlyMoves(estimate_box, reference_box); stuck && vertical == 1)
+          chart.notes.push_back(e.name + " " + *stuck);
+      }
+    }
+    if (!chart.notes.empty()) showOnly(chart, shown);
     chart.series.push_back(marker(start.x(), start[vertical], viz::referenceColor(), viz::MarkerStyle::Circle));
     figure.panels.push_back(std::move(chart));
   }
@@ -247,28 +300,28 @@ viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries
 viz::Figure positionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                            const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Position over time", reference, estimates, colors, subtitle,
-                    {{"x", "x [m]", positionComponent(0)},
-                     {"y", "y [m]", positionComponent(1)},
-                     {"z", "z [m]", positionComponent(2)}},
+                    {{"x", "x [m]", positionComponent(0), "m", 1.0},
+                     {"y", "y [m]", positionComponent(1), "m", 1.0},
+                     {"z", "z [m]", positionComponent(2), "m", 1.0}},
                     1);
 }
 
 viz::Figure orientationFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                               const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Orientation over time (roll, pitch, yaw)", reference, estimates, colors, subtitle,
-                    {{"roll", "roll [deg]", angleComponent(0)},
-                     {"pitch", "pitch [deg]", angleComponent(1)},
-                     {"yaw (unwrapped)", "yaw [deg]", angleComponent(2)}},
+                    {{"roll", "roll [deg]", angleComponent(0), "deg", 1.0},
+                     {"pitch", "pitch [deg]", angleComponent(1), "deg", 1.0},
+                     {"yaw (unwrapped)", "yaw [deg]", angleComponent(2), "deg", 1.0}},
                     1);
 }
 
 viz::Figure quaternionFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                              const MethodColors& colors, const std::string& subtitle) {
   return timeFigure("Orientation quaternion over time", reference, estimates, colors, subtitle,
-                    {{"w", "w", quaternionComponent(0)},
-                     {"x", "x", quaternionComponent(1)},
-                     {"y", "y", quaternionComponent(2)},
-                     {"z", "z", quaternionComponent(3)}},
+                    {{"w", "w", quaternionComponent(0), "", 0.02},
+                     {"x", "x", quaternionComponent(1), "", 0.02},
+                     {"y", "y", quaternionComponent(2), "", 0.02},
+                     {"z", "z", quaternionComponent(3), "", 0.02}},
                     2);
 }
 
@@ -301,7 +354,9 @@ viz::Figure errorSeriesFigure(const std::vector<MethodErrors>& errors, const Met
     chart.title = panel.title;
     chart.x_axis.label = errors.front().time_label;
     chart.y_axis.label = "error [" + panel.unit + "]";
+    std::vector<std::string> names;
     for (const MethodErrors& e : errors) {
+      names.push_back(e.method);
       std::vector<double> t, v;
       for (std::size_t i = 0; i < std::min(e.times.size(), frames(e)); ++i) {
         t.push_back(e.times[i] - t0);
@@ -309,6 +364,8 @@ viz::Figure errorSeriesFigure(const std::vector<MethodErrors>& errors, const Met
       }
       chart.series.push_back(line(std::move(t), std::move(v), colors.color(e.method), kEstimateWidth));
     }
+    // Errors of a few centimetres or a tenth of a degree are not divergence.
+    clipDivergedSeries(chart, 0, names, panel.unit == "m" ? 0.05 : 0.1, panel.unit);
     figure.panels.push_back(std::move(chart));
   }
   return figure;
@@ -377,7 +434,31 @@ viz::Figure ateFigure(const PoseSeries& reference, const std::vector<MethodError
     }
     path.width = 5.f;
     path.color = colors.color(e.method);
+    // An estimate that diverged would shrink the reference to a dot: the panel keeps the
+    // reference's frame and says where the estimate went.
+    PlaneBox box;
+    for (const Pose& p : reference.poses) box.add(p.translation().head<2>());
+    double stray = 0, squares = 0;
+    for (std::size_t i = 0; i < path.x.size(); ++i) stray = std::max(stray, box.outside({path.x[i], path.y[i]}));
+    for (double a : e.ate) squares += std::isfinite(a) ? a * a : 0.0;
+    const std::string rmse = formatValue("%.3g", std::sqrt(squares / std::max<std::size_t>(1, e.ate.size())));
+    PlaneBox estimate_box;
+    for (std::size_t i = 0; i < path.x.size(); ++i) estimate_box.add({path.x[i], path.y[i]});
+    const std::optional<std::string> stuck = hardlyMoves(estimate_box, box);
+    // Two short lines: a panel of three in a row is narrow.
+    if (leavesThePlot(stray, box)) {
+      showOnly(chart, box);
+      chart.notes = {"estimate leaves the plot",
+                     "ATE RMSE " + rmse + " m, up to " + formatValue("%.0f", stray) + " m off"};
+    } else if (stuck) {
+      chart.notes = {"estimate " + *stuck, "ATE RMSE " + rmse + " m"};
+    }
+    const bool mark_end = stuck && !path.x.empty();
+    const Eigen::Vector2d end = mark_end ? Eigen::Vector2d(path.x.back(), path.y.back()) : Eigen::Vector2d::Zero();
     chart.series.push_back(std::move(path));
+    // A path that hardly moves is a dot the reference hides: a marker shows where it is.
+    if (mark_end)
+      chart.series.push_back(marker(end.x(), end.y(), colors.color(e.method), viz::MarkerStyle::Diamond, 18.f));
     figure.panels.push_back(std::move(chart));
   }
   return figure;
@@ -397,18 +478,24 @@ viz::Figure driftFigure(const std::vector<DriftCurve>& curves, const MethodColor
     chart.title = rotation ? "rotation drift" : "translation drift";
     chart.x_axis.label = "segment length [m]";
     chart.y_axis.label = rotation ? "rotation error [deg/100 m]" : "translation error [%]";
+    std::vector<double> all;
+    for (const DriftCurve& c : curves)
+      for (double v : rotation ? c.rotation_deg_per_100m : c.translation_percent) all.push_back(v);
+    // A method that diverged drifts 100 % beside others' 0.1 %: a log axis then.
+    const ValueAxis y(all, chart.y_axis.label);
     double top = 0;
     for (const DriftCurve& c : curves) {
       Series s = line(c.lengths, rotation ? c.rotation_deg_per_100m : c.translation_percent, colors.color(c.method),
                       kEstimateWidth);
       s.marker = viz::MarkerStyle::Circle;
       s.marker_size = 10.f;
-      for (double v : s.y)
-        if (std::isfinite(v)) top = std::max(top, v);
+      for (double& v : s.y)
+        if (std::isfinite(v)) top = std::max(top, v), v = y(v);
       chart.series.push_back(std::move(s));
     }
-    // Drift is not negative: start the axis at zero.
-    chart.y_axis.range = std::make_pair(0.0, top > 0 ? top * 1.12 : 1.0);
+    chart.y_axis = y.axis();
+    // Drift is not negative: a linear axis starts at zero.
+    if (!y.logarithmic()) chart.y_axis.range = std::make_pair(0.0, top > 0 ? top * 1.12 : 1.0);
     figure.panels.push_back(std::move(chart));
   }
   return figure;
@@ -424,19 +511,23 @@ viz::Figure comparisonFigure(const std::vector<MethodSummary>& summaries, const 
   for (int metric = 0; metric < 2; ++metric) {
     viz::ChartPanel chart;
     chart.title = metric == 0 ? "accuracy: ATE RMSE (lower is better)" : "speed: processing rate (higher is better)";
-    chart.y_axis.label = metric == 0 ? "ATE RMSE [m]" : "rate [Hz]";
+    std::vector<double> all;
+    for (const MethodSummary& m : summaries) all.push_back(metric == 0 ? m.ate_rmse : m.hz.value_or(0.0));
+    // One method at 80 m beside others' 0.1 m: bars on a log axis, rising from its foot.
+    const ValueAxis y(all, metric == 0 ? "ATE RMSE [m]" : "rate [Hz]");
+    chart.y_axis = y.axis();
     for (std::size_t i = 0; i < summaries.size(); ++i) {
       const MethodSummary& m = summaries[i];
       chart.x_axis.ticks.emplace_back(static_cast<double>(i), m.method);
       if (metric == 1 && !m.hz) {
         chart.bar_labels.push_back("n/a");  // a bar of height 0 carries the label
       } else {
-        chart.bar_labels.push_back(metric == 0 ? format("%.3f m", m.ate_rmse) : format("%.1f Hz", *m.hz));
+        chart.bar_labels.push_back(metric == 0 ? formatValue("%.3f m", m.ate_rmse) : formatValue("%.1f Hz", *m.hz));
       }
       Series bar;
       bar.kind = Series::Kind::Bars;
       bar.x = {static_cast<double>(i)};
-      bar.y = {metric == 0 ? m.ate_rmse : m.hz.value_or(0.0)};
+      bar.y = {y(metric == 0 ? m.ate_rmse : m.hz.value_or(0.0))};
       bar.color = colors.color(m.method);
       bar.width = 0.6f;
       chart.series.push_back(std::move(bar));

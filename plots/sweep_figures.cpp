@@ -8,16 +8,11 @@
 #include <set>
 
 #include "pipeline/common/error.h"
+#include "plots/value_axis.h"
 #include "viz/palette.h"
 
 namespace lidarloc::plots {
 namespace {
-
-std::string format(const char* pattern, double value) {
-  char text[64];
-  std::snprintf(text, sizeof text, pattern, value);
-  return text;
-}
 
 // The linear-interpolated quantile q of sorted values.
 double quantile(const std::vector<double>& sorted, double q) {
@@ -42,36 +37,6 @@ const std::vector<Metric>& metrics() {
   };
   return kMetrics;
 }
-
-// A value axis, linear or (where the values span more than kLogSpan) log10 with ticks
-// at 1, 2 and 5 of each decade: maps values to the axis and labels it.
-class ValueAxis {
- public:
-  ValueAxis(const std::vector<double>& values, const std::string& label) {
-    double lo = std::numeric_limits<double>::infinity(), hi = 0;
-    for (double v : values)
-      if (std::isfinite(v) && v > 0) {
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
-      }
-    log_ = std::isfinite(lo) && hi / lo > kLogSpan;
-    axis_.label = log_ ? label + ", log scale" : label;
-    if (!log_) return;
-    floor_ = lo;
-    for (int decade = static_cast<int>(std::floor(std::log10(lo))); decade <= std::ceil(std::log10(hi)); ++decade)
-      for (double step : {1.0, 2.0, 5.0}) {
-        const double tick = step * std::pow(10.0, decade);
-        if (tick >= lo / 2 && tick <= hi * 2) axis_.ticks.emplace_back(std::log10(tick), format("%g", tick));
-      }
-  }
-  double operator()(double value) const { return log_ ? std::log10(std::max(value, floor_)) : value; }
-  const viz::Axis& axis() const { return axis_; }
-
- private:
-  bool log_ = false;
-  double floor_ = 0;  // values at or below 0 are drawn at the lowest one
-  viz::Axis axis_;
-};
 
 viz::Series line(std::vector<double> x, std::vector<double> y, viz::Color color, float width,
                  viz::LineStyle style = viz::LineStyle::Solid) {
@@ -249,9 +214,9 @@ viz::Figure sweepHeatMapFigure(const std::vector<SweepCell>& cells, const std::s
   chart.x_axis.label = x_parameter;
   chart.y_axis.label = y_parameter;
   for (std::size_t i = 0; i < xs.size(); ++i)
-    chart.x_axis.ticks.emplace_back(static_cast<double>(i), format("%g", xs[i]));
+    chart.x_axis.ticks.emplace_back(static_cast<double>(i), formatValue("%g", xs[i]));
   for (std::size_t j = 0; j < ys.size(); ++j)
-    chart.y_axis.ticks.emplace_back(static_cast<double>(j), format("%g", ys[j]));
+    chart.y_axis.ticks.emplace_back(static_cast<double>(j), formatValue("%g", ys[j]));
   chart.x_axis.range = std::make_pair(-0.5, static_cast<double>(xs.size()) - 0.5);
   chart.y_axis.range = std::make_pair(-0.5, static_cast<double>(ys.size()) - 0.5);
   chart.color_scale = viz::ColorScale{scale.axis().label + (scale.axis().ticks.empty() ? "" : " (log10)"), std::nullopt,

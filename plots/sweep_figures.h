@@ -2,7 +2,7 @@
 // The figures of a sweep's summary (`lidarloc sweep`): box plots of each parameter set's
 // ATE, drift and rate over its recordings, each parameter's sensitivity curves, and a
 // heat map where a method varies two parameters. A metric whose values span more than
-// kLogSpan is drawn on a log axis, so that a diverged cell does not flatten the rest.
+// kLogSpan (plots/value_axis.h) is drawn on a log axis, so that a diverged cell does not flatten the rest.
 #include <map>
 #include <string>
 #include <vector>
@@ -11,9 +11,6 @@
 #include "viz/figure.h"
 
 namespace lidarloc::plots {
-
-// Values spanning more than this ratio get a log axis.
-inline constexpr double kLogSpan = 30.0;
 
 // One cell of a sweep as its figures see it.
 struct SweepCell {

@@ -402,13 +402,13 @@ TEST_F(Figures, SweepBoxPlotsStayReadableWhenOneSetDiverges) {
   ASSERT_EQ(layout.panels.size(), 2u);  // ATE and rate: no drift in these cells
   const viz::PlotArea& ate = *layout.panels[0].plot;
   const Color lidarloc = viz::methodColor(0), gicp = viz::methodColor(1);
-  // Each median where the log axis puts it, in its method's colour.
+  // Each median where the log axis puts it (its foot, 0, at 0.01 m), in its method's colour.
+  const auto onAxis = [](double v) { return std::log10(v) + 2; };
   const std::vector<std::pair<double, double>> medians = {{0, 0.012}, {1, 0.024}, {2, 50}};
   for (std::size_t i = 0; i < medians.size(); ++i)
-    EXPECT_TRUE(
-        colorNear(image, ate.toPixel(medians[i].first, std::log10(medians[i].second)), i < 2 ? lidarloc : gicp, 2))
+    EXPECT_TRUE(colorNear(image, ate.toPixel(medians[i].first, onAxis(medians[i].second)), i < 2 ? lidarloc : gicp, 2))
         << i;
-  const double apart = ate.toPixel(0, std::log10(0.012)).y() - ate.toPixel(1, std::log10(0.024)).y();
+  const double apart = ate.toPixel(0, onAxis(0.012)).y() - ate.toPixel(1, onAxis(0.024)).y();
   EXPECT_GT(apart, 15) << "the working sets' medians lie " << apart << " px apart";
 }
 
@@ -433,6 +433,120 @@ TEST_F(Figures, SweepSensitivityAndHeatMap) {
   EXPECT_TRUE(colorNear(heat, grid.toPixel(1, 0), viz::mapColor(viz::ColorMap::Viridis, 0), 2));
   EXPECT_TRUE(colorNear(heat, grid.toPixel(0, 1), viz::mapColor(viz::ColorMap::Viridis, 1), 2));
   EXPECT_TRUE(colorNear(heat, grid.toPixel(0.1, 0.1), {1, 1, 1}, 0, 0.02f));  // no cell of max_range 60, voxel 1.0
+}
+
+// ------------------------------------------------- one method diverged (issue 31)
+// The note colour of chart_builder: a dark red, counted in a panel's top left corner.
+const Color kNoteColor{0.75f, 0.1f, 0.1f};
+
+std::size_t notePixels(const Image& image, const viz::PlotArea& area) {
+  const viz::PixelRect corner{area.rect.x, area.rect.y, area.rect.width * 0.6, 60};
+  return countColor(image, corner, kNoteColor, 0.15f);
+}
+
+TEST_F(Figures, DriftOfMethodsThatWorkStaysApartBesideOneThatDiverged) {
+  // Two methods at 0.07-0.1 % and 1.9-2.1 %, one at 100-110 %.
+  std::vector<plots::DriftCurve> curves(3);
+  const double levels[3] = {0.07, 1.9, 100};
+  for (int m = 0; m < 3; ++m) {
+    curves[m].method = m == 0 ? "icp" : m == 1 ? "gicp" : "voxel-icp";
+    for (int k = 1; k <= 8; ++k) {
+      curves[m].lengths.push_back(100.0 * k);
+      curves[m].translation_percent.push_back(levels[m] * (1 + 0.0125 * k));
+      curves[m].rotation_deg_per_100m.push_back(levels[m] * 0.5);
+    }
+  }
+  const plots::MethodColors three{{"icp", "gicp", "voxel-icp"}};
+  FigureLayout layout;
+  const Image image = renderAndRead(plots::driftFigure(curves, three, "synthetic"), "07_drift_diverged", layout);
+  const viz::PlotArea& area = *layout.panels[0].plot;
+  // A log axis, its foot at 0.01 %: each curve where log10 puts it, in its colour.
+  const auto onAxis = [](double v) { return std::log10(v) + 2; };
+  for (int m = 0; m < 3; ++m)
+    EXPECT_TRUE(
+        colorNear(image, area.toPixel(400, onAxis(curves[m].translation_percent[3])), three.color(curves[m].method), 3))
+        << curves[m].method;
+  const double apart = area.toPixel(400, onAxis(curves[0].translation_percent[3])).y() -
+                       area.toPixel(400, onAxis(curves[1].translation_percent[3])).y();
+  EXPECT_GT(apart, 40) << "the two working methods lie " << apart << " px apart";
+}
+
+TEST_F(Figures, ComparisonBarsOfMethodsThatWorkStayApartBesideOneThatDiverged) {
+  const std::vector<plots::MethodSummary> summaries = {
+      {"icp", 0.096, 40.0}, {"gicp", 0.834, 8.0}, {"voxel-icp", 80.0, 9.0}};
+  const plots::MethodColors three{{"icp", "gicp", "voxel-icp"}};
+  FigureLayout layout;
+  const Image image =
+      renderAndRead(plots::comparisonFigure(summaries, three, "synthetic"), "08_comparison_diverged", layout);
+  const viz::PlotArea& ate = *layout.panels[0].plot;
+  // Bars rise from the log axis' foot (0.01 m) to their value, and end there.
+  const auto onAxis = [](double v) { return std::log10(v) + 2; };
+  std::vector<double> tops;
+  for (std::size_t m = 0; m < 3; ++m) {
+    const Color c = three.color(summaries[m].method);
+    EXPECT_TRUE(colorNear(image, ate.toPixel(m, 0.5 * onAxis(summaries[m].ate_rmse)), c, 0)) << m;
+    const Eigen::Vector2d above = ate.toPixel(m + 0.27, onAxis(summaries[m].ate_rmse)) - Eigen::Vector2d(0, 3);
+    EXPECT_FALSE(colorNear(image, above, c, 0)) << m;
+    tops.push_back(ate.toPixel(m, onAxis(summaries[m].ate_rmse)).y());
+  }
+  EXPECT_GT(tops[0] - tops[1], 40) << "lidarloc's and NDT's bars differ by " << tops[0] - tops[1] << " px";
+}
+
+TEST_F(Figures, APathThatLeavesItsPanelSaysSo) {
+  // voxel-icp's estimate runs 600 m away from a drive of about 250 m.
+  std::vector<plots::MethodErrors> errors(2);
+  errors[0].method = "icp";
+  errors[1].method = "voxel-icp";
+  for (std::size_t i = 0; i < reference.poses.size(); ++i)
+    for (std::size_t m = 0; m < 2; ++m) {
+      const Eigen::Vector3d off = m == 0 ? Eigen::Vector3d(0.2, 0, 0) : Eigen::Vector3d(2.0 * i, 0, 0);
+      errors[m].times.push_back(reference.times[i]);
+      errors[m].positions.push_back(reference.poses[i].translation() + off);
+      errors[m].ate.push_back(off.norm());
+    }
+  const plots::MethodColors two{{"icp", "voxel-icp"}};
+  const viz::Figure figure = plots::ateFigure(reference, errors, two, "synthetic");
+  EXPECT_TRUE(std::get<viz::ChartPanel>(figure.panels[0]).notes.empty());
+  const auto& diverged = std::get<viz::ChartPanel>(figure.panels[1]);
+  ASSERT_EQ(diverged.notes.size(), 2u);
+  EXPECT_EQ(diverged.notes[0], "estimate leaves the plot");
+  EXPECT_NE(diverged.notes[1].find("ATE RMSE"), std::string::npos) << diverged.notes[1];
+  FigureLayout layout;
+  const Image image = renderAndRead(figure, "06_ate_diverged", layout);
+  // The diverged panel keeps the reference's frame (its path fills the panel) and draws the note.
+  const viz::PlotArea& area = *layout.panels[1].plot;
+  const Eigen::Vector3d first = reference.poses.front().translation(), last = reference.poses.back().translation();
+  EXPECT_GT((area.toPixel(first.x(), first.y()) - area.toPixel(last.x(), last.y())).norm(), area.rect.width * 0.4);
+  EXPECT_GT(notePixels(image, area), 40u);
+  EXPECT_LT(notePixels(image, *layout.panels[0].plot), 5u);
+}
+
+TEST_F(Figures, PositionsOfMethodsThatWorkStayReadableBesideOneThatDiverged) {
+  // icp and gicp within metres of the reference; voxel-icp runs off to 3 km in x.
+  PoseSeries near_icp = offsetCopy(reference, "icp", {7.5, -1.5, 0.2}, {0, 0, 0});
+  PoseSeries near_gicp = offsetCopy(reference, "gicp", {-7.5, 1.5, -0.2}, {0, 0, 0});
+  PoseSeries diverged = reference;
+  diverged.name = "voxel-icp";
+  for (std::size_t i = 0; i < diverged.poses.size(); ++i) diverged.poses[i].translation().x() += 10.0 * i;
+  const plots::MethodColors three{{"icp", "gicp", "voxel-icp"}};
+  const viz::Figure figure = plots::positionFigure(reference, {near_icp, near_gicp, diverged}, three, "synthetic");
+  const auto& x_panel = std::get<viz::ChartPanel>(figure.panels[0]);
+  ASSERT_EQ(x_panel.notes.size(), 1u);
+  EXPECT_NE(x_panel.notes[0].find("voxel-icp leaves the plot (to "), std::string::npos) << x_panel.notes[0];
+  EXPECT_TRUE(std::get<viz::ChartPanel>(figure.panels[1]).notes.empty());  // y: voxel-icp follows
+  FigureLayout layout;
+  const Image image = renderAndRead(figure, "02_position_diverged", layout);
+  const viz::PlotArea& area = *layout.panels[0].plot;
+  // icp's and gicp's x, 15 m apart, are drawn over 10 px apart (under 2 px on an axis
+  // fitted to voxel-icp's 3 km), each in its colour.
+  const double t = 15.0;
+  const std::size_t i = 150;
+  const Eigen::Vector2d a = area.toPixel(t, near_icp.poses[i].translation().x());
+  const Eigen::Vector2d b = area.toPixel(t, near_gicp.poses[i].translation().x());
+  EXPECT_GT(std::abs(a.y() - b.y()), 10);
+  EXPECT_TRUE(colorNear(image, a, three.color("icp"), 3));
+  EXPECT_TRUE(colorNear(image, b, three.color("gicp"), 3));
+  EXPECT_GT(notePixels(image, area), 40u);
 }
 
 TEST_F(Figures, EmptyGridCellsAreWhite) {

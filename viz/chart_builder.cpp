@@ -247,6 +247,19 @@ PlotArea buildChart(vtkRenderer* renderer, const ChartPanel& panel, ImageSize vi
           {top_centre.x(), top_centre.y() + px(6, style), panel.bar_labels[next_label++], bar_label});
     }
   }
+  // Notes in the plot's top left corner, a line each, over a white box that keeps them
+  // readable above the data.
+  TextStyle note;
+  note.color = {0.75f, 0.1f, 0.1f};
+  note.vertical = VTK_TEXT_TOP;
+  float note_top = bottom + height - px(8, style);
+  for (const std::string& text : panel.notes) {
+    const auto [w, h] = textExtent(text, note, style);
+    overlay.rects.push_back({left + px(4, style), note_top - h - px(3, style), static_cast<float>(w + px(12, style)),
+                             static_cast<float>(h + px(6, style)), Color{1, 1, 1}});
+    overlay.texts.push_back({left + px(10, style), note_top, text, note});
+    note_top -= static_cast<float>(h + px(8, style));
+  }
   // Painted in this order: grid, axes, data, titles and labels.
   auto actor = vtkSmartPointer<vtkContextActor>::New();
   addOverlayItem(actor->GetScene(), std::move(grid));

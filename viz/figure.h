@@ -73,6 +73,9 @@ struct ChartPanel {
   std::optional<ColorScale> color_scale;  // for series with values
   // Labels above the bars, e.g. their values: one per bar, the bar series in order.
   std::vector<std::string> bar_labels;
+  // Lines of text in the plot's top left corner: what the axes leave out ("icp leaves
+  // the plot (to 512 m)").
+  std::vector<std::string> notes;
 };
 
 // ---- 3D scenes -----------------------------------------------------------------
