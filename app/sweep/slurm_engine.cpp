@@ -140,9 +140,11 @@ std::vector<std::pair<std::string, std::string>> liveEntries(const std::vector<s
   return entries;
 }
 
+// The jobs' ids in the order they run: drives, cells, the summary.
 std::vector<std::string> jobIds(const json& jobs) {
   std::vector<std::string> ids;
-  for (const auto& [kind, id] : jobs.items()) ids.push_back(id.get<std::string>());
+  for (const char* kind : {"drives", "cells", "collect"})
+    if (jobs.contains(kind)) ids.push_back(jobs[kind].get<std::string>());
   return ids;
 }
 
@@ -359,8 +361,11 @@ void waitForJobs(const SweepFolder& folder, const ExpandedPlan& plan, const Subm
                    joined(ids, ", ").c_str(), (folder.dir() / "summary").c_str());
       throwIfInterrupted();
     }
-    // squeue asks the controller: poll gently, more so as the sweep goes on.
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::min(10000, 500 + static_cast<int>(elapsed * 10))));
+    // squeue asks the controller: poll gently, more so as the sweep goes on (in slices,
+    // so that Ctrl-C is answered at once).
+    const auto next_poll = now + std::chrono::milliseconds(std::min(10000, 500 + static_cast<int>(elapsed * 10)));
+    while (std::chrono::steady_clock::now() < next_poll && !interruptRequested())
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
 }
 
