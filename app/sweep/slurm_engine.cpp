@@ -369,6 +369,24 @@ void waitForJobs(const SweepFolder& folder, const ExpandedPlan& plan, const Subm
   }
 }
 
+// What the pending cells need first, as the drives array's entries: the simulated
+// drives and the maps not made yet, each once.
+std::vector<json> prerequisitesOf(const CellCommands& commands, const SweepFolder& folder, const ExpandedPlan& plan,
+                                  const std::vector<std::size_t>& pending) {
+  std::vector<json> prerequisites;
+  const auto add = [&](const json& entry) {
+    if (std::find(prerequisites.begin(), prerequisites.end(), entry) == prerequisites.end())
+      prerequisites.push_back(entry);
+  };
+  for (std::size_t c : pending) {
+    const std::size_t r = plan.cells[c].recording;
+    if (driveMissing(folder, plan, r)) add({{"recording", r}, {"id", plan.recording_ids[r]}});
+    const auto map = commands.mapOf(c);
+    if (map && commands.mapMissing(*map)) add({{"map", map->id}, {"identity", map->identity}});
+  }
+  return prerequisites;
+}
+
 }  // namespace
 
 void refuseWhileJobsLive(const SweepFolder& folder) {
@@ -389,21 +407,7 @@ void runOnSlurm(SweepFolder& folder, const ExpandedPlan& plan, const std::vector
   }
   warnIfFolderIsLocal(folder.dir());
   fs::create_directories(folder.slurm());
-  const CellCommands commands(folder, plan, simulate);
-  // What the cells need first: the simulated drives and the maps not made yet.
-  std::vector<json> prerequisites;
-  for (std::size_t c : pending) {
-    const std::size_t r = plan.cells[c].recording;
-    const json drive = {{"recording", r}, {"id", plan.recording_ids[r]}};
-    if (driveMissing(folder, plan, r) &&
-        std::find(prerequisites.begin(), prerequisites.end(), drive) == prerequisites.end())
-      prerequisites.push_back(drive);
-    const auto map = commands.mapOf(c);
-    const json survey = map ? json{{"map", map->id}, {"identity", map->identity}} : json();
-    if (map && commands.mapMissing(*map) &&
-        std::find(prerequisites.begin(), prerequisites.end(), survey) == prerequisites.end())
-      prerequisites.push_back(survey);
-  }
+  const std::vector<json> prerequisites = prerequisitesOf(CellCommands(folder, plan, simulate), folder, plan, pending);
   std::vector<std::size_t> prerequisite_indices(prerequisites.size());
   for (std::size_t i = 0; i < prerequisites.size(); ++i) prerequisite_indices[i] = i;
   const std::size_t max_tasks = maxArraySize();
