@@ -353,6 +353,38 @@ TEST(SimulationScan, PointsLieOnTheTownGeometry) {
   EXPECT_GT(above_ground, 50u) << "walls, poles, trees and cars are seen, not just the ground";
 }
 
+// Lasers fire from above the sensor's origin and their points are reported in its frame:
+// each point lies on the town, seen from its emitter at its laser's elevation.
+TEST(SimulationScan, LasersFireFromTheirEmittersAboveTheOrigin) {
+  SimulationConfig config = quickConfig();
+  config.traffic_cars = 0;
+  config.sweep_motion = false;
+  LidarConfig& lidar = config.lidar;
+  lidar.noise_stddev = lidar.beam_divergence = lidar.mixed_pixel_max_gap = lidar.detection_range = 0;
+  lidar.calibration_elevation_stddev = lidar.calibration_azimuth_stddev = lidar.calibration_range_stddev = 0;
+  lidar.emitter_height = 0.3;
+  const Simulation sim(idealTinyTown(), config);
+  const PointCloud cloud = sim.scan(2);
+  ASSERT_GT(cloud.size(), 3000u);
+  const test::SurfaceDistance distance(sim.town().mesh());
+  const std::vector<double> elevations = lidar.channelElevations();
+  const Eigen::Vector3d emitter(0, 0, lidar.emitter_height);
+  double worst_surface = 0, worst_elevation = 0, largest_shift = 0;
+  for (std::size_t i = 0; i < cloud.size(); i += 5) {
+    const Eigen::Vector3d p = cloud.points[i].cast<double>();
+    worst_surface = std::max(worst_surface, distance(sim.sensorPose(sim.frameTimestamp(2)) * p));
+    const Eigen::Vector3d ray = p - emitter;
+    const double seen = std::asin(ray.z() / ray.norm()) * 180 / M_PI;
+    double nearest = 180;
+    for (double e : elevations) nearest = std::min(nearest, std::abs(seen - e));
+    worst_elevation = std::max(worst_elevation, nearest);
+    largest_shift = std::max(largest_shift, std::abs(std::asin(p.z() / p.norm()) * 180 / M_PI - seen));
+  }
+  EXPECT_LT(worst_surface, 0.005);
+  EXPECT_LT(worst_elevation, 0.01);
+  EXPECT_GT(largest_shift, 1.0) << "seen from the origin, near points are off their laser's elevation";
+}
+
 // CARLA's way: the whole frame from the pose at its timestamp, no per-point times.
 TEST(SimulationScan, WithoutSweepMotionTheFramePoseFits) {
   SimulationConfig config = quickConfig();
@@ -472,14 +504,19 @@ TEST(SimulationScan, OwnBodyHidesTheBonnetAndBoot) {
   config.lidar = lidarPreset("hdl64");
   config.lidar.points_per_second = 64 * 720 * 10;
   ASSERT_GT(config.lidar.vehicle_body_length, 0);
-  // Points of the lowest lasers (below -20 degrees) ahead, behind and to the sides.
+  // Points of the lowest lasers ahead, behind and to the sides: those fired below -22
+  // degrees from the lower block's emitter 1.84 m up, which meet the 0.9 m high bonnet
+  // and boot within 1.9 to 2.4 m of it.
+  const Eigen::Vector3f emitter(0, 0, static_cast<float>(config.lidar.lower_block_emitter_height));
+  ASSERT_GT(emitter.z(), 0);
   auto count = [&](const LidarConfig& lidar) {
     SimulationConfig c = config;
     c.lidar = lidar;
     const PointCloud cloud = Simulation(tinyTown(), c).scan(2);
     std::map<std::string, std::size_t> seen;
     for (const Eigen::Vector3f& p : cloud.points) {
-      if (std::asin(p.z() / p.norm()) > -20 * M_PI / 180) continue;
+      const Eigen::Vector3f ray = p - emitter;
+      if (std::asin(ray.z() / ray.norm()) > -22 * M_PI / 180) continue;
       const double azimuth = std::atan2(p.y(), p.x()) * 180 / M_PI;
       if (std::abs(azimuth) < 5) ++seen["ahead"];
       if (std::abs(azimuth) > 175) ++seen["behind"];

@@ -1,9 +1,11 @@
 #include "pipeline/simulation/lidar.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "pipeline/common/error.h"
+#include "pipeline/geometry/angles.h"
 #include "pipeline/simulation/random.h"
 
 namespace lidarloc::sim {
@@ -48,6 +50,13 @@ std::vector<double> LidarConfig::channelElevations() const {
   return elevations;
 }
 
+std::vector<double> LidarConfig::channelEmitterHeights() const {
+  std::vector<double> heights(channels, emitter_height);
+  if (lower_block_channels > 0)
+    std::fill(heights.end() - lower_block_channels, heights.end(), lower_block_emitter_height);
+  return heights;
+}
+
 std::vector<LaserCalibrationError> laserCalibrationErrors(const LidarConfig& c) {
   // Its own stream: the same sensor whatever the route, traffic or noise seeds.
   Rng rng(static_cast<std::uint64_t>(c.calibration_seed), 0x63616c);
@@ -68,6 +77,7 @@ double incidenceTerm(const LidarConfig& config, double cos_incidence) {
 
 LidarConfig idealSensor(LidarConfig c) {
   c.lower_block_channels = 0;
+  c.emitter_height = c.lower_block_emitter_height = 0;
   c.calibration_elevation_stddev = c.calibration_azimuth_stddev = c.calibration_range_stddev = 0;
   c.beam_divergence = 0;
   c.mixed_pixel_max_gap = 0;
@@ -137,6 +147,11 @@ void velodyneHdl64(LidarConfig& c) {
   // on pavement (10 %), ~2 mrad beams. Calibration residuals as Glennie and Lichti
   // (2010) found after the factory calibration: about 0.06 degree and 1.5 cm a laser;
   // the data sheet's 2 cm is the total, so 1.3 cm is left to each shot's noise.
+  // The blocks fire from above the sensor's origin: an S2.1 factory calibration
+  // (db.xml, vert_offset_correction) puts the upper block's lasers 0.19-0.21 m up,
+  // the lower block's 0.105-0.122 m. KITTI's sweeps show it: no point lies below -24
+  // degrees seen from the origin, and the lower block's top laser lands on the ground
+  // above -8.5 degrees.
   c.channels = 64;
   c.range = 120;
   c.points_per_second = 1.3e6;
@@ -145,6 +160,8 @@ void velodyneHdl64(LidarConfig& c) {
   c.lower_block_channels = 32;
   c.upper_block_bottom = -8.33;
   c.lower_block_top = -8.83;
+  c.emitter_height = 0.20;
+  c.lower_block_emitter_height = 0.11;
   c.noise_stddev = 0.013;
   c.calibration_elevation_stddev = 0.06;
   c.calibration_azimuth_stddev = 0.05;
@@ -263,6 +280,8 @@ void validate(const LidarConfig& c) {
     requireIn("upper_block_bottom", c.upper_block_bottom, c.lower_fov, c.upper_fov);
     requireIn("lower_block_top", c.lower_block_top, c.lower_fov, c.upper_block_bottom);
   }
+  requireIn("emitter_height", c.emitter_height, -1, 1);
+  requireIn("lower_block_emitter_height", c.lower_block_emitter_height, -1, 1);
   requireIn("calibration_elevation_stddev", c.calibration_elevation_stddev, 0, 5);
   requireIn("calibration_azimuth_stddev", c.calibration_azimuth_stddev, 0, 5);
   requireIn("calibration_range_stddev", c.calibration_range_stddev, 0, 1);
@@ -323,6 +342,10 @@ const std::vector<LidarParameter>& lidarParameters() {
       number("upper_block_bottom", "elevation of the upper block's lowest laser, degrees",
              &LidarConfig::upper_block_bottom),
       number("lower_block_top", "elevation of the lower block's highest laser, degrees", &LidarConfig::lower_block_top),
+      number("emitter_height", "height the lasers (the upper block's) fire from above the sensor's origin, m",
+             &LidarConfig::emitter_height),
+      number("lower_block_emitter_height", "height the lower block's lasers fire from above the sensor's origin, m",
+             &LidarConfig::lower_block_emitter_height),
       number("calibration_elevation_stddev", "per-laser elevation error, degrees",
              &LidarConfig::calibration_elevation_stddev),
       number("calibration_azimuth_stddev", "per-laser azimuth error, degrees",

@@ -20,7 +20,8 @@
 //
 // The real-sensor presets (hdl64, vlp16, os1-64, os1-64-gen1) add the physics of a
 // real spinning LIDAR, each model off at 0 (docs/simulator.md):
-// - beam layout: the HDL-64E's two blocks (lower_block_*);
+// - beam layout: the HDL-64E's two blocks (lower_block_*), each firing from its own
+//   height above the sensor's origin (emitter_height, lower_block_emitter_height);
 // - per-laser calibration error, fixed per sensor by calibration_seed: the laser fires
 //   at its true elevation and azimuth but the point is computed with the nominal ones,
 //   and its range is off by a fixed offset (calibration_*_stddev);
@@ -74,6 +75,10 @@ struct LidarConfig {
   // lower_block_top down to lower_fov.
   int lower_block_channels = 0;
   double upper_block_bottom = 0, lower_block_top = 0;  // degrees
+  // Where the lasers fire from, m above the sensor frame's origin: every laser's, or the
+  // upper block's with two blocks, and the lower block's. The sensor reports its points
+  // in that frame, so their elevation seen from its origin is not their laser's.
+  double emitter_height = 0, lower_block_emitter_height = 0;
   // Per-laser intrinsic calibration error (standard deviations; 0 = exact).
   double calibration_elevation_stddev = 0;  // degrees
   double calibration_azimuth_stddev = 0;    // degrees
@@ -98,6 +103,8 @@ struct LidarConfig {
   std::size_t raysPerFrame() const { return static_cast<std::size_t>(raysPerChannel()) * channels; }
   // Nominal elevation of each channel, degrees, top first.
   std::vector<double> channelElevations() const;
+  // Each channel's emitter height (see emitter_height), m, top first.
+  std::vector<double> channelEmitterHeights() const;
 };
 
 // How the received power (and the reflectivity and reflectance intensities) falls off

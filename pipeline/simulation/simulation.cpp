@@ -110,6 +110,8 @@ struct Simulation::Impl {
   std::vector<float> cos_elevation, sin_elevation;            // nominal
   std::vector<float> cos_true_elevation, sin_true_elevation;  // with the calibration error
   std::vector<float> cos_azimuth_error, sin_azimuth_error;
+  std::vector<float> emitter_heights;  // m above the sensor's origin, along its z
+  std::vector<char> may_hit_body;      // per laser: whether some azimuth meets the body
 
   Pose vehiclePose(double t) const {
     const PathPoint p = drivers[0].route.path.at(motions[0].distanceAt(t));
@@ -145,8 +147,10 @@ struct Simulation::Impl {
   void throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
                          const RayDraws& draw, const RayCaster::Moving* moving, VegetationScratch& next) const;
   Return onSurface(const Ray& ray, const Hit& hit, std::size_t ray_index, const RayDraws& draw) const;
-  // Whether a laser's direction (in the sensor frame) meets the vehicle's own body.
-  bool hitsOwnBody(const Eigen::Vector3f& local_direction) const;
+  // Whether a laser's direction (in the sensor frame), fired from its emitter, meets the vehicle's own body.
+  bool hitsOwnBody(const Eigen::Vector3f& local_direction, float emitter_height) const;
+  // Whether a laser at this true elevation (radians) meets the body at any azimuth.
+  bool mayHitOwnBody(double elevation, float emitter_height) const;
   void mixPixels(const RayDraws& draw, std::vector<Return>& returns) const;
   PointCloud readOut(double t_end, double step, const RayDraws& draw, const std::vector<Return>& returns,
                      const std::vector<float>& azimuths) const;
@@ -169,6 +173,7 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   m.mount = poseFromCarla(config.lidar.mount);
   m.calibration = laserCalibrationErrors(m.lidar);
   const std::vector<double> elevations = m.lidar.channelElevations();
+  for (double height : m.lidar.channelEmitterHeights()) m.emitter_heights.push_back(static_cast<float>(height));
   for (std::size_t i = 0; i < elevations.size(); ++i) {
     const double nominal = elevations[i] * kRadiansPerDegree,
                  real = nominal + m.calibration[i].elevation * kRadiansPerDegree;
@@ -178,6 +183,7 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
     m.sin_true_elevation.push_back(static_cast<float>(std::sin(real)));
     m.cos_azimuth_error.push_back(static_cast<float>(std::cos(m.calibration[i].azimuth * kRadiansPerDegree)));
     m.sin_azimuth_error.push_back(static_cast<float>(std::sin(m.calibration[i].azimuth * kRadiansPerDegree)));
+    m.may_hit_body.push_back(m.mayHitOwnBody(real, m.emitter_heights[i]));
   }
 
   const DrivingRules& rules = m.town->driving();
@@ -375,16 +381,29 @@ Return Simulation::Impl::onSurface(const Ray& ray, const Hit& hit, std::size_t r
   return r;
 }
 
-bool Simulation::Impl::hitsOwnBody(const Eigen::Vector3f& local_direction) const {
+bool Simulation::Impl::hitsOwnBody(const Eigen::Vector3f& local_direction, float emitter_height) const {
   const double height = lidar.vehicle_body_height;
-  if (lidar.vehicle_body_length <= 0 || lidar.vehicle_body_width <= 0 || mount.translation().z() <= height)
-    return false;
+  const Eigen::Vector3d o = mount * Eigen::Vector3d(0, 0, emitter_height);
+  if (lidar.vehicle_body_length <= 0 || lidar.vehicle_body_width <= 0 || o.z() <= height) return false;
   // From above, a ray meets the box first on its top face, or not at all.
-  const Eigen::Vector3d d = mount.linear() * local_direction.cast<double>(), o = mount.translation();
+  const Eigen::Vector3d d = mount.linear() * local_direction.cast<double>();
   if (d.z() >= 0) return false;
   const double t = (height - o.z()) / d.z();
   return std::abs(o.x() + t * d.x()) <= 0.5 * lidar.vehicle_body_length &&
          std::abs(o.y() + t * d.y()) <= 0.5 * lidar.vehicle_body_width;
+}
+
+bool Simulation::Impl::mayHitOwnBody(double elevation, float emitter_height) const {
+  const double height = lidar.vehicle_body_height;
+  const Eigen::Vector3d o = mount * Eigen::Vector3d(0, 0, emitter_height);
+  if (lidar.vehicle_body_length <= 0 || lidar.vehicle_body_width <= 0 || o.z() <= height) return false;
+  // A ray that descends by less than the drop to the box over the farthest reach of its
+  // top face passes above it. The steepest descent of this laser over all azimuths:
+  const Eigen::Matrix3d& r = mount.linear();
+  const double steepest = std::cos(elevation) * std::hypot(r(2, 0), r(2, 1)) - r(2, 2) * std::sin(elevation);
+  const double drop = o.z() - height,
+               reach = o.head<2>().norm() + 0.5 * std::hypot(lidar.vehicle_body_length, lidar.vehicle_body_width);
+  return steepest >= drop / std::hypot(drop, reach);
 }
 
 void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, const RayDraws& draw,
@@ -418,11 +437,12 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
         const float sa = -(sin_azimuth * cos_azimuth_error[i] + cos_azimuth * sin_azimuth_error[i]);
         const Eigen::Vector3f local(cos_true_elevation[i] * ca, cos_true_elevation[i] * sa, sin_true_elevation[i]);
         Ray& r = rays[i];
-        r.origin = origin;
+        r.origin = origin + rotation.col(2) * emitter_heights[i];
         r.direction = rotation * local;
         r.max_distance = range;
         r.time = sweep_motion ? static_cast<float>(c) / columns : 1.0f;
-        r.active = rayActive(frame, static_cast<std::size_t>(c) * channels + i) && !hitsOwnBody(local);
+        r.active = rayActive(frame, static_cast<std::size_t>(c) * channels + i) &&
+                   !(may_hit_body[i] && hitsOwnBody(local, emitter_heights[i]));
       }
       caster->intersect(rays.data(), hits.data(), channels, moving.get());
       throughVegetation(rays, hits, static_cast<std::size_t>(c) * channels, draw, moving.get(), vegetation);
@@ -481,6 +501,7 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
     float intensity;
     bool kept;
   };
+  // Laser-major (laser * columns + column), the order the cloud is written in.
   std::vector<Sample> samples(returns.size());
   const double noise = lidar.noise_stddev;
   const double limit = lidar.dropoff_intensity_limit, zero = lidar.dropoff_zero_intensity;
@@ -490,7 +511,7 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
       const float ca = std::cos(azimuths[c]), sa = -std::sin(azimuths[c]);
       for (int i = 0; i < channels; ++i) {
         const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
-        Sample& s = samples[ray];
+        Sample& s = samples[static_cast<std::size_t>(i) * columns + c];
         s.kept = false;
         const Return& r = returns[ray];
         if (!r.valid) continue;
@@ -516,6 +537,7 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
         // The point is computed with the nominal direction: what the sensor believes.
         const Eigen::Vector3f nominal(cos_elevation[i] * ca, cos_elevation[i] * sa, sin_elevation[i]);
         s.point = nominal * static_cast<float>(distance);
+        s.point.z() += emitter_heights[i];
         s.intensity = static_cast<float>(intensity);
         s.kept = true;
       }
@@ -530,7 +552,7 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
   cloud.reserve(kept, sweep_motion);
   for (int i = 0; i < channels; ++i)
     for (int c = 0; c < columns; ++c) {
-      const Sample& s = samples[static_cast<std::size_t>(c) * channels + i];
+      const Sample& s = samples[static_cast<std::size_t>(i) * columns + c];
       if (!s.kept) continue;
       cloud.points.push_back(s.point);
       cloud.intensity.push_back(s.intensity);

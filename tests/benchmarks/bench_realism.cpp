@@ -8,7 +8,8 @@
 //     --figure  also draw the middle real scan beside simulated suburb frame 20, the
 //               same view and the same intensity colouring (assets/readme/real-and-simulated.png)
 //
-// Scans: simulated frames 10, 15, 20, 25, 29 of seed 1; real scans
+// Scans: simulated frames 10, 15, 20, 25, 29 of seed 1 (for information, also those of
+// suburb seeds 2 and 3, drives that start elsewhere in the town); real scans
 // int(linspace(0, N - 1, 5)) of the folder. Statistics, pooled over the five scans of a
 // column, all in the sensor frame (r = 3D range):
 // - neighbourhoods: 5000 query points a scan drawn at random (fixed seed) among the
@@ -40,6 +41,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <string>
 #include <vector>
@@ -186,18 +188,22 @@ Statistics statisticsOf(const std::vector<Scan>& scans, double intensity_scale) 
   return s;
 }
 
-std::vector<Scan> simulatedScans(const std::string& town, const std::string& preset, bool ideal) {
-  sim::SimulationConfig config;
-  config.town = town;
-  config.lidar = sim::lidarPreset(preset);
-  config.frames = 30;
-  config.ideal = ideal;
-  const sim::Simulation simulation(std::make_shared<const sim::Town>(sim::loadTown(town, std::nullopt, ideal)),
-                                   config);
+std::vector<Scan> simulatedScans(const std::string& town, const std::string& preset, bool ideal,
+                                 std::initializer_list<unsigned> seeds = {1}) {
+  const auto layout = std::make_shared<const sim::Town>(sim::loadTown(town, std::nullopt, ideal));
   std::vector<Scan> scans;
-  for (std::size_t frame : {10, 15, 20, 25, 29}) {
-    std::fprintf(stderr, "\rsimulating %s (%s) frame %zu ", town.c_str(), preset.c_str(), frame);
-    scans.push_back({simulation.scan(frame), config.lidar.mount.z});
+  for (unsigned seed : seeds) {
+    sim::SimulationConfig config;
+    config.town = town;
+    config.seed = seed;
+    config.lidar = sim::lidarPreset(preset);
+    config.frames = 30;
+    config.ideal = ideal;
+    const sim::Simulation simulation(layout, config);
+    for (std::size_t frame : {10, 15, 20, 25, 29}) {
+      std::fprintf(stderr, "\rsimulating %s (%s) seed %u frame %zu ", town.c_str(), preset.c_str(), seed, frame);
+      scans.push_back({simulation.scan(frame), config.lidar.mount.z});
+    }
   }
   std::fprintf(stderr, "\n");
   return scans;
@@ -271,8 +277,8 @@ struct Row {
   const char* name;
   const char* unit;
   std::function<double(const Statistics&)> value;
-  double relative_tolerance;   // share of the real value; 0: none
-  double absolute_tolerance;   // in the unit; 0: none
+  double relative_tolerance;  // share of the real value; 0: none
+  double absolute_tolerance;  // in the unit; 0: none
   bool suburb_only;
 };
 
@@ -302,6 +308,7 @@ int main(int argc, char** argv) {
   const Statistics downtown = statisticsOf(simulatedScans("downtown", "hdl64", ideal), 1.0);
   const std::vector<Scan> suburb_scans = simulatedScans("suburb", "hdl64", ideal);
   const Statistics suburb = statisticsOf(suburb_scans, 1.0);
+  const Statistics suburb_elsewhere = statisticsOf(simulatedScans("suburb", "hdl64", ideal, {2, 3}), 1.0);
   if (!figure.empty()) writeFigure(figure, kitti[2].cloud, suburb_scans[2].cloud);
   const std::vector<Scan> mulran_scans = realScans(shared / "mulran-kaist03" / "scans", 1.43);
   const bool have_mulran = !mulran_scans.empty();
@@ -317,8 +324,8 @@ int main(int argc, char** argv) {
        false},
       {"wall planes (normal within 17 deg of horizontal), RMS", "cm", [](const Statistics& s) { return s.wall_rms; },
        0.20, 0, false},
-      {"ground 5-20 m, 2x2 m cells, RMS to a local plane", "cm", [](const Statistics& s) { return s.ground_rms; }, 0,
-       0, false},
+      {"ground 5-20 m, 2x2 m cells, RMS to a local plane", "cm", [](const Statistics& s) { return s.ground_rms; }, 0, 0,
+       false},
       {"the same within 0.1 deg elevation rings", "cm", [](const Statistics& s) { return s.ground_ring_rms; }, 0.30, 0,
        false},
       {"points above -8.5 deg elevation", "%", [](const Statistics& s) { return s.above_share; }, 0, 5, false},
@@ -328,8 +335,10 @@ int main(int argc, char** argv) {
   };
   std::printf("Realism of simulated scans%s (hdl64 beside KITTI; os1-64-gen1 beside MulRan, for information)\n\n",
               ideal ? " in the ideal world" : "");
-  std::printf("| statistic | sim downtown | sim suburb | real KITTI | target | sim os1-64-gen1 suburb | real MulRan |\n");
-  std::printf("|---|---:|---:|---:|---|---:|---:|\n");
+  std::printf(
+      "| statistic | sim downtown | sim suburb | real KITTI | target | sim suburb, seeds 2 and 3 | sim os1-64-gen1 "
+      "suburb | real MulRan |\n");
+  std::printf("|---|---:|---:|---:|---|---:|---:|---:|\n");
   int met = 0, missed = 0;
   for (const Row& row : rows) {
     const double r = row.value(real);
@@ -357,10 +366,10 @@ int main(int argc, char** argv) {
       std::snprintf(text, sizeof text, format, v);
       return std::string(text);
     };
-    std::printf("| %s%s%s%s | %s | %s | %s | %s | %s | %s |\n", row.name, *row.unit ? " (" : "", row.unit,
+    std::printf("| %s%s%s%s | %s | %s | %s | %s | %s | %s | %s |\n", row.name, *row.unit ? " (" : "", row.unit,
                 *row.unit ? ")" : "", cell(row.value(downtown)).c_str(), cell(row.value(suburb)).c_str(),
-                cell(r).c_str(), target.c_str(), cell(row.value(os1)).c_str(),
-                have_mulran ? cell(row.value(mulran)).c_str() : "absent");
+                cell(r).c_str(), target.c_str(), cell(row.value(suburb_elsewhere)).c_str(),
+                cell(row.value(os1)).c_str(), have_mulran ? cell(row.value(mulran)).c_str() : "absent");
   }
   std::printf("\ntargets met: %d of %d\n", met, met + missed);
   return 0;
