@@ -89,7 +89,8 @@ void registerSimulateCommand(CLI::App& app) {
           ->check(CLI::Range(10.0, 1e6));
   o->traffic_opt = cmd->add_option("--traffic", o->traffic, "Number of moving traffic cars (default: the town's)")
                        ->check(CLI::Range(0, 500));
-  cmd->add_option("--lidar", o->preset, "LIDAR preset: carla-default, thesis, hdl64, vlp16, os1-64, os1-64-gen1")
+  cmd->add_option("--lidar", o->preset,
+                  "LIDAR preset: carla-default, thesis, hdl64, vlp16, livox-avia, os1-64, os1-64-gen1")
       ->capture_default_str();
   cmd->add_option("--format", o->format, "PLY format")
       ->check(CLI::IsMember({"ascii", "binary"}))

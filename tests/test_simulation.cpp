@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <set>
 
 #include "pipeline/common/error.h"
 #include "pipeline/geometry/carla.h"
@@ -189,6 +190,32 @@ TEST(SimulationLidar, RealBeamLayouts) {
   EXPECT_NEAR(vlp[0] - vlp[1], 2.0, 1e-9);
 }
 
+// The rosette's pattern itself: within the ellipse, its rays twice as dense at the centre
+// as at the rim (every petal passes the centre), and no laser back where it was one frame
+// earlier.
+TEST(SimulationLidar, RosettePatternIsDensestAtItsCentre) {
+  const LidarConfig lidar = lidarPreset("livox-avia");
+  const double half_width = 0.5 * lidar.horizontal_fov, half_height = 0.5 * (lidar.upper_fov - lidar.lower_fov);
+  const int samples = 100000;
+  std::size_t centre = 0, rim = 0;
+  double nearest_repeat = 1e9;
+  for (int k = 0; k < samples; ++k) {
+    const double t = 1.0 * k / samples;
+    for (int laser = 0; laser < lidar.channels; ++laser) {
+      const std::pair<double, double> d = lidar.rosetteDirection(laser, t);
+      const double radius = std::hypot(d.first / half_width, d.second / half_height);
+      ASSERT_LE(radius, 1 + 1e-9);
+      centre += radius < 0.3;
+      rim += radius > 0.7;
+      const std::pair<double, double> later = lidar.rosetteDirection(laser, t + lidar.framePeriod());
+      nearest_repeat = std::min(nearest_repeat, std::hypot(later.first - d.first, later.second - d.second));
+    }
+  }
+  // Shares of the ellipse's area: 0.09 within 0.3 of the centre, 0.51 beyond 0.7.
+  EXPECT_GT(centre / 0.09, 2.0 * rim / 0.51);
+  EXPECT_GT(nearest_repeat, 0.01) << "degrees: a frame later every laser points elsewhere";
+}
+
 // One sensor instance keeps one calibration; another seed is another sensor.
 TEST(SimulationLidar, CalibrationErrorIsFixedPerSensor) {
   LidarConfig c = lidarPreset("hdl64");
@@ -221,6 +248,14 @@ TEST(SimulationLidar, BadParametersAreExplained) {
   EXPECT_NE(failure([](LidarConfig& c) { c.dropoff_general_rate = 1.5; }).find("dropoff_general_rate"),
             std::string::npos);
   EXPECT_NE(failure([](LidarConfig& c) { c.points_per_second = 10; }).find("less than one ray"), std::string::npos);
+  EXPECT_NE(failure([](LidarConfig& c) { c.rosette_prism_rate = 100; }).find("rosette_counter_rate"),
+            std::string::npos);
+  EXPECT_NE(failure([](LidarConfig& c) { c.rosette_prism_rate = c.rosette_counter_rate = 100; }).find("one line"),
+            std::string::npos);
+  EXPECT_NE(
+      failure([](LidarConfig& c) { c.rosette_prism_rate = 100, c.rosette_counter_rate = 160; }).find("horizontal_fov"),
+      std::string::npos)
+      << "a rosette cannot look all around";
   LidarConfig c;
   const auto& channels = lidarParameters().front();
   ASSERT_STREQ(channels.name, "channels");
@@ -383,6 +418,41 @@ TEST(SimulationScan, LasersFireFromTheirEmittersAboveTheOrigin) {
   EXPECT_LT(worst_surface, 0.005);
   EXPECT_LT(worst_elevation, 0.01);
   EXPECT_GT(largest_shift, 1.0) << "seen from the origin, near points are off their laser's elevation";
+}
+
+// The Livox-like rosette's scan: every point within its elliptic field, per-point times
+// across the frame, and a pattern that does not repeat: the next frame hits directions the
+// first missed.
+TEST(SimulationScan, RosetteFillsItsFieldWithoutRepeating) {
+  SimulationConfig config = quickConfig();
+  config.traffic_cars = 0;
+  config.lidar = lidarPreset("livox-avia");
+  ASSERT_TRUE(config.lidar.rosette());
+  const Simulation sim(tinyTown(), config);
+  const LidarConfig& lidar = config.lidar;
+  auto cellsOf = [&](const PointCloud& cloud) {
+    std::set<std::pair<int, int>> cells;  // 0.5 degree cells of (azimuth, elevation)
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const Eigen::Vector3d p = cloud.points[i].cast<double>();
+      const double azimuth = std::atan2(p.y(), p.x()) * 180 / M_PI,
+                   elevation = std::asin(p.z() / p.norm()) * 180 / M_PI;
+      EXPECT_LE(
+          std::hypot(azimuth / (0.5 * lidar.horizontal_fov), elevation / (0.5 * (lidar.upper_fov - lidar.lower_fov))),
+          1.01)
+          << "point " << i << " outside the field";
+      cells.insert({static_cast<int>(std::floor(azimuth / 0.5)), static_cast<int>(std::floor(elevation / 0.5))});
+    }
+    return cells;
+  };
+  const PointCloud first = sim.scan(1), second = sim.scan(2);
+  ASSERT_GT(first.size(), 5000u);
+  ASSERT_EQ(first.time.size(), first.size());
+  EXPECT_LT(*std::min_element(first.time.begin(), first.time.end()), -0.09f);
+  EXPECT_GT(*std::max_element(first.time.begin(), first.time.end()), -0.01f);
+  const auto seen = cellsOf(first);
+  std::size_t new_cells = 0;
+  for (const auto& cell : cellsOf(second)) new_cells += !seen.count(cell);
+  EXPECT_GT(new_cells, seen.size() / 5) << "the next frame fills gaps of the first";
 }
 
 // CARLA's way: the whole frame from the pose at its timestamp, no per-point times.

@@ -50,6 +50,23 @@ std::vector<double> LidarConfig::channelElevations() const {
   return elevations;
 }
 
+std::pair<double, double> LidarConfig::rosetteDirection(int channel, double t) const {
+  const double turn = 2 * M_PI * channel / channels;
+  const double a = 2 * M_PI * rosette_prism_rate * t + turn, b = -2 * M_PI * rosette_counter_rate * t + turn;
+  // The sum of the two prisms' deflections, each half the field: within the unit disc.
+  const double u = 0.5 * (std::cos(a) + std::cos(b)), v = 0.5 * (std::sin(a) + std::sin(b));
+  return {0.5 * horizontal_fov * u, 0.5 * (upper_fov + lower_fov) + 0.5 * (upper_fov - lower_fov) * v};
+}
+
+double LidarConfig::raySpacing() const {
+  if (!rosette()) return horizontal_fov * kRadiansPerDegree / raysPerChannel();
+  // Each prism moves the beam at its rate times half the (mean) half field; the two
+  // motions add at right angles on average.
+  const double half_field = 0.25 * (horizontal_fov + upper_fov - lower_fov) * kRadiansPerDegree;
+  const double speed = 0.5 * half_field * 2 * M_PI * std::hypot(rosette_prism_rate, rosette_counter_rate);
+  return speed * stepSeconds() / raysPerChannel();
+}
+
 std::vector<double> LidarConfig::channelEmitterHeights() const {
   std::vector<double> heights(channels, emitter_height);
   if (lower_block_channels > 0)
@@ -204,6 +221,32 @@ void ousterOs1(LidarConfig& c, double half_fov) {
   c.mount = {0, 0, 1.8, 0, 0, 0};
 }
 
+void livoxAvia(LidarConfig& c) {
+  // Livox Avia, solid state, in its non-repetitive mode. Data sheet: 6 lasers, a 70.4 x
+  // 77.2 degree field of view, 240,000 points/s, 190 m on a 10 % target, 2 cm range
+  // precision, 0.28 x 0.03 degree beams (their geometric mean here: 1.6 mrad). Livox does
+  // not publish the prism rates: these two, in an irrational ratio (7 / (1 + sqrt 5)),
+  // touch the rim 280 times a second a laser: one 0.1 s frame puts its petals about 1.4
+  // degrees apart at the rim and hits half of the field's 0.5 degree cells, and later
+  // frames fill the gaps, as the Avia's coverage grows with integration time. Mounted
+  // forward-looking on the roof.
+  c.channels = 6;
+  c.range = 450;
+  c.points_per_second = 240000;
+  c.rotation_frequency = 10;
+  c.horizontal_fov = 70.4;
+  c.upper_fov = 38.6;
+  c.lower_fov = -38.6;
+  c.rosette_prism_rate = 107.0;
+  c.rosette_counter_rate = 107.0 * 7 / (1 + std::sqrt(5.0));
+  c.noise_stddev = 0.017;
+  c.calibration_elevation_stddev = 0.03;
+  c.calibration_azimuth_stddev = 0.03;
+  c.calibration_range_stddev = 0.01;
+  realSensor(c, 190, 1.6);
+  c.mount = {0, 0, 1.8, 0, 0, 0};
+}
+
 // Each preset sets what differs from LidarConfig's defaults.
 struct LidarPreset {
   const char* name;
@@ -214,6 +257,7 @@ const LidarPreset kLidarPresets[] = {
     {"thesis", thesisSensor},
     {"hdl64", velodyneHdl64},
     {"vlp16", velodyneVlp16},
+    {"livox-avia", livoxAvia},
     {"os1-64", [](LidarConfig& c) { ousterOs1(c, 22.5); }},
     {"os1-64-gen1", [](LidarConfig& c) { ousterOs1(c, 16.6); }},
 };
@@ -280,6 +324,15 @@ void validate(const LidarConfig& c) {
     requireIn("upper_block_bottom", c.upper_block_bottom, c.lower_fov, c.upper_fov);
     requireIn("lower_block_top", c.lower_block_top, c.lower_fov, c.upper_block_bottom);
   }
+  requireIn("rosette_prism_rate", c.rosette_prism_rate, 0, 10000);
+  if (c.rosette()) {
+    requireIn("rosette_counter_rate", c.rosette_counter_rate, 0, 10000, true);
+    if (c.rosette_counter_rate == c.rosette_prism_rate)
+      invalid("rosette_counter_rate", c.rosette_counter_rate,
+              "must differ from rosette_prism_rate (equal rates sweep one line)");
+    requireIn("horizontal_fov", c.horizontal_fov, 0, 180, true);
+    if (c.lower_block_channels > 0) invalid("lower_block_channels", c.lower_block_channels, "must be 0 for a rosette");
+  }
   requireIn("emitter_height", c.emitter_height, -1, 1);
   requireIn("lower_block_emitter_height", c.lower_block_emitter_height, -1, 1);
   requireIn("calibration_elevation_stddev", c.calibration_elevation_stddev, 0, 5);
@@ -342,6 +395,10 @@ const std::vector<LidarParameter>& lidarParameters() {
       number("upper_block_bottom", "elevation of the upper block's lowest laser, degrees",
              &LidarConfig::upper_block_bottom),
       number("lower_block_top", "elevation of the lower block's highest laser, degrees", &LidarConfig::lower_block_top),
+      number("rosette_prism_rate", "a rosette's first prism, revolutions per second (0: a spinning head)",
+             &LidarConfig::rosette_prism_rate),
+      number("rosette_counter_rate", "a rosette's second prism, turning the other way, revolutions per second",
+             &LidarConfig::rosette_counter_rate),
       number("emitter_height", "height the lasers (the upper block's) fire from above the sensor's origin, m",
              &LidarConfig::emitter_height),
       number("lower_block_emitter_height", "height the lower block's lasers fire from above the sensor's origin, m",

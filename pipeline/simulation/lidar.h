@@ -18,8 +18,8 @@
 // 1 - dropoff_zero_intensity * (1 - intensity / limit); the distance gets Gaussian
 // noise of noise_stddev along the ray.
 //
-// The real-sensor presets (hdl64, vlp16, os1-64, os1-64-gen1) add the physics of a
-// real spinning LIDAR, each model off at 0 (docs/simulator.md):
+// The real-sensor presets (hdl64, vlp16, livox-avia, os1-64, os1-64-gen1) add the physics
+// of a real LIDAR, each model off at 0 (docs/simulator.md):
 // - beam layout: the HDL-64E's two blocks (lower_block_*), each firing from its own
 //   height above the sensor's origin (emitter_height, lower_block_emitter_height);
 // - per-laser calibration error, fixed per sensor by calibration_seed: the laser fires
@@ -38,6 +38,7 @@
 #include <cstddef>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/geometry/carla.h"
@@ -79,6 +80,15 @@ struct LidarConfig {
   // upper block's with two blocks, and the lower block's. The sensor reports its points
   // in that frame, so their elevation seen from its origin is not their laser's.
   double emitter_height = 0, lower_block_emitter_height = 0;
+  // Scan pattern: with rosette_prism_rate 0, a spinning head whose azimuth turns at
+  // rotation_frequency. Above 0, a solid-state rosette (Livox's non-repetitive scan):
+  // each laser is steered by two wedge prisms turning in opposite senses at
+  // rosette_prism_rate and rosette_counter_rate revolutions per second, each deflecting it
+  // by half the field; together they sweep an ellipse horizontal_fov wide and from
+  // lower_fov to upper_fov high, densest at its centre. Laser k's pattern is turned by
+  // k / channels of a revolution about the centre. Rates in an irrational ratio never
+  // repeat the pattern.
+  double rosette_prism_rate = 0, rosette_counter_rate = 0;  // Hz
   // Per-laser intrinsic calibration error (standard deviations; 0 = exact).
   double calibration_elevation_stddev = 0;  // degrees
   double calibration_azimuth_stddev = 0;    // degrees
@@ -105,6 +115,12 @@ struct LidarConfig {
   std::vector<double> channelElevations() const;
   // Each channel's emitter height (see emitter_height), m, top first.
   std::vector<double> channelEmitterHeights() const;
+  bool rosette() const { return rosette_prism_rate > 0; }
+  // Where a rosette's laser points at time t (s): nominal azimuth (CARLA's sense, towards
+  // +y right) and elevation, degrees.
+  std::pair<double, double> rosetteDirection(int channel, double t) const;
+  // The angle between one laser's consecutive rays, radians (a rosette's on average).
+  double raySpacing() const;
 };
 
 // How the received power (and the reflectivity and reflectance intensities) falls off
@@ -125,7 +141,8 @@ std::vector<LaserCalibrationError> laserCalibrationErrors(const LidarConfig& con
 LidarConfig idealSensor(LidarConfig config);
 
 // Presets: carla-default (CARLA 0.9.x blueprint defaults), thesis (the 2019 thesis'
-// sensor), hdl64 (Velodyne HDL-64E, KITTI), vlp16 (Velodyne VLP-16), os1-64 (Ouster
+// sensor), hdl64 (Velodyne HDL-64E, KITTI), vlp16 (Velodyne VLP-16), livox-avia (a
+// solid-state rosette like Livox's Avia), os1-64 (Ouster
 // OS1-64, 45 degree field of view), os1-64-gen1 (the 33.2 degree gen-1 sensor of MulRan).
 LidarConfig lidarPreset(const std::string& name);
 const std::vector<std::string>& lidarPresetNames();

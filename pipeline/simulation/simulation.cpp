@@ -74,6 +74,13 @@ struct Return {
 // r, with the incidence term of the intensity model (the power the intensity reports).
 // A return is detected with probability 1 / (1 + r^-4), half of the time at r = 1,
 // 94 % at r = 2, and always from r = 10 (99.99 %) and from retroreflectors.
+// The direction in the sensor frame (y left) of an azimuth in CARLA's sense (towards +y
+// right) and an elevation, radians.
+Eigen::Vector3f directionOf(double azimuth, double elevation) {
+  const double c = std::cos(elevation);
+  return Eigen::Vector3d(c * std::cos(azimuth), -c * std::sin(azimuth), std::sin(elevation)).cast<float>();
+}
+
 double detectionProbability(const LidarConfig& lidar, const Return& r) {
   if (lidar.detection_range <= 0 || r.reflectivity > 1) return 1;
   const double received = r.reflectivity * incidenceTerm(lidar, r.cos_incidence) / (r.distance * r.distance);
@@ -183,7 +190,10 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
     m.sin_true_elevation.push_back(static_cast<float>(std::sin(real)));
     m.cos_azimuth_error.push_back(static_cast<float>(std::cos(m.calibration[i].azimuth * kRadiansPerDegree)));
     m.sin_azimuth_error.push_back(static_cast<float>(std::sin(m.calibration[i].azimuth * kRadiansPerDegree)));
-    m.may_hit_body.push_back(m.mayHitOwnBody(real, m.emitter_heights[i]));
+    // A rosette's laser reaches down to the field's lower edge.
+    const double lowest =
+        m.lidar.rosette() ? (m.lidar.lower_fov + m.calibration[i].elevation) * kRadiansPerDegree : real;
+    m.may_hit_body.push_back(m.mayHitOwnBody(lowest, m.emitter_heights[i]));
   }
 
   const DrivingRules& rules = m.town->driving();
@@ -420,7 +430,8 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
     std::vector<Hit> hits(channels);
     VegetationScratch vegetation;
     for (int c = block.begin(); c != block.end(); ++c) {
-      // All lasers of a column fire together, at this column's time and azimuth.
+      // All lasers of a column fire together, at this column's time (and a spinning
+      // head's azimuth).
       const double t = t_begin + step * c / columns;
       const Pose sensor = vehiclePose(sweep_motion ? t : t_end) * mount;
       const double phase = std::fmod(lidar.rotation_frequency * lidar.horizontal_fov * t, lidar.horizontal_fov);
@@ -433,9 +444,16 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
       for (int i = 0; i < channels; ++i) {
         // The laser fires along its true direction, the nominal one plus its calibration
         // error. CARLA's azimuth turns towards its +y (right); ours is y left, hence -sin.
-        const float ca = cos_azimuth * cos_azimuth_error[i] - sin_azimuth * sin_azimuth_error[i];
-        const float sa = -(sin_azimuth * cos_azimuth_error[i] + cos_azimuth * sin_azimuth_error[i]);
-        const Eigen::Vector3f local(cos_true_elevation[i] * ca, cos_true_elevation[i] * sa, sin_true_elevation[i]);
+        Eigen::Vector3f local;
+        if (lidar.rosette()) {
+          const std::pair<double, double> nominal = lidar.rosetteDirection(i, t);
+          local = directionOf((nominal.first + calibration[i].azimuth) * kRadiansPerDegree,
+                              (nominal.second + calibration[i].elevation) * kRadiansPerDegree);
+        } else {
+          const float ca = cos_azimuth * cos_azimuth_error[i] - sin_azimuth * sin_azimuth_error[i];
+          const float sa = -(sin_azimuth * cos_azimuth_error[i] + cos_azimuth * sin_azimuth_error[i]);
+          local = {cos_true_elevation[i] * ca, cos_true_elevation[i] * sa, sin_true_elevation[i]};
+        }
         Ray& r = rays[i];
         r.origin = origin + rotation.col(2) * emitter_heights[i];
         r.direction = rotation * local;
@@ -465,7 +483,7 @@ void Simulation::Impl::mixPixels(const RayDraws& draw, std::vector<Return>& retu
   const int channels = lidar.channels, columns = lidar.raysPerChannel();
   if (lidar.mixed_pixel_max_gap <= 0 || lidar.beam_divergence <= 0 || columns <= 1) return;
   const std::vector<Return> cast = returns;
-  const double spacing = lidar.horizontal_fov * kRadiansPerDegree / columns;
+  const double spacing = lidar.raySpacing();
   const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
   tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
     for (int c = block.begin(); c != block.end(); ++c)
@@ -535,7 +553,11 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
         const double sigma = std::sqrt(noise * noise + spread * spread);
         if (sigma > 0) distance += sigma * normalQuantile(RayDraws::from(key, kNoiseA));
         // The point is computed with the nominal direction: what the sensor believes.
-        const Eigen::Vector3f nominal(cos_elevation[i] * ca, cos_elevation[i] * sa, sin_elevation[i]);
+        Eigen::Vector3f nominal(cos_elevation[i] * ca, cos_elevation[i] * sa, sin_elevation[i]);
+        if (lidar.rosette()) {
+          const std::pair<double, double> angles = lidar.rosetteDirection(i, t_begin + step * c / columns);
+          nominal = directionOf(angles.first * kRadiansPerDegree, angles.second * kRadiansPerDegree);
+        }
         s.point = nominal * static_cast<float>(distance);
         s.point.z() += emitter_heights[i];
         s.intensity = static_cast<float>(intensity);

@@ -12,6 +12,8 @@
 //   (1 Hz, 40 frames), both towns, hdl64 and vlp16;
 // - decimated drives: a 10 Hz drive of 300 frames registered whole, then `run --every 5`
 //   and `--every 10`;
+// - the Livox-like `livox-avia` preset in suburb, forward-looking and mounted sideways
+//   (yaw 90 degrees), at 10 Hz (150 frames) and 2 Hz (60 frames);
 // - the shared MulRan KAIST03 and HKU Livox Avia keyframes, when present.
 // Each case runs `lidarloc-full run -m lidarloc,pcl-gicp`, then `lidarloc eval --align se3`;
 // the table gives the ATE RMSE (se3) of both, lidarloc's flagged frames and the frames
@@ -144,6 +146,19 @@ int main(int argc, char** argv) {
     for (int every : {5, 10})
       cases.push_back({name + "-every" + std::to_string(every), recording, every, name, {}, {}});
   }
+  if (!quick)
+    for (const auto& [mount, yaw] : {std::pair<const char*, const char*>{"", "0"}, {"-sideways", "90"}})
+      for (const auto& [rate, tick, frames] :
+           {std::tuple<const char*, const char*, int>{"10hz", "0", 150}, {"2hz", "0.5", 60}}) {
+        const std::string name = std::string("suburb-livox-avia") + mount + "-" + rate;
+        cases.push_back({name,
+                         simulated(name, "--town suburb --lidar livox-avia --mount 0 0 1.8 0 0 " + std::string(yaw) +
+                                             " --sensor-tick " + tick + " --frames " + std::to_string(frames)),
+                         1,
+                         "",
+                         {},
+                         {}});
+      }
   if (!quick)
     for (const char* shared : {"mulran-kaist03", "hku-livox-avia"})
       if (fs::exists(kShared / shared)) cases.push_back({shared, kShared / shared, 1, "", {}, {}});
