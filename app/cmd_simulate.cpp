@@ -14,7 +14,8 @@ namespace lidarloc::app {
 namespace {
 
 struct SimulateOptions {
-  std::string out, town = "downtown", preset = "hdl64", format = "ascii", intensity_model;
+  std::string out, town = "downtown", preset = "hdl64", format = "ascii", intensity_model, route_kind = "random";
+  std::vector<int> loop_blocks = {1, 1};
   std::uint64_t seed = 1, town_seed = 0, traffic_seed = 0;
   std::size_t frames = 0;
   double route_length = 0;
@@ -51,6 +52,10 @@ sim::SimulationConfig configFrom(const SimulateOptions& o) {
   config.ideal = o.ideal;
   if (o.frames_opt->count()) config.frames = o.frames;
   if (o.route_opt->count()) config.route_length = o.route_length;
+  if (o.route_kind == "loop") {
+    config.loop_columns = o.loop_blocks[0];
+    config.loop_rows = o.loop_blocks[1];
+  }
   if (o.traffic_opt->count()) config.traffic_cars = o.traffic;
   config.lidar = sim::lidarPreset(o.preset);
   const auto& parameters = sim::lidarParameters();
@@ -87,6 +92,15 @@ void registerSimulateCommand(CLI::App& app) {
   o->route_opt =
       cmd->add_option("--route-length", o->route_length, "Ego route length in metres; the vehicle halts at its end")
           ->check(CLI::Range(10.0, 1e6));
+  cmd->add_option("--route", o->route_kind,
+                  "Ego route: random (turns at random), or loop (right turns around --loop-blocks blocks, lap after "
+                  "lap, to revisit places)")
+      ->check(CLI::IsMember({"random", "loop"}))
+      ->capture_default_str();
+  cmd->add_option("--loop-blocks", o->loop_blocks, "Blocks the loop goes around: columns rows")
+      ->expected(2)
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   o->traffic_opt = cmd->add_option("--traffic", o->traffic, "Number of moving traffic cars (default: the town's)")
                        ->check(CLI::Range(0, 500));
   cmd->add_option("--lidar", o->preset,

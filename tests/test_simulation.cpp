@@ -272,6 +272,8 @@ TEST(SimulationCli, BadOptionsFailCleanly) {
   EXPECT_NE(test::runCli(base + "--channels 0", dir / "channels"), 0);
   EXPECT_NE(test::readText(dir / "channels.err").find("channels"), std::string::npos);
   EXPECT_NE(test::runCli(base + "--format xyz", dir / "format"), 0);
+  EXPECT_NE(test::runCli(base + "--route loop --loop-blocks 3 1", dir / "loop"), 0);
+  EXPECT_NE(test::readText(dir / "loop.err").find("a loop of 3 x 1 blocks does not fit"), std::string::npos);
   EXPECT_NE(test::runCli("simulate --frames 2", dir / "noout"), 0);
   EXPECT_NE(test::readText(dir / "noout.err").find("--out"), std::string::npos);
   EXPECT_NE(test::runCli(any_town + "--town " + (dir / "none.json").string(), dir / "town"), 0);
@@ -705,6 +707,43 @@ TEST(SimulationRoute, RealisticDriving) {
   EXPECT_GT(max_pitch, 0.5 * M_PI / 180);
   EXPECT_GT(sim.egoDistance(sim.frameTimestamp(sim.frameCount() - 1)), 500.0);
   EXPECT_EQ(sim.egoRoute(1.0).size(), static_cast<std::size_t>(std::ceil(sim.egoRouteLength())) + 1);
+}
+
+// --route loop: right turns only, around one block of the town, lap after lap: the route
+// comes back to its start once per lap, all laps the same length, and a loop the grid
+// cannot hold is refused naming the town.
+TEST(SimulationRoute, LoopRoutesComeBackLapAfterLap) {
+  SimulationConfig config = quickConfig();
+  config.frames = 2;
+  config.route_length = 1000;
+  config.loop_columns = config.loop_rows = 1;
+  const Simulation sim(tinyTown(), config);
+  const std::vector<Eigen::Vector3d> route = sim.egoRoute(0.5);
+  ASSERT_GT(route.size(), 100u);
+  std::vector<double> returns;  // arc length of each return to the start after leaving it
+  bool away = false;
+  double turned = 0;
+  for (std::size_t k = 1; k < route.size(); ++k) {
+    const double distance = (route[k] - route.front()).head<2>().norm();
+    if (distance > 20) away = true;
+    if (away && distance < 1.0) {
+      returns.push_back(0.5 * k);
+      away = false;
+    }
+    if (k + 1 < route.size()) {
+      const Eigen::Vector2d a = (route[k] - route[k - 1]).head<2>(), b = (route[k + 1] - route[k]).head<2>();
+      turned += std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));  // counter-clockwise positive
+    }
+  }
+  ASSERT_GE(returns.size(), 3u) << "a 1000 m route around one block of the tiny town";
+  const double lap = returns[0];
+  for (std::size_t i = 1; i < returns.size(); ++i) EXPECT_NEAR(returns[i] - returns[i - 1], lap, 2.0);
+  EXPECT_NEAR(turned, -2 * M_PI * returns.size(), 0.5 * M_PI) << "clockwise: right turns only, one turn a lap";
+  EXPECT_LT(lap, 2 * (50 + 50) + 60) << "around one block";
+
+  config.loop_columns = 3;
+  EXPECT_NE(test::errorOf([&] { Simulation(tinyTown(), config); }).find("does not fit the town's 2 x 2 blocks"),
+            std::string::npos);
 }
 
 TEST(SimulationRoute, RouteLengthEndsTheRecording) {

@@ -162,6 +162,23 @@ GridStart randomStart(const Town& town, Rng& rng) {
   return start;
 }
 
+GridStart randomLoopStart(const Town& town, int columns, int rows, Rng& rng) {
+  const RoadGrid& grid = town.roads();
+  const int blocks_x = static_cast<int>(grid.columns.size()) - 1, blocks_y = static_cast<int>(grid.rows.size()) - 1;
+  if (columns < 1 || rows < 1 || columns > blocks_x || rows > blocks_y)
+    throw std::invalid_argument("a loop of " + std::to_string(columns) + " x " + std::to_string(rows) +
+                                " blocks does not fit the town's " + std::to_string(blocks_x) + " x " +
+                                std::to_string(blocks_y) + " blocks");
+  const int west = rng.below(blocks_x - columns + 1), south = rng.below(blocks_y - rows + 1);
+  GridStart start;
+  start.loop_edge = rng.below(columns);
+  start.column = west + start.loop_edge;
+  start.row = south + rows;
+  start.heading_index = 0;
+  start.fraction = rng.uniform(0.2, 0.6);
+  return start;
+}
+
 Route planRoute(const Town& town, const GridStart& start, const RouteRequest& request, Rng& rng) {
   const RoadGrid& grid = town.roads();
   Eigen::Vector2i node(start.column, start.row);
@@ -182,6 +199,10 @@ Route planRoute(const Town& town, const GridStart& start, const RouteRequest& re
     return roadAlong(grid, at, (h + 1) % 4).halfWidth();
   };
   constexpr double kTurnLead = 2.0;  // turns begin a little before the intersection
+  // A loop's sides: its blocks along the heading (even: east or west).
+  const bool loop = request.loop_columns > 0 && request.loop_rows > 0;
+  auto sideLength = [&](int h) { return h % 2 == 0 ? request.loop_columns : request.loop_rows; };
+  int edges_on_side = start.loop_edge + 1;
   while (true) {
     throwIfInterrupted();  // long routes take a while before the first frame
     Path& path = route.path;
@@ -200,17 +221,26 @@ Route planRoute(const Town& town, const GridStart& start, const RouteRequest& re
       if (stop_at > path.length())
         route.stops.push_back({stop_at, rng.uniform(request.stop_seconds_min, request.stop_seconds_max)});
     }
-    // Choose straight on, left or right, among the ways the grid allows.
-    std::vector<int> turns;
-    for (int t : {0, 1, -1})
-      if (onGrid(grid, node + kSteps[(heading + t + 4) % 4])) turns.push_back(t);
+    // Choose straight on, left or right, among the ways the grid allows; a loop turns
+    // right at its corners.
     int turn = 0;
-    const bool can_go_straight = std::find(turns.begin(), turns.end(), 0) != turns.end();
-    if (!can_go_straight || (turns.size() > 1 && rng.chance(request.turn_rate))) {
-      std::vector<int> options;
-      for (int t : turns)
-        if (t != 0) options.push_back(t);
-      turn = options[rng.below(static_cast<int>(options.size()))];
+    if (loop) {
+      const bool corner = edges_on_side >= sideLength(heading);
+      turn = corner ? -1 : 0;
+      if (!onGrid(grid, node + kSteps[(heading + turn + 4) % 4]))
+        throw std::invalid_argument("the loop leaves the road grid");
+      edges_on_side = corner ? 1 : edges_on_side + 1;
+    } else {
+      std::vector<int> turns;
+      for (int t : {0, 1, -1})
+        if (onGrid(grid, node + kSteps[(heading + t + 4) % 4])) turns.push_back(t);
+      const bool can_go_straight = std::find(turns.begin(), turns.end(), 0) != turns.end();
+      if (!can_go_straight || (turns.size() > 1 && rng.chance(request.turn_rate))) {
+        std::vector<int> options;
+        for (int t : turns)
+          if (t != 0) options.push_back(t);
+        turn = options[rng.below(static_cast<int>(options.size()))];
+      }
     }
     const int out = (heading + turn + 4) % 4;
     if (turn == 0) {

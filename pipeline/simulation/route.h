@@ -64,6 +64,10 @@ struct RouteRequest {
   double stop_rate = 0.25;
   double stop_seconds_min = 1, stop_seconds_max = 3;
   double vehicle_length = 4.7;
+  // A closed loop instead of a random drive: right turns around a rectangle of
+  // loop_columns x loop_rows blocks, lap after lap, from a start on its edge with the
+  // blocks on the right (randomLoopStart). 0 x 0: a random route.
+  int loop_columns = 0, loop_rows = 0;
 };
 
 // A start on the grid: on the edge from intersection (column, row) in direction
@@ -72,13 +76,18 @@ struct GridStart {
   int column = 0, row = 0;
   int heading_index = 0;
   double fraction = 0.5;
+  int loop_edge = 0;  // on a loop: which edge of its first side, 0 at the corner behind
 };
 
 // A uniformly random start on the grid's edges. Where the town has hills, starts near
 // a hill are favoured so that routes climb (z and pitch change).
 GridStart randomStart(const Town& town, Rng& rng);
-// A random drive from `start`, at least min_length long, turning at intersections
-// and ending before one.
+// A start on the northern edge of a random rectangle of columns x rows blocks, heading
+// east (the blocks on its right). Throws std::invalid_argument when the grid has fewer
+// blocks than that.
+GridStart randomLoopStart(const Town& town, int columns, int rows, Rng& rng);
+// A drive from `start`, at least min_length long, turning at intersections (at random,
+// or around the request's loop) and ending before one.
 Route planRoute(const Town& town, const GridStart& start, const RouteRequest& request, Rng& rng);
 
 }  // namespace lidarloc::sim

@@ -214,7 +214,18 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
   request.vehicle_length = ego.length;
   request.min_length = config.route_length.value_or(ego.speed_limit * duration + 100);
   Rng ego_rng(config.seed, kEgoRoute);
-  ego.route = planRoute(*m.town, randomStart(*m.town, ego_rng), request, ego_rng);
+  if (config.loop_columns > 0 || config.loop_rows > 0) {
+    request.loop_columns = config.loop_columns;
+    request.loop_rows = config.loop_rows;
+    try {
+      ego.route = planRoute(*m.town, randomLoopStart(*m.town, config.loop_columns, config.loop_rows, ego_rng), request,
+                            ego_rng);
+    } catch (const std::invalid_argument& e) {
+      throw Error(std::string("town '") + m.town->name() + "': " + e.what());
+    }
+  } else {
+    ego.route = planRoute(*m.town, randomStart(*m.town, ego_rng), request, ego_rng);
+  }
   m.drivers.push_back(ego);
 
   Rng traffic_rng(config.trafficSeed(), kTraffic);
@@ -230,6 +241,7 @@ Simulation::Simulation(std::shared_ptr<const Town> town, const SimulationConfig&
     d.max_acceleration = traffic_rng.uniform(1.0, 2.0);
     d.start_speed = 0.6 * d.speed_limit;
     RouteRequest r = request;
+    r.loop_columns = r.loop_rows = 0;
     r.vehicle_length = d.length;
     r.lane = traffic_rng.below(2);
     r.min_length = d.speed_limit * duration + 100;
@@ -662,7 +674,9 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
       {"route",
        {{"planned_length_m", sim.egoRouteLength()},
         {"driven_length_m", summary.driven_length},
-        {"ends_at_route_end", c.route_length.has_value()}}},
+        {"ends_at_route_end", c.route_length.has_value()},
+        {"kind", c.loop_columns > 0 ? "loop" : "random"},
+        {"loop_blocks", {c.loop_columns, c.loop_rows}}}},
       {"lidar", lidar},
       {"ply_format", c.format == PlyFormat::Ascii ? "ascii" : "binary_little_endian"},
       {"points",

@@ -50,6 +50,9 @@ struct SimulationConfig {
   // The ego's route length in metres; it brakes to a halt at the end. Without it the
   // route is long enough for all frames.
   std::optional<double> route_length;
+  // The ego's route: random (0 x 0), or a closed loop of right turns around this many
+  // blocks (columns x rows), lap after lap, for drives that revisit places.
+  int loop_columns = 0, loop_rows = 0;
   std::optional<int> traffic_cars;  // overrides the town's number
   // true: each column of rays is cast from the sensor pose of its own time, as a
   // spinning sensor on a moving car sees the world (points carry their times).
