@@ -151,7 +151,8 @@ struct Simulation::Impl {
   };
   void castSweep(std::size_t frame, double t_end, double step, const RayDraws& draw, std::vector<Return>& returns,
                  std::vector<float>& azimuths) const;
-  void throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
+  // ray_ids: each ray's index in the sweep (its random draws).
+  void throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, const std::vector<std::size_t>& ray_ids,
                          const RayDraws& draw, const RayCaster::Moving* moving, VegetationScratch& next) const;
   Return onSurface(const Ray& ray, const Hit& hit, std::size_t ray_index, const RayDraws& draw) const;
   // Whether a laser's direction (in the sensor frame), fired from its emitter, meets the vehicle's own body.
@@ -323,11 +324,11 @@ std::size_t Simulation::raysCast(std::size_t frame) const {
 // exponentially distributed free path (mean 1 / extinction) or leaves through the back
 // face and goes on. From a front face the ray is cast again only as far as its free
 // path (a short ray is cheap): a hit there is the back face or something solid inside,
-// no hit means the ray stops in the leaves. The rays of a column that go on are cast
+// no hit means the ray stops in the leaves. The rays of a block that go on are cast
 // together.
-void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits, std::size_t first_ray,
-                                         const RayDraws& draw, const RayCaster::Moving* moving,
-                                         VegetationScratch& next) const {
+void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vector<Hit>& hits,
+                                         const std::vector<std::size_t>& ray_ids, const RayDraws& draw,
+                                         const RayCaster::Moving* moving, VegetationScratch& next) const {
   const SurfaceModels& world = town->surfaceModels();
   auto extinction = [&](Surface surface) {
     return surface == Surface::TreeCrown ? world.crown_extinction
@@ -342,7 +343,7 @@ void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vect
     for (int i = 0; i < static_cast<int>(hits.size()); ++i) {
       const Hit& hit = hits[i];
       if (next.inside[i] || !hit.valid() || extinction(hit.surface) <= 0) continue;
-      const std::size_t ray_index = first_ray + static_cast<std::size_t>(i);
+      const std::size_t ray_index = ray_ids[i];
       const double free_path = hit.front_facing
                                    ? -std::log(1 - draw(ray_index, kVegetation + pass)) / extinction(hit.surface)
                                    : std::numeric_limits<double>::infinity();
@@ -368,8 +369,7 @@ void Simulation::Impl::throughVegetation(const std::vector<Ray>& rays, std::vect
       } else if (next.free_paths[k] >= 0) {
         hit.distance = static_cast<float>(hit.distance + kPastFace + next.free_paths[k]);
         hit.cos_incidence = kLeafCosine;
-        hit.reflectivity *= static_cast<float>(
-            kLeafFillMin + (1 - kLeafFillMin) * draw(first_ray + static_cast<std::size_t>(i), kLeafFill));
+        hit.reflectivity *= static_cast<float>(kLeafFillMin + (1 - kLeafFillMin) * draw(ray_ids[i], kLeafFill));
         hit.normal = -rays[i].direction;
         hit.front_facing = false;  // inside: no surface details apply
         next.inside[i] = 1;
@@ -437,11 +437,21 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
   const std::unique_ptr<RayCaster::Moving> moving = caster->moving(cars_begin, trafficMesh(t_end).vertices);
   const float range = static_cast<float>(lidar.range);
   const bool sweep_motion = config.sweep_motion;
-  tbb::parallel_for(tbb::blocked_range<int>(0, columns, 16), [&](const tbb::blocked_range<int>& block) {
-    std::vector<Ray> rays(channels);
-    std::vector<Hit> hits(channels);
+  // Blocks of 16 columns are cast together, laser by laser: a packet is one laser's 16
+  // neighbouring rays (far more coherent than a column's fan), and the few rays that
+  // go on through vegetation fill whole packets. The blocks are fixed: Embree may
+  // decide a ray that grazes an edge differently in another packet, and the bytes must
+  // not depend on the thread count.
+  constexpr int kBlockColumns = 16;
+  const int blocks = (columns + kBlockColumns - 1) / kBlockColumns;
+  tbb::parallel_for(0, blocks, [&](int b) {
+    const int begin = b * kBlockColumns, end = std::min(columns, begin + kBlockColumns);
+    const int width = end - begin;
+    std::vector<Ray> rays(static_cast<std::size_t>(width) * channels);
+    std::vector<Hit> hits(rays.size());
+    std::vector<std::size_t> ray_ids(rays.size());
     VegetationScratch vegetation;
-    for (int c = block.begin(); c != block.end(); ++c) {
+    for (int c = begin; c != end; ++c) {
       // All lasers of a column fire together, at this column's time (and a spinning
       // head's azimuth).
       const double t = t_begin + step * c / columns;
@@ -466,25 +476,30 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
           const float sa = -(sin_azimuth * cos_azimuth_error[i] + cos_azimuth * sin_azimuth_error[i]);
           local = {cos_true_elevation[i] * ca, cos_true_elevation[i] * sa, sin_true_elevation[i]};
         }
-        Ray& r = rays[i];
+        const std::size_t ray = static_cast<std::size_t>(c) * channels + i,
+                          k = static_cast<std::size_t>(i) * width + (c - begin);
+        ray_ids[k] = ray;
+        Ray& r = rays[k];
         r.origin = origin + rotation.col(2) * emitter_heights[i];
         r.direction = rotation * local;
         r.max_distance = range;
         r.time = sweep_motion ? static_cast<float>(c) / columns : 1.0f;
-        r.active = rayActive(frame, static_cast<std::size_t>(c) * channels + i) &&
-                   !(may_hit_body[i] && hitsOwnBody(local, emitter_heights[i]));
+        r.active = rayActive(frame, ray) && !(may_hit_body[i] && hitsOwnBody(local, emitter_heights[i]));
       }
-      caster->intersect(rays.data(), hits.data(), channels, moving.get());
-      throughVegetation(rays, hits, static_cast<std::size_t>(c) * channels, draw, moving.get(), vegetation);
+    }
+    caster->intersect(rays.data(), hits.data(), rays.size(), moving.get());
+    throughVegetation(rays, hits, ray_ids, draw, moving.get(), vegetation);
+    // In the sweep's order, so that the returns are written one after the other.
+    for (int c = begin; c != end; ++c)
       for (int i = 0; i < channels; ++i) {
-        const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
-        const Hit& hit = hits[i];
+        const std::size_t k = static_cast<std::size_t>(i) * width + (c - begin);
+        const Hit& hit = hits[k];
         if (!hit.valid()) continue;
-        returns[ray] = onSurface(rays[i], hit, ray, draw);
+        const std::size_t ray = ray_ids[k];
+        returns[ray] = onSurface(rays[k], hit, ray, draw);
         // Relief below the surface can carry a return past the sensor's range.
         if (returns[ray].distance > range) returns[ray].valid = false;
       }
-    }
   });
 }
 
@@ -494,18 +509,28 @@ void Simulation::Impl::castSweep(std::size_t frame, double t_end, double step, c
 void Simulation::Impl::mixPixels(const RayDraws& draw, std::vector<Return>& returns) const {
   const int channels = lidar.channels, columns = lidar.raysPerChannel();
   if (lidar.mixed_pixel_max_gap <= 0 || lidar.beam_divergence <= 0 || columns <= 1) return;
-  const std::vector<Return> cast = returns;
   const double spacing = lidar.raySpacing();
   const double straddle = std::min(1.0, 1e-3 * lidar.beam_divergence / spacing);
-  tbb::parallel_for(tbb::blocked_range<int>(0, columns, 64), [&](const tbb::blocked_range<int>& block) {
-    for (int c = block.begin(); c != block.end(); ++c)
+  // The blends are decided on the returns as cast, block by block of columns, and
+  // applied after all are decided (a few percent of the rays are mixed).
+  struct Blend {
+    std::size_t ray;
+    double distance;
+    float reflectivity;
+  };
+  constexpr int kBlockColumns = 64;
+  std::vector<std::vector<Blend>> blends((columns + kBlockColumns - 1) / kBlockColumns);
+  tbb::parallel_for(0, static_cast<int>(blends.size()), [&](int b) {
+    const int begin = b * kBlockColumns, end = std::min(columns, begin + kBlockColumns);
+    for (int c = begin; c != end; ++c)
       for (int i = 0; i < channels; ++i) {
         const std::size_t ray = static_cast<std::size_t>(c) * channels + i;
-        if (!cast[ray].valid) continue;
+        const Return& cast = returns[ray];
+        if (!cast.valid) continue;
         auto edgeTo = [&](int column) {
           if (column < 0 || column >= columns) return false;
-          const Return& other = cast[static_cast<std::size_t>(column) * channels + i];
-          const double gap = std::abs(other.distance - cast[ray].distance);
+          const Return& other = returns[static_cast<std::size_t>(column) * channels + i];
+          const double gap = std::abs(other.distance - cast.distance);
           return other.valid && gap > kMinDepthEdge && gap <= lidar.mixed_pixel_max_gap;
         };
         const bool left = edgeTo(c - 1), right = edgeTo(c + 1);
@@ -513,13 +538,17 @@ void Simulation::Impl::mixPixels(const RayDraws& draw, std::vector<Return>& retu
         // The footprint reaches towards one side or the other.
         const int neighbour_column = draw(ray, kMixedSide) < 0.5 ? c - 1 : c + 1;
         if (!(neighbour_column < c ? left : right) || draw(ray, kMixedStraddle) >= straddle) continue;
-        const Return& other = cast[static_cast<std::size_t>(neighbour_column) * channels + i];
+        const Return& other = returns[static_cast<std::size_t>(neighbour_column) * channels + i];
         const double share = 0.5 * draw(ray, kMixedShare);  // of the footprint on the other surface
-        returns[ray].distance = cast[ray].distance + share * (other.distance - cast[ray].distance);
-        returns[ray].reflectivity =
-            static_cast<float>(cast[ray].reflectivity + share * (other.reflectivity - cast[ray].reflectivity));
+        blends[b].push_back({ray, cast.distance + share * (other.distance - cast.distance),
+                             static_cast<float>(cast.reflectivity + share * (other.reflectivity - cast.reflectivity))});
       }
   });
+  for (const std::vector<Blend>& block : blends)
+    for (const Blend& blend : block) {
+      returns[blend.ray].distance = blend.distance;
+      returns[blend.ray].reflectivity = blend.reflectivity;
+    }
 }
 
 PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& draw,
@@ -578,20 +607,31 @@ PointCloud Simulation::Impl::readOut(double t_end, double step, const RayDraws& 
     }
   });
 
-  // CARLA's order: laser by laser, each in firing order.
+  // CARLA's order: laser by laser, each in firing order. Each laser's points go to
+  // their place in the cloud in parallel, after the lasers before it.
   const bool sweep_motion = config.sweep_motion;
+  std::vector<std::size_t> first_point(static_cast<std::size_t>(channels) + 1, 0);
+  tbb::parallel_for(0, channels, [&](int i) {
+    const Sample* row = samples.data() + static_cast<std::size_t>(i) * columns;
+    first_point[i + 1] =
+        static_cast<std::size_t>(std::count_if(row, row + columns, [](const Sample& s) { return s.kept; }));
+  });
+  for (int i = 0; i < channels; ++i) first_point[i + 1] += first_point[i];
   PointCloud cloud;
-  std::size_t kept = 0;
-  for (const Sample& s : samples) kept += s.kept;
-  cloud.reserve(kept, sweep_motion);
-  for (int i = 0; i < channels; ++i)
+  cloud.points.resize(first_point.back());
+  cloud.intensity.resize(first_point.back());
+  if (sweep_motion) cloud.time.resize(first_point.back());
+  tbb::parallel_for(0, channels, [&](int i) {
+    const Sample* row = samples.data() + static_cast<std::size_t>(i) * columns;
+    std::size_t p = first_point[i];
     for (int c = 0; c < columns; ++c) {
-      const Sample& s = samples[static_cast<std::size_t>(i) * columns + c];
-      if (!s.kept) continue;
-      cloud.points.push_back(s.point);
-      cloud.intensity.push_back(s.intensity);
-      if (sweep_motion) cloud.time.push_back(static_cast<float>(t_begin + step * c / columns - t_end));
+      if (!row[c].kept) continue;
+      cloud.points[p] = row[c].point;
+      cloud.intensity[p] = row[c].intensity;
+      if (sweep_motion) cloud.time[p] = static_cast<float>(t_begin + step * c / columns - t_end);
+      ++p;
     }
+  });
   return cloud;
 }
 
