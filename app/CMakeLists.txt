@@ -2,8 +2,8 @@
 # viewer is a third: see viewer/.)
 # - lidarloc: what users run. It links neither PCL's registration methods nor the
 #   rendering layer (VTK, OSMesa and through it LLVM: over a hundred libraries, most of
-#   the 0.25 s its start took), and runs lidarloc-full for demo, render, report and the
-#   PCL methods.
+#   the 0.25 s its start took), and runs lidarloc-full for demo, render, report,
+#   map-eval and the PCL methods.
 # - lidarloc-full: every command with everything linked.
 set(lidarloc_command_sources
   command_line.cpp
@@ -28,7 +28,7 @@ target_include_directories(lidarloc PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(lidarloc PRIVATE ${lidarloc_command_libraries})
 set_target_properties(lidarloc PROPERTIES LIDARLOC_WITHOUT_PCL ON)
 
-add_executable(lidarloc-full full_main.cpp cmd_demo.cpp cmd_render.cpp cmd_report.cpp figure_output.cpp
+add_executable(lidarloc-full full_main.cpp cmd_demo.cpp cmd_render.cpp cmd_report.cpp cmd_map_eval.cpp figure_output.cpp
   sweep/summary_figures.cpp
   ${lidarloc_command_sources})
 target_include_directories(lidarloc-full PRIVATE "${PROJECT_SOURCE_DIR}")

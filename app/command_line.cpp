@@ -60,6 +60,7 @@ int runCommandLine(int argc, char** argv, const FigureCommands& figures) {
   registerInfoCommand(app);
   registerRunCommand(app);
   registerMapCommand(app);
+  figures.map_eval(app);
   registerLocalizeCommand(app);
   registerEvalCommand(app);
   figures.render(app);

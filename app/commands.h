@@ -28,7 +28,7 @@ inline void addBagTopicOptions(CLI::App* command, RecordingOptions& options) {
                       "ROS bag: take the ground truth from /tf instead, the pose of CHILD in PARENT (PARENT,CHILD)");
 }
 
-// demo, render and report need the rendering layer: they are registered for real in
+// demo, render, report and map-eval need the rendering layer: they are registered for real in
 // lidarloc-full and, in the lean `lidarloc`, as names that hand their command line to
 // it (registerCommandOfFullCli). Both show these descriptions.
 inline constexpr const char* kDemoDescription =
@@ -41,10 +41,16 @@ inline constexpr const char* kReportDescription =
     "Write report/index.html (self-contained: metrics table, every figure, run parameters, versions) and its "
     "Markdown twin report/report.md, with figures/ and metrics/ beside them";
 
+inline constexpr const char* kMapEvalDescription =
+    "How accurate and complete a map is: each point's distance to the simulated town's true surfaces (or to a "
+    "reference map), the share of the surfaces seen from the route that it covers, moving objects counted apart; "
+    "metrics.json, metrics.md and figures";
+
 struct FigureCommands {
   void (*demo)(CLI::App&);
   void (*render)(CLI::App&);
   void (*report)(CLI::App&);
+  void (*map_eval)(CLI::App&);
 };
 
 // main() of both executables: every command (the figure commands as given), signals,
@@ -68,6 +74,7 @@ void registerBenchCommand(CLI::App& app);
 void registerSweepCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);
 void registerReportCommand(CLI::App& app);
+void registerMapEvalCommand(CLI::App& app);
 void registerViewCommand(CLI::App& app);
 // A command of lidarloc-full, in the lean `lidarloc`: it takes any arguments (--help
 // included) and throws NotInThisExecutable.

@@ -5,5 +5,6 @@
 
 int main(int argc, char** argv) {
   using namespace lidarloc::app;
-  return runCommandLine(argc, argv, {registerDemoCommand, registerRenderCommand, registerReportCommand});
+  return runCommandLine(argc, argv,
+                        {registerDemoCommand, registerRenderCommand, registerReportCommand, registerMapEvalCommand});
 }

@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
       [](CLI::App& app) { registerCommandOfFullCli(app, "demo", kDemoDescription); },
       [](CLI::App& app) { registerCommandOfFullCli(app, "render", kRenderDescription); },
       [](CLI::App& app) { registerCommandOfFullCli(app, "report", kReportDescription); },
+      [](CLI::App& app) { registerCommandOfFullCli(app, "map-eval", kMapEvalDescription); },
   };
   return runCommandLine(argc, argv, in_full_cli);
 }

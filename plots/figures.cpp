@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <functional>
 #include <limits>
+#include <map>
 #include <unordered_set>
 
 #include "pipeline/common/error.h"
@@ -720,6 +721,157 @@ viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, doubl
   panel.camera.kind = viz::Camera::Kind::BirdsEye;
   panel.camera.bounds = std::make_pair(Eigen::Vector3d(lo.x(), lo.y(), z_lo), Eigen::Vector3d(hi.x(), hi.y(), top));
   figure.panels.push_back(std::move(panel));
+  return figure;
+}
+
+namespace {
+
+const Color kMovingPoints{0.85f, 0.1f, 0.75f};
+const Color kWorstArea{0.9f, 0.1f, 0.1f};
+
+void checkMapErrors(const MapErrors& e) {
+  if (e.points.empty() || e.distance.size() != e.points.size() || e.moving.size() != e.points.size())
+    throw Error("map accuracy figure: no points, or not one distance and one moving flag per point");
+  if (!(e.scale_max > 0)) throw Error("map accuracy figure: the colour scale's top must be positive");
+}
+
+viz::ColorScale distanceScale(const MapErrors& e) {
+  return {"distance to the true surface [m]", std::make_pair(0.0, e.scale_max), viz::ColorMap::Turbo};
+}
+
+// A map's static and moving points as two cloud layers.
+std::pair<viz::CloudLayer, viz::CloudLayer> errorLayers(const MapErrors& e, const std::vector<std::size_t>& shown,
+                                                        float point_size) {
+  viz::CloudLayer fixed, moved;
+  fixed.coloring = viz::CloudColoring::Values;
+  moved.coloring = viz::CloudColoring::Fixed;
+  moved.color = kMovingPoints;
+  fixed.point_size = moved.point_size = point_size;
+  for (std::size_t i : shown) {
+    if (e.moving[i]) {
+      moved.points.push_back(e.points[i]);
+    } else {
+      fixed.points.push_back(e.points[i]);
+      fixed.values.push_back(std::min(e.distance[i], static_cast<float>(e.scale_max)));
+    }
+  }
+  return {std::move(fixed), std::move(moved)};
+}
+
+std::vector<Eigen::Vector3d> rectangle(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, double z) {
+  return {{lo.x(), lo.y(), z}, {hi.x(), lo.y(), z}, {hi.x(), hi.y(), z}, {lo.x(), hi.y(), z}, {lo.x(), lo.y(), z}};
+}
+
+}  // namespace
+
+viz::Figure mapAccuracyFigure(const MapErrors& e, const std::string& subtitle) {
+  checkMapErrors(e);
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& p : e.points) box.extend(p);
+  const Eigen::Vector3f size = box.sizes();
+  // One point per cell of about two pixels: the one with the largest distance, so that
+  // errors show from above even under a roof or a crown.
+  const double cell = std::max({static_cast<double>(size.x()) / 750, static_cast<double>(size.y()) / 425, 0.05});
+  std::map<std::pair<long, long>, std::size_t> worst_in_cell;
+  for (std::size_t i = 0; i < e.points.size(); ++i) {
+    const std::pair<long, long> key{static_cast<long>(std::floor(e.points[i].x() / cell)),
+                                    static_cast<long>(std::floor(e.points[i].y() / cell))};
+    const auto [it, inserted] = worst_in_cell.emplace(key, i);
+    // Moving points win a cell over static ones; else the larger distance does.
+    const std::size_t j = it->second;
+    if (!inserted && (e.moving[i] > e.moving[j] || (e.moving[i] == e.moving[j] && e.distance[i] > e.distance[j])))
+      it->second = i;
+  }
+  std::vector<std::size_t> shown;
+  for (const auto& [key, i] : worst_in_cell) shown.push_back(i);
+
+  viz::Figure figure;
+  figure.title = "Map accuracy against the true surfaces";
+  figure.subtitle = subtitle;
+  figure.columns = 2;
+  figure.column_weights = {2.2, 1.0};
+  figure.legend = {
+      {"on traffic's paths (moving objects)", kMovingPoints, viz::LineStyle::None, viz::MarkerStyle::Square},
+      {"worst areas", kWorstArea, viz::LineStyle::Solid, viz::MarkerStyle::None}};
+  viz::ScenePanel top;
+  top.title = "from above: per cell the point farthest from the true surface";
+  auto [fixed, moved] = errorLayers(e, shown, 2.5f);
+  top.clouds.push_back(std::move(fixed));
+  if (!moved.points.empty()) top.clouds.push_back(std::move(moved));
+  const double z_top = box.max().z() + 1.0;
+  for (const auto& [lo, hi] : e.worst_areas) top.polylines.push_back({rectangle(lo, hi, z_top), kWorstArea, 3.f});
+  top.color_scale = distanceScale(e);
+  top.camera.kind = viz::Camera::Kind::BirdsEye;
+  figure.panels.push_back(std::move(top));
+
+  viz::ChartPanel histogram;
+  histogram.title = "distances of the static points";
+  histogram.x_axis.label = "distance to the true surface [m]";
+  histogram.y_axis.label = "share of the static points [%]";
+  constexpr int kBins = 40;
+  const double width = e.scale_max / kBins;
+  std::vector<double> counts(kBins, 0);
+  std::size_t total = 0, past = 0;
+  for (std::size_t i = 0; i < e.points.size(); ++i) {
+    if (e.moving[i]) continue;
+    ++total;
+    const auto bin = static_cast<std::size_t>(e.distance[i] / width);
+    if (bin < kBins)
+      counts[bin] += 1;
+    else
+      ++past;
+  }
+  Series bars;
+  bars.kind = Series::Kind::Bars;
+  bars.color = {0.25f, 0.45f, 0.75f};
+  bars.width = static_cast<float>(0.9 * width);
+  for (int b = 0; b < kBins; ++b) {
+    bars.x.push_back((b + 0.5) * width);
+    bars.y.push_back(total ? 100.0 * counts[b] / static_cast<double>(total) : 0.0);
+  }
+  const double peak = *std::max_element(bars.y.begin(), bars.y.end());
+  histogram.series.push_back(std::move(bars));
+  Series radius = line({e.radius, e.radius}, {0.0, std::max(peak, 1.0)}, kWorstArea, 2.f);
+  radius.line = viz::LineStyle::Dashed;
+  histogram.series.push_back(std::move(radius));
+  histogram.x_axis.range = std::make_pair(0.0, e.scale_max);
+  histogram.notes.push_back(formatValue("dashed: the completeness radius, %.2f m", e.radius));
+  if (past) histogram.notes.push_back(formatValue("%.1f %% of the points lie beyond the axis", 100.0 * past / total));
+  figure.panels.push_back(std::move(histogram));
+  return figure;
+}
+
+viz::Figure worstAreasFigure(const MapErrors& e, const std::string& subtitle) {
+  checkMapErrors(e);
+  if (e.worst_areas.empty()) throw Error("worst areas figure: no areas");
+  viz::Figure figure;
+  figure.title = "The worst areas of the map, close up";
+  figure.subtitle = subtitle;
+  const std::size_t areas = std::min<std::size_t>(4, e.worst_areas.size());
+  figure.columns = areas > 1 ? 2 : 1;
+  figure.legend = {
+      {"on traffic's paths (moving objects)", kMovingPoints, viz::LineStyle::None, viz::MarkerStyle::Square}};
+  for (std::size_t k = 0; k < areas; ++k) {
+    const auto& [lo, hi] = e.worst_areas[k];
+    std::vector<std::size_t> inside;
+    Eigen::AlignedBox3f box;
+    for (std::size_t i = 0; i < e.points.size(); ++i) {
+      const Eigen::Vector3f& p = e.points[i];
+      if (p.x() >= lo.x() && p.x() < hi.x() && p.y() >= lo.y() && p.y() < hi.y()) inside.push_back(i), box.extend(p);
+    }
+    if (inside.empty()) continue;
+    viz::ScenePanel panel;
+    panel.title = std::to_string(k + 1) + ". " + formatValue("x %.0f", lo.x()) + formatValue("..%.0f m, ", hi.x()) +
+                  formatValue("y %.0f", lo.y()) + formatValue("..%.0f m", hi.y());
+    auto [fixed, moved] = errorLayers(e, inside, 4.f);
+    panel.clouds.push_back(std::move(fixed));
+    if (!moved.points.empty()) panel.clouds.push_back(std::move(moved));
+    panel.color_scale = distanceScale(e);
+    panel.camera.kind = viz::Camera::Kind::Perspective;
+    panel.camera.bounds = std::make_pair(box.min().cast<double>(), box.max().cast<double>());
+    panel.scale_bar = false;
+    figure.panels.push_back(std::move(panel));
+  }
   return figure;
 }
 

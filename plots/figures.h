@@ -6,6 +6,7 @@
 // Colours: the reference is always black; each method keeps the colour of its place
 // in the MethodColors list in every figure. Angles are shown in degrees.
 #include <Eigen/Core>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -139,5 +140,23 @@ viz::Figure priorMapFigure(const std::vector<Eigen::Vector3f>& map_points, doubl
                            const PoseSeries& reference, const PoseSeries& estimate,
                            const std::vector<Eigen::Vector3d>& flagged, const MethodColors& colors,
                            const std::string& subtitle);
+
+// A map's points with their distances to the true surfaces (`lidarloc map-eval`).
+struct MapErrors {
+  std::vector<Eigen::Vector3f> points;
+  std::vector<float> distance;       // [m], one per point
+  std::vector<std::uint8_t> moving;  // on a traffic car's path: shown apart, in magenta
+  double scale_max = 0.5;            // [m] the colour scale's top (and the histogram's right end)
+  double radius = 0.1;               // [m] the completeness radius, marked on the histogram
+  // The worst cells from above (min and max corners), worst first.
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> worst_areas;
+};
+
+// 14. The map from above coloured by each point's distance to the true surfaces (per
+// cell the point with the largest), the worst areas outlined, and a histogram of
+// the distances of its static points.
+viz::Figure mapAccuracyFigure(const MapErrors& errors, const std::string& subtitle);
+// 15. The worst areas close up, in perspective, every point coloured by its distance.
+viz::Figure worstAreasFigure(const MapErrors& errors, const std::string& subtitle);
 
 }  // namespace lidarloc::plots

@@ -647,7 +647,7 @@ TEST(SimulationScan, SameSeedSameBytesOnAnyThreadCount) {
   auto a = filesUnder(dir / "a"), b = filesUnder(dir / "b"), c = filesUnder(dir / "c");
   // The output marker records when it was written; everything else must be the same.
   for (auto* files : {&a, &b, &c}) ASSERT_EQ(files->erase(kOutputMarker), 1u);
-  ASSERT_EQ(a.size(), 2u * 4u + 2u);
+  ASSERT_EQ(a.size(), 2u * 4u + 3u);
   EXPECT_TRUE(a == b) << "same seed, different thread count: different bytes";
   EXPECT_NE(a.at("pointclouds/000003.ply"), c.at("pointclouds/000003.ply"));
   EXPECT_NE(a.at("actortransforms/000003.txt"), c.at("actortransforms/000003.txt"));

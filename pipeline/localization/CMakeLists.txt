@@ -6,6 +6,7 @@ target_link_libraries(lidarloc_prior_map PUBLIC lidarloc_recording nlohmann_json
 # on the odometry's voxel map and alignment; no PCL.
 add_library(lidarloc_localization STATIC
   map_building.cpp
+  map_accuracy.cpp
   global_search.cpp
   localization_params.cpp
   map_tiles.cpp

@@ -135,11 +135,11 @@ void sampleTriangle(const Eigen::Vector3f& a0, const Eigen::Vector3f& b0, const 
 // The survey scanner: a 360-degree scanner driven along the outer lane of both
 // directions of every road, scanning every few metres. Its elevation range covers
 // what the vehicles' LIDARs see (the widest preset reaches +-22.5 degrees).
-constexpr double kSurveySpacing = 8.0;        // [m] between scan positions along a road
-constexpr double kSurveyHeight = 2.0;         // [m] above the road
-constexpr double kSurveyRange = 120.0;        // [m]
-constexpr double kSurveyElevationDeg = 30.0;  // [deg] above and below the horizon
-constexpr double kSurveyStepDeg = 0.5;        // [deg] between rays, in azimuth and elevation
+constexpr double kSurveySpacing = 8.0;  // [m] between scan positions along a road
+constexpr double kSurveyHeight = 2.0;   // [m] above the road
+constexpr double kSurveyStepDeg = 0.5;  // [deg] between rays, in azimuth and elevation
+
+}  // namespace
 
 std::vector<Eigen::Vector3f> surveyPositions(const sim::Town& town) {
   std::vector<Eigen::Vector3f> positions;
@@ -159,6 +159,8 @@ std::vector<Eigen::Vector3f> surveyPositions(const sim::Town& town) {
   for (const sim::RoadLine& road : town.roads().rows) along(road, false);
   return positions;
 }
+
+namespace {
 
 // Which triangles of the town the survey scanner sees (1) from some position.
 std::vector<std::uint8_t> surveyVisibleTriangles(const sim::Town& town) {

@@ -1,6 +1,7 @@
 #pragma once
 // Building prior maps (prior_map.h): a survey of a simulated town's static world, or
 // the scans of a recording accumulated at known poses with moving objects removed.
+#include <Eigen/Core>
 #include <cstddef>
 #include <optional>
 #include <vector>
@@ -26,6 +27,13 @@ struct SurveyMapOptions {
 // buildings or closed courtyards, are left out). In the simulator's world frame: the
 // frame of a simulated recording's ground truth.
 PriorMap surveyMap(const sim::Town& town, const SurveyMapOptions& options);
+
+// The survey scanner: its positions (every few metres along the outer lane of both
+// directions of every road, 2 m above it), its range and its elevation band (above
+// and below the horizon; it covers what the vehicles' LIDARs see).
+std::vector<Eigen::Vector3f> surveyPositions(const sim::Town& town);
+inline constexpr double kSurveyRange = 120.0;        // [m]
+inline constexpr double kSurveyElevationDeg = 30.0;  // [deg]
 
 struct RecordingMapOptions {
   double resolution = 0.5;  // [m]

@@ -2,6 +2,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -192,6 +195,51 @@ void castSingle(const Ray& r, Hit& h, RTCScene world, const SurfaceTable& world_
   h.moving = table == moving_surfaces;
 }
 
+// The closest point of triangle abc to p: its projection onto the plane when that
+// falls inside the triangle, else the closest point of the nearest edge.
+Eigen::Vector3f closestOfTriangle(const Eigen::Vector3f& p, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                                  const Eigen::Vector3f& c) {
+  const Eigen::Vector3f n = (b - a).cross(c - a);
+  const float area2 = n.squaredNorm();
+  if (area2 > 0) {
+    const Eigen::Vector3f q = p - n * (n.dot(p - a) / area2);
+    // Barycentric weights from the sub-triangles' signed areas along n.
+    const float u = n.dot((c - b).cross(q - b)) / area2, v = n.dot((a - c).cross(q - c)) / area2;
+    if (u >= 0 && v >= 0 && u + v <= 1) return q;
+  }
+  auto onSegment = [&](const Eigen::Vector3f& s, const Eigen::Vector3f& e) {
+    const Eigen::Vector3f d = e - s;
+    const float length2 = d.squaredNorm();
+    const float t = length2 > 0 ? std::clamp(d.dot(p - s) / length2, 0.0f, 1.0f) : 0.0f;
+    return Eigen::Vector3f(s + t * d);
+  };
+  Eigen::Vector3f best = onSegment(a, b);
+  for (const Eigen::Vector3f& candidate : {onSegment(b, c), onSegment(c, a)})
+    if ((candidate - p).squaredNorm() < (best - p).squaredNorm()) best = candidate;
+  return best;
+}
+
+struct ClosestPointQuery {
+  const float* vertices;
+  const unsigned* indices;
+  Eigen::Vector3f p;
+  SurfacePoint best;
+};
+
+bool closestPointOfPrimitive(RTCPointQueryFunctionArguments* args) {
+  auto* query = static_cast<ClosestPointQuery*>(args->userPtr);
+  const unsigned* t = query->indices + 3 * std::size_t{args->primID};
+  auto vertex = [&](unsigned v) {
+    return Eigen::Vector3f(Eigen::Map<const Eigen::Vector3f>(query->vertices + 3 * std::size_t{v}));
+  };
+  const Eigen::Vector3f q = closestOfTriangle(query->p, vertex(t[0]), vertex(t[1]), vertex(t[2]));
+  const float distance = (q - query->p).norm();
+  if (!(distance < args->query->radius)) return false;
+  args->query->radius = distance;  // only nearer primitives are visited from here on
+  query->best = {distance, q, args->primID};
+  return true;
+}
+
 }  // namespace
 
 struct RayCaster::Impl {
@@ -199,6 +247,9 @@ struct RayCaster::Impl {
   RTCDevice device = nullptr;
   RTCScene world = nullptr;
   SurfaceTable surfaces;
+  // The world's buffers in Embree, for point queries.
+  const float* vertices = nullptr;
+  const unsigned* indices = nullptr;
 };
 
 struct RayCaster::Moving::Impl {
@@ -219,7 +270,24 @@ RayCaster::RayCaster(const TriangleMesh& world) : impl_(std::make_unique<Impl>()
   rtcSetDeviceErrorFunction(impl_->device, &DeviceErrors::record, &impl_->errors);
   impl_->world = buildScene(impl_->device, world, nullptr);
   impl_->surfaces = {world.surface, world.reflectivity};
+  RTCGeometry geometry = rtcGetGeometry(impl_->world, 0);
+  impl_->vertices = static_cast<const float*>(rtcGetGeometryBufferData(geometry, RTC_BUFFER_TYPE_VERTEX, 0));
+  impl_->indices = static_cast<const unsigned*>(rtcGetGeometryBufferData(geometry, RTC_BUFFER_TYPE_INDEX, 0));
   impl_->errors.check("building the world's BVH");
+}
+
+SurfacePoint RayCaster::closestPoint(const Eigen::Vector3f& p, float max_distance) const {
+  ClosestPointQuery query{impl_->vertices, impl_->indices, p, {}};
+  RTCPointQuery point;
+  point.x = p.x();
+  point.y = p.y();
+  point.z = p.z();
+  point.time = 0;
+  point.radius = max_distance;
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(impl_->world, &point, &context, closestPointOfPrimitive, &query);
+  return query.best;
 }
 
 RayCaster::~RayCaster() {

@@ -23,13 +23,21 @@ struct Ray {
 
 struct Hit {
   float distance = std::numeric_limits<float>::infinity();
-  float cos_incidence = 0;  // |cos| of the angle between the ray and the surface normal
+  float cos_incidence = 0;                           // |cos| of the angle between the ray and the surface normal
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();  // unit surface normal on the side the ray came from
   bool front_facing = true;  // the ray hit the outside (triangles wind counter-clockwise seen from outside)
   float reflectivity = 0;
   Surface surface = Surface::Road;
   std::uint32_t triangle = 0;  // index into the world mesh, or into the moving mesh when `moving`
   bool moving = false;
+  bool valid() const { return distance < std::numeric_limits<float>::infinity(); }
+};
+
+// The point of the static world closest to a query point.
+struct SurfacePoint {
+  float distance = std::numeric_limits<float>::infinity();  // none within the query's reach
+  Eigen::Vector3f point = Eigen::Vector3f::Zero();
+  std::uint32_t triangle = 0;  // index into the world mesh
   bool valid() const { return distance < std::numeric_limits<float>::infinity(); }
 };
 
@@ -60,6 +68,10 @@ class RayCaster {
   // (1, 4, 8 or 16) consecutive rays, so a given ray array always gives the same hits.
   void intersect(const Ray* rays, Hit* hits, std::size_t count, const Moving* moving = nullptr,
                  int packet_width = 16) const;
+
+  // The closest point of the static world to p, if one lies within max_distance
+  // (Embree's point query through the same BVH); thread-safe.
+  SurfacePoint closestPoint(const Eigen::Vector3f& p, float max_distance) const;
 
  private:
   struct Impl;

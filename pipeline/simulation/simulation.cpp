@@ -15,6 +15,7 @@
 #include "pipeline/common/error.h"
 #include "pipeline/common/json_io.h"
 #include "pipeline/common/progress.h"
+#include "pipeline/common/text_lines.h"
 #include "pipeline/geometry/carla.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/simulation/motion.h"
@@ -650,6 +651,22 @@ PointCloud Simulation::scan(std::size_t frame) const {
 
 namespace {
 
+std::string trafficLines(const Simulation& sim, std::size_t frame) {
+  std::string lines;
+  const double stamp = sim.frameTimestamp(frame);
+  const std::vector<TrafficCar> cars = sim.traffic(stamp);
+  for (std::size_t c = 0; c < cars.size(); ++c) {
+    const Eigen::Vector3d p = cars[c].pose.translation(), size = cars[c].size;
+    const RollPitchYaw rpy = rpyFromRotation(cars[c].pose.linear());
+    char line[256];
+    std::snprintf(line, sizeof line, "%zu %.6f %zu %.4f %.4f %.4f %.4f %.4f %.4f %.3f %.3f %.3f\n", frame, stamp, c,
+                  p.x(), p.y(), p.z(), rpy.roll / kRadiansPerDegree, rpy.pitch / kRadiansPerDegree,
+                  rpy.yaw / kRadiansPerDegree, size.x(), size.y(), size.z());
+    lines += line;
+  }
+  return lines;
+}
+
 std::string frameName(std::size_t frame, const char* extension) {
   char name[32];
   std::snprintf(name, sizeof name, "%06zu%s", frame, extension);
@@ -745,7 +762,11 @@ nlohmann::json describe(const Simulation& sim, const SimulationSummary& summary)
                             "at most 1"
                           : "exp(-atmosphere_attenuation_rate * distance) * surface reflectivity * (1 - w + w |cos "
                             "incidence|), w = intensity_incidence_weight, at most 1"},
-        {"order", "CARLA's: laser by laser (top first), each in firing order"}}},
+        {"order", "CARLA's: laser by laser (top first), each in firing order"},
+        {"traffic", std::string(kTrafficFile) +
+                        ": every traffic car at every frame's timestamp, 'frame timestamp car x y z roll pitch yaw "
+                        "length width height' (s, m, degrees) in lidarloc's right-handed world frame (CARLA's with "
+                        "y mirrored), origin on the ground under the car's centre"}}},
   };
 }
 
@@ -755,6 +776,29 @@ std::string townSourceHash(const Town& town) {
   char buf[24];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(town.sourceHash()));
   return buf;
+}
+
+std::optional<std::vector<RecordedTrafficCar>> readRecordedTraffic(const fs::path& recording_dir) {
+  const fs::path file = recording_dir / kTrafficFile;
+  if (!fs::exists(file)) return std::nullopt;
+  constexpr std::size_t kMaxBytes = std::size_t{1} << 30;
+  std::vector<RecordedTrafficCar> cars;
+  forEachDataLine(file, kMaxBytes, "traffic file", [&](const std::string& line, std::size_t) {
+    const std::vector<double> v =
+        parseNumbers(line, 12, "frame timestamp car x y z roll pitch yaw length width height");
+    if (v[0] < 0 || v[2] < 0 || v[9] <= 0 || v[10] <= 0 || v[11] <= 0)
+      throw std::invalid_argument("a negative frame or car number, or a size that is not positive");
+    RecordedTrafficCar car;
+    car.frame = static_cast<std::size_t>(v[0]);
+    car.timestamp = v[1];
+    car.car = static_cast<int>(v[2]);
+    car.state.pose =
+        makePose(Eigen::Vector3d(v[3], v[4], v[5]),
+                 RollPitchYaw{v[6] * kRadiansPerDegree, v[7] * kRadiansPerDegree, v[8] * kRadiansPerDegree});
+    car.state.size = Eigen::Vector3d(v[9], v[10], v[11]);
+    cars.push_back(car);
+  });
+  return cars;
 }
 
 std::optional<RecordedTown> readRecordedTown(const fs::path& recording_dir) {
@@ -793,6 +837,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   SimulationSummary summary;
   summary.frames = sim.frameCount();
   summary.points_min = SIZE_MAX;
+  std::string traffic = "# frame timestamp car x y z roll pitch yaw length width height\n";
   Progress progress("simulating " + town->name() + " (" + config.lidar.preset + ")", sim.frameCount());
   // Scan frame k + 1 while frame k is written.
   std::future<void> writing;
@@ -806,6 +851,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
     summary.rays_cast += sim.raysCast(k);
     const double stamp = sim.frameTimestamp(k);
     writeCarlaActorTransform(transforms / frameName(k, ".txt"), {stamp, carlaFromPose(sim.vehiclePose(stamp))});
+    traffic += trafficLines(sim, k);
     writing = std::async(std::launch::async, [&clouds, k, format = config.format, cloud = std::move(cloud)]() mutable {
       for (auto& p : cloud.points) p = mirrorY(p);  // CARLA's left-handed sensor frame
       writePly(clouds / frameName(k, ".ply"), cloud, format);
@@ -816,6 +862,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   summary.duration = sim.frameTimestamp(sim.frameCount() - 1);
   summary.driven_length = sim.egoDistance(summary.duration);
   progress.finish();
+  writeFileAtomically(out.path() / kTrafficFile, traffic);
   writeFileAtomically(out.path() / "recording.json", dumpJson(describe(sim, summary)));
   out.commit();
   summary.wall_seconds = progress.elapsedSeconds();

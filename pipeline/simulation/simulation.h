@@ -124,9 +124,25 @@ struct SimulationSummary {
 // Writes a recording in the thesis/CARLA layout into out_dir (atomically: until it is
 // complete only out_dir.partial-<pid> exists): pointclouds/NNNNNN.ply (CARLA's
 // left-handed sensor frame, x y z I time), actortransforms/NNNNNN.txt (vehicle pose,
-// CARLA convention), relative_transform.txt (mount), recording.json. Progress on stderr.
+// CARLA convention), relative_transform.txt (mount), traffic.txt (kTrafficFile),
+// recording.json. Progress on stderr.
 SimulationSummary simulate(const SimulationConfig& config, const std::filesystem::path& out_dir,
                            const OutputPolicy& policy);
+
+// traffic.txt of a simulated recording: every traffic car at every frame's timestamp,
+// in lidarloc's right-handed world frame (the frame of the recording's ground truth),
+// a line "frame timestamp car x y z roll pitch yaw length width height" (seconds,
+// metres, degrees; the pose's origin on the ground under the car's centre).
+inline constexpr const char* kTrafficFile = "traffic.txt";
+struct RecordedTrafficCar {
+  std::size_t frame = 0;
+  double timestamp = 0;
+  int car = 0;
+  TrafficCar state;
+};
+// The traffic file of a simulated recording; nullopt when the folder has none (not
+// simulated, or by a lidarloc before it wrote one); InputError on a malformed line.
+std::optional<std::vector<RecordedTrafficCar>> readRecordedTraffic(const std::filesystem::path& recording_dir);
 
 // The town a simulated recording was made in, as its recording.json names it (this
 // module writes that file and is the one that reads it).
