@@ -14,6 +14,7 @@ set(lidarloc_command_sources
   cmd_run.cpp
   cmd_map.cpp
   cmd_localize.cpp
+  cmd_slam.cpp
   cmd_bench.cpp
   cmd_sweep.cpp
   sweep/sweep_folder.cpp

@@ -62,6 +62,7 @@ int runCommandLine(int argc, char** argv, const FigureCommands& figures) {
   registerMapCommand(app);
   figures.map_eval(app);
   registerLocalizeCommand(app);
+  registerSlamCommand(app);
   registerEvalCommand(app);
   figures.render(app);
   figures.report(app);

@@ -70,6 +70,7 @@ void registerSimulateCommand(CLI::App& app);
 void registerRunCommand(CLI::App& app);
 void registerMapCommand(CLI::App& app);
 void registerLocalizeCommand(CLI::App& app);
+void registerSlamCommand(CLI::App& app);
 void registerBenchCommand(CLI::App& app);
 void registerSweepCommand(CLI::App& app);
 void registerRenderCommand(CLI::App& app);

@@ -288,7 +288,9 @@ void ResultFolders::writeAndCommit(const Recording& recording, const std::vector
   for (const MethodRun& run : runs) {
     const auto it = std::find(methods_.begin(), methods_.end(), run.method);
     if (it == methods_.end()) throw Error("no result folder was prepared for method " + run.method);
-    writeRun(folders_[static_cast<std::size_t>(it - methods_.begin())]->path(), recording, run, limits);
+    const fs::path folder = folders_[static_cast<std::size_t>(it - methods_.begin())]->path();
+    writeRun(folder, recording, run, limits);
+    for (const auto& [name, contents] : run.extra_files) writeFileAtomically(folder / name, contents);
   }
   // Nothing is renamed into place unless every folder was written completely.
   throwIfInterrupted();

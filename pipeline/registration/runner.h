@@ -9,6 +9,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/common/atomic_output.h"
@@ -60,6 +61,9 @@ struct MethodRun {
   std::size_t every = 1;  // every N-th frame of the recording was registered
   std::vector<FrameRecord> frames;
   std::vector<Pose> poses;  // sensor pose per frame, recording's world frame
+  // A method's own tables, written into its folder beside the others (name, contents):
+  // slam's loops.csv.
+  std::vector<std::pair<std::string, std::string>> extra_files;
   RunTotals totals() const;
 };
 
