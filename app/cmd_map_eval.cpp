@@ -106,8 +106,8 @@ MapAccuracy evaluateInTown(const MapEvalOptions& o, const PriorMap& map, MapAccu
 
 void run(const MapEvalOptions& o) {
   if (o.town.empty() == o.reference.empty()) throw Error("give one of --town NAME and --reference MAP");
-  if (!o.reference.empty() && (!o.recording.empty() || o.town_seed_opt->count()))
-    throw Error("--recording and --town-seed go with --town, not with --reference");
+  if (!o.reference.empty() && (!o.recording.empty() || o.town_seed_opt->count() || o.accuracy.align))
+    throw Error("--recording, --town-seed and --align go with --town, not with --reference");
   OutputPolicy policy{"map-eval", {o.map}, o.force};
   if (!o.reference.empty()) policy.inputs.push_back(o.reference);
   if (!o.recording.empty()) policy.inputs.push_back(o.recording);
@@ -132,6 +132,8 @@ void run(const MapEvalOptions& o) {
   writeFileAtomically(out.path() / "metrics.md", mapAccuracyMarkdown(accuracy, map));
   plots::MapErrors errors;
   errors.points = map.cloud.points;
+  if (accuracy.alignment)
+    for (Eigen::Vector3f& p : errors.points) p = accuracy.alignment->cast<float>() * p;
   errors.distance = accuracy.distance;
   errors.moving = accuracy.moving;
   errors.radius = accuracy.options.completeness_radius;
@@ -185,6 +187,9 @@ void registerMapEvalCommand(CLI::App& app) {
                   "Distances are looked for up to here [m]; farther points count as this far")
       ->check(CLI::Range(0.05, 100.0))
       ->capture_default_str();
+  cmd->add_flag("--align", o.accuracy.align,
+                "With --town: first move the map rigidly onto the town's surfaces, for a map in a frame of its own "
+                "(made with slam's or the odometry's poses)");
   cmd->add_option("--size", o.size, "Figure size in pixels, WIDTHxHEIGHT")->capture_default_str();
   cmd->callback([] { run(o); });
 }

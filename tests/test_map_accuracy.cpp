@@ -148,6 +148,29 @@ TEST(MapAccuracy, ShiftsAndGapsShowInAccuracyAndCompleteness) {
   EXPECT_LT(half.static_points.median, 0.02);
 }
 
+// A map in a frame of its own (moved and turned off the town's) is put back by --align,
+// and is then as accurate as before.
+TEST(MapAccuracy, AlignmentPutsAMapInItsOwnFrameBackOnTheTown) {
+  const sim::Town& town = tinyTown();
+  const PriorMap survey = surveyMap(town, {});
+  Pose offset = Pose::Identity();
+  offset.linear() = Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d(0.2, 0.1, 1).normalized()).toRotationMatrix();
+  offset.translation() = Eigen::Vector3d(0.3, -0.2, 0.1);
+  std::vector<Eigen::Vector3f> moved;
+  for (const Eigen::Vector3f& p : survey.cloud.points) moved.push_back(offset.cast<float>() * p);
+  MapAccuracyOptions options;
+  const MapAccuracy plain = mapAccuracyInTown(mapOf(moved, 0.5), town, {}, nullptr, options);
+  options.align = true;
+  const MapAccuracy aligned = mapAccuracyInTown(mapOf(moved, 0.5), town, {}, nullptr, options);
+  ASSERT_TRUE(aligned.alignment);
+  EXPECT_FALSE(plain.alignment);
+  const Pose residual = *aligned.alignment * offset;
+  EXPECT_LT(residual.translation().norm(), 0.02);
+  EXPECT_LT(rotationAngle(residual.linear()), 0.02 * M_PI / 180);
+  EXPECT_GT(plain.static_points.median, 0.1);
+  EXPECT_LT(aligned.static_points.median, 0.02);
+}
+
 // traffic.txt of a simulated drive tells the cars left in a map apart: every point
 // counted as moving lies in a car's box by the simulation's own traffic.
 TEST(MapAccuracy, MovingObjectsAreCountedApartByTheRecordingsTraffic) {

@@ -115,7 +115,7 @@ DistanceStats statsOf(std::vector<float> values, double radius) {
   return s;
 }
 
-void summarize(MapAccuracy& a, const PriorMap& map) {
+void summarize(MapAccuracy& a, const std::vector<Eigen::Vector3f>& points) {
   std::vector<float> fixed, moved;
   for (std::size_t i = 0; i < a.distance.size(); ++i) (a.moving[i] ? moved : fixed).push_back(a.distance[i]);
   a.beyond = static_cast<std::size_t>(std::count_if(
@@ -129,7 +129,7 @@ void summarize(MapAccuracy& a, const PriorMap& map) {
   std::map<std::pair<long, long>, std::vector<float>> cells;
   for (std::size_t i = 0; i < a.distance.size(); ++i) {
     if (a.moving[i]) continue;
-    const Eigen::Vector3f& p = map.cloud.points[i];
+    const Eigen::Vector3f& p = points[i];
     cells[{static_cast<long>(std::floor(p.x() / cell)), static_cast<long>(std::floor(p.y() / cell))}].push_back(
         a.distance[i]);
   }
@@ -290,9 +290,9 @@ SurfaceSamples visibleSurfaceSamples(const sim::Town& town, const sim::RayCaster
   return out;
 }
 
-void coverage(MapAccuracy& a, const std::vector<Eigen::Vector3f>& targets, const PriorMap& map) {
+void coverage(MapAccuracy& a, const std::vector<Eigen::Vector3f>& targets, const std::vector<Eigen::Vector3f>& points) {
   const double radius = a.options.completeness_radius;
-  const PointGrid grid(map.cloud.points, radius);
+  const PointGrid grid(points, radius);
   a.visible_samples = targets.size();
   a.covered_samples = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, targets.size()), std::size_t{0},
@@ -317,6 +317,58 @@ bool insideVegetation(const sim::Town& town, const sim::RayCaster& caster, const
   if (!hit.valid() || hit.front_facing) return false;
   return (hit.surface == sim::Surface::TreeCrown && models.crown_extinction > 0) ||
          (hit.surface == sim::Surface::Hedge && models.hedge_extinction > 0);
+}
+
+// The rigid motion that puts the map best on the town's solid surfaces: point-to-plane
+// ICP against the closest points of the mesh, over up to kAlignSamples map points,
+// pairs farther than kAlignReach left out (moving objects, what the map invented).
+Pose alignToTown(const std::vector<Eigen::Vector3f>& points, const sim::Town& town, const sim::RayCaster& caster) {
+  constexpr std::size_t kAlignSamples = 200000;
+  constexpr float kAlignReach = 0.5f;  // [m]
+  constexpr int kMaxIterations = 50;
+  const sim::TriangleMesh& mesh = town.mesh();
+  const std::size_t step = std::max<std::size_t>(1, points.size() / kAlignSamples);
+  Pose transform = Pose::Identity();
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    using System = std::pair<Eigen::Matrix<double, 6, 6>, Eigen::Matrix<double, 6, 1>>;
+    const System zero{Eigen::Matrix<double, 6, 6>::Zero(), Eigen::Matrix<double, 6, 1>::Zero()};
+    const Eigen::Isometry3f current = transform.cast<float>();
+    const System system = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, points.size() / step), zero,
+        [&](const tbb::blocked_range<std::size_t>& r, System sum) {
+          for (std::size_t k = r.begin(); k != r.end(); ++k) {
+            const Eigen::Vector3f p = current * points[k * step];
+            const sim::SurfacePoint closest = caster.closestPoint(p, kAlignReach);
+            if (!closest.valid()) continue;
+            const sim::Surface surface = mesh.surface[closest.triangle];
+            if (surface == sim::Surface::TreeCrown || surface == sim::Surface::Hedge) continue;
+            const auto& t = mesh.triangles[closest.triangle];
+            const Eigen::Vector3d n = (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                                          .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                                          .cast<double>()
+                                          .normalized();
+            Eigen::Matrix<double, 6, 1> j;
+            j << p.cast<double>().cross(n), n;
+            const double residual = n.dot((p - closest.point).cast<double>());
+            sum.first.noalias() += j * j.transpose();
+            sum.second.noalias() -= j * residual;
+          }
+          return sum;
+        },
+        [](System x, const System& y) {
+          x.first += y.first, x.second += y.second;
+          return x;
+        });
+    if (system.first.trace() == 0) break;
+    const Eigen::Matrix<double, 6, 1> delta = system.first.ldlt().solve(system.second);
+    Pose step_pose = Pose::Identity();
+    const double angle = delta.head<3>().norm();
+    if (angle > 0) step_pose.linear() = Eigen::AngleAxisd(angle, delta.head<3>() / angle).toRotationMatrix();
+    step_pose.translation() = delta.tail<3>();
+    transform = step_pose * transform;
+    if (delta.head<3>().norm() < 1e-7 && delta.tail<3>().norm() < 1e-5) break;
+  }
+  return transform;
 }
 
 std::string metres(double v) {
@@ -346,6 +398,14 @@ MapAccuracy mapAccuracyInTown(const PriorMap& map, const sim::Town& town,
   const sim::TriangleMesh& mesh = town.mesh();
   const sim::RayCaster caster(mesh);
   const std::size_t n = map.cloud.size();
+  std::vector<Eigen::Vector3f> aligned;
+  if (options.align) {
+    a.alignment = alignToTown(map.cloud.points, town, caster);
+    const Eigen::Isometry3f to = a.alignment->cast<float>();
+    aligned.reserve(n);
+    for (const Eigen::Vector3f& p : map.cloud.points) aligned.push_back(to * p);
+  }
+  const std::vector<Eigen::Vector3f>& points = options.align ? aligned : map.cloud.points;
   a.distance.assign(n, 0);
   a.moving.assign(n, 0);
   a.moving_known = traffic != nullptr;
@@ -361,7 +421,7 @@ MapAccuracy mapAccuracyInTown(const PriorMap& map, const sim::Town& town,
       const std::size_t end = std::min(n, begin + kChunk);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const Eigen::Vector3f& p = map.cloud.points[i];
+          const Eigen::Vector3f& p = points[i];
           const sim::SurfacePoint closest = caster.closestPoint(p, static_cast<float>(options.max_distance));
           a.distance[i] = !closest.valid() ? static_cast<float>(options.max_distance) : closest.distance;
           if (vegetation_volumes && a.distance[i] > 0 && insideVegetation(town, caster, p)) a.distance[i] = 0;
@@ -373,9 +433,9 @@ MapAccuracy mapAccuracyInTown(const PriorMap& map, const sim::Town& town,
     }
     progress.finish();
   }
-  summarize(a, map);
+  summarize(a, points);
   const SurfaceSamples samples = visibleSurfaceSamples(town, caster, viewpoints, options);
-  coverage(a, samples.visible, map);
+  coverage(a, samples.visible, points);
   a.visible_area = samples.visible_area;
   return a;
 }
@@ -424,8 +484,8 @@ MapAccuracy mapAccuracyAgainstReference(const PriorMap& map, const PriorMap& ref
       a.distance[i] = distance;
     }
   });
-  summarize(a, map);
-  coverage(a, reference.cloud.points, map);
+  summarize(a, map.cloud.points);
+  coverage(a, reference.cloud.points, map.cloud.points);
   return a;
 }
 
@@ -445,6 +505,12 @@ nlohmann::json mapAccuracyJson(const MapAccuracy& a, const PriorMap& map) {
   return {{"generator", "lidarloc map-eval"},
           {"map", {{"folder", map.folder.string()}, {"points", map.cloud.size()}, {"resolution_m", map.resolution}}},
           {"against", a.against},
+          {"alignment", a.alignment
+                            ? nlohmann::json{{"translation_m",
+                                              {a.alignment->translation().x(), a.alignment->translation().y(),
+                                               a.alignment->translation().z()}},
+                                             {"rotation_deg", rotationAngle(a.alignment->linear()) / kRadiansPerDegree}}
+                            : nlohmann::json(nullptr)},
           {"accuracy",
            {{"static", stats(a.static_points)},
             {"moving_objects", a.moving_known ? stats(a.moving_points) : nlohmann::json(nullptr)},
@@ -471,6 +537,13 @@ std::string mapAccuracyMarkdown(const MapAccuracy& a, const PriorMap& map) {
   std::string md = "# Map accuracy\n\n";
   md += "Map `" + map.folder.string() + "` (" + std::to_string(map.cloud.size()) + " points at " +
         metres(map.resolution) + ") against the " + a.against + ".\n\n";
+  if (a.alignment) {
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "Aligned to the town first (the map's own frame): moved by %.3f m and turned by %.3f degrees.\n\n",
+                  a.alignment->translation().norm(), rotationAngle(a.alignment->linear()) / kRadiansPerDegree);
+    md += line;
+  }
   md += "| points | count | mean | median | p95 | max | within " + metres(o.completeness_radius) + " |\n";
   md += "|---|---:|---:|---:|---:|---:|---:|\n";
   auto row = [&](const char* name, const DistanceStats& s) {

@@ -4,9 +4,10 @@
 //
 // Accuracy: each map point's distance to the town's static surfaces (the closest point
 // of the town mesh, by Embree's point query; 0 inside a tree crown or a hedge, volumes
-// that rays stop in at any depth), or to the reference map's surface near it. Points off the static world (farther than the completeness radius) inside a
-// traffic car's box at some frame (from the recording's traffic file) are counted
-// apart: they are moving objects left in the map, not errors of its geometry.
+// that rays stop in at any depth), or to the reference map's surface near it. Points
+// off the static world (farther than the completeness radius) inside a traffic car's
+// box at some frame (from the recording's traffic file) are counted apart: they are
+// moving objects left in the map, not errors of its geometry.
 //
 // Completeness: the share of the true surfaces visible from the route that has a map
 // point within `completeness_radius`. The surfaces are sampled at random, uniformly by
@@ -21,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/geometry/pose.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/simulation/simulation.h"
 #include "pipeline/simulation/town.h"
@@ -40,6 +42,9 @@ struct MapAccuracyOptions {
   double samples_per_square_metre = 4.0;
   double area_cell = 10.0;  // [m] the cells of the worst areas
   std::size_t worst_areas = 5;
+  // In a town: first move the map rigidly onto the town's solid surfaces (point-to-plane
+  // ICP against the mesh), for a map in a frame of its own (slam's, odometry's).
+  bool align = false;
 };
 
 // Mean, median, 95th percentile and maximum of a set of distances [m].
@@ -71,6 +76,7 @@ struct MapAccuracy {
   double visible_area = 0;  // [m^2] in a town; 0 against a reference
   std::size_t viewpoints = 0;
   std::vector<WorstArea> worst_areas;
+  std::optional<Pose> alignment;  // with options.align: the map's points moved by this
   MapAccuracyOptions options;
 };
 

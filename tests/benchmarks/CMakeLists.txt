@@ -37,3 +37,13 @@ target_compile_definitions(bench_sweep PRIVATE
   LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
   LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
 add_dependencies(bench_sweep lidarloc)
+# Loop closure and map accuracy (issue 30): slam beside the odometry, map-eval, loops
+# against the ground truth.
+add_executable(bench_slam bench_slam.cpp)
+target_include_directories(bench_slam PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_slam PRIVATE lidarloc_recording nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_slam PRIVATE
+  LIDARLOC_BENCH_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIDARLOC_SHARED_DATA_DIR="${LIDARLOC_SHARED_DATA_DIR}"
+  LIDARLOC_CLI="$<TARGET_FILE:lidarloc>")
+add_dependencies(bench_slam lidarloc lidarloc-full)
