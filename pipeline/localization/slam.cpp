@@ -159,168 +159,176 @@ struct EdgeError {
   double w_t, w_r;
 };
 
-}  // namespace
-
-SlamResult closeLoops(const Recording& recording, const MethodRun& odometry, const LocalizationParams& params,
-                      const SlamOptions& o) {
-  const std::vector<Pose>& poses = odometry.poses;
-  if (poses.empty()) throw Error("slam: the odometry has no poses");
-  SlamResult result;
-  const auto search_start = Clock::now();
-
-  // Keyframes, and the path travelled to each.
-  std::vector<double> travel = {0};
-  for (std::size_t f = 1; f < poses.size(); ++f)
-    travel.push_back(travel.back() + (poses[f].translation() - poses[f - 1].translation()).norm());
-  result.keyframes.push_back(0);
-  for (std::size_t f = 1; f < poses.size(); ++f)
-    if (travel[f] - travel[result.keyframes.back()] >= o.keyframe_spacing) result.keyframes.push_back(f);
-  const std::vector<std::size_t>& keys = result.keyframes;
-
+// The odometry run, its keyframes and their descriptors: what the loop search works on.
+struct LoopSearch {
+  const Recording& recording;
+  const MethodRun& odometry;
+  const LocalizationParams& params;
+  const SlamOptions& o;
+  std::vector<double> travel;     // [m] along the odometry's path, per frame
+  std::vector<std::size_t> keys;  // keyframes: frame indices
   std::vector<ScanContext> descriptors;
-  {
-    Progress progress("slam: keyframe descriptors", keys.size(), "keyframes");
-    for (std::size_t k : keys) {
-      throwIfInterrupted();
-      descriptors.push_back(scanContext(recording.load(k * odometry.every).cloud, o));
-      progress.advance();
-    }
-  }
 
-  // Loop candidates: for a query keyframe every query_spacing metres, the earlier
-  // keyframes far behind it along the path and near it by the odometry.
-  std::vector<std::pair<std::size_t, std::size_t>> loop_edges;  // keyframe indices: match, query
-  std::vector<Pose> loop_measurements;
-  double last_query = -std::numeric_limits<double>::infinity();
-  Progress progress("slam: loop search", keys.size(), "keyframes");
-  for (std::size_t q = 0; q < keys.size(); ++q, progress.advance()) {
+  const Pose& pose(std::size_t frame) const { return odometry.poses[frame]; }
+  std::vector<Eigen::Vector3f> submapOf(std::size_t frame) const {
+    return submap(recording, odometry, frame, params, o);
+  }
+  // The query's sector s lies at the candidate's sector s + shift: the query's heading there.
+  double headingOf(int shift) const { return 2 * M_PI * shift / o.sectors; }
+};
+
+LoopSearch keyframesOf(const Recording& recording, const MethodRun& odometry, const LocalizationParams& params,
+                       const SlamOptions& o) {
+  LoopSearch s{recording, odometry, params, o, {0}, {0}, {}};
+  const std::vector<Pose>& poses = odometry.poses;
+  for (std::size_t f = 1; f < poses.size(); ++f)
+    s.travel.push_back(s.travel.back() + (poses[f].translation() - poses[f - 1].translation()).norm());
+  for (std::size_t f = 1; f < poses.size(); ++f)
+    if (s.travel[f] - s.travel[s.keys.back()] >= o.keyframe_spacing) s.keys.push_back(f);
+  Progress progress("slam: keyframe descriptors", s.keys.size(), "keyframes");
+  for (std::size_t k : s.keys) {
     throwIfInterrupted();
-    const std::size_t qf = keys[q];
-    if (travel[qf] - last_query < o.query_spacing) continue;
-    struct Option {
-      std::size_t key;
-      double distance;
-      int shift;
-    };
-    std::vector<Option> options;
-    for (std::size_t m = 0; m < q; ++m) {
-      const std::size_t mf = keys[m];
-      const double between = travel[qf] - travel[mf];
-      if (between < o.min_loop_travel) break;
-      const double gap = (poses[qf].translation() - poses[mf].translation()).norm();
-      if (gap > std::max(o.min_loop_search, o.loop_search_fraction * between)) continue;
-      const auto [distance, shift] = descriptorDistance(descriptors[q], descriptors[m]);
-      options.push_back({m, distance, shift});
-    }
-    if (options.empty()) continue;
-    last_query = travel[qf];
-    std::sort(options.begin(), options.end(), [](const Option& a, const Option& b) { return a.distance < b.distance; });
-    const Option& best = options.front();
-    const std::size_t mf = keys[best.key];
-    LoopCandidate c;
-    c.query_frame = qf;
-    c.match_frame = mf;
-    c.travel = travel[qf] - travel[mf];
-    c.odometry_gap = (poses[qf].translation() - poses[mf].translation()).norm();
-    c.descriptor_distance = best.distance;
-    if (best.distance > o.max_descriptor_distance) {
-      c.verdict = "descriptor too far";
-      result.loops.push_back(c);
-      continue;
-    }
-    // The query's sector s lies at the candidate's sector s + shift: the query's heading there.
-    auto headingOf = [&](int shift) { return 2 * M_PI * shift / o.sectors; };
-    const std::vector<Eigen::Vector3f> query = submap(recording, odometry, qf, params, o);
-    const Verification v = verify(query, submap(recording, odometry, mf, params, o), poses[mf].inverse() * poses[qf],
-                                  headingOf(best.shift), params);
-    c.inlier_ratio = v.match.inlier_ratio;
-    c.constraint = v.match.constraint;
-    c.relative = v.relative;
-    if (!v.match.aligned.converged) {
-      c.verdict = "alignment did not converge";
-    } else if (v.match.inlier_ratio < params.min_inlier_ratio) {
-      c.verdict = "too few inliers";
-    } else if (v.match.constraint < params.min_constraint) {
-      c.verdict = "position unconstrained";
-    } else {
-      // Another candidate elsewhere (a block alike) that fits nearly as well makes the
-      // loop ambiguous.
-      const Pose world = poses[mf] * v.relative;
-      for (std::size_t k = 1; k < options.size(); ++k) {
-        const std::size_t of = keys[options[k].key];
-        if ((poses[of].translation() - poses[mf].translation()).norm() < o.distinct_place) continue;
-        if (options[k].distance > o.max_descriptor_distance) break;
-        const Verification r = verify(query, submap(recording, odometry, of, params, o),
-                                      poses[of].inverse() * poses[qf], headingOf(options[k].shift), params);
-        // Pulled to the winner's place, it is the same solution.
-        if (r.match.aligned.converged &&
-            ((poses[of] * r.relative).translation() - world.translation()).norm() >= o.distinct_solution)
-          c.runner_up_inlier_ratio = r.match.inlier_ratio;
-        break;
-      }
-      if (c.runner_up_inlier_ratio >= 0 && c.inlier_ratio - c.runner_up_inlier_ratio < o.ambiguity_margin)
-        c.verdict = "ambiguous";
-      else
-        c.verdict = "accepted", c.accepted = true;
-    }
-    if (c.accepted) {
-      loop_edges.emplace_back(best.key, q);
-      loop_measurements.push_back(c.relative);
-      ++result.accepted;
-    }
-    result.loops.push_back(c);
+    s.descriptors.push_back(scanContext(recording.load(k * odometry.every).cloud, o));
+    progress.advance();
   }
-  progress.finish();
-  result.search_seconds = secondsSince(search_start);
+  return s;
+}
 
-  // The pose graph: a node per keyframe, the odometry between neighbours, the loops.
-  const auto optimize_start = Clock::now();
-  std::vector<Eigen::Vector3d> t(keys.size());
-  std::vector<Eigen::Quaterniond> r(keys.size());
-  for (std::size_t k = 0; k < keys.size(); ++k) {
-    t[k] = poses[keys[k]].translation();
-    r[k] = Eigen::Quaterniond(poses[keys[k]].linear()).normalized();
-  }
-  std::vector<Pose> optimized_keys(keys.size());
-  for (std::size_t k = 0; k < keys.size(); ++k) optimized_keys[k] = poses[keys[k]];
-  if (!loop_edges.empty()) {
-    ceres::Problem problem;
-    auto addEdge = [&](std::size_t a, std::size_t b, const Pose& measured, double sigma_m, double sigma_rad,
-                       ceres::LossFunction* loss) {
-      auto* cost =
-          new ceres::AutoDiffCostFunction<EdgeError, 6, 3, 4, 3, 4>(new EdgeError(measured, sigma_m, sigma_rad));
-      problem.AddResidualBlock(cost, loss, t[a].data(), r[a].coeffs().data(), t[b].data(), r[b].coeffs().data());
-    };
-    for (std::size_t k = 1; k < keys.size(); ++k) {
-      const Pose measured = poses[keys[k - 1]].inverse() * poses[keys[k]];
-      const double length = measured.translation().norm();
-      addEdge(k - 1, k, measured, o.odometry_sigma_m + o.odometry_sigma_per_m * length,
-              (o.odometry_sigma_deg + o.odometry_sigma_deg_per_m * length) * kRadiansPerDegree, nullptr);
-    }
-    for (std::size_t e = 0; e < loop_edges.size(); ++e)
-      addEdge(loop_edges[e].first, loop_edges[e].second, loop_measurements[e], o.loop_sigma_m,
-              o.loop_sigma_deg * kRadiansPerDegree, new ceres::CauchyLoss(1.0));
-    for (std::size_t k = 0; k < keys.size(); ++k)
-      problem.SetManifold(r[k].coeffs().data(), new ceres::EigenQuaternionManifold);
-    problem.SetParameterBlockConstant(t[0].data());
-    problem.SetParameterBlockConstant(r[0].coeffs().data());
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE))
-      options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
-    options.max_num_iterations = 100;
-    options.num_threads = 2;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    if (!summary.IsSolutionUsable()) throw Error("slam: the pose graph could not be solved: " + summary.message);
-    result.solver_iterations = static_cast<int>(summary.iterations.size());
-    result.initial_cost = summary.initial_cost;
-    result.final_cost = summary.final_cost;
-    for (std::size_t k = 0; k < keys.size(); ++k) optimized_keys[k] = makePose(t[k], r[k].normalized());
-  }
+// An earlier keyframe a query may loop to, and its descriptor's distance and shift.
+struct LoopOption {
+  std::size_t key;
+  double distance;
+  int shift;
+};
 
-  // Each frame takes the correction of its keyframes, blended between the two around it.
-  result.poses.resize(poses.size());
+// The keyframes far behind keyframe q along the path and near it by the odometry,
+// nearest descriptor first.
+std::vector<LoopOption> loopOptions(const LoopSearch& s, std::size_t q) {
+  const SlamOptions& o = s.o;
+  const std::size_t qf = s.keys[q];
+  std::vector<LoopOption> options;
+  for (std::size_t m = 0; m < q; ++m) {
+    const std::size_t mf = s.keys[m];
+    const double between = s.travel[qf] - s.travel[mf];
+    if (between < o.min_loop_travel) break;
+    const double gap = (s.pose(qf).translation() - s.pose(mf).translation()).norm();
+    if (gap > std::max(o.min_loop_search, o.loop_search_fraction * between)) continue;
+    const auto [distance, shift] = descriptorDistance(s.descriptors[q], s.descriptors[m]);
+    options.push_back({m, distance, shift});
+  }
+  std::sort(options.begin(), options.end(),
+            [](const LoopOption& a, const LoopOption& b) { return a.distance < b.distance; });
+  return options;
+}
+
+// The best option verified by registration, with localize's rules, and refused as
+// ambiguous when the best one at another place fits nearly as well somewhere else.
+LoopCandidate verifiedLoop(const LoopSearch& s, std::size_t q, const std::vector<LoopOption>& options) {
+  const SlamOptions& o = s.o;
+  const LocalizationParams& params = s.params;
+  const LoopOption& best = options.front();
+  const std::size_t qf = s.keys[q], mf = s.keys[best.key];
+  LoopCandidate c;
+  c.query_frame = qf;
+  c.match_frame = mf;
+  c.travel = s.travel[qf] - s.travel[mf];
+  c.odometry_gap = (s.pose(qf).translation() - s.pose(mf).translation()).norm();
+  c.descriptor_distance = best.distance;
+  if (best.distance > o.max_descriptor_distance) {
+    c.verdict = "descriptor too far";
+    return c;
+  }
+  const std::vector<Eigen::Vector3f> query = s.submapOf(qf);
+  const Verification v =
+      verify(query, s.submapOf(mf), s.pose(mf).inverse() * s.pose(qf), s.headingOf(best.shift), params);
+  c.inlier_ratio = v.match.inlier_ratio;
+  c.constraint = v.match.constraint;
+  c.relative = v.relative;
+  if (!v.match.aligned.converged) {
+    c.verdict = "alignment did not converge";
+  } else if (v.match.inlier_ratio < params.min_inlier_ratio) {
+    c.verdict = "too few inliers";
+  } else if (v.match.constraint < params.min_constraint) {
+    c.verdict = "position unconstrained";
+  } else {
+    const Pose world = s.pose(mf) * v.relative;
+    for (std::size_t k = 1; k < options.size(); ++k) {
+      const std::size_t of = s.keys[options[k].key];
+      if ((s.pose(of).translation() - s.pose(mf).translation()).norm() < o.distinct_place) continue;
+      if (options[k].distance > o.max_descriptor_distance) break;
+      const Verification r =
+          verify(query, s.submapOf(of), s.pose(of).inverse() * s.pose(qf), s.headingOf(options[k].shift), params);
+      // Pulled to the winner's place, it is the same solution.
+      if (r.match.aligned.converged &&
+          ((s.pose(of) * r.relative).translation() - world.translation()).norm() >= o.distinct_solution)
+        c.runner_up_inlier_ratio = r.match.inlier_ratio;
+      break;
+    }
+    if (c.runner_up_inlier_ratio >= 0 && c.inlier_ratio - c.runner_up_inlier_ratio < o.ambiguity_margin)
+      c.verdict = "ambiguous";
+    else
+      c.verdict = "accepted", c.accepted = true;
+  }
+  return c;
+}
+
+// A loop edge of the graph: keyframe indices and the measured pose of b in a's frame.
+struct LoopEdge {
+  std::size_t a, b;
+  Pose measured;
+};
+
+// The keyframe poses after the pose graph: a node per keyframe, the odometry between
+// neighbours, the loops (Cauchy loss), the first keyframe fixed. The solver's figures
+// go into result.
+std::vector<Pose> optimizedKeyframes(const std::vector<Pose>& keyframe_poses, const std::vector<LoopEdge>& loops,
+                                     const SlamOptions& o, SlamResult& result) {
+  const std::size_t n = keyframe_poses.size();
+  if (loops.empty()) return keyframe_poses;
+  std::vector<Eigen::Vector3d> t(n);
+  std::vector<Eigen::Quaterniond> r(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    t[k] = keyframe_poses[k].translation();
+    r[k] = Eigen::Quaterniond(keyframe_poses[k].linear()).normalized();
+  }
+  ceres::Problem problem;
+  auto addEdge = [&](std::size_t a, std::size_t b, const Pose& measured, double sigma_m, double sigma_rad,
+                     ceres::LossFunction* loss) {
+    auto* cost = new ceres::AutoDiffCostFunction<EdgeError, 6, 3, 4, 3, 4>(new EdgeError(measured, sigma_m, sigma_rad));
+    problem.AddResidualBlock(cost, loss, t[a].data(), r[a].coeffs().data(), t[b].data(), r[b].coeffs().data());
+  };
+  for (std::size_t k = 1; k < n; ++k) {
+    const Pose measured = keyframe_poses[k - 1].inverse() * keyframe_poses[k];
+    const double length = measured.translation().norm();
+    addEdge(k - 1, k, measured, o.odometry_sigma_m + o.odometry_sigma_per_m * length,
+            (o.odometry_sigma_deg + o.odometry_sigma_deg_per_m * length) * kRadiansPerDegree, nullptr);
+  }
+  for (const LoopEdge& e : loops)
+    addEdge(e.a, e.b, e.measured, o.loop_sigma_m, o.loop_sigma_deg * kRadiansPerDegree, new ceres::CauchyLoss(1.0));
+  for (std::size_t k = 0; k < n; ++k) problem.SetManifold(r[k].coeffs().data(), new ceres::EigenQuaternionManifold);
+  problem.SetParameterBlockConstant(t[0].data());
+  problem.SetParameterBlockConstant(r[0].coeffs().data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE))
+    options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+  options.max_num_iterations = 100;
+  options.num_threads = 2;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable()) throw Error("slam: the pose graph could not be solved: " + summary.message);
+  result.solver_iterations = static_cast<int>(summary.iterations.size());
+  result.initial_cost = summary.initial_cost;
+  result.final_cost = summary.final_cost;
+  std::vector<Pose> optimized(n);
+  for (std::size_t k = 0; k < n; ++k) optimized[k] = makePose(t[k], r[k].normalized());
+  return optimized;
+}
+
+// Each frame takes the correction of its keyframes, blended between the two around it.
+std::vector<Pose> correctedPoses(const std::vector<Pose>& poses, const std::vector<std::size_t>& keys,
+                                 const std::vector<Pose>& optimized_keys) {
+  std::vector<Pose> out(poses.size());
   std::size_t k = 0;
   for (std::size_t f = 0; f < poses.size(); ++f) {
     while (k + 1 < keys.size() && keys[k + 1] <= f) ++k;
@@ -331,8 +339,45 @@ SlamResult closeLoops(const Recording& recording, const MethodRun& odometry, con
       const double s = static_cast<double>(f - keys[k]) / static_cast<double>(keys[k + 1] - keys[k]);
       correction = interpolatePose(here, next, s);
     }
-    result.poses[f] = correction * poses[f];
+    out[f] = correction * poses[f];
   }
+  return out;
+}
+
+}  // namespace
+
+SlamResult closeLoops(const Recording& recording, const MethodRun& odometry, const LocalizationParams& params,
+                      const SlamOptions& o) {
+  if (odometry.poses.empty()) throw Error("slam: the odometry has no poses");
+  SlamResult result;
+  const auto search_start = Clock::now();
+  const LoopSearch search = keyframesOf(recording, odometry, params, o);
+  result.keyframes = search.keys;
+
+  // A query keyframe every query_spacing metres of the path (among those with options).
+  std::vector<LoopEdge> edges;
+  double last_query = -std::numeric_limits<double>::infinity();
+  Progress progress("slam: loop search", search.keys.size(), "keyframes");
+  for (std::size_t q = 0; q < search.keys.size(); ++q, progress.advance()) {
+    throwIfInterrupted();
+    if (search.travel[search.keys[q]] - last_query < o.query_spacing) continue;
+    const std::vector<LoopOption> options = loopOptions(search, q);
+    if (options.empty()) continue;
+    last_query = search.travel[search.keys[q]];
+    LoopCandidate c = verifiedLoop(search, q, options);
+    if (c.accepted) {
+      edges.push_back({options.front().key, q, c.relative});
+      ++result.accepted;
+    }
+    result.loops.push_back(std::move(c));
+  }
+  progress.finish();
+  result.search_seconds = secondsSince(search_start);
+
+  const auto optimize_start = Clock::now();
+  std::vector<Pose> keyframe_poses;
+  for (std::size_t k : search.keys) keyframe_poses.push_back(odometry.poses[k]);
+  result.poses = correctedPoses(odometry.poses, search.keys, optimizedKeyframes(keyframe_poses, edges, o, result));
   result.optimize_seconds = secondsSince(optimize_start);
   return result;
 }
