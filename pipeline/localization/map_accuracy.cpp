@@ -203,80 +203,98 @@ struct SurfaceSamples {
   double visible_area = 0;
 };
 
+// What the route's viewpoints see: whether a point of the town is reached unoccluded by
+// a ray from one of its nearest viewpoints within range and the elevation band.
+class RouteView {
+ public:
+  RouteView(const sim::RayCaster& caster, const std::vector<Eigen::Vector3f>& viewpoints, const MapAccuracyOptions& o)
+      : caster_(caster),
+        viewpoints_(viewpoints),
+        column_(o.view_range),
+        range2_(static_cast<float>(o.view_range * o.view_range)),
+        lower_(std::sin(o.lower_elevation_deg * kRadiansPerDegree)),
+        upper_(std::sin(o.upper_elevation_deg * kRadiansPerDegree)) {
+    for (std::uint32_t v = 0; v < viewpoints.size(); ++v)
+      columns_[{columnOf(viewpoints[v].x()), columnOf(viewpoints[v].y())}].push_back(v);
+  }
+
+  // p lies on the world mesh's triangle t; near is scratch space.
+  bool sees(const Eigen::Vector3f& p, std::size_t t, std::vector<std::pair<float, std::uint32_t>>& near) const {
+    near.clear();
+    const long cx = columnOf(p.x()), cy = columnOf(p.y());
+    for (long x = cx - 1; x <= cx + 1; ++x)
+      for (long y = cy - 1; y <= cy + 1; ++y) {
+        const auto it = columns_.find({x, y});
+        if (it == columns_.end()) continue;
+        for (std::uint32_t k : it->second) {
+          const float d2 = (viewpoints_[k] - p).squaredNorm();
+          if (d2 <= range2_) near.emplace_back(d2, k);
+        }
+      }
+    const auto tried = std::min<std::size_t>(kViewpointsTried, near.size());
+    std::partial_sort(near.begin(), near.begin() + static_cast<std::ptrdiff_t>(tried), near.end());
+    for (std::size_t k = 0; k < tried; ++k) {
+      const Eigen::Vector3f& eye = viewpoints_[near[k].second];
+      const Eigen::Vector3f to = p - eye;
+      const float distance = std::sqrt(near[k].first);
+      if (!(distance > kSameSurface)) continue;
+      const double sine = to.z() / distance;
+      if (sine < lower_ || sine > upper_) continue;
+      sim::Ray ray{eye, to / distance, distance + kSameSurface, 0.0f, true};
+      sim::Hit hit;
+      caster_.intersect(&ray, &hit, 1, nullptr, 1);
+      if (hit.valid() && (hit.triangle == t || hit.distance >= distance - kSameSurface)) return true;
+    }
+    return false;
+  }
+
+ private:
+  static constexpr std::size_t kViewpointsTried = 8;  // the nearest ones in range
+  static constexpr float kSameSurface = 0.05f;        // [m] a ray that stops this short of the point reached it
+  long columnOf(float v) const { return static_cast<long>(std::floor(v / column_)); }
+
+  const sim::RayCaster& caster_;
+  const std::vector<Eigen::Vector3f>& viewpoints_;
+  double column_;  // [m] viewpoints in columns of view_range (xy), to find those in range
+  float range2_;
+  double lower_, upper_;  // sines of the elevation band
+  std::map<std::pair<long, long>, std::vector<std::uint32_t>> columns_;
+};
+
+// Random points of triangle t, about `density` per square metre: whole samples and one
+// more with the remainder's probability, unbiased by area; seeded by the triangle.
+template <typename Visit>
+void randomPointsOn(const sim::TriangleMesh& mesh, std::size_t t, double density, Visit&& visit) {
+  constexpr std::uint64_t kSampleSeed = 0x6d61702d6576616cULL;
+  const auto& tri = mesh.triangles[t];
+  const Eigen::Vector3f a = mesh.vertices[tri[0]], b = mesh.vertices[tri[1]], c = mesh.vertices[tri[2]];
+  const double expected = 0.5 * static_cast<double>((b - a).cross(c - a).norm()) * density;
+  sim::Rng rng(kSampleSeed, t);
+  auto count = static_cast<std::size_t>(expected);
+  if (rng.uniform() < expected - static_cast<double>(count)) ++count;
+  for (std::size_t s = 0; s < count; ++s) {
+    double u = rng.uniform(), v = rng.uniform();
+    if (u + v > 1) u = 1 - u, v = 1 - v;
+    visit(Eigen::Vector3f(a + static_cast<float>(u) * (b - a) + static_cast<float>(v) * (c - a)));
+  }
+}
+
 SurfaceSamples visibleSurfaceSamples(const sim::Town& town, const sim::RayCaster& caster,
                                      const std::vector<Eigen::Vector3f>& viewpoints, const MapAccuracyOptions& o) {
   SurfaceSamples out;
   if (viewpoints.empty()) return out;
   const sim::TriangleMesh& mesh = town.mesh();
-  // Viewpoints in columns of view_range (xy), to find those in range of a sample.
-  const double column = o.view_range;
-  std::map<std::pair<long, long>, std::vector<std::uint32_t>> columns;
-  for (std::uint32_t v = 0; v < viewpoints.size(); ++v)
-    columns[{static_cast<long>(std::floor(viewpoints[v].x() / column)),
-             static_cast<long>(std::floor(viewpoints[v].y() / column))}]
-        .push_back(v);
-  const auto range2 = static_cast<float>(o.view_range * o.view_range);
-  const double lower = std::sin(o.lower_elevation_deg * kRadiansPerDegree),
-               upper = std::sin(o.upper_elevation_deg * kRadiansPerDegree);
-  constexpr int kViewpointsTried = 8;    // the nearest ones in range
-  constexpr float kSameSurface = 0.05f;  // [m] a ray that stops this short of the sample reached it
-  constexpr std::uint64_t kSampleSeed = 0x6d61702d6576616cULL;
-
-  struct Part {
-    std::vector<Eigen::Vector3f> visible;
-  };
+  const RouteView view(caster, viewpoints, o);
   const std::size_t triangles = mesh.triangleCount();
   Progress progress("sampling the visible surfaces of " + town.name(), triangles, "triangles");
   constexpr std::size_t kChunk = 4096, kChunksPerUpdate = 32;
-  std::vector<Part> parts((triangles + kChunk - 1) / kChunk);
+  std::vector<std::vector<Eigen::Vector3f>> parts((triangles + kChunk - 1) / kChunk);
   auto sampleChunk = [&](std::size_t chunk) {
-    Part& part = parts[chunk];
     std::vector<std::pair<float, std::uint32_t>> near;
-    for (std::size_t t = chunk * kChunk; t < std::min(triangles, (chunk + 1) * kChunk); ++t) {
-      const auto& tri = mesh.triangles[t];
-      const Eigen::Vector3f a = mesh.vertices[tri[0]], b = mesh.vertices[tri[1]], c = mesh.vertices[tri[2]];
-      const double area = 0.5 * static_cast<double>((b - a).cross(c - a).norm());
-      const double expected = area * o.samples_per_square_metre;
-      sim::Rng rng(kSampleSeed, t);
-      // Whole samples, and one more with the remainder's probability: unbiased by area.
-      auto count = static_cast<std::size_t>(expected);
-      if (rng.uniform() < expected - static_cast<double>(count)) ++count;
-      for (std::size_t s = 0; s < count; ++s) {
-        double u = rng.uniform(), v = rng.uniform();
-        if (u + v > 1) u = 1 - u, v = 1 - v;
-        const Eigen::Vector3f p = a + static_cast<float>(u) * (b - a) + static_cast<float>(v) * (c - a);
-        near.clear();
-        const long cx = static_cast<long>(std::floor(p.x() / column)),
-                   cy = static_cast<long>(std::floor(p.y() / column));
-        for (long x = cx - 1; x <= cx + 1; ++x)
-          for (long y = cy - 1; y <= cy + 1; ++y) {
-            const auto it = columns.find({x, y});
-            if (it == columns.end()) continue;
-            for (std::uint32_t k : it->second) {
-              const float d2 = (viewpoints[k] - p).squaredNorm();
-              if (d2 <= range2) near.emplace_back(d2, k);
-            }
-          }
-        if (near.empty()) continue;
-        const auto tried = std::min<std::size_t>(kViewpointsTried, near.size());
-        std::partial_sort(near.begin(), near.begin() + static_cast<std::ptrdiff_t>(tried), near.end());
-        for (std::size_t k = 0; k < tried; ++k) {
-          const Eigen::Vector3f& eye = viewpoints[near[k].second];
-          const Eigen::Vector3f to = p - eye;
-          const float distance = std::sqrt(near[k].first);
-          if (!(distance > kSameSurface)) continue;
-          const double sine = to.z() / distance;
-          if (sine < lower || sine > upper) continue;
-          sim::Ray ray{eye, to / distance, distance + kSameSurface, 0.0f, true};
-          sim::Hit hit;
-          caster.intersect(&ray, &hit, 1, nullptr, 1);
-          if (hit.valid() && (hit.triangle == t || hit.distance >= distance - kSameSurface)) {
-            part.visible.push_back(p);
-            break;
-          }
-        }
-      }
-    }
+    for (std::size_t t = chunk * kChunk; t < std::min(triangles, (chunk + 1) * kChunk); ++t)
+      randomPointsOn(mesh, t, o.samples_per_square_metre, [&](const Eigen::Vector3f& p) {
+        if (view.sees(p, t, near)) parts[chunk].push_back(p);
+      });
   };
   for (std::size_t first = 0; first < parts.size(); first += kChunksPerUpdate) {
     throwIfInterrupted();
@@ -284,7 +302,7 @@ SurfaceSamples visibleSurfaceSamples(const sim::Town& town, const sim::RayCaster
     tbb::parallel_for(first, last, sampleChunk);
     progress.advance(std::min(triangles, last * kChunk) - first * kChunk);
   }
-  for (const Part& part : parts) out.visible.insert(out.visible.end(), part.visible.begin(), part.visible.end());
+  for (const auto& part : parts) out.visible.insert(out.visible.end(), part.begin(), part.end());
   progress.finish();
   out.visible_area = static_cast<double>(out.visible.size()) / o.samples_per_square_metre;
   return out;
