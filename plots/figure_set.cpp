@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <unordered_map>
 
 #include "pipeline/common/error.h"
 #include "pipeline/localization/prior_map.h"
@@ -43,12 +44,21 @@ PoseSeries referenceOf(const evaluation::GroundTruth& gt) {
   return t;
 }
 
-// The estimate as the metrics saw it: associated poses, aligned to the reference.
+// The estimate as the metrics saw it: associated poses, aligned to the reference; its
+// loop closures between associated frames.
 PoseSeries alignedEstimateOf(const evaluation::MethodEvaluation& m) {
   PoseSeries t;
   t.name = m.method;
   t.poses = m.aligned_estimate;
   setTimes(t, m.matched.timestamps, m.matched.ids, t.poses.size());
+  if (m.run && !m.run->loop_closures.empty() && m.matched.ids.size() == t.poses.size()) {
+    std::unordered_map<std::int64_t, std::size_t> index;
+    for (std::size_t i = 0; i < m.matched.ids.size(); ++i) index.emplace(m.matched.ids[i], i);
+    for (const auto& [query, match] : m.run->loop_closures) {
+      const auto q = index.find(query), r = index.find(match);
+      if (q != index.end() && r != index.end()) t.loops.emplace_back(q->second, r->second);
+    }
+  }
   return t;
 }
 

@@ -22,6 +22,7 @@ using viz::Series;
 
 constexpr float kReferenceWidth = 4.f;  // drawn under the estimates, so it shows as an outline
 constexpr float kEstimateWidth = 2.2f;
+constexpr float kLoopWidth = 2.f, kLoopMarkerSize = 9.f;
 const Color kReferenceOnMap{0.f, 0.f, 0.f};
 
 Series line(std::vector<double> x, std::vector<double> y, Color color, float width) {
@@ -257,6 +258,11 @@ viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries
   figure.title = "Path";
   figure.subtitle = subtitle;
   figure.legend = trajectoryLegend(&reference, estimates, colors);
+  for (const PoseSeries& e : estimates)
+    if (!e.loops.empty())
+      figure.legend.push_back(
+          {e.name + ": " + std::to_string(e.loops.size()) + (e.loops.size() == 1 ? " loop closure" : " loop closures"),
+           colors.color(e.name), viz::LineStyle::Dashed, viz::MarkerStyle::Cross});
   figure.legend.push_back({"start", viz::referenceColor(), viz::LineStyle::None, viz::MarkerStyle::Circle});
   figure.columns = 2;
   figure.column_weights = {0.58, 0.42};
@@ -277,6 +283,23 @@ viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries
     for (const PoseSeries& e : estimates) {
       chart.series.push_back(
           line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name), kEstimateWidth));
+      // From above: each loop closure joins the two poses it constrains (a line as long
+      // as the estimate keeps them apart), marked where the revisit was found.
+      viz::Series found = marker(0, 0, colors.color(e.name), viz::MarkerStyle::Cross, kLoopMarkerSize);
+      found.x.clear();
+      found.y.clear();
+      for (const auto& [query, match] : e.loops) {
+        if (vertical != 1) break;
+        if (query >= e.poses.size() || match >= e.poses.size())
+          throw Error("a loop closure of \"" + e.name + "\" names a pose it does not have");
+        const Eigen::Vector3d a = e.poses[query].translation(), b = e.poses[match].translation();
+        viz::Series edge = line({a.x(), b.x()}, {a.y(), b.y()}, colors.color(e.name), kLoopWidth);
+        edge.line = viz::LineStyle::Dashed;
+        chart.series.push_back(std::move(edge));
+        found.x.push_back(a.x());
+        found.y.push_back(a.y());
+      }
+      if (!found.x.empty()) chart.series.push_back(std::move(found));
       double stray = 0;
       for (const Pose& p : e.poses)
         stray = std::max(stray, reference_box.outside({p.translation().x(), p.translation()[vertical]}));

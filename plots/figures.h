@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
@@ -23,6 +24,9 @@ struct PoseSeries {
   std::vector<double> times;
   std::vector<Pose> poses;
   std::string time_label = "time [s]";  // "frame" when the times are frame numbers
+  // Loop closures (a slam run's accepted loops): pairs of indices into poses, drawn
+  // between the two poses on the path figure.
+  std::vector<std::pair<std::size_t, std::size_t>> loops;
 };
 
 // One colour per method name, by its position in the list.
@@ -71,7 +75,8 @@ struct ColoredMesh {
   std::vector<viz::Color> triangle_colors;
 };
 
-// 1. The path in the x-y plane and in the x-z plane, reference and each estimate.
+// 1. The path in the x-y plane and in the x-z plane, reference and each estimate; an
+// estimate's loop closures as thin lines in its colour in the top view.
 viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                        const MethodColors& colors, const std::string& subtitle);
 // 2. x, y, z over time.

@@ -447,6 +447,28 @@ fs::path makeRunResults(const fs::path& dir, const std::vector<Pose>& sensor) {
 }
 }  // namespace
 
+// loops.csv names frames by their row in frames.csv; the summary gives the accepted
+// ones by frame id, as the poses and the figures know the frames.
+TEST(EvaluationRunResults, ASlamRunsAcceptedLoopsByFrameId) {
+  const fs::path dir = test::scratchDir() / "slam";
+  std::string frames = "frame_index,frame_id,timestamp\n";
+  for (int i = 0; i < 20; ++i) frames += std::to_string(i) + "," + std::to_string(500 + i) + ",0\n";
+  writeText(dir / "frames.csv", frames);
+  writeText(
+      dir / "loops.csv",
+      "query_frame,match_frame,accepted,verdict\n15,2,1,accepted\n17,3,0,\"ambiguous, twice\"\n19,0,1,accepted\n");
+  const RunSummary run = readRunSummary(dir);
+  EXPECT_EQ(run.loop_closures, (std::vector<std::pair<std::int64_t, std::int64_t>>{{515, 502}, {519, 500}}));
+
+  writeText(dir / "loops.csv", "query_frame,match_frame,accepted\n20,2,1\n");
+  const std::string beyond = test::errorOf([&] { readRunSummary(dir); });
+  EXPECT_NE(beyond.find("frames.csv has 20 rows"), std::string::npos) << beyond;
+  fs::remove(dir / "frames.csv");
+  const std::string alone = test::errorOf([&] { readRunSummary(dir); });
+  EXPECT_NE(alone.find("loops.csv"), std::string::npos) << alone;
+  EXPECT_NE(alone.find("is missing"), std::string::npos) << alone;
+}
+
 TEST(EvaluationRunResults, EveryMethodOfARunFolder) {
   const fs::path dir = test::scratchDir();
   const std::vector<Pose> sensor = makeCarlaRecording(dir / "rec", 20, 500);

@@ -1,5 +1,6 @@
 // Every figure rendered headless (DISPLAY unset) and checked in the PNG it writes:
 // size, not blank, and the reference and estimate colours where the data puts them.
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -7,6 +8,7 @@
 #include <memory>
 #include <tuple>
 
+#include "pipeline/common/error.h"
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "plots/figures.h"
@@ -179,6 +181,36 @@ TEST_F(Figures, PathInThePlanes) {
   // The x-y plane keeps a metre the same length on both axes.
   const viz::PlotArea& xy = *layout.panels[0].plot;
   EXPECT_NEAR((xy.x_max - xy.x_min) / xy.rect.width, (xy.y_max - xy.y_min) / xy.rect.height, 1e-6);
+}
+
+TEST_F(Figures, PathShowsLoopClosuresFromAbove) {
+  PoseSeries slam = icp;
+  slam.name = "icp";
+  slam.loops = {{260, 40}};
+  const viz::Figure with_loops = plots::pathFigure(reference, {slam}, colors, "synthetic drive");
+  const bool named = std::any_of(with_loops.legend.begin(), with_loops.legend.end(),
+                                 [](const viz::LegendEntry& e) { return e.label == "icp: 1 loop closure"; });
+  EXPECT_TRUE(named) << "no legend entry for the loop closures";
+  // Along the line between the two poses, away from the paths: the estimate's colour
+  // where the loop is drawn, and not without it.
+  auto shareAlongTheLoop = [&](const viz::Figure& figure, const std::string& name) {
+    FigureLayout layout;
+    const Image image = renderAndRead(figure, name, layout);
+    const viz::PlotArea& xy = *layout.panels[0].plot;
+    const Eigen::Vector3d a = slam.poses[260].translation(), b = slam.poses[40].translation();
+    int hits = 0, samples = 0;
+    for (double t = 0.2; t <= 0.8; t += 0.02, ++samples) {
+      const Eigen::Vector3d p = a + t * (b - a);
+      hits += colorNear(image, xy.toPixel(p.x(), p.y()), icp_color, 2);
+    }
+    return static_cast<double>(hits) / samples;
+  };
+  EXPECT_GT(shareAlongTheLoop(with_loops, "01_path_loops"), 0.6);
+  slam.loops.clear();
+  EXPECT_LT(shareAlongTheLoop(plots::pathFigure(reference, {slam}, colors, "synthetic drive"), "01_path_no_loops"),
+            0.2);
+  slam.loops = {{260, 300}};
+  EXPECT_THROW(plots::pathFigure(reference, {slam}, colors, "synthetic drive"), Error);
 }
 
 TEST_F(Figures, TimeSeriesFigures) {

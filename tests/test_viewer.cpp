@@ -142,6 +142,23 @@ TEST(ViewerData, ReadsResultsAndRecording) {
   EXPECT_EQ(data.methods[0].run_info["totals"]["hz"], 80);
 }
 
+TEST(ViewerData, ReadsASlamRunsAcceptedLoopClosures) {
+  const fs::path dir = test::scratchDir();
+  writeRecording(dir / "rec");
+  writeResults(dir / "results");
+  std::ofstream(dir / "results" / "exact" / "loops.csv")
+      << "query_frame,match_frame,accepted,verdict\n6,1,1,accepted\n7,2,0,too few inliers\n";
+  const viewer::ViewerData data = viewer::loadViewerData(dir / "results", dir / "rec");
+  ASSERT_EQ(data.methods.size(), 2u);
+  EXPECT_TRUE(data.methods[0].loop_closures.empty());
+  EXPECT_EQ(data.methods[1].loop_closures, (std::vector<std::pair<std::size_t, std::size_t>>{{6, 1}}));
+
+  std::ofstream(dir / "results" / "exact" / "loops.csv") << "query_frame,match_frame,accepted\n" << kFrames << ",1,1\n";
+  const std::string error = test::errorOf([&] { viewer::loadViewerData(dir / "results", dir / "rec"); });
+  EXPECT_NE(error.find("loops.csv"), std::string::npos) << error;
+  EXPECT_NE(error.find("has " + std::to_string(kFrames) + " poses"), std::string::npos) << error;
+}
+
 TEST(ViewerData, EvaluatesAgainstTheRecordingForTheMetricsTable) {
   const fs::path dir = test::scratchDir();
   writeRecording(dir / "rec");

@@ -8,6 +8,7 @@
 #include "pipeline/evaluation/report.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/poses_io.h"
+#include "pipeline/results/loops_csv.h"
 
 namespace lidarloc::viewer {
 namespace fs = std::filesystem;
@@ -34,6 +35,17 @@ MethodResults readMethod(const fs::path& folder) {
   }
   run.run_info = readJsonIfPresent(folder / "run.json");
   if (run.run_info.is_object() && run.run_info.value("method", "") != "") run.name = run.run_info["method"];
+  const fs::path loops = folder / "loops.csv";
+  if (fs::exists(loops))
+    for (const results::LoopRow& loop : results::readLoopsCsv(loops)) {
+      if (!loop.accepted) continue;
+      if (loop.query_frame >= run.poses.size() || loop.match_frame >= run.poses.size())
+        throw InputError(loops, "a loop between frames " + std::to_string(loop.query_frame) + " and " +
+                                    std::to_string(loop.match_frame) + ", and " +
+                                    (folder / "poses_kitti.txt").string() + " has " + std::to_string(run.poses.size()) +
+                                    " poses");
+      run.loop_closures.emplace_back(loop.query_frame, loop.match_frame);
+    }
   return run;
 }
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
@@ -30,6 +31,8 @@ struct MethodResults {
   std::vector<Pose> poses;           // sensor poses, one per frame (poses_kitti.txt)
   std::vector<FrameReport> reports;  // empty when frames.csv is absent
   nlohmann::json run_info;           // run.json, or null
+  // A slam run's accepted loop closures (loops.csv): pairs of indices into poses.
+  std::vector<std::pair<std::size_t, std::size_t>> loop_closures;
 };
 
 struct ViewerData {

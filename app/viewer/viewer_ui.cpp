@@ -169,7 +169,14 @@ ViewerUi::ViewerUi(ViewerData data, const ViewerOptions& options, std::function<
   for (std::size_t m = 0; m < s.data.methods.size(); ++m) {
     s.method_paths.push_back(std::make_unique<SceneLayer>(main));
     s.method_markers.push_back(std::make_unique<SceneLayer>(main));
-    s.method_paths[m]->set(pathPanel(s.data.methods[m].poses, methodColor(m), 2.5f));
+    viz::ScenePanel path = pathPanel(s.data.methods[m].poses, methodColor(m), 2.5f);
+    // A slam run's loop closures: thin lines between the poses each one joins.
+    for (const auto& [query, match] : s.data.methods[m].loop_closures)
+      path.polylines.push_back(
+          {{s.data.methods[m].poses[query].translation(), s.data.methods[m].poses[match].translation()},
+           methodColor(m),
+           1.2f});
+    s.method_paths[m]->set(path);
     s.method_series.push_back(seriesOf(s.data.methods[m].poses, s.data.reference));
     if (s.data.methods[m].name == options.method) s.model.choose(m);
   }

@@ -80,6 +80,31 @@ std::string csvField(const std::string& text) {
   return quoted + "\"";
 }
 
+std::vector<std::string> csvFields(std::string_view line) {
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c != '"')
+        fields.back() += c;
+      else if (i + 1 < line.size() && line[i + 1] == '"')
+        fields.back() += '"', ++i;
+      else
+        quoted = false;
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  if (quoted) throw std::invalid_argument("a quoted field is not closed");
+  return fields;
+}
+
 void forEachDataLine(const std::filesystem::path& path, std::size_t max_bytes, const char* what,
                      const DataLineVisitor& fn) {
   const std::string text = readTextFile(path, max_bytes, what);

@@ -19,6 +19,10 @@ std::vector<double> parseNumbers(std::string_view line, std::size_t expected, co
 // A field of a CSV line: quoted (quotes doubled) where it holds a comma, a quote or a
 // line break.
 std::string csvField(const std::string& text);
+// The fields of a CSV line as csvField writes them: split at commas outside quotes,
+// quoted fields unquoted, a trailing carriage return dropped. std::invalid_argument
+// when a quote is not closed.
+std::vector<std::string> csvFields(std::string_view line);
 // Text for HTML: & < > and " as entities.
 std::string htmlEscaped(const std::string& text);
 

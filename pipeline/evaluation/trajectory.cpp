@@ -13,6 +13,7 @@
 #include "pipeline/recording/poses_io.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/results/frames_csv.h"
+#include "pipeline/results/loops_csv.h"
 
 namespace lidarloc::evaluation {
 namespace fs = std::filesystem;
@@ -207,16 +208,30 @@ RunSummary readRunSummary(const fs::path& folder) {
     run.prior_map = priorMapOfRun(json);
   }
   const fs::path csv = folder / "frames.csv";
+  std::optional<FramesCsv> frames;
   if (fs::exists(csv)) {
-    const FramesCsv frames = readFramesCsv(csv);
+    frames = readFramesCsv(csv);
     run.has_frames_csv = true;
-    run.frames = frames.ids.size();
-    for (const results::FrameRow& r : frames.rows) {
+    run.frames = frames->ids.size();
+    for (const results::FrameRow& r : frames->rows) {
       if (!r.converged) ++run.not_converged;
       if (!r.flagged) continue;
       ++run.flagged;
       run.flagged_ids.push_back(r.frame_id);
       ++run.flag_reasons[r.reason.empty() ? "unspecified" : r.reason];
+    }
+  }
+  const fs::path loops = folder / "loops.csv";
+  if (fs::exists(loops)) {
+    if (!frames)
+      throw InputError(loops, "names frames by their row in frames.csv, and " + csv.string() + " is missing");
+    for (const results::LoopRow& loop : results::readLoopsCsv(loops)) {
+      if (!loop.accepted) continue;
+      if (loop.query_frame >= frames->ids.size() || loop.match_frame >= frames->ids.size())
+        throw InputError(loops, "a loop between frames " + std::to_string(loop.query_frame) + " and " +
+                                    std::to_string(loop.match_frame) + ", and frames.csv has " +
+                                    std::to_string(frames->ids.size()) + " rows");
+      run.loop_closures.emplace_back(frames->ids[loop.query_frame], frames->ids[loop.match_frame]);
     }
   }
   return run;

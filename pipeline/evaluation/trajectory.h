@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/geometry/pose.h"
@@ -28,7 +29,7 @@ struct Trajectory {
   std::string name;              // method name or file stem
   std::filesystem::path source;  // the file or folder it was read from
   std::string description;       // how it was read, for the report
-  std::vector<Pose> poses;  // rigid: rotations exact (a KITTI file's made so by rigidPoseOf)
+  std::vector<Pose> poses;       // rigid: rotations exact (a KITTI file's made so by rigidPoseOf)
   // A KITTI file's own 3x4 values, parallel to poses; empty when the source has none
   // (TUM quaternions, pair chains, ground truth without a KITTI pose file).
   std::vector<Eigen::Matrix4d> as_written;
@@ -37,7 +38,9 @@ struct Trajectory {
 
   std::size_t size() const { return poses.size(); }
   // Pose i as its source wrote it: what the KITTI drift reads.
-  Eigen::Matrix4d matrixAsWritten(std::size_t i) const { return as_written.empty() ? poses[i].matrix() : as_written[i]; }
+  Eigen::Matrix4d matrixAsWritten(std::size_t i) const {
+    return as_written.empty() ? poses[i].matrix() : as_written[i];
+  }
   bool hasIds() const { return !ids.empty(); }
   bool hasTimestamps() const { return !timestamps.empty(); }
 };
@@ -67,6 +70,8 @@ struct RunSummary {
   std::size_t not_converged = 0;                    // rows with converged = 0
   std::map<std::string, std::size_t> flag_reasons;  // reason -> count, over flagged rows
   std::vector<std::int64_t> flagged_ids;
+  // A `lidarloc slam` run's accepted loop closures (loops.csv): query and match frame ids.
+  std::vector<std::pair<std::int64_t, std::int64_t>> loop_closures;
 
   // True when the run reports failed or flagged frames.
   bool hasFailures() const { return flagged > 0 || (failures && *failures > 0); }

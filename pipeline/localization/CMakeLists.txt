@@ -18,6 +18,6 @@ add_library(lidarloc_localization STATIC
   localizer.cpp
   localize_recording.cpp)
 target_link_libraries(lidarloc_localization
-  PUBLIC lidarloc_prior_map lidarloc_registration lidarloc_recording lidarloc_simulation lidarloc_odometry
+  PUBLIC lidarloc_prior_map lidarloc_registration lidarloc_recording lidarloc_results lidarloc_simulation lidarloc_odometry
          nlohmann_json::nlohmann_json
   PRIVATE lidarloc_parameters TBB::tbb Ceres::ceres)

@@ -7,18 +7,17 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <optional>
 
 #include "pipeline/common/error.h"
 #include "pipeline/common/progress.h"
-#include "pipeline/common/text_lines.h"
 #include "pipeline/geometry/angles.h"
 #include "pipeline/localization/map_match.h"
 #include "pipeline/registration/odometry/downsampling.h"
 #include "pipeline/registration/odometry/local_map.h"
 #include "pipeline/registration/odometry/rigid_motion.h"
+#include "pipeline/results/loops_csv.h"
 
 namespace lidarloc {
 namespace {
@@ -243,7 +242,7 @@ LoopCandidate verifiedLoop(const LoopSearch& s, std::size_t q, const std::vector
       verify(query, s.submapOf(mf), s.pose(mf).inverse() * s.pose(qf), s.headingOf(best.shift), params);
   c.inlier_ratio = v.match.inlier_ratio;
   c.constraint = v.match.constraint;
-  c.relative = v.relative;
+  c.setRelative(v.relative);
   if (!v.match.aligned.converged) {
     c.verdict = "alignment did not converge";
   } else if (v.match.inlier_ratio < params.min_inlier_ratio) {
@@ -406,23 +405,14 @@ nlohmann::json SlamResult::toJson(const SlamOptions& o) const {
             {"loop_sigma", {{"m", o.loop_sigma_m}, {"deg", o.loop_sigma_deg}}}}}};
 }
 
-std::string SlamResult::loopsCsv() const {
-  std::string csv =
-      "query_frame,match_frame,travel_m,odometry_gap_m,descriptor_distance,inlier_ratio,constraint,"
-      "runner_up_inlier_ratio,accepted,verdict,x,y,z,yaw_deg\n";
-  for (const LoopCandidate& c : loops) {
-    char line[320];
-    const RollPitchYaw rpy = rpyFromRotation(c.relative.linear());
-    std::snprintf(line, sizeof line, "%zu,%zu,%.2f,%.3f,%.4f,%.4f,%.4f,%.4f,%d,", c.query_frame, c.match_frame,
-                  c.travel, c.odometry_gap, c.descriptor_distance, c.inlier_ratio, c.constraint,
-                  c.runner_up_inlier_ratio, c.accepted ? 1 : 0);
-    csv += line;
-    csv += csvField(c.verdict);
-    std::snprintf(line, sizeof line, ",%.4f,%.4f,%.4f,%.4f\n", c.relative.translation().x(),
-                  c.relative.translation().y(), c.relative.translation().z(), rpy.yaw / kRadiansPerDegree);
-    csv += line;
-  }
-  return csv;
+void LoopCandidate::setRelative(const Pose& measured) {
+  relative = measured;
+  x = measured.translation().x();
+  y = measured.translation().y();
+  z = measured.translation().z();
+  yaw_deg = rpyFromRotation(measured.linear()).yaw / kRadiansPerDegree;
 }
+
+std::string SlamResult::loopsCsv() const { return results::formatLoopsCsv({loops.begin(), loops.end()}); }
 
 }  // namespace lidarloc

@@ -25,6 +25,7 @@
 #include "pipeline/localization/localization_params.h"
 #include "pipeline/recording/recording.h"
 #include "pipeline/registration/runner.h"
+#include "pipeline/results/loops_csv.h"
 
 namespace lidarloc {
 
@@ -49,16 +50,11 @@ struct SlamOptions {
   double loop_sigma_m = 0.05, loop_sigma_deg = 0.2;
 };
 
-struct LoopCandidate {
-  std::size_t query_frame = 0, match_frame = 0;  // frame indices in the recording
-  double travel = 0;                             // [m] along the odometry's path between them
-  double odometry_gap = 0;                       // [m] between them by the odometry
-  double descriptor_distance = 0;
-  double inlier_ratio = 0, constraint = 0;
-  double runner_up_inlier_ratio = -1;  // -1: no distinct runner-up
-  bool accepted = false;
-  std::string verdict;               // "accepted" or why it was refused
+// A row of loops.csv (query_frame and match_frame: frame indices of the odometry run),
+// with the measured pose whose parts the row holds.
+struct LoopCandidate : results::LoopRow {
   Pose relative = Pose::Identity();  // query keyframe in the match keyframe's frame, measured
+  void setRelative(const Pose& measured);
 };
 
 struct SlamResult {

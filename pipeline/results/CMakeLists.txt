@@ -1,4 +1,4 @@
-# The run folder of `lidarloc run` (RESULTS/<method>/): its file formats, written and
+# The run folder of `lidarloc run` and `slam` (RESULTS/<method>/): its tables, written and
 # read here only.
-add_library(lidarloc_results STATIC frames_csv.cpp)
+add_library(lidarloc_results STATIC csv_table.cpp frames_csv.cpp loops_csv.cpp)
 target_link_libraries(lidarloc_results PUBLIC lidarloc_common)
