@@ -18,6 +18,7 @@
 #include "pipeline/recording/recording.h"
 #include "pipeline/simulation/simulation.h"
 #include "pipeline/simulation/town.h"
+#include "plots/figure_set.h"
 #include "plots/figures.h"
 
 namespace lidarloc::app {
@@ -130,16 +131,7 @@ void run(const MapEvalOptions& o) {
   AtomicDirectory out(o.out, policy);
   writeFileAtomically(out.path() / "metrics.json", dumpJson(mapAccuracyJson(accuracy, map)));
   writeFileAtomically(out.path() / "metrics.md", mapAccuracyMarkdown(accuracy, map));
-  plots::MapErrors errors;
-  errors.points = map.cloud.points;
-  if (accuracy.alignment)
-    for (Eigen::Vector3f& p : errors.points) p = accuracy.alignment->cast<float>() * p;
-  errors.distance = accuracy.distance;
-  errors.moving = accuracy.moving;
-  errors.radius = accuracy.options.completeness_radius;
-  // Most static points fall on the scale, and the radius sits well inside it.
-  errors.scale_max = std::max({accuracy.static_points.p95, 3 * errors.radius, 0.01});
-  for (const WorstArea& w : accuracy.worst_areas) errors.worst_areas.emplace_back(w.min, w.max);
+  const plots::MapErrors errors = plots::mapErrorsOf(accuracy, map.cloud.points);
   const std::string subtitle = fs::path(o.map).filename().string() + " against the " + accuracy.against;
   std::vector<plots::FigureJob> jobs = {
       {"map_accuracy.png",

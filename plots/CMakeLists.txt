@@ -8,4 +8,4 @@ add_library(lidarloc_plots STATIC
   sweep_figures.cpp
   value_axis.cpp)
 target_link_libraries(lidarloc_plots PUBLIC lidarloc_viz_figures lidarloc_recording lidarloc_evaluation
-  PRIVATE lidarloc_simulation lidarloc_prior_map nlohmann_json::nlohmann_json)
+  PRIVATE lidarloc_simulation lidarloc_prior_map lidarloc_localization nlohmann_json::nlohmann_json)

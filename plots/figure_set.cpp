@@ -11,7 +11,10 @@
 #include <unordered_map>
 
 #include "pipeline/common/error.h"
+#include "pipeline/localization/map_accuracy.h"
+#include "pipeline/localization/map_building.h"
 #include "pipeline/localization/prior_map.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/simulation/simulation.h"
 #include "pipeline/simulation/town.h"
 #include "plots/figures.h"
@@ -126,6 +129,7 @@ class ScanCache {
       if (cloud.points[i].squaredNorm() <= range2) {
         kept.points.push_back(cloud.points[i]);
         kept.intensity.push_back(cloud.intensity[i]);
+        if (cloud.hasTime()) kept.time.push_back(cloud.time[i]);
       }
     return scans_.emplace(frame, std::move(kept)).first->second;
   }
@@ -152,24 +156,34 @@ std::optional<std::size_t> pairIndex(const evaluation::MethodEvaluation& m, std:
   return best;
 }
 
-// Figure 11 for a recording made by `lidarloc simulate`: its recording.json names the
-// town (file and layout seed) that the simulator can build again.
-std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<PoseSeries> reference) {
+// The town of a recording made by `lidarloc simulate`: its recording.json names the town
+// (file and layout seed) that the simulator can build again. None when the scene file
+// is gone.
+std::optional<sim::RecordedTown> recordedTownOf(const evaluation::GroundTruth& gt) {
   if (!gt.from_recording) return std::nullopt;
-  const std::optional<sim::RecordedTown> recorded = sim::readRecordedTown(gt.trajectory.source);
-  // A recording of a town whose scene file is gone has no town to draw.
+  std::optional<sim::RecordedTown> recorded = sim::readRecordedTown(gt.trajectory.source);
   if (!recorded || !fs::exists(sim::townSceneFile(recorded->town))) return std::nullopt;
-  const std::string name = recorded->name, town = recorded->town;
-  const std::optional<std::uint64_t> seed = recorded->layout_seed;
-  const bool ideal = recorded->ideal;
-  const std::string recorded_hash = recorded->source_hash;
+  return recorded;
+}
+
+// A town file edited since the recording no longer shows the recorded world.
+std::string changedTownNote(const sim::RecordedTown& recorded, const sim::Town& town) {
+  return !recorded.source_hash.empty() && recorded.source_hash != sim::townSourceHash(town)
+             ? " \u00b7 warning: the town file changed since this recording was made"
+             : "";
+}
+
+// Figure 11: the recording's town from above with the route.
+std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::shared_ptr<PoseSeries> reference) {
+  const std::optional<sim::RecordedTown> recorded = recordedTownOf(gt);
+  if (!recorded) return std::nullopt;
   const std::string subtitle =
       recordingName(gt) + " \u00b7 route of " + std::to_string(gt.trajectory.size()) + " frames";
   return FigureJob{
-      "11_town.png", "The simulated town " + name + " from above with the route driven (black), start and end marked.",
-      [name, town, seed, ideal, recorded_hash, subtitle, reference] {
-        const sim::Town t = sim::loadTown(town, seed, ideal);
-        const std::string hash = sim::townSourceHash(t);
+      "11_town.png",
+      "The simulated town " + recorded->name + " from above with the route driven (black), start and end marked.",
+      [recorded = *recorded, subtitle, reference] {
+        const sim::Town t = sim::loadTown(recorded.town, recorded.layout_seed, recorded.ideal);
         ColoredMesh mesh;
         mesh.vertices = t.mesh().vertices;
         for (const auto& tri : t.mesh().triangles)
@@ -178,11 +192,7 @@ std::optional<FigureJob> townFigureJob(const evaluation::GroundTruth& gt, std::s
           mesh.triangle_colors.push_back({c[0] / 255.f, c[1] / 255.f, c[2] / 255.f});
         std::vector<Eigen::Vector3d> route;
         for (const Pose& p : reference->poses) route.push_back(p.translation());
-        // A town file edited since the recording no longer shows the recorded world.
-        const std::string note = !recorded_hash.empty() && recorded_hash != hash
-                                     ? " \u00b7 warning: the town file changed since this recording was made"
-                                     : "";
-        return townFigure(mesh, route, name, subtitle + note);
+        return townFigure(mesh, route, recorded.name, subtitle + changedTownNote(recorded, t));
       }};
 }
 
@@ -224,7 +234,125 @@ std::optional<FigureJob> priorMapFigureJob(const evaluation::MethodEvaluation& m
                    }};
 }
 
+// The associated poses whose scans make a method's maps: map_scans of them, evenly
+// spaced over the run.
+std::vector<std::size_t> mapSample(const evaluation::MethodEvaluation& m, std::size_t map_scans) {
+  const std::size_t n = m.matched.size(), count = std::min(map_scans, n);
+  std::vector<std::size_t> sample;
+  for (std::size_t k = 0; k < count; ++k) sample.push_back(count > 1 ? k * (n - 1) / (count - 1) : 0);
+  return sample;
+}
+
+// The same scans of a method placed by the reference poses and by its aligned poses,
+// each timed scan deskewed with the velocity of the poses that place it (as `lidarloc
+// map` does).
+struct MethodMaps {
+  std::vector<Eigen::Vector3f> reference, estimate;
+};
+MethodMaps methodMaps(const evaluation::MethodEvaluation& m, const Recording& recording, ScanCache& cache,
+                      const FigureSetOptions& options) {
+  const std::vector<std::size_t>& frame_of = m.association.ground_truth_index;
+  std::vector<std::optional<Pose>> reference_at(recording.size()), estimate_at(recording.size());
+  for (std::size_t i = 0; i < m.matched.size(); ++i) {
+    reference_at[frame_of[i]] = m.matched.ground_truth[i];
+    estimate_at[frame_of[i]] = m.aligned_estimate[i];
+  }
+  odometry::SweepDeskewer deskewer;
+  auto placed = [&](const std::vector<std::optional<Pose>>& poses_at) {
+    std::vector<PointCloud> scans;
+    std::vector<Pose> poses;
+    for (const std::size_t i : mapSample(m, options.map_scans)) {
+      const std::size_t frame = frame_of[i];
+      PointCloud scan = cache.scan(frame);
+      if (scan.hasTime())
+        if (const auto velocity = velocityAt(recording, poses_at, frame)) {
+          std::vector<Eigen::Vector3f> deskewed;
+          deskewer.deskew(scan.points, scan.time, *velocity, deskewed);
+          scan.points = std::move(deskewed);
+        }
+      scans.push_back(std::move(scan));
+      poses.push_back(*poses_at[frame]);
+    }
+    std::vector<const PointCloud*> pointers;
+    for (const PointCloud& scan : scans) pointers.push_back(&scan);
+    return accumulateMap(pointers, poses, options.map_voxel, options.map_range);
+  };
+  return {placed(reference_at), placed(estimate_at)};
+}
+
+// A simulated recording's town and traffic, loaded once for every method's figure 14.
+class RecordedWorld {
+ public:
+  RecordedWorld(sim::RecordedTown recorded, fs::path recording)
+      : recorded_(std::move(recorded)), recording_(std::move(recording)) {}
+  const sim::RecordedTown& recorded() const { return recorded_; }
+  const sim::Town& town() {
+    if (!town_)
+      town_ = std::make_unique<sim::Town>(sim::loadTown(recorded_.town, recorded_.layout_seed, recorded_.ideal));
+    return *town_;
+  }
+  const std::vector<sim::RecordedTrafficCar>* traffic() {
+    if (!traffic_read_) traffic_ = sim::readRecordedTraffic(recording_), traffic_read_ = true;
+    return traffic_ ? &*traffic_ : nullptr;
+  }
+
+ private:
+  sim::RecordedTown recorded_;
+  fs::path recording_;
+  std::unique_ptr<sim::Town> town_;
+  std::optional<std::vector<sim::RecordedTrafficCar>> traffic_;
+  bool traffic_read_ = false;
+};
+
+std::string centimetres(double metres) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f cm", 100 * metres);
+  return buf;
+}
+
+// Figure 14: a method's map coloured by its distance to the town's true surfaces, the
+// same scans placed by the reference poses for comparison in the subtitle.
+FigureJob mapAccuracyFigureJob(const evaluation::MethodEvaluation& m, const Recording& recording,
+                               const std::string& name, std::shared_ptr<ScanCache> cache,
+                               std::shared_ptr<RecordedWorld> world, const FigureSetOptions& options) {
+  return {"14_map_accuracy_" + fileSafe(m.method) + ".png",
+          "The map of " + std::to_string(mapSample(m, options.map_scans).size()) + " scans placed by " + m.method +
+              "'s aligned poses from above, each point coloured by its distance to the true surfaces of the "
+              "simulated town " +
+              world->recorded().name +
+              " (the largest per cell; points on traffic's paths in magenta), the worst areas outlined, and the "
+              "distances' histogram. The subtitle compares the same scans placed by the reference poses.",
+          [&m, &recording, name, cache, world, options] {
+            const MethodMaps maps = methodMaps(m, recording, *cache, options);
+            const MapAccuracyOptions accuracy_options;
+            const MapAccuracy estimate =
+                pointAccuracyInTown(maps.estimate, world->town(), world->traffic(), accuracy_options);
+            const MapAccuracy reference =
+                pointAccuracyInTown(maps.reference, world->town(), world->traffic(), accuracy_options);
+            const std::string subtitle =
+                name + " \u00b7 " + m.method + ": median " + centimetres(estimate.static_points.median) + ", p95 " +
+                centimetres(estimate.static_points.p95) + " \u00b7 reference poses: median " +
+                centimetres(reference.static_points.median) + ", p95 " + centimetres(reference.static_points.p95) +
+                changedTownNote(world->recorded(), world->town());
+            return mapAccuracyFigure(mapErrorsOf(estimate, maps.estimate), subtitle);
+          }};
+}
+
 }  // namespace
+
+MapErrors mapErrorsOf(const MapAccuracy& accuracy, std::vector<Eigen::Vector3f> points) {
+  MapErrors errors;
+  errors.points = std::move(points);
+  if (accuracy.alignment)
+    for (Eigen::Vector3f& p : errors.points) p = accuracy.alignment->cast<float>() * p;
+  errors.distance = accuracy.distance;
+  errors.moving = accuracy.moving;
+  errors.radius = accuracy.options.completeness_radius;
+  // Most static points fall on the scale, and the radius sits well inside it.
+  errors.scale_max = std::max({accuracy.static_points.p95, 3 * errors.radius, 0.01});
+  for (const WorstArea& w : accuracy.worst_areas) errors.worst_areas.emplace_back(w.min, w.max);
+  return errors;
+}
 
 std::vector<double> driftLengthsFor(double path_length) {
   if (path_length >= 800) return evaluation::kittiSegmentLengths();
@@ -370,26 +498,20 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
                         " scans placed by the reference poses (left) and by " + m.method +
                         "'s aligned poses (right), one point per " + metres(options.map_voxel) +
                         " voxel, coloured by height.",
-                    [&m, &e, reference, colors, cache, options] {
-                      const std::size_t n = m.matched.size();
-                      const std::size_t count = std::min(options.map_scans, n);
-                      std::vector<const PointCloud*> scans;
-                      std::vector<Pose> gt_poses, est_poses;
-                      for (std::size_t k = 0; k < count; ++k) {
-                        const std::size_t i = count > 1 ? k * (n - 1) / (count - 1) : 0;
-                        scans.push_back(&cache->scan(m.association.ground_truth_index[i]));
-                        gt_poses.push_back(m.matched.ground_truth[i]);
-                        est_poses.push_back(m.aligned_estimate[i]);
-                      }
+                    [&m, &e, recording, reference, colors, cache, options] {
+                      const MethodMaps maps = methodMaps(m, *recording, *cache, options);
                       PoseSeries matched_reference;
                       matched_reference.name = reference->name;
                       matched_reference.poses = m.matched.ground_truth;
-                      matched_reference.times.assign(n, 0.0);
-                      PoseSeries estimate = alignedEstimateOf(m);
-                      return mapFigure(accumulateMap(scans, gt_poses, options.map_voxel, options.map_range),
-                                       accumulateMap(scans, est_poses, options.map_voxel, options.map_range),
-                                       matched_reference, estimate, colors, subtitleOf(e));
+                      matched_reference.times.assign(m.matched.size(), 0.0);
+                      return mapFigure(maps.reference, maps.estimate, matched_reference, alignedEstimateOf(m), colors,
+                                       subtitleOf(e));
                     }});
+  }
+  if (const std::optional<sim::RecordedTown> recorded = recordedTownOf(e.ground_truth)) {
+    const auto world = std::make_shared<RecordedWorld>(*recorded, e.ground_truth.trajectory.source);
+    for (const auto& m : e.methods)
+      jobs.push_back(mapAccuracyFigureJob(m, *recording, recordingName(e.ground_truth), cache, world, options));
   }
   if (auto town = townFigureJob(e.ground_truth, reference)) jobs.push_back(std::move(*town));
   return jobs;

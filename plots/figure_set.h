@@ -10,7 +10,12 @@
 
 #include "pipeline/evaluation/evaluation.h"
 #include "pipeline/recording/recording.h"
+#include "plots/figures.h"
 #include "viz/figure.h"
+
+namespace lidarloc {
+struct MapAccuracy;
+}
 
 namespace lidarloc::plots {
 
@@ -36,10 +41,16 @@ struct FigureSetOptions {
 std::vector<FigureJob> referenceFigureJobs(const evaluation::GroundTruth& ground_truth);
 
 // Figures 1-8 of an evaluation, and when recording (the ground truth's, with scans) is
-// given, per method 9 (a scan pair before and after alignment) and 10 (maps). The
-// evaluation and recording must outlive the jobs.
+// given, per method 9 (a scan pair before and after alignment), 10 (maps) and, for a
+// recording simulated in a town that is still there, 14 (the map's distances to the
+// town's true surfaces). The evaluation and recording must outlive the jobs.
 std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& evaluation, const Recording* recording,
                                             const FigureSetOptions& options);
+
+// What a map-accuracy figure shows of a map (`map-eval`, figure 14): its points, moved
+// by the accuracy's alignment when it has one, their distances and moving flags, the
+// worst areas, and a colour scale that holds most static points.
+MapErrors mapErrorsOf(const MapAccuracy& accuracy, std::vector<Eigen::Vector3f> points);
 
 // Segment lengths for the KITTI drift that fit a ground-truth path: the devkit's
 // 100..800 m when it is long enough, else eight round lengths up to about its length.

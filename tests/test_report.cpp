@@ -3,10 +3,15 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <regex>
 #include <utility>
 
+#include "pipeline/evaluation/evaluation.h"
+#include "pipeline/recording/poses_io.h"
+#include "pipeline/recording/recording.h"
+#include "plots/figure_set.h"
 #include "plots/report.h"
 #include "tests/synthetic_results.h"
 #include "tests/test_support.h"
@@ -200,6 +205,51 @@ TEST(Render, TownOfASimulatedRecording) {
       grey += std::abs(c.r - c.g) < 0.05f && std::abs(c.g - c.b) < 0.08f && c.r < 0.8f;
     }
   EXPECT_GT(grey, 2000u);
+}
+
+// Figure 14: a method's map against the town's true surfaces, beside the same scans
+// placed by the reference poses (deskewed: the ego moves during each sweep).
+TEST(Render, MapAccuracyOfASimulatedDrive) {
+  const fs::path dir = test::scratchDir();
+  ASSERT_EQ(test::runCli("-q simulate --out " + (dir / "sim").string() + " --frames 60 --lidar vlp16 --format binary",
+                         dir / "sim"),
+            0)
+      << test::readText(dir / "sim.err");
+  const Recording recording = Recording::open(dir / "sim");
+  std::vector<Pose> truth, lifted;
+  for (const FrameInfo& f : recording.frames()) {
+    truth.push_back(*f.ground_truth);
+    lifted.push_back(*f.ground_truth);
+    lifted.back().translation().z() += 0.4;
+  }
+  writeKittiPoses(dir / "truth.txt", truth);
+  writeKittiPoses(dir / "lifted.txt", lifted);
+  evaluation::EvaluationOptions options;
+  options.alignment = evaluation::AlignmentMode::None;
+  const evaluation::Evaluation e = evaluation::evaluate({dir / "truth.txt", dir / "lifted.txt"}, dir / "sim", options);
+  plots::FigureSetOptions figure_options;
+  figure_options.map_scans = 12;
+  const std::vector<plots::FigureJob> jobs = plots::evaluationFigureJobs(e, &recording, figure_options);
+  // "... METHOD: median X cm, p95 Y cm · reference poses: median Z cm, p95 W cm"
+  auto medians = [&](const std::string& file) {
+    const auto job = std::find_if(jobs.begin(), jobs.end(), [&](const plots::FigureJob& j) { return j.file == file; });
+    EXPECT_NE(job, jobs.end()) << file;
+    if (job == jobs.end()) return std::array<double, 4>{};
+    const std::string subtitle = job->build().subtitle;
+    std::smatch m;
+    const std::regex numbers(
+        R"(median ([0-9.]+) cm, p95 ([0-9.]+) cm .* reference poses: median ([0-9.]+) cm, p95 ([0-9.]+) cm)");
+    EXPECT_TRUE(std::regex_search(subtitle, m, numbers)) << subtitle;
+    if (m.empty()) return std::array<double, 4>{};
+    return std::array<double, 4>{std::stod(m[1]), std::stod(m[2]), std::stod(m[3]), std::stod(m[4])};
+  };
+  const std::array<double, 4> exact = medians("14_map_accuracy_truth.png");
+  EXPECT_EQ(exact[0], exact[2]);  // the same poses
+  EXPECT_LT(exact[0], 3.0);
+  EXPECT_LT(exact[3], 15.0) << exact[3];  // no smear of the sweeps
+  const std::array<double, 4> raised = medians("14_map_accuracy_lifted.png");
+  EXPECT_EQ(raised[2], exact[2]);
+  EXPECT_GT(raised[0], 4 * exact[0]) << raised[0] << " cm against " << exact[0];  // the ground 40 cm up
 }
 
 }  // namespace

@@ -389,6 +389,41 @@ Pose alignToTown(const std::vector<Eigen::Vector3f>& points, const sim::Town& to
   return transform;
 }
 
+// Each point's distance to the town's static surfaces, the moving objects apart, and
+// the summary (accuracy's half of mapAccuracyInTown).
+void distancesInTown(MapAccuracy& a, const std::vector<Eigen::Vector3f>& points, const sim::Town& town,
+                     const sim::RayCaster& caster, const std::vector<sim::RecordedTrafficCar>* traffic) {
+  const MapAccuracyOptions& options = a.options;
+  const std::size_t n = points.size();
+  a.against = "town " + town.name();
+  a.distance.assign(n, 0);
+  a.moving.assign(n, 0);
+  a.moving_known = traffic != nullptr;
+  const bool vegetation_volumes =
+      town.surfaceModels().crown_extinction > 0 || town.surfaceModels().hedge_extinction > 0;
+  std::optional<TrafficPaths> paths;
+  if (traffic) paths.emplace(*traffic, options.moving_margin);
+  Progress progress("distances of " + std::to_string(n) + " map points to " + town.name(), n, "points");
+  constexpr std::size_t kChunk = 65536;
+  for (std::size_t begin = 0; begin < n; begin += kChunk) {
+    throwIfInterrupted();
+    const std::size_t end = std::min(n, begin + kChunk);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        const Eigen::Vector3f& p = points[i];
+        const sim::SurfacePoint closest = caster.closestPoint(p, static_cast<float>(options.max_distance));
+        a.distance[i] = !closest.valid() ? static_cast<float>(options.max_distance) : closest.distance;
+        if (vegetation_volumes && a.distance[i] > 0 && insideVegetation(town, caster, p)) a.distance[i] = 0;
+        // Where traffic drove and off the static world: a moving object left in the map.
+        a.moving[i] = paths && a.distance[i] > options.completeness_radius && paths->contains(p);
+      }
+    });
+    progress.advance(end - begin);
+  }
+  progress.finish();
+  summarize(a, points);
+}
+
 std::string metres(double v) {
   char text[32];
   std::snprintf(text, sizeof text, v < 0.1 ? "%.1f cm" : "%.3f m", v < 0.1 ? 100 * v : v);
@@ -409,52 +444,34 @@ MapAccuracy mapAccuracyInTown(const PriorMap& map, const sim::Town& town,
                               const std::vector<sim::RecordedTrafficCar>* traffic, const MapAccuracyOptions& options) {
   checkOptions(options);
   if (map.cloud.empty()) throw Error("the map has no points to evaluate");
+  const sim::RayCaster caster(town.mesh());
   MapAccuracy a;
   a.options = options;
-  a.against = "town " + town.name();
   a.viewpoints = viewpoints.size();
-  const sim::TriangleMesh& mesh = town.mesh();
-  const sim::RayCaster caster(mesh);
-  const std::size_t n = map.cloud.size();
   std::vector<Eigen::Vector3f> aligned;
   if (options.align) {
     a.alignment = alignToTown(map.cloud.points, town, caster);
     const Eigen::Isometry3f to = a.alignment->cast<float>();
-    aligned.reserve(n);
+    aligned.reserve(map.cloud.size());
     for (const Eigen::Vector3f& p : map.cloud.points) aligned.push_back(to * p);
   }
   const std::vector<Eigen::Vector3f>& points = options.align ? aligned : map.cloud.points;
-  a.distance.assign(n, 0);
-  a.moving.assign(n, 0);
-  a.moving_known = traffic != nullptr;
-  const bool vegetation_volumes =
-      town.surfaceModels().crown_extinction > 0 || town.surfaceModels().hedge_extinction > 0;
-  std::optional<TrafficPaths> paths;
-  if (traffic) paths.emplace(*traffic, options.moving_margin);
-  {
-    Progress progress("distances of " + std::to_string(n) + " map points to " + town.name(), n, "points");
-    constexpr std::size_t kChunk = 65536;
-    for (std::size_t begin = 0; begin < n; begin += kChunk) {
-      throwIfInterrupted();
-      const std::size_t end = std::min(n, begin + kChunk);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const Eigen::Vector3f& p = points[i];
-          const sim::SurfacePoint closest = caster.closestPoint(p, static_cast<float>(options.max_distance));
-          a.distance[i] = !closest.valid() ? static_cast<float>(options.max_distance) : closest.distance;
-          if (vegetation_volumes && a.distance[i] > 0 && insideVegetation(town, caster, p)) a.distance[i] = 0;
-          // Where traffic drove and off the static world: a moving object left in the map.
-          a.moving[i] = paths && a.distance[i] > options.completeness_radius && paths->contains(p);
-        }
-      });
-      progress.advance(end - begin);
-    }
-    progress.finish();
-  }
-  summarize(a, points);
+  distancesInTown(a, points, town, caster, traffic);
   const SurfaceSamples samples = visibleSurfaceSamples(town, caster, viewpoints, options);
   coverage(a, samples.visible, points);
   a.visible_area = samples.visible_area;
+  return a;
+}
+
+MapAccuracy pointAccuracyInTown(const std::vector<Eigen::Vector3f>& points, const sim::Town& town,
+                                const std::vector<sim::RecordedTrafficCar>* traffic,
+                                const MapAccuracyOptions& options) {
+  checkOptions(options);
+  if (points.empty()) throw Error("the map has no points to evaluate");
+  MapAccuracy a;
+  a.options = options;
+  a.options.align = false;
+  distancesInTown(a, points, town, sim::RayCaster(town.mesh()), traffic);
   return a;
 }
 

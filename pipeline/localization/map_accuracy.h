@@ -90,6 +90,11 @@ MapAccuracy mapAccuracyInTown(const PriorMap& map, const sim::Town& town,
                               const std::vector<Eigen::Vector3f>& viewpoints,
                               const std::vector<sim::RecordedTrafficCar>* traffic, const MapAccuracyOptions& options);
 
+// Accuracy alone (no completeness, no alignment) of points in the town's frame: what
+// the report colours a map by.
+MapAccuracy pointAccuracyInTown(const std::vector<Eigen::Vector3f>& points, const sim::Town& town,
+                                const std::vector<sim::RecordedTrafficCar>* traffic, const MapAccuracyOptions& options);
+
 // The map against a reference map of the same frame.
 MapAccuracy mapAccuracyAgainstReference(const PriorMap& map, const PriorMap& reference,
                                         const MapAccuracyOptions& options);

@@ -203,20 +203,6 @@ std::vector<std::uint8_t> surveyVisibleTriangles(const sim::Town& town) {
 // A ray shows a planar voxel empty only when it crosses the plane at least this steeply.
 constexpr double kMinCrossingAngleDeg = 10.0;
 
-// Sensor velocity (body twist per second) at frame i, from the poses beside it.
-std::optional<odometry::Vector6d> velocityAt(const Recording& recording, const std::vector<std::optional<Pose>>& poses,
-                                             std::size_t i) {
-  auto between = [&](std::size_t a, std::size_t b) -> std::optional<odometry::Vector6d> {
-    if (b >= poses.size() || !poses[a] || !poses[b]) return std::nullopt;
-    const double dt = recording.info(b).timestamp - recording.info(a).timestamp;
-    if (!(dt > 0)) return std::nullopt;
-    return odometry::se3Log(poses[a]->inverse() * *poses[b]) / dt;
-  };
-  if (i > 0)
-    if (auto v = between(i - 1, i)) return v;
-  return between(i, i + 1);
-}
-
 // Frame i's points in range, deskewed, in the sensor frame at the frame's timestamp.
 std::vector<Eigen::Vector3f> framePoints(const Frame& frame, const Recording& recording,
                                          const std::vector<std::optional<Pose>>& poses, std::size_t i,
@@ -244,6 +230,19 @@ std::vector<Eigen::Vector3f> framePoints(const Frame& frame, const Recording& re
 }
 
 }  // namespace
+
+std::optional<odometry::Vector6d> velocityAt(const Recording& recording, const std::vector<std::optional<Pose>>& poses,
+                                             std::size_t i) {
+  auto between = [&](std::size_t a, std::size_t b) -> std::optional<odometry::Vector6d> {
+    if (b >= poses.size() || !poses[a] || !poses[b]) return std::nullopt;
+    const double dt = recording.info(b).timestamp - recording.info(a).timestamp;
+    if (!(dt > 0)) return std::nullopt;
+    return odometry::se3Log(poses[a]->inverse() * *poses[b]) / dt;
+  };
+  if (i > 0)
+    if (auto v = between(i - 1, i)) return v;
+  return between(i, i + 1);
+}
 
 PriorMap surveyMap(const sim::Town& town, const SurveyMapOptions& options) {
   checkResolution(options.resolution);

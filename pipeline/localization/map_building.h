@@ -9,6 +9,7 @@
 #include "pipeline/geometry/pose.h"
 #include "pipeline/localization/prior_map.h"
 #include "pipeline/recording/recording.h"
+#include "pipeline/registration/odometry/rigid_motion.h"
 #include "pipeline/simulation/town.h"
 
 namespace lidarloc {
@@ -48,6 +49,11 @@ struct RecordingMapStats {
   std::size_t voxels = 0;          // occupied voxels before removal
   std::size_t removed_voxels = 0;  // seen through more often than seen
 };
+
+// The sensor's velocity at frame i (body twist per second), from the poses beside it
+// (one entry per frame of the recording): what a timed scan is deskewed with.
+std::optional<odometry::Vector6d> velocityAt(const Recording& recording, const std::vector<std::optional<Pose>>& poses,
+                                             std::size_t i);
 
 // Accumulates every frame that has a pose (sensor pose in the recording's world
 // frame, one entry per frame of the recording) into voxel centroids. Timed scans are
