@@ -71,10 +71,15 @@ std::pair<double, int> descriptorDistance(const ScanContext& a, const ScanContex
   return {best, best_shift};
 }
 
+// What a submap is for: a query's points are registered, at localize's source voxel
+// (as it registers a scan); a candidate's are the map they are registered to, at a
+// third of it.
+enum class SubmapRole { Query, Map };
+
 // A keyframe's scan and its neighbours', in the keyframe's sensor frame by the
-// odometry, downsampled.
+// odometry, downsampled for its role.
 std::vector<Eigen::Vector3f> submap(const Recording& recording, const MethodRun& odometry, std::size_t keyframe,
-                                    const LocalizationParams& params, const SlamOptions& o) {
+                                    const LocalizationParams& params, const SlamOptions& o, SubmapRole role) {
   odometry::ScanDownsampler downsampler;
   odometry::DownsampledScan scan;
   const auto voxel = static_cast<float>(params.source_voxel);
@@ -91,12 +96,15 @@ std::vector<Eigen::Vector3f> submap(const Recording& recording, const MethodRun&
     downsampler.downsample(frame.cloud, settings, scan);
     // A sweep's points, each taken at its own time, into the frame at the scan's
     // timestamp, with the odometry's velocity there.
-    const std::vector<Eigen::Vector3f>* source = &scan.fine;
+    const bool query = role == SubmapRole::Query;
+    const std::vector<Eigen::Vector3f>& points_of = query ? scan.coarse : scan.fine;
+    const std::vector<float>& times_of = query ? scan.coarse_time : scan.fine_time;
+    const std::vector<Eigen::Vector3f>* source = &points_of;
     const std::size_t before = f > 0 ? f - 1 : f, after = f > 0 ? f : std::min(f + 1, odometry.poses.size() - 1);
     const double dt =
         recording.info(after * odometry.every).timestamp - recording.info(before * odometry.every).timestamp;
-    if (!scan.fine_time.empty() && after != before && dt > 0) {
-      deskewer.deskew(scan.fine, scan.fine_time,
+    if (!times_of.empty() && after != before && dt > 0) {
+      deskewer.deskew(points_of, times_of,
                       odometry::se3Log(odometry.poses[before].inverse() * odometry.poses[after]) / dt, deskewed);
       source = &deskewed;
     }
@@ -169,8 +177,8 @@ struct LoopSearch {
   std::vector<ScanContext> descriptors;
 
   const Pose& pose(std::size_t frame) const { return odometry.poses[frame]; }
-  std::vector<Eigen::Vector3f> submapOf(std::size_t frame) const {
-    return submap(recording, odometry, frame, params, o);
+  std::vector<Eigen::Vector3f> submapOf(std::size_t frame, SubmapRole role) const {
+    return submap(recording, odometry, frame, params, o, role);
   }
   // The query's sector s lies at the candidate's sector s + shift: the query's heading there.
   double headingOf(int shift) const { return 2 * M_PI * shift / o.sectors; }
@@ -237,9 +245,9 @@ LoopCandidate verifiedLoop(const LoopSearch& s, std::size_t q, const std::vector
     c.verdict = "descriptor too far";
     return c;
   }
-  const std::vector<Eigen::Vector3f> query = s.submapOf(qf);
-  const Verification v =
-      verify(query, s.submapOf(mf), s.pose(mf).inverse() * s.pose(qf), s.headingOf(best.shift), params);
+  const std::vector<Eigen::Vector3f> query = s.submapOf(qf, SubmapRole::Query);
+  const Verification v = verify(query, s.submapOf(mf, SubmapRole::Map), s.pose(mf).inverse() * s.pose(qf),
+                                s.headingOf(best.shift), params);
   c.inlier_ratio = v.match.inlier_ratio;
   c.constraint = v.match.constraint;
   c.setRelative(v.relative);
@@ -255,8 +263,8 @@ LoopCandidate verifiedLoop(const LoopSearch& s, std::size_t q, const std::vector
       const std::size_t of = s.keys[options[k].key];
       if ((s.pose(of).translation() - s.pose(mf).translation()).norm() < o.distinct_place) continue;
       if (options[k].distance > o.max_descriptor_distance) break;
-      const Verification r =
-          verify(query, s.submapOf(of), s.pose(of).inverse() * s.pose(qf), s.headingOf(options[k].shift), params);
+      const Verification r = verify(query, s.submapOf(of, SubmapRole::Map), s.pose(of).inverse() * s.pose(qf),
+                                    s.headingOf(options[k].shift), params);
       // Pulled to the winner's place, it is the same solution.
       if (r.match.aligned.converged &&
           ((s.pose(of) * r.relative).translation() - world.translation()).norm() >= o.distinct_solution)
