@@ -310,6 +310,76 @@ std::string centimetres(double metres) {
   return buf;
 }
 
+// Figure 7: the KITTI drift of the methods that have it.
+std::optional<FigureJob> driftFigureJob(const evaluation::Evaluation& e, const MethodColors& colors,
+                                        const std::string& subtitle) {
+  std::vector<DriftCurve> drift;
+  for (const auto& m : e.methods) {
+    if (!m.drift.available()) continue;
+    DriftCurve c;
+    c.method = m.method;
+    for (const auto& l : m.drift.per_length) {
+      c.lengths.push_back(l.length);
+      c.translation_percent.push_back(l.translation_percent);
+      c.rotation_deg_per_100m.push_back(l.rotation_deg_per_100m);
+    }
+    drift.push_back(std::move(c));
+  }
+  if (drift.empty()) return std::nullopt;
+  return FigureJob{"07_drift.png",
+                   "KITTI odometry drift: mean translation and rotation error of segments of each length "
+                   "(unaligned estimates, a segment starting every " +
+                       std::to_string(e.options.drift.step) + "th frame).",
+                   [drift, colors, subtitle] { return driftFigure(drift, colors, subtitle); }};
+}
+
+// Figure 9: a scan pair of the method before and after its alignment (the pair
+// options.pair_frame names, else the one in the middle).
+std::optional<FigureJob> alignmentFigureJob(const evaluation::MethodEvaluation& m, const Recording& recording,
+                                            std::shared_ptr<ScanCache> cache, const FigureSetOptions& options) {
+  const auto i = pairIndex(m, options.pair_frame);
+  if (!i) {
+    if (options.pair_frame)
+      throw Error("frame " + std::to_string(*options.pair_frame) + " and the next are not both estimated by " +
+                  m.method);
+    return std::nullopt;
+  }
+  const std::size_t source_frame = m.association.ground_truth_index[*i];
+  return FigureJob{"09_alignment_" + fileSafe(m.method) + ".png",
+                   "Scans " + std::to_string(recording.info(source_frame).id) + " (source) and " +
+                       std::to_string(recording.info(source_frame + 1).id) +
+                       " (target) seen from above, before alignment and after " + m.method + "'s estimate.",
+                   [&m, i = *i, source_frame, cache, &recording, options] {
+                     // T maps source points into the target frame: inv(E_{k+1}) E_k.
+                     const Pose source_to_target = m.matched.estimate[i + 1].inverse() * m.matched.estimate[i];
+                     char subtitle[160];
+                     std::snprintf(subtitle, sizeof subtitle, "frames %lld -> %lld",
+                                   static_cast<long long>(recording.info(source_frame).id),
+                                   static_cast<long long>(recording.info(source_frame + 1).id));
+                     return alignmentFigure(cache->scan(source_frame + 1), cache->scan(source_frame), source_to_target,
+                                            m.method, subtitle, options.alignment_crop);
+                   }};
+}
+
+// Figure 10: the method's scans placed by the reference poses and by its own.
+FigureJob mapFigureJob(const evaluation::MethodEvaluation& m, const evaluation::Evaluation& e,
+                       const Recording& recording, std::shared_ptr<PoseSeries> reference, const MethodColors& colors,
+                       std::shared_ptr<ScanCache> cache, const FigureSetOptions& options) {
+  return {"10_map_" + fileSafe(m.method) + ".png",
+          "Maps accumulated from " + std::to_string(std::min(options.map_scans, m.matched.size())) +
+              " scans placed by the reference poses (left) and by " + m.method +
+              "'s aligned poses (right), one point per " + metres(options.map_voxel) + " voxel, coloured by height.",
+          [&m, &e, &recording, reference, colors, cache, options] {
+            const MethodMaps maps = methodMaps(m, recording, *cache, options);
+            PoseSeries matched_reference;
+            matched_reference.name = reference->name;
+            matched_reference.poses = m.matched.ground_truth;
+            matched_reference.times.assign(m.matched.size(), 0.0);
+            return mapFigure(maps.reference, maps.estimate, matched_reference, alignedEstimateOf(m), colors,
+                             subtitleOf(e));
+          }};
+}
+
 // Figure 14: a method's map coloured by its distance to the town's true surfaces, the
 // same scans placed by the reference poses for comparison in the subtitle.
 FigureJob mapAccuracyFigureJob(const evaluation::MethodEvaluation& m, const Recording& recording,
@@ -432,24 +502,7 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
          for (const auto& m : e.methods) errors.push_back(errorsOf(m));
          return ateFigure(*reference, errors, colors, subtitle);
        }});
-  std::vector<DriftCurve> drift;
-  for (const auto& m : e.methods) {
-    if (!m.drift.available()) continue;
-    DriftCurve c;
-    c.method = m.method;
-    for (const auto& l : m.drift.per_length) {
-      c.lengths.push_back(l.length);
-      c.translation_percent.push_back(l.translation_percent);
-      c.rotation_deg_per_100m.push_back(l.rotation_deg_per_100m);
-    }
-    drift.push_back(std::move(c));
-  }
-  if (!drift.empty())
-    jobs.push_back({"07_drift.png",
-                    "KITTI odometry drift: mean translation and rotation error of segments of each length "
-                    "(unaligned estimates, a segment starting every " +
-                        std::to_string(e.options.drift.step) + "th frame).",
-                    [drift, colors, subtitle] { return driftFigure(drift, colors, subtitle); }});
+  if (auto job = driftFigureJob(e, colors, subtitle)) jobs.push_back(std::move(*job));
   std::vector<MethodSummary> summaries;
   for (const auto& m : e.methods)
     summaries.push_back({m.method, m.ate.translation.rmse, m.run ? m.run->hz : std::nullopt});
@@ -468,46 +521,9 @@ std::vector<FigureJob> evaluationFigureJobs(const evaluation::Evaluation& e, con
   }
   const auto cache = std::make_shared<ScanCache>(*recording, options.map_range);
   // Per method: first every scan-alignment figure, then every map.
-  for (const auto& m : e.methods) {
-    const std::string safe = fileSafe(m.method);
-    if (const auto i = pairIndex(m, options.pair_frame)) {
-      const std::size_t source_frame = m.association.ground_truth_index[*i];
-      jobs.push_back({"09_alignment_" + safe + ".png",
-                      "Scans " + std::to_string(recording->info(source_frame).id) + " (source) and " +
-                          std::to_string(recording->info(source_frame + 1).id) +
-                          " (target) seen from above, before alignment and after " + m.method + "'s estimate.",
-                      [&m, i = *i, source_frame, cache, recording, options] {
-                        // T maps source points into the target frame: inv(E_{k+1}) E_k.
-                        const Pose source_to_target = m.matched.estimate[i + 1].inverse() * m.matched.estimate[i];
-                        char subtitle[160];
-                        std::snprintf(subtitle, sizeof subtitle, "frames %lld -> %lld",
-                                      static_cast<long long>(recording->info(source_frame).id),
-                                      static_cast<long long>(recording->info(source_frame + 1).id));
-                        return alignmentFigure(cache->scan(source_frame + 1), cache->scan(source_frame),
-                                               source_to_target, m.method, subtitle, options.alignment_crop);
-                      }});
-    } else if (options.pair_frame) {
-      throw Error("frame " + std::to_string(*options.pair_frame) + " and the next are not both estimated by " +
-                  m.method);
-    }
-  }
-  for (const auto& m : e.methods) {
-    const std::string safe = fileSafe(m.method);
-    jobs.push_back({"10_map_" + safe + ".png",
-                    "Maps accumulated from " + std::to_string(std::min(options.map_scans, m.matched.size())) +
-                        " scans placed by the reference poses (left) and by " + m.method +
-                        "'s aligned poses (right), one point per " + metres(options.map_voxel) +
-                        " voxel, coloured by height.",
-                    [&m, &e, recording, reference, colors, cache, options] {
-                      const MethodMaps maps = methodMaps(m, *recording, *cache, options);
-                      PoseSeries matched_reference;
-                      matched_reference.name = reference->name;
-                      matched_reference.poses = m.matched.ground_truth;
-                      matched_reference.times.assign(m.matched.size(), 0.0);
-                      return mapFigure(maps.reference, maps.estimate, matched_reference, alignedEstimateOf(m), colors,
-                                       subtitleOf(e));
-                    }});
-  }
+  for (const auto& m : e.methods)
+    if (auto job = alignmentFigureJob(m, *recording, cache, options)) jobs.push_back(std::move(*job));
+  for (const auto& m : e.methods) jobs.push_back(mapFigureJob(m, e, *recording, reference, colors, cache, options));
   if (const std::optional<sim::RecordedTown> recorded = recordedTownOf(e.ground_truth)) {
     const auto world = std::make_shared<RecordedWorld>(*recorded, e.ground_truth.trajectory.source);
     for (const auto& m : e.methods)

@@ -250,6 +250,32 @@ viz::Color MethodColors::color(const std::string& method) const {
   return viz::methodColor(static_cast<std::size_t>(it - methods_.begin()));
 }
 
+namespace {
+
+// From above: each loop closure of an estimate joins the two poses it constrains (a
+// line as long as the estimate keeps them apart), marked where the revisit was found.
+void addLoopClosures(viz::ChartPanel& chart, const PoseSeries& estimate, Color color) {
+  if (estimate.loops.empty()) return;
+  Series found;
+  found.color = color;
+  found.line = viz::LineStyle::None;
+  found.marker = viz::MarkerStyle::Cross;
+  found.marker_size = kLoopMarkerSize;
+  for (const auto& [query, match] : estimate.loops) {
+    if (query >= estimate.poses.size() || match >= estimate.poses.size())
+      throw Error("a loop closure of \"" + estimate.name + "\" names a pose it does not have");
+    const Eigen::Vector3d a = estimate.poses[query].translation(), b = estimate.poses[match].translation();
+    Series edge = line({a.x(), b.x()}, {a.y(), b.y()}, color, kLoopWidth);
+    edge.line = viz::LineStyle::Dashed;
+    chart.series.push_back(std::move(edge));
+    found.x.push_back(a.x());
+    found.y.push_back(a.y());
+  }
+  chart.series.push_back(std::move(found));
+}
+
+}  // namespace
+
 viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries>& estimates,
                        const MethodColors& colors, const std::string& subtitle) {
   checkTrajectory(reference);
@@ -283,23 +309,7 @@ viz::Figure pathFigure(const PoseSeries& reference, const std::vector<PoseSeries
     for (const PoseSeries& e : estimates) {
       chart.series.push_back(
           line(coordinate(e.poses, 0), coordinate(e.poses, vertical), colors.color(e.name), kEstimateWidth));
-      // From above: each loop closure joins the two poses it constrains (a line as long
-      // as the estimate keeps them apart), marked where the revisit was found.
-      viz::Series found = marker(0, 0, colors.color(e.name), viz::MarkerStyle::Cross, kLoopMarkerSize);
-      found.x.clear();
-      found.y.clear();
-      for (const auto& [query, match] : e.loops) {
-        if (vertical != 1) break;
-        if (query >= e.poses.size() || match >= e.poses.size())
-          throw Error("a loop closure of \"" + e.name + "\" names a pose it does not have");
-        const Eigen::Vector3d a = e.poses[query].translation(), b = e.poses[match].translation();
-        viz::Series edge = line({a.x(), b.x()}, {a.y(), b.y()}, colors.color(e.name), kLoopWidth);
-        edge.line = viz::LineStyle::Dashed;
-        chart.series.push_back(std::move(edge));
-        found.x.push_back(a.x());
-        found.y.push_back(a.y());
-      }
-      if (!found.x.empty()) chart.series.push_back(std::move(found));
+      if (vertical == 1) addLoopClosures(chart, e, colors.color(e.name));
       double stray = 0;
       for (const Pose& p : e.poses)
         stray = std::max(stray, reference_box.outside({p.translation().x(), p.translation()[vertical]}));
