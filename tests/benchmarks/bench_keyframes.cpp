@@ -19,7 +19,10 @@
 // the table gives the ATE RMSE (se3) of both, lidarloc's flagged frames and the frames
 // whose accepted alignment started elsewhere than at the prediction (recovery).
 // Targets: lidarloc's ATE no worse than GICP's on every case, and on a decimated drive
-// within 2x of its own ATE on the 10 Hz drive it was decimated from.
+// within 2x of its own ATE on the 10 Hz drive it was decimated from. A second table runs
+// lidarloc on the real keyframes again at six settings a few percent from the defaults,
+// and gives the range of its ATE: whether a met target holds there too.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -91,6 +94,21 @@ void registerCase(Case& c, const fs::path& work, const std::string& run_options)
   c.lidarloc = readMethod(results, eval, "lidarloc");
   c.gicp = readMethod(results, eval, "pcl-gicp");
 }
+
+// lidarloc alone with extra `run` options: its ATE RMSE (se3).
+double lidarlocAte(const fs::path& recording, const fs::path& work, const std::string& name,
+                   const std::string& run_options) {
+  const fs::path results = work / (name + "-results"), eval = work / (name + "-eval");
+  runOrDie(kFullCli + " run " + quoted(recording) + " -m lidarloc --out " + quoted(results) + run_options);
+  runOrDie(kCli + " eval " + quoted(results) + " --gt " + quoted(recording) + " --align se3 --out " + quoted(eval));
+  return readMethod(results, eval, "lidarloc").ate;
+}
+
+// Settings a few percent from the defaults (assets/config/registration.json): a result
+// that holds only at the defaults is luck, not a property of the method.
+const std::vector<std::string> kNearbySettings = {
+    "lidarloc.convergence=0.00009", "lidarloc.convergence=0.00011",        "lidarloc.max_iterations=90",
+    "lidarloc.max_iterations=110",  "lidarloc.recovery_inlier_ratio=0.78", "lidarloc.recovery_inlier_ratio=0.82"};
 
 }  // namespace
 
@@ -190,5 +208,28 @@ int main(int argc, char** argv) {
                 verdict.c_str());
   }
   std::printf("\ntargets met: %d of %d\n", met, targets);
+
+  // The real keyframes again, at settings near the defaults.
+  const bool any_real =
+      std::any_of(cases.begin(), cases.end(), [](const Case& c) { return c.recording.parent_path() == kShared; });
+  if (!any_real) return 0;
+  std::string settings;
+  for (const std::string& s : kNearbySettings) settings += (settings.empty() ? "" : ", ") + s;
+  std::printf(
+      "\nReal keyframes at nearby settings (%s): lidarloc ATE RMSE (se3)\n\n"
+      "| case | defaults | min | max | <= gicp at all |\n|---|---:|---:|---:|---|\n",
+      settings.c_str());
+  for (const Case& c : cases) {
+    if (c.recording.parent_path() != kShared) continue;
+    double lo = c.lidarloc.ate, hi = c.lidarloc.ate;
+    for (std::size_t i = 0; i < kNearbySettings.size(); ++i) {
+      const double ate = lidarlocAte(c.recording, work, c.name + "-nearby" + std::to_string(i),
+                                     run_options + " --set '" + kNearbySettings[i] + "'");
+      lo = std::min(lo, ate);
+      hi = std::max(hi, ate);
+    }
+    std::printf("| %s | %.3f m | %.3f m | %.3f m | %s |\n", c.name.c_str(), c.lidarloc.ate, lo, hi,
+                hi <= c.gicp.ate ? "yes" : "NO");
+  }
   return 0;
 }
